@@ -1,0 +1,254 @@
+//! Cubic B-spline bases on [0, L]: uniform open (clamped) knots, or uniform periodic.
+//!
+//! A field is $f(v) = \sum_k c_k N_k(v)$. At any $v$ exactly four basis functions are
+//! non-zero; [`Basis::eval`] returns their indices and their values with first and
+//! second derivatives, which is all the assembly needs.
+
+/// Spline degree (cubic: C² fields, square-integrable θ_vv).
+pub const DEGREE: usize = 3;
+
+/// The four non-zero basis functions at a point: coefficient indices and
+/// values `d[0]`, first derivatives `d[1]` and second derivatives `d[2]`.
+#[derive(Clone, Copy, Debug)]
+pub struct LocalBasis {
+    pub index: [usize; 4],
+    pub d: [[f64; 4]; 3],
+}
+
+/// A cubic B-spline basis with `n` coefficients over [0, length].
+#[derive(Clone, Debug)]
+pub struct Basis {
+    n: usize,
+    length: f64,
+    periodic: bool,
+    knots: Vec<f64>,
+}
+
+impl Basis {
+    /// Uniform open knot vector (end knots of multiplicity 4): `n - 3` spans; n ≥ 4.
+    pub fn open(n: usize, length: f64) -> Self {
+        assert!(n > DEGREE, "need at least 4 coefficients");
+        let spans = n - DEGREE;
+        let h = length / spans as f64;
+        let knots = (0..n + DEGREE + 1)
+            .map(|i| {
+                let j = i.saturating_sub(DEGREE).min(spans);
+                if j == spans {
+                    length
+                } else {
+                    j as f64 * h
+                }
+            })
+            .collect();
+        Basis {
+            n,
+            length,
+            periodic: false,
+            knots,
+        }
+    }
+
+    /// Uniform periodic basis: `n` spans, C² across v = 0 ≡ L; n ≥ 4.
+    pub fn periodic(n: usize, length: f64) -> Self {
+        assert!(n > DEGREE, "need at least 4 coefficients");
+        Basis {
+            n,
+            length,
+            periodic: true,
+            knots: Vec::new(),
+        }
+    }
+
+    /// Number of coefficients.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+    /// Always false (a basis has at least 4 functions).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    /// Whether the basis is periodic.
+    pub fn is_periodic(&self) -> bool {
+        self.periodic
+    }
+    /// Number of knot spans.
+    pub fn spans(&self) -> usize {
+        if self.periodic {
+            self.n
+        } else {
+            self.n - DEGREE
+        }
+    }
+    /// Width of one span.
+    pub fn span_width(&self) -> f64 {
+        self.length / self.spans() as f64
+    }
+    /// Length of the domain.
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// Span containing `v` (the last span for v = L).
+    pub fn span_of(&self, v: f64) -> usize {
+        let s = (v / self.span_width()).floor();
+        (s.max(0.0) as usize).min(self.spans() - 1)
+    }
+
+    /// The four non-zero basis functions and their first two derivatives at `v`.
+    pub fn eval(&self, v: f64) -> LocalBasis {
+        if self.periodic {
+            self.eval_periodic(v)
+        } else {
+            self.eval_open(v)
+        }
+    }
+
+    fn eval_periodic(&self, v: f64) -> LocalBasis {
+        let h = self.span_width();
+        let s = self.span_of(v);
+        let t = (v - s as f64 * h) / h;
+        let (t2, t3) = (t * t, t * t * t);
+        let mt = 1.0 - t;
+        let val = [
+            mt * mt * mt / 6.0,
+            (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+            (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+            t3 / 6.0,
+        ];
+        let d1 = [
+            -mt * mt / 2.0 / h,
+            (9.0 * t2 - 12.0 * t) / 6.0 / h,
+            (-9.0 * t2 + 6.0 * t + 3.0) / 6.0 / h,
+            t2 / 2.0 / h,
+        ];
+        let h2 = h * h;
+        let d2 = [mt / h2, (3.0 * t - 2.0) / h2, (-3.0 * t + 1.0) / h2, t / h2];
+        let n = self.n;
+        LocalBasis {
+            index: [s % n, (s + 1) % n, (s + 2) % n, (s + 3) % n],
+            d: [val, d1, d2],
+        }
+    }
+
+    /// Cox–de Boor with derivatives (Piegl & Tiller, The NURBS Book, A2.3).
+    fn eval_open(&self, v: f64) -> LocalBasis {
+        let p = DEGREE;
+        let u = &self.knots;
+        let i = self.span_of(v) + p; // knot span index: u[i] <= v < u[i+1]
+        let mut ndu = [[0.0f64; 4]; 4];
+        let mut left = [0.0f64; 4];
+        let mut right = [0.0f64; 4];
+        ndu[0][0] = 1.0;
+        for j in 1..=p {
+            left[j] = v - u[i + 1 - j];
+            right[j] = u[i + j] - v;
+            let mut saved = 0.0;
+            for r in 0..j {
+                ndu[j][r] = right[r + 1] + left[j - r];
+                let temp = ndu[r][j - 1] / ndu[j][r];
+                ndu[r][j] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            ndu[j][j] = saved;
+        }
+        let mut ders = [[0.0f64; 4]; 3];
+        for j in 0..=p {
+            ders[0][j] = ndu[j][p];
+        }
+        let mut a = [[0.0f64; 4]; 2];
+        for r in 0..=p {
+            let (mut s1, mut s2) = (0usize, 1usize);
+            a[0][0] = 1.0;
+            for k in 1..=2usize {
+                let mut d = 0.0;
+                let rk = r as isize - k as isize;
+                let pk = p - k;
+                if r >= k {
+                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                    d = a[s2][0] * ndu[rk as usize][pk];
+                }
+                let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+                let j2 = if r as isize - 1 <= pk as isize {
+                    k - 1
+                } else {
+                    p - r
+                };
+                for j in j1..=j2 {
+                    let idx = (rk + j as isize) as usize;
+                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                    d += a[s2][j] * ndu[idx][pk];
+                }
+                if r <= pk {
+                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                    d += a[s2][k] * ndu[r][pk];
+                }
+                ders[k][r] = d;
+                std::mem::swap(&mut s1, &mut s2);
+            }
+        }
+        // Multiply by p!/(p-k)!
+        for j in 0..=p {
+            ders[1][j] *= p as f64;
+            ders[2][j] *= (p * (p - 1)) as f64;
+        }
+        LocalBasis {
+            index: [i - 3, i - 2, i - 1, i],
+            d: ders,
+        }
+    }
+
+    /// Evaluate the field with coefficients `c` and its first two derivatives at `v`.
+    pub fn field(&self, c: &[f64], v: f64) -> [f64; 3] {
+        let b = self.eval(v);
+        let mut out = [0.0; 3];
+        for (k, &idx) in b.index.iter().enumerate() {
+            for (o, d) in out.iter_mut().zip(&b.d) {
+                *o += c[idx] * d[k];
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn partition_of_unity_and_derivatives() {
+        for basis in [Basis::open(9, 3.0), Basis::periodic(9, 3.0)] {
+            for k in 0..=300 {
+                let v = 3.0 * k as f64 / 300.0;
+                let b = basis.eval(v);
+                let s: f64 = b.d[0].iter().sum();
+                let s1: f64 = b.d[1].iter().sum();
+                let s2: f64 = b.d[2].iter().sum();
+                assert!((s - 1.0).abs() < 1e-13 && s1.abs() < 1e-11 && s2.abs() < 1e-9);
+                // derivatives against finite differences
+                let c: Vec<f64> = (0..9).map(|i| ((i * 7 % 5) as f64).sin()).collect();
+                let e = 1e-5;
+                if v > 2.0 * e && v < 3.0 - 2.0 * e {
+                    let f = |x| basis.field(&c, x);
+                    let d1 = (f(v + e)[0] - f(v - e)[0]) / (2.0 * e);
+                    let d2 = (f(v + e)[1] - f(v - e)[1]) / (2.0 * e);
+                    assert!((d1 - f(v)[1]).abs() < 1e-6);
+                    // second derivative jumps only at knots; skip near them
+                    let t = v / basis.span_width();
+                    if (t - t.round()).abs() > 1e-3 {
+                        assert!((d2 - f(v)[2]).abs() < 1e-5, "{v}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn open_ends_interpolate() {
+        let basis = Basis::open(7, 2.0);
+        let c = [1.0, 2.0, 0.5, 3.0, -1.0, 4.0, 5.0];
+        assert!((basis.field(&c, 0.0)[0] - 1.0).abs() < 1e-14);
+        assert!((basis.field(&c, 2.0)[0] - 5.0).abs() < 1e-14);
+        let h = basis.span_width();
+        assert!((basis.field(&c, 0.0)[1] - 3.0 / h * (2.0 - 1.0)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,147 @@
+//! Load paths: a sequence of equilibria, each warm-started from the previous ones.
+//!
+//! Displacement control prescribes the height $h_\star = H_0 - \delta$ (Eq. 30) and reports
+//! the compressive force $F = -\lambda_h = dE^*/d\delta$; force control minimizes
+//! $E + F\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
+//! The predictor is a secant through the last two solutions (projected onto the bounds).
+
+use crate::assembly::BraidProblem;
+use crate::energy::EnergyDensity;
+use crate::error::Error;
+use crate::solver::{
+    solve_constrained, solve_fixed_multiplier, ConstrainedProblem, Settings, Solution,
+};
+use std::time::Instant;
+
+/// One solved level, in scaled units.
+#[derive(Clone, Debug)]
+pub struct PathPoint {
+    pub level: usize,
+    /// Shortening δ = H0 − h (scaled by R0).
+    pub displacement: f64,
+    /// Compressive force (scaled by N_f B_ref / R0²).
+    pub force: f64,
+    pub x: Vec<f64>,
+    pub energy: f64,
+    pub height: f64,
+    pub newton_iterations: u64,
+    pub seconds: f64,
+}
+
+/// The levels solved, and the failure that stopped the path, if any.
+#[derive(Debug)]
+pub struct PathOutcome {
+    pub points: Vec<PathPoint>,
+    pub failure: Option<Error>,
+}
+
+/// Control of a path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Load {
+    /// Prescribed shortening (scaled).
+    Displacement(f64),
+    /// Prescribed compressive force (scaled).
+    Force(f64),
+}
+
+impl Load {
+    fn value(&self) -> f64 {
+        match self {
+            Load::Displacement(v) | Load::Force(v) => *v,
+        }
+    }
+}
+
+/// Secant predictor through the last two points, projected on the bounds; falls back to
+/// the last point if the prediction is not admissible.
+fn predict<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    pts: &[PathPoint],
+    loads: &[f64],
+    next: f64,
+) -> (Vec<f64>, f64) {
+    let n = pts.len();
+    let last = &pts[n - 1];
+    if n < 2 {
+        return (last.x.clone(), -last.force);
+    }
+    let prev = &pts[n - 2];
+    let (l1, l0) = (loads[n - 1], loads[n - 2]);
+    if (l1 - l0).abs() < f64::EPSILON {
+        return (last.x.clone(), -last.force);
+    }
+    let t = (next - l1) / (l1 - l0);
+    let (lo, hi) = p.bounds();
+    let x: Vec<f64> = (0..last.x.len())
+        .map(|i| (last.x[i] + t * (last.x[i] - prev.x[i])).clamp(lo[i], hi[i]))
+        .collect();
+    let lambda = -last.force + t * (-last.force + prev.force);
+    if p.eval(&x).is_some() {
+        (x, lambda)
+    } else {
+        (last.x.clone(), -last.force)
+    }
+}
+
+/// Follow a path of prescribed loads from the stress-free reference state.
+///
+/// `on_level` is called after each solved level (for progress output).
+pub fn follow<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    loads: &[Load],
+    settings: &Settings,
+    mut on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let h0 = p.disc.basis.length();
+    let x_ref = p.disc.uniform_state(p.reference.theta0);
+    let mut pts: Vec<PathPoint> = Vec::with_capacity(loads.len());
+    let mut values: Vec<f64> = Vec::with_capacity(loads.len());
+    for (level, load) in loads.iter().enumerate() {
+        let start = Instant::now();
+        let (x0, lambda0) = if pts.is_empty() {
+            (x_ref.clone(), 0.0)
+        } else {
+            predict(p, &pts, &values, load.value())
+        };
+        let sol: Result<Solution, _> = match load {
+            Load::Displacement(d) => solve_constrained(p, &x0, lambda0, h0 - d, settings),
+            Load::Force(f) => solve_fixed_multiplier(p, &x0, -f, settings),
+        };
+        let sol = match sol {
+            Ok(s) => s,
+            Err(e) => {
+                return PathOutcome {
+                    points: pts,
+                    failure: Some(Error::NotConverged {
+                        level,
+                        reason: e.to_string(),
+                    }),
+                }
+            }
+        };
+        let pt = PathPoint {
+            level,
+            displacement: h0 - sol.c,
+            force: -sol.lambda,
+            energy: sol.f,
+            height: sol.c,
+            x: sol.x,
+            newton_iterations: sol.newton_iterations,
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        on_level(&pt);
+        values.push(load.value());
+        pts.push(pt);
+    }
+    PathOutcome {
+        points: pts,
+        failure: None,
+    }
+}
+
+/// `levels` equally spaced loads from 0 to `last` (inclusive).
+pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
+    (0..levels)
+        .map(|k| last * k as f64 / (levels.max(2) - 1) as f64)
+        .collect()
+}

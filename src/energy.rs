@@ -1,0 +1,96 @@
+//! Elastic energy density $W$ of one fiber per unit length (paper §2.5).
+//!
+//! A density is a function of the strain deviations $\Delta u_i = u_i - u_{i0}$, written
+//! once generic over [`DualNum<f64>`]; the assembly differentiates it exactly. To use
+//! another constitutive law, implement [`EnergyDensity`] (see `examples/custom_energy.rs`).
+//!
+//! Units: inside the solver lengths are scaled by $R_0$ and energies per length by
+//! $B_\mathrm{ref}/R_0^2$ (see [`crate::units::Scales`]); the stiffnesses handed to a
+//! density are therefore dimensionless ($b_i = B_i/B_\mathrm{ref}$).
+
+use num_dual::DualNum;
+
+/// Scaled rod stiffnesses $b_i = B_i / B_\mathrm{ref}$: bending about $d_1$, $d_2$, twist.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stiffness {
+    pub b: [f64; 3],
+}
+
+/// A strain-energy density of an inextensible Kirchhoff rod.
+pub trait EnergyDensity: Send + Sync {
+    /// $W(\Delta u)$ in scaled units; must vanish with zero gradient at $\Delta u = 0$.
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D;
+
+    /// Short name for logs and metadata.
+    fn name(&self) -> String;
+}
+
+/// The paper's quadratic density
+/// $W = \tfrac12\left[B_1\Delta u_1^2 + B_2\Delta u_2^2 + B_3\Delta u_3^2\right]$.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Quadratic;
+
+impl EnergyDensity for Quadratic {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        (du[0] * du[0] * k.b[0] + du[1] * du[1] * k.b[1] + du[2] * du[2] * k.b[2]) * 0.5
+    }
+    fn name(&self) -> String {
+        "quadratic".into()
+    }
+}
+
+/// The three quadratic parts $\tfrac12 B_i \Delta u_i^2$ (bend 1, bend 2, twist), used to
+/// report energy parts for any density.
+pub fn quadratic_parts(du: [f64; 3], k: &Stiffness) -> [f64; 3] {
+    [
+        0.5 * k.b[0] * du[0] * du[0],
+        0.5 * k.b[1] * du[1] * du[1],
+        0.5 * k.b[2] * du[2] * du[2],
+    ]
+}
+
+/// A stiffening density
+/// $W = \sum_i \left[\tfrac12 B_i\Delta u_i^2 + \tfrac14 C_i\Delta u_i^4\right]$
+/// (the paper's outlook: "energy densities growing faster than quadratically").
+/// `c` holds the scaled quartic coefficients $C_i/(B_\mathrm{ref} R_0^2)$; with $C_i = 0$
+/// it is [`Quadratic`] exactly.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Superquadratic {
+    pub c: [f64; 3],
+}
+
+impl EnergyDensity for Superquadratic {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        let mut w = D::zero();
+        for i in 0..3 {
+            let d2 = du[i] * du[i];
+            w += d2 * (0.5 * k.b[i]) + d2 * d2 * (0.25 * self.c[i]);
+        }
+        w
+    }
+    fn name(&self) -> String {
+        format!("superquadratic (c = {:?})", self.c)
+    }
+}
+
+/// The densities selectable from a scene file (`[model] energy`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Builtin {
+    Quadratic(Quadratic),
+    Superquadratic(Superquadratic),
+}
+
+impl EnergyDensity for Builtin {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        match self {
+            Builtin::Quadratic(w) => w.density(du, k),
+            Builtin::Superquadratic(w) => w.density(du, k),
+        }
+    }
+    fn name(&self) -> String {
+        match self {
+            Builtin::Quadratic(w) => w.name(),
+            Builtin::Superquadratic(w) => w.name(),
+        }
+    }
+}

@@ -1,0 +1,53 @@
+//! Error type of the crate: every failure names the field, file or level it concerns.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in braidmesh.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A scene field has a value outside its allowed range.
+    #[error("scene field `{field}`: {reason}")]
+    InvalidField { field: String, reason: String },
+    /// The scene file could not be parsed (syntax, wrong type, unknown key).
+    #[error("scene {path}: {message}")]
+    SceneParse { path: String, message: String },
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output folder holds results that would be overwritten.
+    #[error("output folder {0} is not empty; pass --force to overwrite it")]
+    OutputExists(PathBuf),
+    /// The prescribed state cannot be reached under the bounds and end conditions.
+    #[error("level {level}: {reason}")]
+    Unreachable { level: usize, reason: String },
+    /// The solver did not converge at a continuation level.
+    #[error("level {level} did not converge: {reason}")]
+    NotConverged { level: usize, reason: String },
+    /// A state outside the admissible set (e.g. not embeddable) was supplied.
+    #[error("inadmissible state: {0}")]
+    Inadmissible(String),
+}
+
+/// Result alias of the crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidField`].
+    pub fn field(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidField {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+    /// Shorthand for [`Error::Io`].
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,56 @@
+//! Kinematics of the envelope surface in terms of the braiding angle θ(v) (paper §2.3).
+//!
+//! All functions are generic over [`DualNum<f64>`] so that the same code yields values,
+//! gradients and Hessians.
+
+use num_dual::DualNum;
+
+/// Reference geometry of the mesh: radius $R_0$ and initial braiding angle $\theta_0$.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    /// Initial radius $R_0$ (internally 1: lengths are scaled by $R_0$).
+    pub r0: f64,
+    /// Initial braiding angle $\theta_0 \in (0, \pi/2)$ [rad].
+    pub theta0: f64,
+    pub sin0: f64,
+    pub cos0: f64,
+    pub tan0: f64,
+}
+
+impl Reference {
+    pub fn new(r0: f64, theta0: f64) -> Self {
+        Reference {
+            r0,
+            theta0,
+            sin0: theta0.sin(),
+            cos0: theta0.cos(),
+            tan0: theta0.tan(),
+        }
+    }
+
+    /// Embeddability bound: $|\theta_{,v}| \le 1/(R_0 \tan\theta_0)$ (after Eq. 17).
+    pub fn max_theta_v(&self) -> f64 {
+        1.0 / (self.r0 * self.tan0)
+    }
+
+    /// Radius $r = R_0\cos\theta/\cos\theta_0$ (Eq. 16₁).
+    pub fn radius<D: DualNum<f64> + Copy>(&self, theta: D) -> D {
+        theta.cos() * (self.r0 / self.cos0)
+    }
+
+    /// Argument of the square root in Eq. 16₂: $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$.
+    pub fn embed_margin<D: DualNum<f64> + Copy>(&self, theta_v: D) -> D {
+        let a = self.r0 * self.tan0;
+        -(theta_v * theta_v * (a * a)) + 1.0
+    }
+
+    /// Axial stretch $z_{,v} = \frac{\sin\theta}{\sin\theta_0}\sqrt{1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2}$
+    /// (Eq. 16₂); `None` where the surface is not embeddable (or $z_{,v} \le 0$).
+    pub fn z_v<D: DualNum<f64> + Copy>(&self, theta: D, theta_v: D) -> Option<D> {
+        let m = self.embed_margin(theta_v);
+        if !(m.re() > 0.0) || !(theta.re() > 0.0) {
+            return None;
+        }
+        Some(theta.sin() * m.sqrt() / self.sin0)
+    }
+}

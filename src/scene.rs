@@ -1,0 +1,586 @@
+//! Scene files (TOML): what to simulate, in user units (mm, N, GPa, degrees).
+//!
+//! Unknown keys are errors. [`Scene::resolve`] checks every field and produces a
+//! [`Resolved`] scene in SI units and radians, with all defaults filled in.
+
+use crate::discretization::{Ends, PhiMode};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// A scene as written in the TOML file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub name: String,
+    pub mesh: Mesh,
+    pub fiber: Fiber,
+    #[serde(default)]
+    pub model: Model,
+    #[serde(default)]
+    pub discretization: DiscretizationSpec,
+    #[serde(default)]
+    pub loading: Loading,
+    #[serde(default)]
+    pub output: Output,
+    #[serde(default)]
+    pub solver: SolverSpec,
+}
+
+/// `[mesh]`: geometry of the undeformed tube.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    /// Initial radius R0 [mm].
+    pub radius_mm: f64,
+    /// Free length H0 [mm].
+    pub height_mm: f64,
+    /// Number of fibers Nf (even: pairs of opposite chirality).
+    pub fibers: i64,
+    /// Initial braiding angle θ0 [deg], measured from the parallels.
+    pub braid_angle_deg: f64,
+    /// Locking angle θmin [deg]; default 90° − θ0 (the paper's choice).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_min_deg: Option<f64>,
+    /// Largest braiding angle θmax [deg]; default θ0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_max_deg: Option<f64>,
+}
+
+/// `[fiber]`: either the section (diameter, Young's modulus, Poisson ratio) or the
+/// stiffnesses directly.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Fiber {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub young_modulus_gpa: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
+    /// B1 = B2 [N m²].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bending_stiffness_nm2: Option<f64>,
+    /// B3 [N m²].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsional_stiffness_nm2: Option<f64>,
+}
+
+/// `[model]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Model {
+    #[serde(default = "default_phi")]
+    pub phi: PhiMode,
+    #[serde(default = "default_ends")]
+    pub ends: Ends,
+    /// `"quadratic"` (the paper's W) or `"superquadratic"` (then `[model.superquadratic]`).
+    #[serde(default = "default_energy")]
+    pub energy: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub superquadratic: Option<SuperquadraticSpec>,
+}
+
+/// `[model.superquadratic]`: W = Σ ½ Bᵢ Δuᵢ² + ¼ Cᵢ Δuᵢ⁴.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SuperquadraticSpec {
+    /// Quartic coefficients [C1, C2, C3] in N m⁴.
+    pub quartic_nm4: [f64; 3],
+}
+
+fn default_phi() -> PhiMode {
+    PhiMode::Zero
+}
+fn default_ends() -> Ends {
+    Ends::Clamped
+}
+fn default_energy() -> String {
+    "quadratic".into()
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model {
+            phi: default_phi(),
+            ends: default_ends(),
+            energy: default_energy(),
+            superquadratic: None,
+        }
+    }
+}
+
+/// `[discretization]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DiscretizationSpec {
+    /// B-spline coefficients per field (default 43).
+    #[serde(default = "default_coefficients")]
+    pub coefficients: i64,
+    /// Gauss–Legendre points per knot span (default 3).
+    #[serde(default = "default_quadrature")]
+    pub quadrature_points: i64,
+}
+fn default_coefficients() -> i64 {
+    43
+}
+fn default_quadrature() -> i64 {
+    3
+}
+impl Default for DiscretizationSpec {
+    fn default() -> Self {
+        DiscretizationSpec {
+            coefficients: default_coefficients(),
+            quadrature_points: default_quadrature(),
+        }
+    }
+}
+
+/// Load control.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Control {
+    /// Prescribed top-base displacement (Eq. 30); the force is the multiplier.
+    Displacement,
+    /// Prescribed axial force (Eq. 29); the displacement is the output.
+    Force,
+}
+
+/// `[loading]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Loading {
+    #[serde(default = "default_control")]
+    pub control: Control,
+    /// Final shortening [mm] (negative: extension); default 50 under displacement control.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_displacement_mm: Option<f64>,
+    /// Final compressive force [N] under force control.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_force_n: Option<f64>,
+    /// Number of levels, including the unloaded one (default 41).
+    #[serde(default = "default_levels")]
+    pub levels: i64,
+}
+fn default_control() -> Control {
+    Control::Displacement
+}
+fn default_levels() -> i64 {
+    41
+}
+impl Default for Loading {
+    fn default() -> Self {
+        Loading {
+            control: default_control(),
+            final_displacement_mm: None,
+            final_force_n: None,
+            levels: default_levels(),
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// θ is reported at v = probe_v_fraction · H0 (default 0.36, where the paper measures).
+    #[serde(default = "default_probe")]
+    pub probe_v_fraction: f64,
+    /// Displacements [mm] at which profiles are written (nearest level).
+    #[serde(default = "default_profiles")]
+    pub profiles_at_mm: Vec<f64>,
+    /// Points per profile (default 201).
+    #[serde(default = "default_profile_points")]
+    pub profile_points: i64,
+}
+fn default_probe() -> f64 {
+    0.36
+}
+fn default_profiles() -> Vec<f64> {
+    vec![0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+}
+fn default_profile_points() -> i64 {
+    201
+}
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            probe_v_fraction: default_probe(),
+            profiles_at_mm: default_profiles(),
+            profile_points: default_profile_points(),
+        }
+    }
+}
+
+/// `[solver]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Projected-gradient tolerance, scaled units (energy / (N_f B₁/R₀) per radian).
+    #[serde(default = "default_gtol")]
+    pub gradient_tolerance: f64,
+    /// Height tolerance relative to H0.
+    #[serde(default = "default_htol")]
+    pub height_tolerance: f64,
+    /// Newton iterations allowed per inner solve.
+    #[serde(default = "default_max_newton")]
+    pub max_newton_iterations: i64,
+}
+fn default_gtol() -> f64 {
+    1e-9
+}
+fn default_htol() -> f64 {
+    1e-10
+}
+fn default_max_newton() -> i64 {
+    200
+}
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            gradient_tolerance: default_gtol(),
+            height_tolerance: default_htol(),
+            max_newton_iterations: default_max_newton(),
+        }
+    }
+}
+
+/// A checked scene in SI units and radians.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resolved {
+    pub name: String,
+    pub radius: f64,
+    pub height: f64,
+    pub fibers: usize,
+    pub theta0: f64,
+    pub theta_min: f64,
+    pub theta_max: f64,
+    /// B1, B2, B3 [N m²].
+    pub stiffness: [f64; 3],
+    /// Quartic coefficients [N m⁴] when the density is superquadratic.
+    pub quartic: Option<[f64; 3]>,
+    pub phi: PhiMode,
+    pub ends: Ends,
+    pub coefficients: usize,
+    pub quadrature_points: usize,
+    pub control: Control,
+    /// Final displacement [m] or force [N].
+    pub final_load: f64,
+    pub levels: usize,
+    pub probe_v_fraction: f64,
+    /// Profile displacements [m].
+    pub profiles_at: Vec<f64>,
+    pub profile_points: usize,
+    pub gradient_tolerance: f64,
+    pub height_tolerance: f64,
+    pub max_newton: u64,
+}
+
+fn finite(field: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::field(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+fn positive(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::field(field, format!("must be > 0, got {v}")))
+    }
+}
+
+impl Scene {
+    /// Parse a scene from TOML text; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
+        toml::from_str(text).map_err(|e| Error::SceneParse {
+            path: origin.to_string(),
+            message: e.message().to_string()
+                + &e.span()
+                    .map(|s| {
+                        let line = text[..s.start.min(text.len())].lines().count().max(1);
+                        format!(" (line {line})")
+                    })
+                    .unwrap_or_default(),
+        })
+    }
+
+    /// Read and parse a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Scene::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The scene with every default written out (what `scene.toml` in a result folder holds).
+    pub fn with_defaults(&self) -> Result<Scene> {
+        let r = self.resolve()?;
+        let mut s = self.clone();
+        s.mesh.theta_min_deg = Some(r.theta_min.to_degrees());
+        s.mesh.theta_max_deg = Some(r.theta_max.to_degrees());
+        match r.control {
+            Control::Displacement => s.loading.final_displacement_mm = Some(r.final_load * 1e3),
+            Control::Force => s.loading.final_force_n = Some(r.final_load),
+        }
+        Ok(s)
+    }
+
+    /// Serialize to TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Check every field and convert to SI units.
+    pub fn resolve(&self) -> Result<Resolved> {
+        let m = &self.mesh;
+        if self.name.trim().is_empty() {
+            return Err(Error::field("name", "must not be empty"));
+        }
+        if self.name.contains(['/', '\\']) || self.name.starts_with('.') {
+            return Err(Error::field(
+                "name",
+                "is used as a folder name: no '/', '\\' or leading '.'",
+            ));
+        }
+        let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
+        let height = positive("mesh.height_mm", m.height_mm)? * 1e-3;
+        if m.fibers < 2 || m.fibers % 2 != 0 {
+            return Err(Error::field(
+                "mesh.fibers",
+                format!(
+                    "must be an even number ≥ 2 (pairs of opposite chirality), got {}",
+                    m.fibers
+                ),
+            ));
+        }
+        let t0 = finite("mesh.braid_angle_deg", m.braid_angle_deg)?;
+        if !(t0 > 0.0 && t0 < 90.0) {
+            return Err(Error::field(
+                "mesh.braid_angle_deg",
+                format!("must be in (0, 90) degrees, got {t0}"),
+            ));
+        }
+        let tmin = match m.theta_min_deg {
+            Some(v) => finite("mesh.theta_min_deg", v)?,
+            None if t0 > 45.0 => 90.0 - t0,
+            None => {
+                return Err(Error::field(
+                    "mesh.theta_min_deg",
+                    format!(
+                        "the default 90° − θ0 = {} is not below θ0 = {t0}°: set it explicitly",
+                        90.0 - t0
+                    ),
+                ))
+            }
+        };
+        if !(tmin > 0.0 && tmin < t0) {
+            return Err(Error::field(
+                "mesh.theta_min_deg",
+                format!("must be in (0, braid_angle_deg = {t0}) degrees, got {tmin}"),
+            ));
+        }
+        let tmax = match m.theta_max_deg {
+            Some(v) => finite("mesh.theta_max_deg", v)?,
+            None => t0,
+        };
+        if !(tmax >= t0 && tmax < 90.0) {
+            return Err(Error::field(
+                "mesh.theta_max_deg",
+                format!("must be in [braid_angle_deg = {t0}, 90) degrees, got {tmax}"),
+            ));
+        }
+        let f = &self.fiber;
+        let section =
+            f.diameter_mm.is_some() || f.young_modulus_gpa.is_some() || f.poisson_ratio.is_some();
+        let direct = f.bending_stiffness_nm2.is_some() || f.torsional_stiffness_nm2.is_some();
+        let stiffness = match (section, direct) {
+            (true, true) => {
+                return Err(Error::field(
+                    "fiber",
+                    "give either diameter_mm, young_modulus_gpa, poisson_ratio or bending_stiffness_nm2, torsional_stiffness_nm2, not both",
+                ))
+            }
+            (false, false) => {
+                return Err(Error::field(
+                    "fiber",
+                    "missing: give diameter_mm, young_modulus_gpa and poisson_ratio (or bending_stiffness_nm2 and torsional_stiffness_nm2)",
+                ))
+            }
+            (true, false) => {
+                let need = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| Error::field(format!("fiber.{name}"), "missing (needed with the fiber section)"))
+                };
+                let d = positive("fiber.diameter_mm", need("diameter_mm", f.diameter_mm)?)? * 1e-3;
+                let e = positive("fiber.young_modulus_gpa", need("young_modulus_gpa", f.young_modulus_gpa)?)? * 1e9;
+                let nu = finite("fiber.poisson_ratio", need("poisson_ratio", f.poisson_ratio)?)?;
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err(Error::field("fiber.poisson_ratio", format!("must be in (-1, 0.5), got {nu}")));
+                }
+                let b = e * std::f64::consts::PI * d.powi(4) / 64.0;
+                [b, b, b / (1.0 + nu)]
+            }
+            (false, true) => {
+                let b = positive(
+                    "fiber.bending_stiffness_nm2",
+                    f.bending_stiffness_nm2
+                        .ok_or_else(|| Error::field("fiber.bending_stiffness_nm2", "missing"))?,
+                )?;
+                let t = positive(
+                    "fiber.torsional_stiffness_nm2",
+                    f.torsional_stiffness_nm2
+                        .ok_or_else(|| Error::field("fiber.torsional_stiffness_nm2", "missing"))?,
+                )?;
+                [b, b, t]
+            }
+        };
+        let quartic = match (self.model.energy.as_str(), &self.model.superquadratic) {
+            ("quadratic", None) => None,
+            ("quadratic", Some(_)) => {
+                return Err(Error::field(
+                    "model.superquadratic",
+                    "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
+                ))
+            }
+            ("superquadratic", Some(s)) => {
+                for (i, c) in s.quartic_nm4.iter().enumerate() {
+                    let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                    finite(&name, *c)?;
+                    if *c < 0.0 {
+                        return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                    }
+                }
+                Some(s.quartic_nm4)
+            }
+            ("superquadratic", None) => {
+                return Err(Error::field(
+                    "model.superquadratic",
+                    "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+                ))
+            }
+            (other, _) => return Err(Error::field(
+                "model.energy",
+                format!(
+                    "unknown density \"{other}\": allowed are \"quadratic\", \"superquadratic\""
+                ),
+            )),
+        };
+        let d = &self.discretization;
+        let min_n = self.model.ends.min_coefficients() as i64;
+        if d.coefficients < min_n || d.coefficients > 100_000 {
+            return Err(Error::field(
+                "discretization.coefficients",
+                format!(
+                    "must be in {min_n}..=100000 for {} ends, got {}",
+                    self.model.ends.as_str(),
+                    d.coefficients
+                ),
+            ));
+        }
+        let qmax = crate::quadrature::MAX_POINTS as i64;
+        if !(1..=qmax).contains(&d.quadrature_points) {
+            return Err(Error::field(
+                "discretization.quadrature_points",
+                format!("must be in 1..={qmax}, got {}", d.quadrature_points),
+            ));
+        }
+        let l = &self.loading;
+        if l.levels < 2 || l.levels > 1_000_000 {
+            return Err(Error::field(
+                "loading.levels",
+                format!("must be in 2..=1000000, got {}", l.levels),
+            ));
+        }
+        let final_load = match l.control {
+            Control::Displacement => {
+                if l.final_force_n.is_some() {
+                    return Err(Error::field(
+                        "loading.final_force_n",
+                        "only allowed with control = \"force\"",
+                    ));
+                }
+                let dmm = finite(
+                    "loading.final_displacement_mm",
+                    l.final_displacement_mm.unwrap_or(50.0),
+                )?;
+                if dmm >= m.height_mm {
+                    return Err(Error::field(
+                        "loading.final_displacement_mm",
+                        format!("must be below the height {} mm, got {dmm}", m.height_mm),
+                    ));
+                }
+                dmm * 1e-3
+            }
+            Control::Force => {
+                if l.final_displacement_mm.is_some() {
+                    return Err(Error::field(
+                        "loading.final_displacement_mm",
+                        "only allowed with control = \"displacement\"",
+                    ));
+                }
+                finite(
+                    "loading.final_force_n",
+                    l.final_force_n.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_force_n",
+                            "missing (needed with control = \"force\")",
+                        )
+                    })?,
+                )?
+            }
+        };
+        let o = &self.output;
+        let p = finite("output.probe_v_fraction", o.probe_v_fraction)?;
+        if !(0.0..=1.0).contains(&p) {
+            return Err(Error::field(
+                "output.probe_v_fraction",
+                format!("must be in [0, 1], got {p}"),
+            ));
+        }
+        let mut profiles_at = Vec::new();
+        for (i, v) in o.profiles_at_mm.iter().enumerate() {
+            profiles_at.push(finite(&format!("output.profiles_at_mm[{i}]"), *v)? * 1e-3);
+        }
+        if o.profile_points < 2 || o.profile_points > 1_000_000 {
+            return Err(Error::field(
+                "output.profile_points",
+                format!("must be in 2..=1000000, got {}", o.profile_points),
+            ));
+        }
+        let s = &self.solver;
+        let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
+        let htol = positive("solver.height_tolerance", s.height_tolerance)?;
+        if s.max_newton_iterations < 1 {
+            return Err(Error::field(
+                "solver.max_newton_iterations",
+                format!("must be ≥ 1, got {}", s.max_newton_iterations),
+            ));
+        }
+        Ok(Resolved {
+            name: self.name.clone(),
+            radius,
+            height,
+            fibers: m.fibers as usize,
+            theta0: t0.to_radians(),
+            theta_min: tmin.to_radians(),
+            theta_max: tmax.to_radians(),
+            stiffness,
+            quartic,
+            phi: self.model.phi,
+            ends: self.model.ends,
+            coefficients: d.coefficients as usize,
+            quadrature_points: d.quadrature_points as usize,
+            control: l.control,
+            final_load,
+            levels: l.levels as usize,
+            probe_v_fraction: p,
+            profiles_at,
+            profile_points: o.profile_points as usize,
+            gradient_tolerance: gtol,
+            height_tolerance: htol,
+            max_newton: s.max_newton_iterations as u64,
+        })
+    }
+}

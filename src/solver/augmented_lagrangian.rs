@@ -1,0 +1,251 @@
+//! The height constraint by an augmented Lagrangian, and the fixed-load variant.
+//!
+//! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
+//! $$L_A(x) = f(x) - \lambda\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
+//! over the box with [`ProjectedTrustRegion`], then updates
+//! $\lambda \leftarrow \lambda - \mu (c - c_\star)$ (and raises μ if the violation does not
+//! shrink fast enough). At the inner optimum $\nabla L_A = \nabla f - \lambda_{new}\nabla c$,
+//! so the returned multiplier satisfies the KKT conditions to the inner tolerance.
+//! The Hessian of $L_A$ is the banded $\nabla^2 f - \nu\nabla^2 c$, $\nu = \lambda - \mu(c - c_\star)$,
+//! plus the dense rank-one $\mu\nabla c\nabla c^\top$, kept separate so that all
+//! factorizations stay banded.
+
+use super::problem::ConstrainedProblem;
+use super::trust_region::{BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState};
+use argmin::core::{Executor, State, TerminationReason};
+
+/// Settings of the constrained solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// Tolerance on the projected gradient of the Lagrangian (∞-norm).
+    pub gradient_tol: f64,
+    /// Tolerance on |c − c⋆|.
+    pub constraint_tol: f64,
+    /// Initial penalty μ.
+    pub penalty: f64,
+    /// Maximum outer (multiplier) iterations.
+    pub max_outer: usize,
+    /// Maximum Newton iterations per inner solve.
+    pub max_newton: u64,
+    /// Initial trust-region radius.
+    pub radius: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            gradient_tol: 1e-9,
+            constraint_tol: 1e-10,
+            penalty: 1.0,
+            max_outer: 30,
+            max_newton: 200,
+            radius: 0.5,
+        }
+    }
+}
+
+/// A converged constrained solve.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub x: Vec<f64>,
+    /// Multiplier λ of the constraint ($\nabla f = \lambda \nabla c$ on the free set).
+    pub lambda: f64,
+    pub f: f64,
+    pub c: f64,
+    pub newton_iterations: u64,
+    pub outer_iterations: usize,
+    pub projected_gradient: f64,
+}
+
+/// Why a solve failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Failure {
+    /// The starting point is outside the problem's domain.
+    InfeasibleStart,
+    /// The inner Newton solve stopped without converging.
+    Inner(String),
+    /// The constraint could not be met to tolerance.
+    Constraint { violation: f64 },
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::InfeasibleStart => write!(f, "starting point outside the admissible set"),
+            Failure::Inner(s) => write!(f, "Newton iterations stopped: {s}"),
+            Failure::Constraint { violation } => {
+                write!(
+                    f,
+                    "height constraint violated by {violation:.3e} after all multiplier updates"
+                )
+            }
+        }
+    }
+}
+
+/// $L_A$ (or $f - \lambda c$ when μ = 0) as a [`BoundedObjective`].
+pub struct Augmented<'a, P> {
+    pub problem: &'a P,
+    pub lambda: f64,
+    pub mu: f64,
+    pub target: f64,
+}
+
+impl<P: ConstrainedProblem> BoundedObjective for Augmented<'_, P> {
+    fn dim(&self) -> usize {
+        self.problem.dim()
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        self.problem.bounds()
+    }
+    fn value(&self, x: &[f64]) -> Option<f64> {
+        let (f, c) = self.problem.eval(x)?;
+        let r = c - self.target;
+        Some(f - self.lambda * r + 0.5 * self.mu * r * r)
+    }
+    fn model(&self, x: &[f64]) -> Option<Model> {
+        // ν depends on c(x); c is cheap, so evaluate it first.
+        let (_, c) = self.problem.eval(x)?;
+        let r = c - self.target;
+        let nu = self.lambda - self.mu * r;
+        let d = self.problem.derivatives(x, nu)?;
+        let g = d
+            .grad_f
+            .iter()
+            .zip(&d.grad_c)
+            .map(|(gf, gc)| gf - nu * gc)
+            .collect();
+        let rank1 = (self.mu > 0.0).then(|| (self.mu, d.grad_c.clone()));
+        Some(Model {
+            f: d.f - self.lambda * r + 0.5 * self.mu * r * r,
+            g,
+            h: ModelHessian {
+                base: d.hess,
+                rank1,
+            },
+        })
+    }
+}
+
+/// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin).
+/// Returns the point, its value, Newton iterations and the final projected gradient.
+pub fn minimize_bounded<O: BoundedObjective>(
+    objective: O,
+    x0: Vec<f64>,
+    tol: f64,
+    radius: f64,
+    max_iters: u64,
+) -> Result<(Vec<f64>, f64, u64, f64, f64), Failure> {
+    let solver = ProjectedTrustRegion::new(tol, radius);
+    let res = Executor::new(objective, solver)
+        .configure(|s: TrState| s.param(x0).max_iters(max_iters))
+        .run()
+        .map_err(|e| {
+            if e.to_string().contains("outside the domain") {
+                Failure::InfeasibleStart
+            } else {
+                Failure::Inner(e.to_string())
+            }
+        })?;
+    let pg = res.solver.projected_gradient();
+    let r = res.solver.radius;
+    let state = res.state;
+    let iters = state.get_iter();
+    match state.get_termination_reason() {
+        Some(TerminationReason::SolverConverged) => {}
+        Some(TerminationReason::MaxItersReached) => {
+            return Err(Failure::Inner(format!(
+                "{iters} iterations without convergence (projected gradient {pg:.3e})"
+            )))
+        }
+        Some(other) => {
+            return Err(Failure::Inner(format!(
+                "{} (projected gradient {pg:.3e})",
+                other.text()
+            )))
+        }
+        None => return Err(Failure::Inner("no termination reason".into())),
+    }
+    let f = state.get_cost();
+    let x = state.get_param().cloned().ok_or(Failure::InfeasibleStart)?;
+    Ok((x, f, iters, pg, r))
+}
+
+/// Solve $\min f$ s.t. $c = c_\star$ and bounds, from `x0` and multiplier guess `lambda0`.
+pub fn solve_constrained<P: ConstrainedProblem>(
+    problem: &P,
+    x0: &[f64],
+    lambda0: f64,
+    target: f64,
+    s: &Settings,
+) -> Result<Solution, Failure> {
+    let mut x = x0.to_vec();
+    problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+    let mut lambda = lambda0;
+    let mut mu = s.penalty;
+    let mut newton = 0;
+    let mut radius = s.radius;
+    let mut prev_violation = f64::INFINITY;
+    for outer in 1..=s.max_outer {
+        let obj = Augmented {
+            problem,
+            lambda,
+            mu,
+            target,
+        };
+        let (xn, _, it, pg, r) = minimize_bounded(obj, x, s.gradient_tol, radius, s.max_newton)?;
+        x = xn;
+        newton += it;
+        radius = r.max(1e-6);
+        let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+        let viol = c - target;
+        lambda -= mu * viol;
+        if viol.abs() <= s.constraint_tol {
+            return Ok(Solution {
+                x,
+                lambda,
+                f,
+                c,
+                newton_iterations: newton,
+                outer_iterations: outer,
+                projected_gradient: pg,
+            });
+        }
+        if viol.abs() > 0.1 * prev_violation {
+            mu = (mu * 10.0).min(1e12);
+        }
+        prev_violation = viol.abs();
+    }
+    let c = problem.eval(&x).map(|v| v.1).unwrap_or(f64::NAN);
+    Err(Failure::Constraint {
+        violation: c - target,
+    })
+}
+
+/// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
+pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
+    problem: &P,
+    x0: &[f64],
+    lambda: f64,
+    s: &Settings,
+) -> Result<Solution, Failure> {
+    problem.eval(x0).ok_or(Failure::InfeasibleStart)?;
+    let obj = Augmented {
+        problem,
+        lambda,
+        mu: 0.0,
+        target: 0.0,
+    };
+    let (x, _, it, pg, _) =
+        minimize_bounded(obj, x0.to_vec(), s.gradient_tol, s.radius, s.max_newton)?;
+    let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+    Ok(Solution {
+        x,
+        lambda,
+        f,
+        c,
+        newton_iterations: it,
+        outer_iterations: 1,
+        projected_gradient: pg,
+    })
+}

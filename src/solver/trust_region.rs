@@ -1,0 +1,334 @@
+//! A projected trust-region Newton method for bound-constrained minimization, as an
+//! argmin [`Solver`].
+//!
+//! Each iteration (i) fixes the ε-active set (variables at a bound whose gradient points
+//! out of the box), (ii) solves the trust-region subproblem on the free variables exactly
+//! with the Moré–Sorensen iteration on LDLᵀ factorizations of the banded Hessian (plus a
+//! rank-one term by Sherman–Morrison), (iii) projects the trial point onto the box, and
+//! (iv) accepts or rejects it on the ratio of actual to predicted decrease. A trial point
+//! outside the objective's domain counts as a rejection; it is never evaluated to NaN.
+//!
+//! It converges when the projected gradient $\|P(x - \nabla f) - x\|_\infty \le$ `tol`.
+
+use crate::linalg::{dot, norm, Ldlt, SymBanded};
+use argmin::core::{
+    Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
+};
+
+/// Model Hessian: a banded matrix plus an optional rank-one term $\mu a a^\top$, $\mu \ge 0$.
+#[derive(Clone, Debug)]
+pub struct ModelHessian {
+    pub base: SymBanded,
+    pub rank1: Option<(f64, Vec<f64>)>,
+}
+
+impl ModelHessian {
+    /// H s.
+    pub fn apply(&self, s: &[f64]) -> Vec<f64> {
+        let mut y = self.base.matvec(s);
+        if let Some((mu, a)) = &self.rank1 {
+            let t = mu * dot(a, s);
+            for (yi, ai) in y.iter_mut().zip(a) {
+                *yi += t * ai;
+            }
+        }
+        y
+    }
+    fn restrict(&self, keep: &[usize]) -> ModelHessian {
+        ModelHessian {
+            base: self.base.restrict(keep),
+            rank1: self
+                .rank1
+                .as_ref()
+                .map(|(mu, a)| (*mu, keep.iter().map(|&i| a[i]).collect())),
+        }
+    }
+    fn norm_inf(&self) -> f64 {
+        let mut n = self.base.norm_inf();
+        if let Some((mu, a)) = &self.rank1 {
+            let s: f64 = a.iter().map(|x| x.abs()).sum();
+            let m = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            n += mu * s * m;
+        }
+        n
+    }
+}
+
+/// Value, gradient and Hessian of an objective at a point.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub f: f64,
+    pub g: Vec<f64>,
+    pub h: ModelHessian,
+}
+
+/// A smooth objective on a box: what [`ProjectedTrustRegion`] minimizes.
+pub trait BoundedObjective {
+    fn dim(&self) -> usize;
+    fn bounds(&self) -> (&[f64], &[f64]);
+    /// Objective value; `None` outside the domain.
+    fn value(&self, x: &[f64]) -> Option<f64>;
+    /// Value, gradient and Hessian; `None` outside the domain.
+    fn model(&self, x: &[f64]) -> Option<Model>;
+}
+
+/// Projected gradient $P(x - g) - x$ in the ∞-norm.
+pub fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+    let mut m = 0.0f64;
+    for i in 0..x.len() {
+        let p = (x[i] - g[i]).clamp(lo[i], hi[i]) - x[i];
+        m = m.max(p.abs());
+    }
+    m
+}
+
+/// The argmin state used by [`ProjectedTrustRegion`].
+pub type TrState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
+
+/// Projected trust-region Newton solver.
+#[derive(Clone, Debug)]
+pub struct ProjectedTrustRegion {
+    /// Tolerance on the projected gradient (∞-norm).
+    pub tol: f64,
+    /// Trust-region radius (kept between runs to warm-start).
+    pub radius: f64,
+    pub max_radius: f64,
+    current: Option<Model>,
+    pg: f64,
+    collapsed: bool,
+}
+
+impl ProjectedTrustRegion {
+    pub fn new(tol: f64, radius: f64) -> Self {
+        ProjectedTrustRegion {
+            tol,
+            radius,
+            max_radius: 1e3,
+            current: None,
+            pg: f64::INFINITY,
+            collapsed: false,
+        }
+    }
+    /// Projected-gradient norm at the last accepted point.
+    pub fn projected_gradient(&self) -> f64 {
+        self.pg
+    }
+}
+
+impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
+    fn name(&self) -> &str {
+        "projected trust-region Newton"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: TrState,
+    ) -> Result<(TrState, Option<KV>), Error> {
+        let x = state
+            .get_param()
+            .cloned()
+            .ok_or_else(|| Error::msg("no initial point"))?;
+        let m = problem
+            .problem("model", |o| Ok(o.model(&x)))?
+            .ok_or_else(|| Error::msg("initial point outside the domain"))?;
+        let (lo, hi) = problem.problem("bounds", |o| {
+            let (l, h) = o.bounds();
+            Ok((l.to_vec(), h.to_vec()))
+        })?;
+        self.pg = projected_gradient_norm(&x, &m.g, &lo, &hi);
+        let f = m.f;
+        self.current = Some(m);
+        self.collapsed = false;
+        Ok((state.cost(f), None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        state: TrState,
+    ) -> Result<(TrState, Option<KV>), Error> {
+        let mut state = state;
+        let x = state
+            .take_param()
+            .ok_or_else(|| Error::msg("no current point"))?;
+        let m = self.current.take().ok_or_else(|| Error::msg("no model"))?;
+        let (lo, hi) = problem.problem("bounds", |o| {
+            let (l, h) = o.bounds();
+            Ok((l.to_vec(), h.to_vec()))
+        })?;
+        let n = x.len();
+        // ε-active set (Bertsekas): at a bound with the gradient pointing outward.
+        let eps = self.pg.min(1e-8);
+        let free: Vec<usize> = (0..n)
+            .filter(|&i| {
+                let at_lo = x[i] - lo[i] <= eps && m.g[i] > 0.0;
+                let at_hi = hi[i] - x[i] <= eps && m.g[i] < 0.0;
+                !(at_lo || at_hi)
+            })
+            .collect();
+        let mut trial = x.clone();
+        if !free.is_empty() {
+            let gf: Vec<f64> = free.iter().map(|&i| m.g[i]).collect();
+            let p = if free.len() == n {
+                trust_region_step(&m.h, &gf, self.radius)
+            } else {
+                trust_region_step(&m.h.restrict(&free), &gf, self.radius)
+            };
+            for (k, &i) in free.iter().enumerate() {
+                trial[i] = (x[i] + p[k]).clamp(lo[i], hi[i]);
+            }
+        }
+        let s: Vec<f64> = trial.iter().zip(&x).map(|(a, b)| a - b).collect();
+        let snorm = norm(&s);
+        let pred = -(dot(&m.g, &s) + 0.5 * dot(&s, &m.h.apply(&s)));
+        let ft = problem.problem("value", |o| Ok(o.value(&trial)))?;
+        let scale = m.f.abs().max(1.0);
+        let (accept, rho) = match ft {
+            None => (false, f64::NEG_INFINITY),
+            Some(ft) => {
+                let ared = m.f - ft;
+                let roundoff = 1e-13 * scale;
+                if pred.abs() <= roundoff && ared.abs() <= 10.0 * roundoff {
+                    (true, 1.0) // both decreases below round-off: a converging Newton step
+                } else if pred <= 0.0 {
+                    (false, f64::NEG_INFINITY)
+                } else {
+                    let rho = ared / pred;
+                    (rho > 1e-4, rho)
+                }
+            }
+        };
+        if rho < 0.25 {
+            self.radius = 0.25 * snorm.max(1e-3 * self.radius).min(self.radius);
+        } else if rho > 0.75 && snorm >= 0.8 * self.radius {
+            self.radius = (2.0 * self.radius).min(self.max_radius);
+        }
+        if self.radius < 1e-15 {
+            self.collapsed = true;
+        }
+        if accept {
+            let mt = problem
+                .problem("model", |o| Ok(o.model(&trial)))?
+                .ok_or_else(|| Error::msg("accepted point outside the domain"))?;
+            self.pg = projected_gradient_norm(&trial, &mt.g, &lo, &hi);
+            let f = mt.f;
+            self.current = Some(mt);
+            Ok((state.param(trial).cost(f), None))
+        } else {
+            let f = m.f;
+            self.current = Some(m);
+            Ok((state.param(x).cost(f), None))
+        }
+    }
+
+    fn terminate(&mut self, _state: &TrState) -> TerminationStatus {
+        if self.pg <= self.tol {
+            TerminationStatus::Terminated(TerminationReason::SolverConverged)
+        } else if self.collapsed {
+            TerminationStatus::Terminated(TerminationReason::SolverExit(
+                "trust region collapsed".into(),
+            ))
+        } else {
+            TerminationStatus::NotTerminated
+        }
+    }
+}
+
+/// A factorization of $H + \sigma I$ (with the rank-one term by Sherman–Morrison).
+struct Shifted {
+    f: Ldlt,
+    r1: Option<(f64, Vec<f64>, f64)>, // (mu, z = K⁻¹a, 1 + mu aᵀz), a kept by caller
+}
+
+impl Shifted {
+    /// Factor and return it if $H + \sigma I$ is positive definite.
+    fn new(h: &ModelHessian, sigma: f64) -> Option<Self> {
+        let mut k = h.base.clone();
+        k.add_diagonal(sigma);
+        let f = k.ldlt()?;
+        match &h.rank1 {
+            None => (f.negative == 0).then_some(Shifted { f, r1: None }),
+            Some((mu, a)) => {
+                let z = f.solve(a);
+                let den = 1.0 + mu * dot(a, &z);
+                let pd = (f.negative == 0 && den > 0.0) || (f.negative == 1 && den < 0.0);
+                pd.then_some(Shifted {
+                    f,
+                    r1: Some((*mu, z, den)),
+                })
+            }
+        }
+    }
+    fn solve(&self, h: &ModelHessian, b: &[f64]) -> Vec<f64> {
+        let mut y = self.f.solve(b);
+        if let (Some((mu, z, den)), Some((_, a))) = (&self.r1, &h.rank1) {
+            let t = mu * dot(a, &y) / den;
+            for (yi, zi) in y.iter_mut().zip(z) {
+                *yi -= t * zi;
+            }
+        }
+        y
+    }
+}
+
+/// Minimize $g^\top p + \tfrac12 p^\top H p$ subject to $\|p\| \le \Delta$ (Moré–Sorensen).
+pub fn trust_region_step(h: &ModelHessian, g: &[f64], delta: f64) -> Vec<f64> {
+    let gnorm = norm(g);
+    if gnorm == 0.0 {
+        return vec![0.0; g.len()];
+    }
+    let neg = |v: Vec<f64>| v.into_iter().map(|x| -x).collect::<Vec<f64>>();
+    if let Some(s) = Shifted::new(h, 0.0) {
+        let p = neg(s.solve(h, g));
+        if norm(&p) <= delta {
+            return p;
+        }
+    }
+    let mut lo = 0.0f64;
+    let mut hi = gnorm / delta + h.norm_inf();
+    let mut sigma = (hi * 1e-6).max(1e-12);
+    for _ in 0..50 {
+        match Shifted::new(h, sigma) {
+            Some(s) => {
+                let p = neg(s.solve(h, g));
+                let np = norm(&p);
+                if (np - delta).abs() <= 0.1 * delta {
+                    return p;
+                }
+                if np < delta {
+                    hi = sigma;
+                } else {
+                    lo = sigma;
+                }
+                let w = s.solve(h, &p);
+                let ptw = dot(&p, &w);
+                let mut next = sigma + (np * np / ptw) * (np - delta) / delta;
+                if !(next > lo && next < hi) {
+                    next = if lo > 0.0 {
+                        (lo * hi).sqrt()
+                    } else {
+                        0.5 * hi.min(2.0 * sigma.max(1e-12)) + 0.5 * lo
+                    };
+                }
+                sigma = next;
+            }
+            None => {
+                lo = sigma;
+                sigma = if lo > 0.0 {
+                    (lo * hi).sqrt().max(2.0 * lo).min(hi)
+                } else {
+                    hi * 1e-6
+                };
+            }
+        }
+        if hi - lo <= 1e-14 * hi {
+            break;
+        }
+    }
+    // Fallback: the safe shift (positive definite, step inside the region).
+    match Shifted::new(h, hi) {
+        Some(s) => neg(s.solve(h, g)),
+        None => g.iter().map(|x| -x * delta / gnorm).collect(),
+    }
+}
