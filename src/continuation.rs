@@ -90,6 +90,19 @@ pub fn follow<W: EnergyDensity>(
     p: &BraidProblem<W>,
     loads: &[Load],
     settings: &Settings,
+    on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    follow_checked(p, loads, settings, |_, _| None, on_level)
+}
+
+/// [`follow`] with a check of each solved level before it is accepted: `check` sees the
+/// levels accepted so far and the new one, and may stop the path with an error (e.g. a
+/// snap-through under force control). A level with a non-finite result always stops it.
+pub fn follow_checked<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    loads: &[Load],
+    settings: &Settings,
+    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let h0 = p.disc.basis.length();
@@ -129,6 +142,24 @@ pub fn follow<W: EnergyDensity>(
             newton_iterations: sol.newton_iterations,
             seconds: start.elapsed().as_secs_f64(),
         };
+        let finite = pt.displacement.is_finite()
+            && pt.force.is_finite()
+            && pt.energy.is_finite()
+            && pt.x.iter().all(|v| v.is_finite());
+        let rejected = if finite {
+            check(&pts, &pt)
+        } else {
+            Some(Error::NotConverged {
+                level,
+                reason: "the solver returned a non-finite result".into(),
+            })
+        };
+        if let Some(e) = rejected {
+            return PathOutcome {
+                points: pts,
+                failure: Some(e),
+            };
+        }
         on_level(&pt);
         values.push(load.value());
         pts.push(pt);

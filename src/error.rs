@@ -27,6 +27,10 @@ pub enum Error {
     /// The solver did not converge at a continuation level.
     #[error("level {level} did not converge: {reason}")]
     NotConverged { level: usize, reason: String },
+    /// Under force control the path passed a limit point (negative stiffness) and the
+    /// solver would jump to another branch.
+    #[error("level {level}: snap-through: {reason}")]
+    Snap { level: usize, reason: String },
     /// A state outside the admissible set (e.g. not embeddable) was supplied.
     #[error("inadmissible state: {0}")]
     Inadmissible(String),

@@ -11,6 +11,7 @@
 
 pub mod assembly;
 pub mod bspline;
+pub mod check;
 pub mod continuation;
 pub mod discretization;
 pub mod energy;
@@ -20,9 +21,11 @@ pub mod helix;
 pub mod linalg;
 pub mod output;
 pub mod quadrature;
+pub mod reach;
 pub mod report;
 pub mod scene;
 pub mod simulation;
+pub mod snap;
 pub mod solver;
 pub mod strains;
 pub mod units;

@@ -82,6 +82,7 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         clear_run_files(&dir)?;
     }
     println!("scene `{}`: {}", resolved.name, sim.describe());
+    println!("{}", sim.describe_reach());
     write_atomic(&dir, "scene.toml", &full.to_toml())?;
     println!(
         "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",

@@ -1,13 +1,15 @@
 //! From a resolved scene to a scaled [`BraidProblem`] and back to SI results.
 
 use crate::assembly::BraidProblem;
-use crate::continuation::{follow, ramp, Load, PathOutcome, PathPoint};
+use crate::continuation::{follow, follow_checked, ramp, Load, PathOutcome, PathPoint};
 use crate::discretization::{Discretization, PhiMode};
 use crate::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::error::Result;
 use crate::geometry::Reference;
 use crate::helix::initial_stiffness;
+use crate::reach::{height_range, HeightRange};
 use crate::scene::{Control, Resolved};
+use crate::snap::SnapCheck;
 use crate::solver::Settings;
 use crate::units::Scales;
 
@@ -100,8 +102,102 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
     }
 
     /// Run the whole path; `on_level` sees each solved level.
+    ///
+    /// Under displacement control the path is first checked against the reachable height
+    /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
+    /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
+    /// control each level is checked for a snap-through ([`crate::snap`]).
     pub fn run(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
-        follow(&self.problem, &self.loads(), &self.settings, on_level)
+        let loads = self.loads();
+        match self.scene.control {
+            Control::Displacement => {
+                let range = self.reachable();
+                let stop = self.first_unreachable(&loads, &range);
+                let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
+                let mut out = follow(&self.problem, &loads[..end], &self.settings, on_level);
+                if out.failure.is_none() {
+                    out.failure = stop.map(|(_, e)| e);
+                }
+                out
+            }
+            Control::Force => {
+                let mut snap = SnapCheck::new(&self.problem, &self.settings, &self.scales);
+                follow_checked(
+                    &self.problem,
+                    &loads,
+                    &self.settings,
+                    |acc, new| snap.check(acc, new),
+                    on_level,
+                )
+            }
+        }
+    }
+
+    /// The reachable height range of the scene (scaled units): see [`crate::reach`].
+    pub fn reachable(&self) -> HeightRange {
+        height_range(&self.problem, 1e-10)
+    }
+
+    /// The first level of `loads` whose prescribed height lies outside `range`, with the
+    /// error to report.
+    pub fn first_unreachable(
+        &self,
+        loads: &[Load],
+        range: &HeightRange,
+    ) -> Option<(usize, crate::Error)> {
+        let h0 = self.problem.disc.basis.length();
+        let tol = self.settings.constraint_tol.max(1e-12 * h0);
+        let mm = self.scales.length * 1e3;
+        for (k, l) in loads.iter().enumerate() {
+            let Load::Displacement(d) = l else { continue };
+            let h = h0 - d;
+            let s = &self.scene;
+            let reason = if h < range.min - tol {
+                format!(
+                    "unreachable: a shortening of {:.6} mm needs a height of {:.6} mm, below the lowest height \
+                     {} by θ ≥ θmin = {:.3}° with {} ends and embeddable fibers, {:.6} mm (at most {:.6} mm of shortening)",
+                    d * mm,
+                    h * mm,
+                    if range.min_attained { "allowed" } else { "found (the infimum lies at the embeddability limit z_v → 0)" },
+                    s.theta_min.to_degrees(),
+                    s.ends.as_str(),
+                    range.min * mm,
+                    (h0 - range.min) * mm
+                )
+            } else if h > range.max + tol {
+                format!(
+                    "unreachable: a displacement of {:.6} mm needs a height of {:.6} mm, above the tallest height \
+                     {} by θ ≤ θmax = {:.3}° with {} ends, {:.6} mm (at most {:.6} mm of extension)",
+                    d * mm,
+                    h * mm,
+                    if range.max_attained { "allowed" } else { "found" },
+                    s.theta_max.to_degrees(),
+                    s.ends.as_str(),
+                    range.max * mm,
+                    (range.max - h0) * mm
+                )
+            } else {
+                continue;
+            };
+            return Some((k, crate::Error::Unreachable { level: k, reason }));
+        }
+        None
+    }
+
+    /// One line on the reachable range, in mm.
+    pub fn describe_reach(&self) -> String {
+        let r = self.reachable();
+        let h0 = self.problem.disc.basis.length();
+        let mm = self.scales.length * 1e3;
+        format!(
+            "reachable heights {:.4}{} .. {:.4}{} mm: displacement from {:.4} (extension) to {:.4} mm (compression)",
+            r.min * mm,
+            if r.min_attained { "" } else { " (estimate)" },
+            r.max * mm,
+            if r.max_attained { "" } else { " (estimate)" },
+            (h0 - r.max) * mm,
+            (h0 - r.min) * mm
+        )
     }
 
     /// One line on the problem size and the effects simulated.
