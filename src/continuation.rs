@@ -106,28 +106,22 @@ pub fn follow_checked<W: EnergyDensity>(
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let h0 = p.disc.basis.length();
-    let x_ref = p.disc.uniform_state(p.reference.theta0);
     let mut pts: Vec<PathPoint> = Vec::with_capacity(loads.len());
-    let mut values: Vec<f64> = Vec::with_capacity(loads.len());
+    // Every equilibrium found, including hidden sub-steps: the predictor's history.
+    let mut hist: Vec<PathPoint> = Vec::new();
+    let mut hist_loads: Vec<f64> = Vec::new();
     for (level, load) in loads.iter().enumerate() {
         let start = Instant::now();
-        let (x0, lambda0) = if pts.is_empty() {
-            (x_ref.clone(), 0.0)
-        } else {
-            predict(p, &pts, &values, load.value())
-        };
-        let sol: Result<Solution, _> = match load {
-            Load::Displacement(d) => solve_constrained(p, &x0, lambda0, h0 - d, settings),
-            Load::Force(f) => solve_fixed_multiplier(p, &x0, -f, settings),
-        };
-        let sol = match sol {
+        let sol = match solve_level(p, &mut hist, &mut hist_loads, *load, settings, MAX_HALVINGS) {
             Ok(s) => s,
             Err(e) => {
                 return PathOutcome {
                     points: pts,
                     failure: Some(Error::NotConverged {
                         level,
-                        reason: e.to_string(),
+                        reason: format!(
+                            "{e} (also with the load step halved {MAX_HALVINGS} times)"
+                        ),
                     }),
                 }
             }
@@ -161,13 +155,68 @@ pub fn follow_checked<W: EnergyDensity>(
             };
         }
         on_level(&pt);
-        values.push(load.value());
+        hist.push(pt.clone());
+        hist_loads.push(load.value());
         pts.push(pt);
     }
     PathOutcome {
         points: pts,
         failure: None,
     }
+}
+
+/// How many times a load step may be halved (hidden sub-steps) before a level fails.
+pub const MAX_HALVINGS: u32 = 6;
+
+/// Solve one load from the history's last equilibrium (or the reference state); if the
+/// solve fails, reach the load through a hidden intermediate load first (step halving).
+/// Hidden sub-steps join the history (for the predictor) but are not reported as levels.
+fn solve_level<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    hist: &mut Vec<PathPoint>,
+    hist_loads: &mut Vec<f64>,
+    load: Load,
+    settings: &Settings,
+    halvings: u32,
+) -> Result<Solution, crate::solver::Failure> {
+    let h0 = p.disc.basis.length();
+    let (x0, lambda0) = if hist.is_empty() {
+        (p.disc.uniform_state(p.reference.theta0), 0.0)
+    } else {
+        predict(p, hist, hist_loads, load.value())
+    };
+    let sol = match load {
+        Load::Displacement(d) => solve_constrained(p, &x0, lambda0, h0 - d, settings),
+        Load::Force(f) => solve_fixed_multiplier(p, &x0, -f, settings),
+    };
+    let err = match sol {
+        Ok(s) => return Ok(s),
+        Err(e) => e,
+    };
+    let from = hist_loads.last().copied().unwrap_or(0.0);
+    if halvings == 0 || (load.value() - from).abs() <= 1e-12 * (1.0 + from.abs()) {
+        return Err(err);
+    }
+    let mid_value = 0.5 * (from + load.value());
+    let mid = match load {
+        Load::Displacement(_) => Load::Displacement(mid_value),
+        Load::Force(_) => Load::Force(mid_value),
+    };
+    let m = solve_level(p, hist, hist_loads, mid, settings, halvings - 1)?;
+    hist.push(PathPoint {
+        level: usize::MAX,
+        displacement: h0 - m.c,
+        force: -m.lambda,
+        energy: m.f,
+        height: m.c,
+        x: m.x.clone(),
+        newton_iterations: m.newton_iterations,
+        seconds: 0.0,
+    });
+    hist_loads.push(mid_value);
+    let mut s = solve_level(p, hist, hist_loads, load, settings, halvings - 1)?;
+    s.newton_iterations += m.newton_iterations;
+    Ok(s)
 }
 
 /// `levels` equally spaced loads from 0 to `last` (inclusive).

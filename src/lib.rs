@@ -18,6 +18,7 @@ pub mod energy;
 pub mod error;
 pub mod geometry;
 pub mod helix;
+pub mod input_errors;
 pub mod linalg;
 pub mod output;
 pub mod quadrature;

@@ -299,13 +299,7 @@ impl Scene {
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
         toml::from_str(text).map_err(|e| Error::SceneParse {
             path: origin.to_string(),
-            message: e.message().to_string()
-                + &e.span()
-                    .map(|s| {
-                        let line = text[..s.start.min(text.len())].lines().count().max(1);
-                        format!(" (line {line})")
-                    })
-                    .unwrap_or_default(),
+            message: crate::input_errors::describe(text, e.message(), e.span()),
         })
     }
 
