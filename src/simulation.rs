@@ -115,6 +115,21 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
                 let stop = self.first_unreachable(&loads, &range);
                 let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
                 let mut out = follow(&self.problem, &loads[..end], &self.settings, on_level);
+                if let Some(crate::Error::NotConverged { level, reason }) = &mut out.failure {
+                    if let Some(Load::Displacement(d)) = loads.get(*level) {
+                        let h0 = self.problem.disc.basis.length();
+                        let above = h0 - d - range.min;
+                        if above < 0.1 * (h0 - range.min) {
+                            let mm = self.scales.length * 1e3;
+                            reason.push_str(&format!(
+                                "; the prescribed height is only {:.4} mm above the lowest reachable height \
+                                 {:.4} mm, near which the end layers reach the embeddability limit z_v → 0",
+                                above * mm,
+                                range.min * mm
+                            ));
+                        }
+                    }
+                }
                 if out.failure.is_none() {
                     out.failure = stop.map(|(_, e)| e);
                 }

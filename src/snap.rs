@@ -9,13 +9,13 @@
 //!
 //! 1. the jump in displacement against the tangent compliances
 //!    $c = \nabla h^\top K^{-1}\nabla h$ at both levels ($K$ the Hessian of $E - \lambda h$
-//!    on the free unknowns): on a continuous stable branch $|\Delta\delta| \le
-//!    |\Delta F|\max(c_0, c_1)$ up to curvature;
-//! 2. the displacement-controlled equilibrium at the middle displacement: on a continuous
-//!    branch its force lies between the two levels' forces and its tangent stiffness
-//!    $1/c$ is positive.
+//!    on the free unknowns): on a continuous stable branch $|\Delta\delta| \lesssim
+//!    |\Delta F|\max(c_0, c_1)$;
+//! 2. if the jump is larger, the displacement-controlled path between the two levels is
+//!    followed in a few steps: on a continuous stable branch its force rises monotonically
+//!    from one level's force to the other's, with positive tangent stiffness $1/c$.
 //!
-//! Either failing stops the path with [`Error::Snap`] naming the level.
+//! A failure of 2. (or of its solves) stops the path with [`Error::Snap`] naming the level.
 
 use crate::assembly::BraidProblem;
 use crate::continuation::PathPoint;
@@ -54,6 +54,9 @@ pub fn compliance<W: EnergyDensity>(
     let c = dot(&gh, &f.solve(&gh));
     c.is_finite().then_some((c, f.negative))
 }
+
+/// Samples of the displacement-controlled path between two suspicious levels.
+const SAMPLES: usize = 8;
 
 /// Per-path state of the snap check (see the module docs).
 pub struct SnapCheck<'a, W> {
@@ -95,46 +98,55 @@ impl<'a, W: EnergyDensity> SnapCheck<'a, W> {
         let mm = self.scales.length * 1e3;
         let n = self.scales.force();
         let mut reason = None;
-        // 1. Jump against the tangent compliances.
-        if let (Some(a), Some(b)) = (c0, c1) {
-            let predicted = df.abs() * a.max(b);
-            if dd.abs() > 4.0 * predicted + 1e-6 * h0 {
-                reason = Some(format!(
-                    "the displacement jumped by {:.4} mm where the tangent compliance predicts at most {:.4} mm",
-                    dd * mm,
-                    predicted * mm
-                ));
-            }
-        }
-        // 2. The displacement-controlled equilibrium halfway.
-        if reason.is_none() && dd.abs() > 1e-9 * h0 {
-            let dm = 0.5 * (prev.displacement + new.displacement);
-            let xm: Vec<f64> = prev
-                .x
-                .iter()
-                .zip(&new.x)
-                .map(|(a, b)| 0.5 * (a + b))
-                .collect();
-            let lm = -0.5 * (prev.force + new.force);
-            if let Ok(sol) = solve_constrained(p, &xm, lm, h0 - dm, &self.settings) {
-                let fm = -sol.lambda;
-                let (flo, fhi) = (prev.force.min(new.force), prev.force.max(new.force));
-                let tol = 1e-6 * flo.abs().max(fhi.abs()).max(1e-12);
-                let negative =
-                    compliance(p, &sol.x, sol.lambda).is_some_and(|(c, neg)| c < 0.0 && neg > 0);
-                if negative {
-                    reason = Some(format!(
-                        "the displacement-controlled equilibrium at δ = {:.4} mm has negative tangent stiffness",
-                        dm * mm
-                    ));
-                } else if fm < flo - tol || fm > fhi + tol {
-                    reason = Some(format!(
-                        "the displacement-controlled force at δ = {:.4} mm is {:.6} N, outside [{:.6}, {:.6}] N",
-                        dm * mm,
-                        fm * n,
-                        flo * n,
-                        fhi * n
-                    ));
+        // 1. Is the jump explained by the tangent compliances at both ends?
+        let explained = match (c0, c1) {
+            (Some(a), Some(b)) => dd.abs() <= 1.25 * df.abs() * a.max(b) + 1e-9 * h0,
+            _ => false,
+        };
+        // 2. If not, follow the displacement-controlled path between the two levels: on a
+        //    continuous stable branch its force rises monotonically from F_k to F_{k+1}.
+        if !explained && dd.abs() > 1e-9 * h0 {
+            let (flo, fhi) = (prev.force.min(new.force), prev.force.max(new.force));
+            let tol = 1e-6 * flo.abs().max(fhi.abs()).max(1e-12);
+            let mut x = prev.x.clone();
+            let mut lambda = -prev.force;
+            let mut last_f = prev.force;
+            for j in 1..SAMPLES {
+                let dj = prev.displacement + dd * j as f64 / SAMPLES as f64;
+                match solve_constrained(p, &x, lambda, h0 - dj, &self.settings) {
+                    Err(e) => {
+                        reason = Some(format!(
+                            "the displacement jumped by {:.4} mm, more than the tangent compliance explains, \
+                             and the displacement-controlled path between could not be followed at δ = {:.4} mm ({e})",
+                            dd * mm,
+                            dj * mm
+                        ));
+                        break;
+                    }
+                    Ok(sol) => {
+                        let fj = -sol.lambda;
+                        let negative = compliance(p, &sol.x, sol.lambda)
+                            .is_some_and(|(c, neg)| c < 0.0 && neg > 0);
+                        let backwards = (fj - last_f) * df.signum() < -tol;
+                        if negative || backwards || fj < flo - tol || fj > fhi + tol {
+                            reason = Some(format!(
+                                "the displacement jumped by {:.4} mm; on the displacement-controlled path between, \
+                                 F = {:.6} N at δ = {:.4} mm{}",
+                                dd * mm,
+                                fj * n,
+                                dj * mm,
+                                if negative || backwards {
+                                    " with negative tangent stiffness"
+                                } else {
+                                    ", outside the two levels' forces"
+                                }
+                            ));
+                            break;
+                        }
+                        last_f = fj;
+                        lambda = sol.lambda;
+                        x = sol.x;
+                    }
                 }
             }
         }
