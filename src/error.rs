@@ -31,6 +31,16 @@ pub enum Error {
     /// solver would jump to another branch.
     #[error("level {level}: snap-through: {reason}")]
     Snap { level: usize, reason: String },
+    /// A result file would have received a NaN or infinite value.
+    #[error(
+        "refusing to write a non-finite value `{value}` into {file} (line {line}, column {column})"
+    )]
+    NonFinite {
+        file: String,
+        line: usize,
+        column: String,
+        value: String,
+    },
     /// A state outside the admissible set (e.g. not embeddable) was supplied.
     #[error("inadmissible state: {0}")]
     Inadmissible(String),

@@ -22,7 +22,14 @@ pub fn describe(text: &str, message: &str, span: Option<std::ops::Range<usize>>)
     let start = floor_char_boundary(text, span.start.min(text.len()));
     let line = text[..start].matches('\n').count() + 1;
     match field_at(text, start, &msg) {
-        Some(f) => format!("field `{f}` (line {line}): {msg}"),
+        Some(f) => {
+            if !msg.contains("expected") {
+                if let Some(allowed) = allowed_values(&f) {
+                    msg = format!("{msg}: expected one of {allowed}");
+                }
+            }
+            format!("field `{f}` (line {line}): {msg}")
+        }
         None => format!("line {line}: {msg}"),
     }
 }
@@ -76,6 +83,17 @@ fn field_at(text: &str, pos: usize, msg: &str) -> Option<String> {
         (Some(t), None) if msg.starts_with("unknown field") => Some(t),
         (_, Some(k)) => Some(k),
         (Some(t), None) if !t.is_empty() => Some(t),
+        _ => None,
+    }
+}
+
+/// Allowed values of the scene's enumerated fields.
+fn allowed_values(field: &str) -> Option<&'static str> {
+    match field {
+        "model.phi" => Some("\"zero\", \"free\""),
+        "model.ends" => Some("\"clamped\", \"pinned\", \"free\", \"periodic\""),
+        "model.energy" => Some("\"quadratic\", \"superquadratic\""),
+        "loading.control" => Some("\"displacement\", \"force\""),
         _ => None,
     }
 }

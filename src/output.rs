@@ -64,8 +64,32 @@ pub fn clear_run_files(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Write `contents` to `dir/name` atomically (temporary file, then rename).
+/// Check that every data field of a CSV text (all lines after the header) is a finite
+/// number or an integer; the error names the file, line and column.
+pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
+    let header: Vec<&str> = contents.lines().next().unwrap_or("").split(',').collect();
+    for (k, line) in contents.lines().enumerate().skip(1) {
+        for (c, field) in line.split(',').enumerate() {
+            let ok = field.trim().parse::<f64>().is_ok_and(f64::is_finite);
+            if !ok {
+                return Err(Error::NonFinite {
+                    file: name.to_string(),
+                    line: k + 1,
+                    column: header.get(c).unwrap_or(&"?").to_string(),
+                    value: field.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Write `contents` to `dir/name` atomically (temporary file, then rename). CSV files are
+/// checked first: a non-finite value is never written.
 pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
+    if name.ends_with(".csv") {
+        ensure_finite_csv(name, contents)?;
+    }
     let tmp = dir.join(format!(".{name}.tmp"));
     let dst = dir.join(name);
     std::fs::write(&tmp, contents).map_err(|e| Error::io(&tmp, e))?;
