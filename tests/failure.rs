@@ -1,0 +1,145 @@
+//! Solver failure and reproducibility, through the binary: a level that does not converge,
+//! an unreachable level and a snap-through each stop the run with one line naming the
+//! level and the reason; path.csv keeps the solved levels, run.toml records the failure,
+//! no NaN is written; and two runs give identical files (except timings).
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
+const PHIFREE: &str = include_str!("../paper_cases/paper-phifree-clamped.toml");
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("braidmesh-fail-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+struct Run {
+    ok: bool,
+    stdout: String,
+    stderr: String,
+    out: PathBuf,
+}
+
+fn run(dir: &Path, name: &str, toml: &str) -> Run {
+    let scene = dir.join(format!("{name}.toml"));
+    std::fs::write(&scene, toml).unwrap();
+    let out = dir.join(name);
+    let o = Command::new(BIN).arg("run").arg(&scene).arg("--out").arg(&out).output().unwrap();
+    Run {
+        ok: o.status.success(),
+        stdout: String::from_utf8_lossy(&o.stdout).into(),
+        stderr: String::from_utf8_lossy(&o.stderr).into(),
+        out,
+    }
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Checks common to every failed run; returns (levels in path.csv, run.toml).
+fn failed(r: &Run, level: usize, needles: &[&str]) -> (usize, toml::Table) {
+    assert!(!r.ok, "{}", r.stdout);
+    let line = r.stderr.trim_end();
+    assert_eq!(line.lines().count(), 1, "{line}");
+    assert!(line.contains(&format!("level {level}")), "{line}");
+    for n in needles {
+        assert!(line.contains(n), "`{n}` not in {line}");
+    }
+    let path = read(&r.out.join("path.csv"));
+    let rows: Vec<&str> = path.lines().skip(1).collect();
+    assert_eq!(rows.len(), level, "path.csv keeps the levels before {level}");
+    for (k, row) in rows.iter().enumerate() {
+        assert!(row.starts_with(&format!("{k},")));
+    }
+    for f in ["path.csv", "profiles.csv", "run.toml", "scene.toml"] {
+        let t = read(&r.out.join(f)).to_lowercase();
+        assert!(!t.contains("nan") && !t.contains(",inf") && !t.contains(",-inf"), "{f}");
+    }
+    let meta: toml::Table = read(&r.out.join("run.toml")).parse().expect("run.toml is TOML");
+    assert_eq!(meta["status"].as_str(), Some("failed"));
+    assert_eq!(meta["levels_solved"].as_integer(), Some(level as i64));
+    let failure = meta["failure"].as_str().unwrap();
+    assert!(failure.contains(&format!("level {level}")), "{failure}");
+    (rows.len(), meta)
+}
+
+#[test]
+fn a_level_that_does_not_converge_stops_the_run() {
+    let dir = scratch("no_convergence");
+    let toml = with(PAPER, &[("solver.max_newton_iterations", "1"), ("loading.levels", "5")]);
+    let r = run(&dir, "s", &toml);
+    failed(&r, 1, &["did not converge", "iterations"]);
+}
+
+#[test]
+fn an_unreachable_level_stops_the_run_and_the_range_is_printed() {
+    let dir = scratch("unreachable");
+    let toml = with(PAPER, &[("loading.final_displacement_mm", "80.0"), ("loading.levels", "5")]);
+    let r = run(&dir, "s", &toml);
+    assert!(r.stdout.contains("reachable heights"), "{}", r.stdout);
+    let (_, meta) = failed(&r, 4, &["unreachable", "80.0"]);
+    assert!(meta["failure"].as_str().unwrap().contains("unreachable"));
+}
+
+#[test]
+fn a_snap_through_under_force_control_stops_the_run() {
+    let dir = scratch("snap");
+    let toml = with(
+        &unset(PHIFREE, "loading.final_displacement_mm"),
+        &[("loading.control", "\"force\""), ("loading.final_force_n", "1.5"), ("loading.levels", "26")],
+    );
+    let r = run(&dir, "s", &toml);
+    failed(&r, 15, &["snap-through", "level 14", "displacement control"]);
+}
+
+/// path.csv without its timing column, and run.toml without its timing line.
+fn untimed(out: &Path) -> (String, String, String, String) {
+    let path = read(&out.join("path.csv"));
+    let header: Vec<&str> = path.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|c| *c == "solve_ms").unwrap();
+    let strip = |l: &str| {
+        l.split(',')
+            .enumerate()
+            .filter(|(i, _)| *i != col)
+            .map(|(_, f)| f)
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let path: String = path.lines().map(|l| strip(l) + "\n").collect();
+    let meta: String = read(&out.join("run.toml"))
+        .lines()
+        .filter(|l| !l.starts_with("solve_seconds"))
+        .map(|l| l.to_string() + "\n")
+        .collect();
+    (path, read(&out.join("profiles.csv")), read(&out.join("scene.toml")), meta)
+}
+
+#[test]
+fn results_are_identical_bit_for_bit_from_run_to_run() {
+    let dir = scratch("determinism");
+    for (name, toml) in [("darboux", PAPER.to_string()), ("phifree", PHIFREE.to_string())] {
+        let a = run(&dir, &format!("{name}-a"), &toml);
+        let b = run(&dir, &format!("{name}-b"), &toml);
+        assert!(a.ok && b.ok, "{}{}", a.stderr, b.stderr);
+        let (ua, ub) = (untimed(&a.out), untimed(&b.out));
+        assert!(ua.0.lines().count() == 42);
+        assert_eq!(ua.0, ub.0, "{name}: path.csv differs");
+        assert_eq!(ua.1, ub.1, "{name}: profiles.csv differs");
+        assert_eq!(ua.2, ub.2, "{name}: scene.toml differs");
+        assert_eq!(ua.3, ub.3, "{name}: run.toml differs");
+    }
+    // The library too: two runs give identical states, forces and iteration counts.
+    let s = sim(PHIFREE);
+    let (p, q) = (run_ok(&s), run_ok(&s));
+    for (a, b) in p.points.iter().zip(&q.points) {
+        assert_eq!(a.x, b.x);
+        assert_eq!(a.force.to_bits(), b.force.to_bits());
+        assert_eq!(a.newton_iterations, b.newton_iterations);
+    }
+}
