@@ -50,7 +50,10 @@ fn main() -> braidmesh::Result<()> {
     if let Some(e) = &a.failure {
         eprintln!("custom W stopped: {e}");
     }
-    println!("{:>8} {:>12} {:>12}", "δ [mm]", "F paper [N]", "F custom [N]");
+    println!(
+        "{:>8} {:>12} {:>12}",
+        "δ [mm]", "F paper [N]", "F custom [N]"
+    );
     for (p, q) in mid.points.iter().zip(&a.points).step_by(5) {
         println!(
             "{:>8.2} {:>12.5} {:>12.5}",

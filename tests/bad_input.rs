@@ -2,10 +2,10 @@
 //! an unwritable output folder make `braidmesh run` exit non-zero with one line naming the
 //! field (or file) and what is allowed, leaving no output. The scene reader is fuzzed.
 
-mod common;
+mod hc_common;
 use braidmesh::scene::Scene;
 use braidmesh::simulation::Simulation;
-use common::*;
+use hc_common::*;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,8 +3,8 @@
 //! level and the reason; path.csv keeps the solved levels, run.toml records the failure,
 //! no NaN is written; and two runs give identical files (except timings).
 
-mod common;
-use common::*;
+mod hc_common;
+use hc_common::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -29,7 +29,13 @@ fn run(dir: &Path, name: &str, toml: &str) -> Run {
     let scene = dir.join(format!("{name}.toml"));
     std::fs::write(&scene, toml).unwrap();
     let out = dir.join(name);
-    let o = Command::new(BIN).arg("run").arg(&scene).arg("--out").arg(&out).output().unwrap();
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     Run {
         ok: o.status.success(),
         stdout: String::from_utf8_lossy(&o.stdout).into(),
@@ -53,15 +59,24 @@ fn failed(r: &Run, level: usize, needles: &[&str]) -> (usize, toml::Table) {
     }
     let path = read(&r.out.join("path.csv"));
     let rows: Vec<&str> = path.lines().skip(1).collect();
-    assert_eq!(rows.len(), level, "path.csv keeps the levels before {level}");
+    assert_eq!(
+        rows.len(),
+        level,
+        "path.csv keeps the levels before {level}"
+    );
     for (k, row) in rows.iter().enumerate() {
         assert!(row.starts_with(&format!("{k},")));
     }
     for f in ["path.csv", "profiles.csv", "run.toml", "scene.toml"] {
         let t = read(&r.out.join(f)).to_lowercase();
-        assert!(!t.contains("nan") && !t.contains(",inf") && !t.contains(",-inf"), "{f}");
+        assert!(
+            !t.contains("nan") && !t.contains(",inf") && !t.contains(",-inf"),
+            "{f}"
+        );
     }
-    let meta: toml::Table = read(&r.out.join("run.toml")).parse().expect("run.toml is TOML");
+    let meta: toml::Table = read(&r.out.join("run.toml"))
+        .parse()
+        .expect("run.toml is TOML");
     assert_eq!(meta["status"].as_str(), Some("failed"));
     assert_eq!(meta["levels_solved"].as_integer(), Some(level as i64));
     let failure = meta["failure"].as_str().unwrap();
@@ -72,7 +87,13 @@ fn failed(r: &Run, level: usize, needles: &[&str]) -> (usize, toml::Table) {
 #[test]
 fn a_level_that_does_not_converge_stops_the_run() {
     let dir = scratch("no_convergence");
-    let toml = with(PAPER, &[("solver.max_newton_iterations", "1"), ("loading.levels", "5")]);
+    let toml = with(
+        PAPER,
+        &[
+            ("solver.max_newton_iterations", "1"),
+            ("loading.levels", "5"),
+        ],
+    );
     let r = run(&dir, "s", &toml);
     failed(&r, 1, &["did not converge", "iterations"]);
 }
@@ -80,7 +101,13 @@ fn a_level_that_does_not_converge_stops_the_run() {
 #[test]
 fn an_unreachable_level_stops_the_run_and_the_range_is_printed() {
     let dir = scratch("unreachable");
-    let toml = with(PAPER, &[("loading.final_displacement_mm", "80.0"), ("loading.levels", "5")]);
+    let toml = with(
+        PAPER,
+        &[
+            ("loading.final_displacement_mm", "80.0"),
+            ("loading.levels", "5"),
+        ],
+    );
     let r = run(&dir, "s", &toml);
     assert!(r.stdout.contains("reachable heights"), "{}", r.stdout);
     let (_, meta) = failed(&r, 4, &["unreachable", "80.0"]);
@@ -92,10 +119,18 @@ fn a_snap_through_under_force_control_stops_the_run() {
     let dir = scratch("snap");
     let toml = with(
         &unset(PHIFREE, "loading.final_displacement_mm"),
-        &[("loading.control", "\"force\""), ("loading.final_force_n", "1.5"), ("loading.levels", "26")],
+        &[
+            ("loading.control", "\"force\""),
+            ("loading.final_force_n", "1.5"),
+            ("loading.levels", "26"),
+        ],
     );
     let r = run(&dir, "s", &toml);
-    failed(&r, 15, &["snap-through", "level 14", "displacement control"]);
+    failed(
+        &r,
+        15,
+        &["snap-through", "level 14", "displacement control"],
+    );
 }
 
 /// path.csv without its timing column, and run.toml without its timing line.
@@ -117,13 +152,21 @@ fn untimed(out: &Path) -> (String, String, String, String) {
         .filter(|l| !l.starts_with("solve_seconds"))
         .map(|l| l.to_string() + "\n")
         .collect();
-    (path, read(&out.join("profiles.csv")), read(&out.join("scene.toml")), meta)
+    (
+        path,
+        read(&out.join("profiles.csv")),
+        read(&out.join("scene.toml")),
+        meta,
+    )
 }
 
 #[test]
 fn results_are_identical_bit_for_bit_from_run_to_run() {
     let dir = scratch("determinism");
-    for (name, toml) in [("darboux", PAPER.to_string()), ("phifree", PHIFREE.to_string())] {
+    for (name, toml) in [
+        ("darboux", PAPER.to_string()),
+        ("phifree", PHIFREE.to_string()),
+    ] {
         let a = run(&dir, &format!("{name}-a"), &toml);
         let b = run(&dir, &format!("{name}-b"), &toml);
         assert!(a.ok && b.ok, "{}{}", a.stderr, b.stderr);

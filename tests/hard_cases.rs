@@ -1,13 +1,13 @@
 //! Hard cases (issue 5): each converges at every level with finite, mid-height-symmetric
 //! output, or stops with an error naming the level and the reason, keeping solved levels.
 
-mod common;
+mod hc_common;
 use braidmesh::continuation::PathOutcome;
 use braidmesh::helix::uniform_force;
 use braidmesh::scene::Scene;
 use braidmesh::simulation::Simulation;
 use braidmesh::Error;
-use common::*;
+use hc_common::*;
 
 const PHIFREE: &str = include_str!("../paper_cases/paper-phifree-clamped.toml");
 

@@ -2,11 +2,11 @@
 //! built-in density, end condition and φ mode; the superquadratic density with C = 0 is the
 //! quadratic one along the paper path.
 
-mod common;
+mod hc_common;
 use braidmesh::assembly::BraidProblem;
 use braidmesh::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
 use braidmesh::simulation::Simulation;
-use common::*;
+use hc_common::*;
 use rand::{Rng, SeedableRng};
 
 /// A random admissible state: θ coefficients in the bounds with small jumps (embeddable),
