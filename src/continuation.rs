@@ -129,7 +129,13 @@ pub fn follow_checked<W: EnergyDensity>(
         let pt = PathPoint {
             level,
             displacement: h0 - sol.c,
-            force: -sol.lambda,
+            force: match load {
+                // A fully locked state holds under a range of forces: report the least.
+                Load::Displacement(_) => {
+                    -crate::locking::reported_multiplier(p, &sol.x, sol.lambda)
+                }
+                Load::Force(_) => -sol.lambda,
+            },
             energy: sol.f,
             height: sol.c,
             x: sol.x,

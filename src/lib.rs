@@ -20,6 +20,7 @@ pub mod geometry;
 pub mod helix;
 pub mod input_errors;
 pub mod linalg;
+pub mod locking;
 pub mod output;
 pub mod quadrature;
 pub mod reach;

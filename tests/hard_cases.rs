@@ -109,6 +109,16 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         assert_good(&s, &out, 1e-7);
         let last = out.points.last().unwrap();
         assert!((last.height - r.min).abs() < 1e-9 * h0);
+        // Fully locked: the reported force is the least that holds the state; with periodic
+        // ends that is the closed-form helix force at θmin.
+        assert!(braidmesh::locking::locked_multipliers(&s.problem, &last.x).is_some());
+        if ends == "periodic" {
+            let p = &s.problem;
+            let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene.theta_min);
+            assert!((f - last.force).abs() < 1e-9 * f, "{f} vs {}", last.force);
+        }
+        let f0 = out.points[0].force;
+        assert!(f0 == 0.0, "the unloaded state carries no force: {f0}");
         eprintln!(
             "{ends} ends: deepest δ = {dmax:.6} mm, F = {:.6} N",
             last_force_n(&s, &out)
