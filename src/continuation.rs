@@ -132,7 +132,7 @@ pub fn follow_checked<W: EnergyDensity>(
             force: match load {
                 // A fully locked state holds under a range of forces: report the least.
                 Load::Displacement(_) => {
-                    -crate::locking::reported_multiplier(p, &sol.x, sol.lambda)
+                    0.0 - crate::locking::reported_multiplier(p, &sol.x, sol.lambda)
                 }
                 Load::Force(_) => -sol.lambda,
             },

@@ -118,7 +118,10 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
             assert!((f - last.force).abs() < 1e-9 * f, "{f} vs {}", last.force);
         }
         let f0 = out.points[0].force;
-        assert!(f0 == 0.0 && f0.is_sign_positive(), "the unloaded state carries no force: {f0}");
+        assert!(
+            f0 == 0.0 && f0.is_sign_positive(),
+            "the unloaded state carries no force: {f0}"
+        );
         eprintln!(
             "{ends} ends: deepest δ = {dmax:.6} mm, F = {:.6} N",
             last_force_n(&s, &out)
