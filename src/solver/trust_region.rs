@@ -167,19 +167,9 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
                 !(at_lo || at_hi)
             })
             .collect();
-        let mut trial = x.clone();
-        if !free.is_empty() {
-            let gf: Vec<f64> = free.iter().map(|&i| m.g[i]).collect();
-            let p = if free.len() == n {
-                trust_region_step(&m.h, &gf, self.radius)
-            } else {
-                trust_region_step(&m.h.restrict(&free), &gf, self.radius)
-            };
-            for (k, &i) in free.iter().enumerate() {
-                trial[i] = (x[i] + p[k]).clamp(lo[i], hi[i]);
-            }
-        }
-        let s: Vec<f64> = trial.iter().zip(&x).map(|(a, b)| a - b).collect();
+        let nfree = free.len();
+        let s = bounded_step(&m, &x, &lo, &hi, free, self.radius);
+        let trial: Vec<f64> = x.iter().zip(&s).map(|(a, b)| a + b).collect();
         let snorm = norm(&s);
         let pred = -(dot(&m.g, &s) + 0.5 * dot(&s, &m.h.apply(&s)));
         let ft = problem.problem("value", |o| Ok(o.value(&trial)))?;
@@ -199,6 +189,12 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
                 }
             }
         };
+        if std::env::var_os("BRAIDMESH_TRACE").is_some() {
+            eprintln!(
+                "tr: f {:.12e} pg {:.3e} free {} radius {:.3e} |s| {:.3e} pred {:.3e} rho {:.3e} accept {}",
+                m.f, self.pg, nfree, self.radius, snorm, pred, rho, accept
+            );
+        }
         if rho < 0.25 {
             self.radius = 0.25 * snorm.max(1e-3 * self.radius).min(self.radius);
         } else if rho > 0.75 && snorm >= 0.8 * self.radius {
@@ -233,6 +229,99 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
             TerminationStatus::NotTerminated
         }
     }
+}
+
+/// Model change $g^\top s + \tfrac12 s^\top H s$.
+fn model_change(m: &Model, s: &[f64]) -> f64 {
+    dot(&m.g, s) + 0.5 * dot(s, &m.h.apply(s))
+}
+
+/// A feasible trust-region step from `x`: the better (in the model) of
+/// (a) a Newton/Moré–Sorensen step on the free variables whose active set is refined by
+/// fixing the variables it drives into a bound and re-solving, and
+/// (b) the projected Cauchy step along $P(x - t g)$, which guarantees a model decrease.
+fn bounded_step(m: &Model, x: &[f64], lo: &[f64], hi: &[f64], mut free: Vec<usize>, radius: f64) -> Vec<f64> {
+    let n = x.len();
+    let mut fixed = vec![0.0; n];
+    let mut newton = vec![0.0; n];
+    let mut first: Option<Vec<f64>> = None; // the unclipped step of the first pass
+    for pass in 0..4 {
+        if free.is_empty() {
+            newton.copy_from_slice(&fixed);
+            break;
+        }
+        let left2 = radius * radius - dot(&fixed, &fixed);
+        if left2 <= 0.0 {
+            newton.copy_from_slice(&fixed);
+            break;
+        }
+        let hc = m.h.apply(&fixed);
+        let gf: Vec<f64> = free.iter().map(|&i| m.g[i] + hc[i]).collect();
+        let p = if free.len() == n {
+            trust_region_step(&m.h, &gf, left2.sqrt())
+        } else {
+            trust_region_step(&m.h.restrict(&free), &gf, left2.sqrt())
+        };
+        if pass == 0 {
+            let mut full = vec![0.0; n];
+            for (k, &i) in free.iter().enumerate() {
+                full[i] = p[k];
+            }
+            first = Some(full);
+        }
+        let mut clipped = false;
+        let mut keep = Vec::with_capacity(free.len());
+        newton.copy_from_slice(&fixed);
+        for (k, &i) in free.iter().enumerate() {
+            let t = x[i] + p[k];
+            if t < lo[i] || t > hi[i] {
+                clipped = true;
+                fixed[i] = t.clamp(lo[i], hi[i]) - x[i];
+                newton[i] = fixed[i];
+            } else {
+                keep.push(i);
+                newton[i] = p[k];
+            }
+        }
+        if !clipped || pass == 3 {
+            break;
+        }
+        free = keep;
+    }
+    // Projected Cauchy step.
+    let gnorm = norm(&m.g);
+    let mut cauchy = vec![0.0; n];
+    if gnorm > 0.0 {
+        let mut t = radius / gnorm;
+        for _ in 0..60 {
+            let s: Vec<f64> = (0..n).map(|i| (x[i] - t * m.g[i]).clamp(lo[i], hi[i]) - x[i]).collect();
+            if norm(&s) <= radius && model_change(m, &s) <= 0.1 * dot(&m.g, &s) {
+                cauchy = s;
+                break;
+            }
+            t *= 0.5;
+        }
+    }
+    let mut candidates = vec![newton, cauchy];
+    if let Some(p0) = first {
+        // projected first step, and the first step truncated at the nearest bound
+        candidates.push((0..n).map(|i| (x[i] + p0[i]).clamp(lo[i], hi[i]) - x[i]).collect());
+        let mut alpha = 1.0f64;
+        for i in 0..n {
+            if p0[i] > 0.0 && x[i] + p0[i] > hi[i] {
+                alpha = alpha.min((hi[i] - x[i]) / p0[i]);
+            } else if p0[i] < 0.0 && x[i] + p0[i] < lo[i] {
+                alpha = alpha.min((lo[i] - x[i]) / p0[i]);
+            }
+        }
+        candidates.push(p0.iter().map(|v| alpha.max(0.0) * v).collect());
+    }
+    candidates
+        .into_iter()
+        .map(|s| (model_change(m, &s), s))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, s)| s)
+        .unwrap_or_else(|| vec![0.0; n])
 }
 
 /// A factorization of $H + \sigma I$ (with the rank-one term by Sherman–Morrison).
