@@ -436,37 +436,38 @@ impl Scene {
                 [b, b, t]
             }
         };
-        let quartic = match (self.model.energy.as_str(), &self.model.superquadratic) {
-            ("quadratic", None) => None,
-            ("quadratic", Some(_)) => {
-                return Err(Error::field(
+        let quartic =
+            match (self.model.energy.as_str(), &self.model.superquadratic) {
+                ("quadratic", None) => None,
+                ("quadratic", Some(_)) => return Err(Error::field(
                     "model.superquadratic",
                     "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
-                ))
-            }
-            ("superquadratic", Some(s)) => {
-                for (i, c) in s.quartic_nm4.iter().enumerate() {
-                    let name = format!("model.superquadratic.quartic_nm4[{i}]");
-                    finite(&name, *c)?;
-                    if *c < 0.0 {
-                        return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                )),
+                ("superquadratic", Some(s)) => {
+                    for (i, c) in s.quartic_nm4.iter().enumerate() {
+                        let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                        finite(&name, *c)?;
+                        if *c < 0.0 {
+                            return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                        }
                     }
+                    Some(s.quartic_nm4)
                 }
-                Some(s.quartic_nm4)
-            }
-            ("superquadratic", None) => {
-                return Err(Error::field(
-                    "model.superquadratic",
-                    "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
-                ))
-            }
-            (other, _) => return Err(Error::field(
-                "model.energy",
-                format!(
+                ("superquadratic", None) => {
+                    return Err(Error::field(
+                        "model.superquadratic",
+                        "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+                    ))
+                }
+                (other, _) => {
+                    return Err(Error::field(
+                        "model.energy",
+                        format!(
                     "unknown density \"{other}\": allowed are \"quadratic\", \"superquadratic\""
                 ),
-            )),
-        };
+                    ))
+                }
+            };
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         if d.coefficients < min_n || d.coefficients > 100_000 {

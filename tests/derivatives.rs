@@ -23,10 +23,14 @@ fn gradient_and_hessian_match_finite_differences() {
                 assert!((d.c - h).abs() <= 1e-12 * h);
                 let n = x.len();
                 let eps = 1e-6;
-                let gscale = d.grad_f.iter().chain(&d.grad_c).fold(1e-3f64, |m, g| m.max(g.abs()));
-                let hscale = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).fold(1e-3f64, |m, (i, j)| {
-                    m.max(d.hess.get(i, j).abs())
-                });
+                let gscale = d
+                    .grad_f
+                    .iter()
+                    .chain(&d.grad_c)
+                    .fold(1e-3f64, |m, g| m.max(g.abs()));
+                let hscale = (0..n)
+                    .flat_map(|i| (0..n).map(move |j| (i, j)))
+                    .fold(1e-3f64, |m, (i, j)| m.max(d.hess.get(i, j).abs()));
                 for i in 0..n {
                     let mut xp = x.clone();
                     let mut xm = x.clone();
@@ -50,7 +54,9 @@ fn gradient_and_hessian_match_finite_differences() {
                     let dp = p.assemble(&xp, nu).unwrap();
                     let dm = p.assemble(&xm, nu).unwrap();
                     for j in 0..n {
-                        let fd = ((dp.grad_f[j] - nu * dp.grad_c[j]) - (dm.grad_f[j] - nu * dm.grad_c[j])) / (2.0 * eps);
+                        let fd = ((dp.grad_f[j] - nu * dp.grad_c[j])
+                            - (dm.grad_f[j] - nu * dm.grad_c[j]))
+                            / (2.0 * eps);
                         let ad = d.hess.get(i, j);
                         assert!(
                             (fd - ad).abs() <= 1e-6 * hscale,

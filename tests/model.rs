@@ -42,7 +42,13 @@ fn strains_of_the_initial_helix_are_eq_28() {
         let (c, s) = (t0.cos(), t0.sin());
         let expect = [0.0, -c * c / 1.3, c * s / 1.3];
         for i in 0..3 {
-            assert!((u[i] - expect[i]).abs() < 1e-14, "θ0 = {deg}: u{} = {} vs {}", i + 1, u[i], expect[i]);
+            assert!(
+                (u[i] - expect[i]).abs() < 1e-14,
+                "θ0 = {deg}: u{} = {} vs {}",
+                i + 1,
+                u[i],
+                expect[i]
+            );
         }
     }
 }
@@ -61,7 +67,11 @@ fn dot(a: V3, b: V3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 fn unit(a: V3) -> V3 {
     scale(a, 1.0 / dot(a, a).sqrt())
@@ -84,9 +94,12 @@ struct State {
 }
 impl State {
     fn theta(&self, v: f64) -> [f64; 3] {
-        let t = self.r.theta0 + self.a * (self.k * v).sin() + 0.3 * self.a * (0.7 * self.k * v).cos();
-        let t1 = self.a * self.k * (self.k * v).cos() - 0.21 * self.a * self.k * (0.7 * self.k * v).sin();
-        let t2 = -self.a * self.k * self.k * (self.k * v).sin() - 0.147 * self.a * self.k * self.k * (0.7 * self.k * v).cos();
+        let t =
+            self.r.theta0 + self.a * (self.k * v).sin() + 0.3 * self.a * (0.7 * self.k * v).cos();
+        let t1 = self.a * self.k * (self.k * v).cos()
+            - 0.21 * self.a * self.k * (0.7 * self.k * v).sin();
+        let t2 = -self.a * self.k * self.k * (self.k * v).sin()
+            - 0.147 * self.a * self.k * self.k * (0.7 * self.k * v).cos();
         [t, t1, t2]
     }
     fn phi(&self, v: f64) -> [f64; 2] {
@@ -152,11 +165,27 @@ fn closed_form_strains_equal_strains_of_the_3d_fiber_curve() {
         let d2 = |t: f64| cross(d3(t), d1(t));
         // Inextensibility (validates Eq. 16): |c'(t)| = 1; and a·b = cos 2θ (Eq. 9).
         let b = tangent(t_star);
-        assert!((dot(b, b).sqrt() - 1.0).abs() < 1e-7, "case {case}: |b| = {}", dot(b, b).sqrt());
+        assert!(
+            (dot(b, b).sqrt() - 1.0).abs() < 1e-7,
+            "case {case}: |b| = {}",
+            dot(b, b).sqrt()
+        );
         let vs = t_star * s0;
-        let a_vec = diff(&|q| s.chi(u0f + t_star * c0 + (q - t_star) * c0, vs - (q - t_star) * s0), t_star, h);
+        let a_vec = diff(
+            &|q| {
+                s.chi(
+                    u0f + t_star * c0 + (q - t_star) * c0,
+                    vs - (q - t_star) * s0,
+                )
+            },
+            t_star,
+            h,
+        );
         let th = s.theta(vs);
-        assert!((dot(a_vec, b) - (2.0 * th[0]).cos()).abs() < 1e-7, "case {case}: a·b");
+        assert!(
+            (dot(a_vec, b) - (2.0 * th[0]).cos()).abs() < 1e-7,
+            "case {case}: a·b"
+        );
         let hd = 4e-3;
         let u1 = dot(diff(&d2, t_star, hd), d3(t_star));
         let u2 = dot(diff(&d3, t_star, hd), d1(t_star));

@@ -51,11 +51,19 @@ fn periodic_ends_reproduce_the_closed_form_force() {
                 pt.force
             );
             let v = p.fields_at(&pt.x, 0.3 * h0)[0];
-            assert!((v - th).abs() < 1e-8, "the periodic solution is a uniform helix");
+            assert!(
+                (v - th).abs() < 1e-8,
+                "the periodic solution is a uniform helix"
+            );
         }
         // Initial stiffness k0 from the first small step.
         let k0 = initial_stiffness(&p.reference, b, 1.0, h0);
-        let small = follow(p, &[Load::Displacement(0.0), Load::Displacement(1e-5)], &sim.settings, |_| {});
+        let small = follow(
+            p,
+            &[Load::Displacement(0.0), Load::Displacement(1e-5)],
+            &sim.settings,
+            |_| {},
+        );
         let k = small.points[1].force / small.points[1].displacement;
         assert!((k - k0).abs() < 1e-3 * k0, "k = {k}, k0 = {k0}");
     }
@@ -93,8 +101,16 @@ fn solutions_are_symmetric_about_mid_height() {
                 let v = h0 * k as f64 / 100.0;
                 let a = p.fields_at(&pt.x, v);
                 let b = p.fields_at(&pt.x, h0 - v);
-                assert!((a[0] - b[0]).abs() < 1e-6, "{ends:?} {phi:?} δ={}: θ not even", pt.displacement);
-                assert!((a[3] + b[3]).abs() < 1e-6, "{ends:?} {phi:?} δ={}: φ not odd", pt.displacement);
+                assert!(
+                    (a[0] - b[0]).abs() < 1e-6,
+                    "{ends:?} {phi:?} δ={}: θ not even",
+                    pt.displacement
+                );
+                assert!(
+                    (a[3] + b[3]).abs() < 1e-6,
+                    "{ends:?} {phi:?} δ={}: φ not odd",
+                    pt.displacement
+                );
                 max_phi = max_phi.max(a[3].abs());
             }
         }
@@ -143,16 +159,27 @@ fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
     let f: Vec<f64> = pts.iter().map(|q| q.force).collect();
     let d: Vec<f64> = pts.iter().map(|q| q.displacement).collect();
     let k_initial = (f[1] - f[0]) / (d[1] - d[0]);
-    let k_min = (1..f.len()).map(|i| (f[i] - f[i - 1]) / (d[i] - d[i - 1])).fold(f64::INFINITY, f64::min);
-    assert!(k_min < 0.05 * k_initial, "plateau: min secant stiffness {k_min} vs initial {k_initial}");
+    let k_min = (1..f.len())
+        .map(|i| (f[i] - f[i - 1]) / (d[i] - d[i - 1]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        k_min < 0.05 * k_initial,
+        "plateau: min secant stiffness {k_min} vs initial {k_initial}"
+    );
     let tmin = p.theta_bounds.0;
     let locked = |x: &[f64]| -> Vec<bool> {
-        (0..=200).map(|k| p.fields_at(x, h0 * k as f64 / 200.0)[0] < tmin + 1e-3).collect()
+        (0..=200)
+            .map(|k| p.fields_at(x, h0 * k as f64 / 200.0)[0] < tmin + 1e-3)
+            .collect()
     };
-    let first = pts.iter().position(|q| locked(&q.x).iter().any(|&l| l)).expect("a locked core forms");
+    let first = pts
+        .iter()
+        .position(|q| locked(&q.x).iter().any(|&l| l))
+        .expect("a locked core forms");
     let onset = locked(&pts[first].x);
     assert!(onset[100], "locking starts at mid-height");
-    let count = |q: &braidmesh::continuation::PathPoint| locked(&q.x).iter().filter(|&&l| l).count();
+    let count =
+        |q: &braidmesh::continuation::PathPoint| locked(&q.x).iter().filter(|&&l| l).count();
     for w in pts[first..].windows(2) {
         assert!(count(&w[1]) >= count(&w[0]), "the locked core grows");
     }

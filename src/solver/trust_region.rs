@@ -96,6 +96,8 @@ pub struct ProjectedTrustRegion {
     current: Option<Model>,
     pg: f64,
     collapsed: bool,
+    /// Print one line per iteration to stderr (set by the `BRAIDMESH_TRACE` variable).
+    pub trace: bool,
 }
 
 impl ProjectedTrustRegion {
@@ -107,6 +109,7 @@ impl ProjectedTrustRegion {
             current: None,
             pg: f64::INFINITY,
             collapsed: false,
+            trace: std::env::var_os("BRAIDMESH_TRACE").is_some(),
         }
     }
     /// Projected-gradient norm at the last accepted point.
@@ -189,7 +192,7 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
                 }
             }
         };
-        if std::env::var_os("BRAIDMESH_TRACE").is_some() {
+        if self.trace {
             eprintln!(
                 "tr: f {:.12e} pg {:.3e} free {} radius {:.3e} |s| {:.3e} pred {:.3e} rho {:.3e} accept {}",
                 m.f, self.pg, nfree, self.radius, snorm, pred, rho, accept
@@ -240,7 +243,14 @@ fn model_change(m: &Model, s: &[f64]) -> f64 {
 /// (a) a Newton/Moré–Sorensen step on the free variables whose active set is refined by
 /// fixing the variables it drives into a bound and re-solving, and
 /// (b) the projected Cauchy step along $P(x - t g)$, which guarantees a model decrease.
-fn bounded_step(m: &Model, x: &[f64], lo: &[f64], hi: &[f64], mut free: Vec<usize>, radius: f64) -> Vec<f64> {
+fn bounded_step(
+    m: &Model,
+    x: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    mut free: Vec<usize>,
+    radius: f64,
+) -> Vec<f64> {
     let n = x.len();
     let mut fixed = vec![0.0; n];
     let mut newton = vec![0.0; n];
@@ -294,7 +304,9 @@ fn bounded_step(m: &Model, x: &[f64], lo: &[f64], hi: &[f64], mut free: Vec<usiz
     if gnorm > 0.0 {
         let mut t = radius / gnorm;
         for _ in 0..60 {
-            let s: Vec<f64> = (0..n).map(|i| (x[i] - t * m.g[i]).clamp(lo[i], hi[i]) - x[i]).collect();
+            let s: Vec<f64> = (0..n)
+                .map(|i| (x[i] - t * m.g[i]).clamp(lo[i], hi[i]) - x[i])
+                .collect();
             if norm(&s) <= radius && model_change(m, &s) <= 0.1 * dot(&m.g, &s) {
                 cauchy = s;
                 break;
@@ -305,7 +317,11 @@ fn bounded_step(m: &Model, x: &[f64], lo: &[f64], hi: &[f64], mut free: Vec<usiz
     let mut candidates = vec![newton, cauchy];
     if let Some(p0) = first {
         // projected first step, and the first step truncated at the nearest bound
-        candidates.push((0..n).map(|i| (x[i] + p0[i]).clamp(lo[i], hi[i]) - x[i]).collect());
+        candidates.push(
+            (0..n)
+                .map(|i| (x[i] + p0[i]).clamp(lo[i], hi[i]) - x[i])
+                .collect(),
+        );
         let mut alpha = 1.0f64;
         for i in 0..n {
             if p0[i] > 0.0 && x[i] + p0[i] > hi[i] {
