@@ -48,7 +48,7 @@ impl Reference {
     /// (Eq. 16₂); `None` where the surface is not embeddable (or $z_{,v} \le 0$).
     pub fn z_v<D: DualNum<f64> + Copy>(&self, theta: D, theta_v: D) -> Option<D> {
         let m = self.embed_margin(theta_v);
-        if !(m.re() > 0.0) || !(theta.re() > 0.0) {
+        if m.re().is_nan() || m.re() <= 0.0 || theta.re().is_nan() || theta.re() <= 0.0 {
             return None;
         }
         Some(theta.sin() * m.sqrt() / self.sin0)

@@ -126,7 +126,7 @@ impl SymBanded {
                 tmp[k - j0] = t;
                 d -= ljk * t;
             }
-            if !(d.abs() > 1e-14 * scale) || !d.is_finite() {
+            if d.is_nan() || d.abs() <= 1e-14 * scale || !d.is_finite() {
                 return None;
             }
             l[j * w] = d;

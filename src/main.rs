@@ -7,7 +7,7 @@ use braidmesh::report::{
 };
 use braidmesh::scene::Scene;
 use braidmesh::simulation::Simulation;
-use braidmesh::{Error, Result};
+use braidmesh::Result;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -168,6 +168,3 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         None => Ok(()),
     }
 }
-
-#[allow(dead_code)]
-fn unused(_: Error) {}

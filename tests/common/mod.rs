@@ -85,7 +85,7 @@ pub fn random_state<W: braidmesh::energy::EnergyDensity>(
     let (a1, a2, a3) = (
         rng.uniform(-1.0, 1.0),
         rng.uniform(-1.0, 1.0),
-        rng.uniform(0.0, 6.28),
+        rng.uniform(0.0, std::f64::consts::TAU),
     );
     let mut x = vec![0.0; p.disc.ndof];
     for k in 0..n {
