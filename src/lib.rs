@@ -22,6 +22,7 @@ pub mod output;
 pub mod quadrature;
 pub mod report;
 pub mod scene;
+pub mod sensitivity;
 pub mod simulation;
 pub mod solver;
 pub mod strains;

@@ -26,16 +26,18 @@ pub struct LevelReport {
     pub locked_length_mm: f64,
     pub iterations: u64,
     pub solve_ms: f64,
+    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::sensitivity`]; NaN if singular).
+    pub stiffness_n_per_mm: f64,
 }
 
 /// Column names of `path.csv`, in order.
-pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms";
+pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm";
 
 impl LevelReport {
     /// The CSV row (same order as [`PATH_COLUMNS`]).
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.4}",
+            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.4},{:.10e}",
             self.level,
             self.displacement_mm,
             self.height_mm,
@@ -49,7 +51,8 @@ impl LevelReport {
             self.max_abs_phi_deg,
             self.locked_length_mm,
             self.iterations,
-            self.solve_ms
+            self.solve_ms,
+            self.stiffness_n_per_mm
         )
     }
 }
@@ -99,6 +102,8 @@ pub fn level_report<W: EnergyDensity>(
         locked_length_mm: locked * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
+        stiffness_n_per_mm: crate::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
+            .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
     }
 }
 

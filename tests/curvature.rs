@@ -1,0 +1,158 @@
+//! Exact tangent stiffness and energy curvatures (`braidmesh::sensitivity`) against finite
+//! differences of a finely stepped equilibrium path, away from lock onsets (the active set
+//! is checked to be the same at every stencil point), and against the uniform-helix closed
+//! form with periodic ends.
+
+use braidmesh::continuation::{follow, Load, PathPoint};
+use braidmesh::helix::{initial_stiffness, uniform_force};
+use braidmesh::scene::Scene;
+use braidmesh::sensitivity::{tangent, Tangent};
+use braidmesh::simulation::Simulation;
+
+fn sim_of(file: &str, edit: impl Fn(String) -> String) -> Simulation {
+    let path = format!("{}/paper_cases/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = edit(std::fs::read_to_string(&path).expect("paper case readable"));
+    let scene = Scene::from_toml(&text, &path).expect("scene parses");
+    Simulation::new(&scene.resolve().expect("scene resolves")).expect("simulation builds")
+}
+
+/// Solve a coarse ramp up to `d0 − 2h`, then the stencil d0 + k h, k = −2..2 (scaled).
+fn stencil(sim: &Simulation, d0: f64, h: f64) -> Vec<PathPoint> {
+    let coarse = 1.25e-3 / sim.scales.length; // 1.25 mm steps, as the paper's ramp
+    let steps = ((d0 - 2.0 * h) / coarse).floor() as usize;
+    let mut loads: Vec<Load> = (0..=steps)
+        .map(|k| Load::Displacement(k as f64 * coarse))
+        .collect();
+    for k in -2..=2 {
+        loads.push(Load::Displacement(d0 + k as f64 * h));
+    }
+    let out = follow(&sim.problem, &loads, &sim.settings, |_| {});
+    assert!(out.failure.is_none(), "path failed: {:?}", out.failure);
+    let n = out.points.len();
+    out.points[n - 5..].to_vec()
+}
+
+fn tangents(sim: &Simulation, pts: &[PathPoint]) -> Vec<Tangent> {
+    pts.iter()
+        .map(|p| tangent(&sim.problem, &p.x, -p.force).expect("tangent exists"))
+        .collect()
+}
+
+fn parts(sim: &Simulation, p: &PathPoint) -> [f64; 3] {
+    sim.problem.energy_parts(&p.x).expect("embeddable")
+}
+
+/// Compare exact derivatives at the middle of the stencil with 4th-order differences.
+fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
+    let r0_mm = sim.scales.length * 1e3;
+    let (d0, h) = (d0_mm / r0_mm, h_mm / r0_mm);
+    let pts = stencil(sim, d0, h);
+    for (k, p) in pts.iter().enumerate() {
+        let want = d0 + (k as f64 - 2.0) * h;
+        assert!((p.displacement - want).abs() < 1e-8, "level off target");
+    }
+    let t = tangents(sim, &pts);
+    for tk in &t {
+        assert_eq!(tk.frozen, t[2].frozen, "active set changes inside the stencil");
+    }
+    let c = &t[2];
+    let frozen = c.frozen.iter().filter(|&&f| f).count();
+    // First derivative by central differences of 4th order; second by 4th-order 5-point.
+    let d1 = |f: &dyn Fn(usize) -> f64| {
+        (f(0) - 8.0 * f(1) + 8.0 * f(3) - f(4)) / (12.0 * h)
+    };
+    let d2 = |f: &dyn Fn(usize) -> f64| {
+        (-f(0) + 16.0 * f(1) - 30.0 * f(2) + 16.0 * f(3) - f(4)) / (12.0 * h * h)
+    };
+    let fd_k = d1(&|i| pts[i].force);
+    let fd_krate = d1(&|i| t[i].stiffness);
+    let p: Vec<[f64; 3]> = pts.iter().map(|q| parts(sim, q)).collect();
+    let fd_parts: Vec<f64> = (0..3).map(|j| d2(&|i| p[i][j])).collect();
+    let fd_total = d2(&|i| pts[i].energy);
+    let scale = c
+        .part_curvatures
+        .iter()
+        .fold(c.stiffness.abs(), |m, v| m.max(v.abs()));
+    println!(
+        "{} δ = {d0_mm} mm ({frozen} frozen): k = {:.8e} (fd {:.8e}), E'' = {:.8e} (fd {:.8e}), \
+         parts {:?} (fd {:?}), k' = {:.6e} (fd {:.6e})",
+        sim.scene.name,
+        c.stiffness,
+        fd_k,
+        c.energy_curvature,
+        fd_total,
+        c.part_curvatures,
+        fd_parts,
+        c.stiffness_rate,
+        fd_krate
+    );
+    assert!(
+        (c.energy_curvature - c.stiffness).abs() <= 1e-8 * scale,
+        "d²E/dδ² ≠ dF/dδ"
+    );
+    assert!((c.stiffness - fd_k).abs() <= tol * scale, "stiffness");
+    assert!((c.energy_curvature - fd_total).abs() <= tol * scale, "total");
+    for j in 0..3 {
+        assert!(
+            (c.part_curvatures[j] - fd_parts[j]).abs() <= tol * scale,
+            "part {j}: {} vs {}",
+            c.part_curvatures[j],
+            fd_parts[j]
+        );
+    }
+    let rate_scale = c.stiffness_rate.abs().max(scale / d0.max(1.0));
+    assert!(
+        (c.stiffness_rate - fd_krate).abs() <= 10.0 * tol * rate_scale,
+        "stiffness rate"
+    );
+}
+
+#[test]
+fn darboux_curvatures_match_finite_differences() {
+    let sim = sim_of("paper-darboux-clamped.toml", |s| s);
+    check(&sim, 10.0, 0.05, 1e-4); // softening
+    check(&sim, 25.0, 0.05, 1e-4); // plateau
+    check(&sim, 47.3, 0.05, 1e-3); // locked core, between two coefficient locks
+}
+
+#[test]
+fn phi_free_curvatures_match_finite_differences() {
+    let sim = sim_of("paper-phifree-clamped.toml", |s| s);
+    check(&sim, 10.0, 0.05, 1e-4);
+    check(&sim, 25.0, 0.05, 1e-4);
+}
+
+#[test]
+fn periodic_uniform_helix_matches_closed_form() {
+    let sim = sim_of("paper-darboux-clamped.toml", |s| {
+        s.replace("ends = \"clamped\"", "ends = \"periodic\"")
+    });
+    let pr = &sim.problem;
+    let h0 = pr.disc.basis.length();
+    let b = pr.stiffness.b;
+    // δ = 0: the initial stiffness k0.
+    let x0 = pr.disc.uniform_state(pr.reference.theta0);
+    let t0 = tangent(pr, &x0, 0.0).expect("tangent at the reference");
+    let k0 = initial_stiffness(&pr.reference, b, 1.0, h0);
+    assert!((t0.stiffness - k0).abs() <= 1e-9 * k0, "{} vs {k0}", t0.stiffness);
+    // A uniform compressed helix: dF/dδ = F'(θ) / (dδ/dθ), δ = H0 (1 − sinθ / sinθ0).
+    let th = 60f64.to_radians();
+    let x = pr.disc.uniform_state(th);
+    let f = uniform_force(&pr.reference, b, 1.0, th);
+    let t = tangent(pr, &x, -f).expect("tangent of the helix");
+    let dfdth = {
+        // exact derivative of uniform_force in θ (quadratic W)
+        let r = &pr.reference;
+        r.cos0 * r.cos0
+            * (b[1] * ((th.cos() - r.cos0) / th.cos().powi(2) - th.tan() * th.sin())
+                - b[2] * th.cos())
+    };
+    let ddelta_dth = -h0 * th.cos() / pr.reference.sin0;
+    let want = dfdth / ddelta_dth;
+    assert!(
+        (t.stiffness - want).abs() <= 1e-8 * want.abs(),
+        "{} vs {want}",
+        t.stiffness
+    );
+    assert!((t.energy_curvature - t.stiffness).abs() <= 1e-8 * want.abs());
+}
