@@ -18,6 +18,7 @@ pub mod error;
 pub mod geometry;
 pub mod helix;
 pub mod linalg;
+pub mod metrics;
 pub mod output;
 pub mod quadrature;
 pub mod report;

@@ -1,6 +1,7 @@
 //! The `braidmesh` command line.
 
 use braidmesh::continuation::PathPoint;
+use braidmesh::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use braidmesh::output::{clear_run_files, prepare_dir, write_atomic, Overwrite};
 use braidmesh::report::{
     level_report, nearest_levels, profile, LevelReport, PATH_COLUMNS, PROFILE_COLUMNS,
@@ -113,6 +114,13 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         csv.push('\n');
     }
     write_atomic(&dir, "path.csv", &csv)?;
+    if let Some(m) =
+        PlateauMetrics::from_path(&rows, resolved.theta_min.to_degrees(), DEFAULT_FRACTION)
+    {
+        let json = serde_json::to_string_pretty(&m).unwrap_or_default();
+        write_atomic(&dir, "metrics.json", &(json + "\n"))?;
+        println!("{}", m.summary());
+    }
     let targets: Vec<f64> = resolved
         .profiles_at
         .iter()

@@ -1,12 +1,18 @@
-//! Result folders: `path.csv`, `profiles.csv`, the resolved `scene.toml`, and `run.toml`
-//! (metadata). Files are written to a temporary name and renamed, so no file is ever
+//! Result folders: `path.csv`, `profiles.csv`, the resolved `scene.toml`, `run.toml`
+//! (metadata) and `metrics.json` (plateau metrics). Files are written to a temporary name and renamed, so no file is ever
 //! half-written; an existing folder is only replaced when the caller allows it.
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// The files a run writes.
-pub const RUN_FILES: &[&str] = &["path.csv", "profiles.csv", "scene.toml", "run.toml"];
+pub const RUN_FILES: &[&str] = &[
+    "path.csv",
+    "profiles.csv",
+    "scene.toml",
+    "run.toml",
+    "metrics.json",
+];
 
 /// What may happen to an existing, non-empty output folder.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

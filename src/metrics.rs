@@ -1,0 +1,183 @@
+//! Plateau metrics of a load path (`metrics.json`).
+//!
+//! Definitions, all from the solved levels of a compression path (δ increasing) and the
+//! exact tangent stiffness $k = dF/d\delta$ of each level ([`crate::sensitivity`]):
+//! - **initial stiffness** $k_0$: $k$ at the first level (δ = 0);
+//! - **plateau**: the first contiguous run of δ where $k < \phi\,k_0$ (φ = `fraction`,
+//!   default 10 %); its **start** and **end** are where $k$ crosses $\phi k_0$, linearly
+//!   interpolated between levels (an end at the last level is marked `plateau_open`);
+//!   **width** = end − start;
+//! - **mean plateau force**: $\frac{1}{\text{width}}\int F\,d\delta$ over the plateau
+//!   (trapezoids on the levels, with F interpolated at the ends);
+//! - **flatness**: max F / min F over the levels inside the plateau (1 = perfectly flat);
+//! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::report::LOCK_TOL`]),
+//!   interpolated from `min_theta_deg` between levels;
+//! - **final force**: F at the last level.
+//!
+//! Quantities that do not exist (no plateau, no locking) are `None` (`null` in JSON).
+
+use crate::report::{LevelReport, LOCK_TOL};
+use serde::Serialize;
+
+/// Default plateau threshold: tangent stiffness below 10 % of the initial one.
+pub const DEFAULT_FRACTION: f64 = 0.1;
+
+/// Plateau metrics of one path (SI: N, mm, N/mm).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlateauMetrics {
+    pub fraction: f64,
+    pub initial_stiffness_n_per_mm: f64,
+    pub plateau_start_mm: Option<f64>,
+    pub plateau_end_mm: Option<f64>,
+    pub plateau_width_mm: Option<f64>,
+    /// True if the plateau lasts to the last level (its end is not seen).
+    pub plateau_open: bool,
+    pub plateau_mean_force_n: Option<f64>,
+    pub plateau_flatness: Option<f64>,
+    pub min_stiffness_n_per_mm: f64,
+    pub lock_onset_mm: Option<f64>,
+    pub final_displacement_mm: f64,
+    pub final_force_n: f64,
+    pub levels: usize,
+}
+
+/// Column names of the metrics in a sweep CSV, in the order of [`PlateauMetrics::csv_values`].
+pub const METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or(String::new(), |v| format!("{v:.10e}"))
+}
+
+impl PlateauMetrics {
+    /// Metrics of a path; `theta_min_deg` is the locking angle.
+    pub fn from_path(rows: &[LevelReport], theta_min_deg: f64, fraction: f64) -> Option<Self> {
+        let first = rows.first()?;
+        let last = rows.last()?;
+        let d: Vec<f64> = rows.iter().map(|r| r.displacement_mm).collect();
+        let f: Vec<f64> = rows.iter().map(|r| r.force_n).collect();
+        let k: Vec<f64> = rows.iter().map(|r| r.stiffness_n_per_mm).collect();
+        let k0 = first.stiffness_n_per_mm;
+        let thr = fraction * k0;
+        let lerp = |i: usize, y: &[f64], target: f64| -> f64 {
+            // δ where y crosses `target` between levels i-1 and i
+            let t = (target - y[i - 1]) / (y[i] - y[i - 1]);
+            if t.is_finite() {
+                d[i - 1] + t.clamp(0.0, 1.0) * (d[i] - d[i - 1])
+            } else {
+                d[i]
+            }
+        };
+        let interp_f = |x: f64| -> f64 {
+            for i in 1..d.len() {
+                if x <= d[i] {
+                    let t = (x - d[i - 1]) / (d[i] - d[i - 1]);
+                    return f[i - 1] + t * (f[i] - f[i - 1]);
+                }
+            }
+            f[f.len() - 1]
+        };
+        let mut start = None;
+        let mut end = None;
+        let mut open = false;
+        if k0.is_finite() && k0 > 0.0 {
+            if let Some(i0) = (1..rows.len()).find(|&i| k[i] < thr) {
+                let s = lerp(i0, &k, thr);
+                start = Some(s);
+                match (i0 + 1..rows.len()).find(|&i| !(k[i] < thr)) {
+                    Some(i1) => end = Some(lerp(i1, &k, thr)),
+                    None => {
+                        end = Some(d[d.len() - 1]);
+                        open = true;
+                    }
+                }
+            }
+        }
+        let (mean, flat) = match (start, end) {
+            (Some(s), Some(e)) if e > s => {
+                let mut xs = vec![s];
+                xs.extend(d.iter().copied().filter(|&x| x > s && x < e));
+                xs.push(e);
+                let fs: Vec<f64> = xs.iter().map(|&x| interp_f(x)).collect();
+                let area: f64 = xs
+                    .windows(2)
+                    .zip(fs.windows(2))
+                    .map(|(x, y)| 0.5 * (y[0] + y[1]) * (x[1] - x[0]))
+                    .sum();
+                let fmax = fs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let fmin = fs.iter().copied().fold(f64::INFINITY, f64::min);
+                (Some(area / (e - s)), Some(fmax / fmin))
+            }
+            _ => (None, None),
+        };
+        let lock_level = theta_min_deg + LOCK_TOL.to_degrees();
+        let theta: Vec<f64> = rows.iter().map(|r| r.min_theta_deg).collect();
+        let lock = (0..rows.len()).find(|&i| theta[i] <= lock_level).map(|i| {
+            if i == 0 {
+                d[0]
+            } else {
+                lerp(i, &theta, lock_level)
+            }
+        });
+        Some(PlateauMetrics {
+            fraction,
+            initial_stiffness_n_per_mm: k0,
+            plateau_start_mm: start,
+            plateau_end_mm: end,
+            plateau_width_mm: start.zip(end).map(|(s, e)| e - s),
+            plateau_open: open,
+            plateau_mean_force_n: mean,
+            plateau_flatness: flat,
+            min_stiffness_n_per_mm: k
+                .iter()
+                .copied()
+                .filter(|v| v.is_finite())
+                .fold(f64::INFINITY, f64::min),
+            lock_onset_mm: lock,
+            final_displacement_mm: last.displacement_mm,
+            final_force_n: last.force_n,
+            levels: rows.len(),
+        })
+    }
+
+    /// Values in the order of [`METRIC_COLUMNS`] (empty where undefined).
+    pub fn csv_values(&self) -> String {
+        format!(
+            "{:.10e},{},{},{},{},{},{},{:.10e},{},{:.10e},{:.10e}",
+            self.initial_stiffness_n_per_mm,
+            opt(self.plateau_start_mm),
+            opt(self.plateau_end_mm),
+            opt(self.plateau_width_mm),
+            self.plateau_open,
+            opt(self.plateau_mean_force_n),
+            opt(self.plateau_flatness),
+            self.min_stiffness_n_per_mm,
+            opt(self.lock_onset_mm),
+            self.final_displacement_mm,
+            self.final_force_n
+        )
+    }
+
+    /// A short human-readable summary.
+    pub fn summary(&self) -> String {
+        let mm = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.2} mm"));
+        let plateau = match (self.plateau_start_mm, self.plateau_end_mm) {
+            (Some(s), Some(e)) => format!(
+                "plateau (k < {:.0}% k0) from {s:.2} to {e:.2} mm{} (width {:.2} mm), mean force {:.4} N, flatness {:.4}",
+                100.0 * self.fraction,
+                if self.plateau_open { ", still open at the last level" } else { "" },
+                e - s,
+                self.plateau_mean_force_n.unwrap_or(f64::NAN),
+                self.plateau_flatness.unwrap_or(f64::NAN)
+            ),
+            _ => format!("no plateau (k never below {:.0}% of k0)", 100.0 * self.fraction),
+        };
+        format!(
+            "initial stiffness {:.5} N/mm; {plateau}; min stiffness {:.5} N/mm; lock onset {}; final force {:.4} N at {:.2} mm",
+            self.initial_stiffness_n_per_mm,
+            self.min_stiffness_n_per_mm,
+            mm(self.lock_onset_mm),
+            self.final_force_n,
+            self.final_displacement_mm
+        )
+    }
+}
