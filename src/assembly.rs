@@ -89,6 +89,15 @@ impl<W: EnergyDensity> BraidProblem<W> {
             .collect()
     }
 
+    /// An evaluator of the fields of state `x` at arbitrary `v` (coefficients computed once).
+    pub fn evaluator(&self, x: &[f64]) -> FieldEvaluator<'_> {
+        FieldEvaluator {
+            basis: &self.disc.basis,
+            theta: self.disc.theta_coefficients(x),
+            phi: self.disc.phi.as_ref().map(|p| p.coefficients(x)),
+        }
+    }
+
     /// Field values at an arbitrary height coordinate `v`.
     pub fn fields_at(&self, x: &[f64], v: f64) -> Fields {
         let tc = self.disc.theta_coefficients(x);
@@ -261,6 +270,20 @@ impl<W: EnergyDensity> BraidProblem<W> {
             grad_c: grad_h,
             hess,
         })
+    }
+}
+
+/// Evaluates θ, θ_v, θ_vv, φ, φ_v of one state at any v (see [`BraidProblem::evaluator`]).
+pub struct FieldEvaluator<'a> {
+    basis: &'a crate::bspline::Basis,
+    theta: Vec<f64>,
+    phi: Option<Vec<f64>>,
+}
+
+impl FieldEvaluator<'_> {
+    /// Field values at `v`.
+    pub fn at(&self, v: f64) -> Fields {
+        local_fields(&self.basis.eval(v), &self.theta, self.phi.as_deref())
     }
 }
 

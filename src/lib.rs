@@ -27,6 +27,7 @@ pub mod sensitivity;
 pub mod simulation;
 pub mod solver;
 pub mod strains;
+pub mod sweep;
 pub mod units;
 
 pub use error::{Error, Result};

@@ -8,7 +8,7 @@ use braidmesh::report::{
 };
 use braidmesh::scene::Scene;
 use braidmesh::simulation::Simulation;
-use braidmesh::Result;
+use braidmesh::{Error, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -40,6 +40,27 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Run a parameter sweep (grid over scene keys) in parallel: one row of plateau metrics per point.
+    /// Resumes an interrupted sweep in the same folder without redoing finished points.
+    Sweep {
+        /// Sweep file (TOML: name, base scene, [grid]).
+        sweep: PathBuf,
+        /// Output folder (default: results/sweeps/<sweep name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only the K-th of N slices (1-based), e.g. --shard 3/10 for a job array.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<braidmesh::sweep::Shard>,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Merge the shard files of the folder into points.csv instead of running.
+        #[arg(long)]
+        merge: bool,
+        /// Discard earlier results in the folder and start over.
+        #[arg(long)]
+        force: bool,
+    },
 }
 
 fn main() {
@@ -52,6 +73,14 @@ fn main() {
         Some(Command::Run { scene, out, force }) => {
             Scene::from_file(&scene).and_then(|s| run(&s, out, force))
         }
+        Some(Command::Sweep {
+            sweep,
+            out,
+            shard,
+            jobs,
+            merge,
+            force,
+        }) => run_sweep(&sweep, out, shard, jobs, merge, force),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");
@@ -175,4 +204,73 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         Some(e) => Err(e),
         None => Ok(()),
     }
+}
+
+fn run_sweep(
+    file: &Path,
+    out: Option<PathBuf>,
+    shard: Option<braidmesh::sweep::Shard>,
+    jobs: usize,
+    merge: bool,
+    force: bool,
+) -> Result<()> {
+    use braidmesh::sweep::{Progress, Shard, Sweep};
+    let sweep = Sweep::from_file(file)?;
+    let dir = out.unwrap_or_else(|| Path::new("results/sweeps").join(&sweep.spec.name));
+    if force {
+        if let Ok(rd) = std::fs::read_dir(&dir) {
+            for e in rd.flatten() {
+                let n = e.file_name().to_string_lossy().to_string();
+                if n == "sweep.toml" || (n.starts_with("points") && n.ends_with(".csv")) {
+                    std::fs::remove_file(e.path()).map_err(|er| Error::io(e.path(), er))?;
+                }
+            }
+        }
+    }
+    if merge {
+        let p = braidmesh::sweep::merge(&sweep, &dir)?;
+        println!("merged {} points into {}", sweep.len(), p.display());
+        return Ok(());
+    }
+    let shard = shard.unwrap_or(Shard::ALL);
+    let axes: Vec<String> = sweep
+        .axes
+        .iter()
+        .map(|a| format!("{} ({} values)", a.key, a.values.len()))
+        .collect();
+    println!(
+        "sweep `{}`: {} points over {}; shard {}/{} → {}",
+        sweep.spec.name,
+        sweep.len(),
+        axes.join(" × "),
+        shard.k,
+        shard.n,
+        dir.join(shard.file_name()).display()
+    );
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let report = braidmesh::sweep::run(&sweep, &dir, shard, jobs, &|p| match p {
+        Progress::Start { todo } => bar.set_length(todo),
+        Progress::Done => bar.inc(1),
+    })?;
+    bar.finish_and_clear();
+    if report.dropped_partial_row {
+        println!("dropped the incomplete last row of the interrupted run (that point was redone)");
+    }
+    println!(
+        "{} points computed, {} already done (resumed), {} in this shard; {:.2} s ({:.1} ms per point); results in {}",
+        report.computed,
+        report.already_done,
+        report.total_in_shard,
+        t0.elapsed().as_secs_f64(),
+        t0.elapsed().as_secs_f64() * 1e3 / report.computed.max(1) as f64,
+        report.file.display()
+    );
+    Ok(())
 }

@@ -74,9 +74,10 @@ pub fn level_report<W: EnergyDensity>(
     let mut max_phi = 0.0f64;
     let mut locked = 0.0;
     let mut prev: Option<(f64, f64)> = None;
+    let ev = p.evaluator(&pt.x);
     for k in 0..SAMPLES {
         let v = h0 * k as f64 / (SAMPLES - 1) as f64;
-        let f = p.fields_at(&pt.x, v);
+        let f = ev.at(v);
         min_theta = min_theta.min(f[0]);
         max_phi = max_phi.max(f[3].abs());
         let e = f[0] - theta_min - LOCK_TOL; // ≤ 0 where locked
@@ -85,7 +86,7 @@ pub fn level_report<W: EnergyDensity>(
         }
         prev = Some((v, e));
     }
-    let probe = p.fields_at(&pt.x, probe_v_fraction * h0)[0];
+    let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
     LevelReport {
         level: pt.level,
@@ -152,17 +153,18 @@ pub fn profile<W: EnergyDensity>(
     let mm = sc.length * 1e3;
     let mut z = 0.0;
     let mut out = Vec::with_capacity(points);
+    let ev = p.evaluator(&pt.x);
     for k in 0..points {
         let v = h0 * k as f64 / (points - 1) as f64;
         if k > 0 {
             let v0 = h0 * (k - 1) as f64 / (points - 1) as f64;
             for (x, w) in gx.iter().zip(&gw) {
                 let s = v0 + 0.5 * (x + 1.0) * (v - v0);
-                let f = p.fields_at(&pt.x, s);
+                let f = ev.at(s);
                 z += 0.5 * (v - v0) * w * p.reference.z_v(f[0], f[1]).unwrap_or(0.0);
             }
         }
-        let f = p.fields_at(&pt.x, v);
+        let f = ev.at(v);
         out.push(ProfilePoint {
             displacement_mm: pt.displacement * mm,
             v_mm: v * mm,

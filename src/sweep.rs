@@ -1,0 +1,555 @@
+//! Parameter sweeps: a grid over any scene keys, run in parallel, one CSV row of plateau
+//! metrics per grid point; resumable, and shardable for cluster job arrays.
+//!
+//! A sweep file names a base scene and the axes of the grid by their dotted scene keys:
+//!
+//! ```toml
+//! name = "angle-diameter"
+//! base = "../paper_cases/paper-darboux-clamped.toml"   # relative to this file
+//!
+//! unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]   # let their defaults follow θ0
+//!
+//! [grid]
+//! "mesh.braid_angle_deg" = { from = 60.0, to = 80.0, steps = 5 }   # inclusive, equally spaced
+//! "fiber.diameter_mm" = [0.2, 0.25, 0.3]                           # or explicit values
+//! "model.ends" = ["clamped", "pinned"]                              # any scene key, any type
+//!
+//! [metrics]
+//! plateau_fraction = 0.1
+//! ```
+//!
+//! Points are numbered in row-major order (the last axis varies fastest). A point whose
+//! scene is invalid, or whose path fails, gets a row with its status and message.
+
+use crate::continuation::PathPoint;
+use crate::error::{Error, Result};
+use crate::metrics::{PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
+use crate::report::level_report;
+use crate::scene::Scene;
+use crate::simulation::Simulation;
+use serde::Deserialize;
+use std::collections::BTreeSet;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The sweep file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    pub name: String,
+    /// Base scene file, relative to the sweep file.
+    pub base: String,
+    pub grid: toml::Table,
+    /// Dotted keys removed from the base scene so that their defaults apply at every point
+    /// (e.g. `mesh.theta_min_deg`, whose default 90° − θ0 follows a swept braid angle).
+    #[serde(default)]
+    pub unset: Vec<String>,
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+/// Remove a dotted key from a TOML table; error if it is not there.
+pub fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        t = t
+            .get_mut(*p)
+            .and_then(|v| v.as_table_mut())
+            .ok_or_else(|| {
+                Error::field(format!("unset \"{key}\""), "is not a key of the base scene")
+            })?;
+    }
+    t.remove(parts[parts.len() - 1])
+        .map(|_| ())
+        .ok_or_else(|| Error::field(format!("unset \"{key}\""), "is not a key of the base scene"))
+}
+
+/// `[metrics]` of a sweep or design file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    #[serde(default = "default_fraction")]
+    pub plateau_fraction: f64,
+}
+fn default_fraction() -> f64 {
+    DEFAULT_FRACTION
+}
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        MetricsSpec {
+            plateau_fraction: DEFAULT_FRACTION,
+        }
+    }
+}
+
+/// One axis of the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    pub key: String,
+    pub values: Vec<toml::Value>,
+}
+
+/// A loaded sweep: its spec text, base scene table and axes.
+#[derive(Clone, Debug)]
+pub struct Sweep {
+    pub spec: SweepSpec,
+    pub text: String,
+    pub base: toml::Table,
+    pub axes: Vec<Axis>,
+}
+
+/// Set a dotted key (`mesh.braid_angle_deg`) in a TOML table, creating sub-tables.
+pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(Error::field(
+            format!("grid.\"{key}\""),
+            "is not a dotted scene key",
+        ));
+    }
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry.as_table_mut().ok_or_else(|| {
+            Error::field(
+                format!("grid.\"{key}\""),
+                format!("`{p}` is not a table in the scene"),
+            )
+        })?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
+    let field = format!("grid.\"{key}\"");
+    match v {
+        toml::Value::Array(a) if !a.is_empty() => Ok(a.clone()),
+        toml::Value::Array(_) => Err(Error::field(field, "has no values")),
+        toml::Value::Table(t) => {
+            let num = |name: &str| -> Result<f64> {
+                match t.get(name) {
+                    Some(toml::Value::Float(x)) if x.is_finite() => Ok(*x),
+                    Some(toml::Value::Integer(i)) => Ok(*i as f64),
+                    _ => Err(Error::field(
+                        format!("{field}.{name}"),
+                        "must be a finite number",
+                    )),
+                }
+            };
+            for k in t.keys() {
+                if !["from", "to", "steps"].contains(&k.as_str()) {
+                    return Err(Error::field(
+                        format!("{field}.{k}"),
+                        "unknown: a range has from, to, steps",
+                    ));
+                }
+            }
+            let (a, b) = (num("from")?, num("to")?);
+            let steps = match t.get("steps") {
+                Some(toml::Value::Integer(s)) if *s >= 1 && *s <= 100_000 => *s as usize,
+                _ => {
+                    return Err(Error::field(
+                        format!("{field}.steps"),
+                        "must be an integer in 1..=100000",
+                    ))
+                }
+            };
+            Ok((0..steps)
+                .map(|i| {
+                    let x = if steps == 1 {
+                        a
+                    } else {
+                        a + (b - a) * i as f64 / (steps - 1) as f64
+                    };
+                    toml::Value::Float(x)
+                })
+                .collect())
+        }
+        _ => Err(Error::field(
+            field,
+            "must be an array of values or { from, to, steps }",
+        )),
+    }
+}
+
+impl Sweep {
+    /// Read a sweep file and its base scene.
+    pub fn from_file(path: &Path) -> Result<Sweep> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let spec: SweepSpec = toml::from_str(&text).map_err(|e| Error::SceneParse {
+            path: path.display().to_string(),
+            message: e.message().to_string(),
+        })?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+        Sweep::new(spec, text, &base_path)
+    }
+
+    /// Build from a parsed spec and the base scene's path.
+    pub fn new(spec: SweepSpec, text: String, base_path: &Path) -> Result<Sweep> {
+        let base_text = std::fs::read_to_string(base_path).map_err(|e| Error::io(base_path, e))?;
+        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| Error::SceneParse {
+            path: base_path.display().to_string(),
+            message: e.message().to_string(),
+        })?;
+        for k in &spec.unset {
+            unset_key(&mut base, k)?;
+        }
+        // the base must itself be a valid scene
+        Scene::from_toml(&base_text, &base_path.display().to_string())?.resolve()?;
+        if spec.grid.is_empty() {
+            return Err(Error::field("grid", "needs at least one axis"));
+        }
+        if !(spec.metrics.plateau_fraction > 0.0 && spec.metrics.plateau_fraction < 1.0) {
+            return Err(Error::field(
+                "metrics.plateau_fraction",
+                "must be in (0, 1)",
+            ));
+        }
+        let axes = spec
+            .grid
+            .iter()
+            .map(|(k, v)| {
+                Ok(Axis {
+                    key: k.clone(),
+                    values: axis_values(k, v)?,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Sweep {
+            spec,
+            text,
+            base,
+            axes,
+        })
+    }
+
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product()
+    }
+    /// Whether the grid is empty (never: every axis has a value).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The axis values of point `index` (row-major, last axis fastest).
+    pub fn point(&self, index: usize) -> Vec<toml::Value> {
+        let mut rest = index;
+        let mut out = vec![toml::Value::Integer(0); self.axes.len()];
+        for (k, a) in self.axes.iter().enumerate().rev() {
+            out[k] = a.values[rest % a.values.len()].clone();
+            rest /= a.values.len();
+        }
+        out
+    }
+
+    /// The scene of point `index`.
+    pub fn scene(&self, index: usize) -> Result<Scene> {
+        let mut t = self.base.clone();
+        for (a, v) in self.axes.iter().zip(self.point(index)) {
+            set_key(&mut t, &a.key, v)?;
+        }
+        t.insert(
+            "name".into(),
+            toml::Value::String(format!("{}-{index}", self.spec.name)),
+        );
+        let text = toml::to_string(&t).map_err(|e| Error::field("grid", e.to_string()))?;
+        Scene::from_toml(&text, &format!("sweep point {index}"))
+    }
+
+    /// CSV header of the result rows.
+    pub fn header(&self) -> String {
+        let keys: Vec<String> = self.axes.iter().map(|a| csv_field(&a.key)).collect();
+        format!(
+            "index,{},status,levels_solved,{METRIC_COLUMNS},solve_ms,message",
+            keys.join(",")
+        )
+    }
+
+    /// Run point `index` and return its CSV row (without newline).
+    pub fn run_point(&self, index: usize) -> String {
+        let vals: Vec<String> = self.point(index).iter().map(value_str).collect();
+        let start = std::time::Instant::now();
+        let (status, levels, metrics, message) = match self.evaluate(index) {
+            Ok((m, n, None)) => ("ok", n, Some(m), String::new()),
+            Ok((m, n, Some(e))) => ("failed", n, Some(m), e),
+            Err(e) => ("invalid", 0, None, e.to_string()),
+        };
+        let mcols = metrics.map_or_else(
+            || ",".repeat(METRIC_COLUMNS.matches(',').count()),
+            |m| m.csv_values(),
+        );
+        format!(
+            "{index},{},{status},{levels},{mcols},{:.3},{}",
+            vals.join(","),
+            start.elapsed().as_secs_f64() * 1e3,
+            csv_field(&message)
+        )
+    }
+
+    /// Metrics of point `index`, the levels solved and the failure message, if any.
+    pub fn evaluate(&self, index: usize) -> Result<(PlateauMetrics, usize, Option<String>)> {
+        let scene = self.scene(index)?;
+        let r = scene.resolve()?;
+        let sim = Simulation::new(&r)?;
+        let out = sim.run(|_: &PathPoint| {});
+        let rows: Vec<_> = out
+            .points
+            .iter()
+            .map(|pt| level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt))
+            .collect();
+        let m = PlateauMetrics::from_path(
+            &rows,
+            r.theta_min.to_degrees(),
+            self.spec.metrics.plateau_fraction,
+        )
+        .ok_or_else(|| Error::NotConverged {
+            level: 0,
+            reason: "no level solved".into(),
+        })?;
+        Ok((m, rows.len(), out.failure.map(|e| e.to_string())))
+    }
+}
+
+fn value_str(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => csv_field(s),
+        other => csv_field(&other.to_string()),
+    }
+}
+
+/// Quote a CSV field if needed.
+pub fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
+    } else {
+        s.to_string()
+    }
+}
+
+/// A shard `K/N` (1 ≤ K ≤ N): the points with index ≡ K − 1 (mod N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let (a, b) = s.split_once('/').ok_or("expected K/N, e.g. 3/10")?;
+        let k: usize = a
+            .trim()
+            .parse()
+            .map_err(|_| "K must be a positive integer")?;
+        let n: usize = b
+            .trim()
+            .parse()
+            .map_err(|_| "N must be a positive integer")?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("need 1 ≤ K ≤ N, got {k}/{n}"));
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl Shard {
+    /// The whole sweep.
+    pub const ALL: Shard = Shard { k: 1, n: 1 };
+    /// Whether point `index` belongs to this shard.
+    pub fn contains(&self, index: usize) -> bool {
+        index % self.n == self.k - 1
+    }
+    /// The result file of this shard.
+    pub fn file_name(&self) -> String {
+        if self.n == 1 {
+            "points.csv".into()
+        } else {
+            format!("points.shard-{}-of-{}.csv", self.k, self.n)
+        }
+    }
+}
+
+/// What a sweep run did.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SweepReport {
+    pub file: PathBuf,
+    pub total_in_shard: usize,
+    pub already_done: usize,
+    pub computed: usize,
+    pub dropped_partial_row: bool,
+}
+
+/// Indices of the complete rows of a result file, and whether a partial last row was found.
+fn finished(path: &Path, header: &str) -> Result<(BTreeSet<usize>, bool, u64)> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok((BTreeSet::new(), false, 0))
+        }
+        Err(e) => return Err(Error::io(path, e)),
+    };
+    let complete = match text.rfind('\n') {
+        Some(i) => &text[..=i],
+        None => "",
+    };
+    let partial = complete.len() < text.len();
+    let mut lines = complete.lines();
+    match lines.next() {
+        Some(h) if h == header => {}
+        None => return Ok((BTreeSet::new(), partial, 0)),
+        Some(_) => {
+            return Err(Error::field(
+                "sweep",
+                format!(
+                    "{} was written by a different sweep (header differs)",
+                    path.display()
+                ),
+            ))
+        }
+    }
+    let done = lines
+        .filter_map(|l| l.split(',').next().and_then(|i| i.parse().ok()))
+        .collect();
+    Ok((done, partial, complete.len() as u64))
+}
+
+/// Run (or resume) shard `shard` of a sweep into `dir`, with `jobs` threads (0 = all cores).
+/// `progress` is told the number of points to do, then each finished point.
+pub fn run(
+    sweep: &Sweep,
+    dir: &Path,
+    shard: Shard,
+    jobs: usize,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SweepReport> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let spec_copy = dir.join("sweep.toml");
+    match std::fs::read_to_string(&spec_copy) {
+        Ok(old) if old != sweep.text => {
+            return Err(Error::field(
+                "sweep",
+                format!(
+                    "{} holds results of a different sweep file; use another --out",
+                    dir.display()
+                ),
+            ))
+        }
+        Ok(_) => {}
+        Err(_) => crate::output::write_atomic(dir, "sweep.toml", &sweep.text)?,
+    }
+    let file = dir.join(shard.file_name());
+    let header = sweep.header();
+    let (done, partial, keep) = finished(&file, &header)?;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&file)
+        .map_err(|e| Error::io(&file, e))?;
+    if partial {
+        // The last row of an interrupted run is incomplete: drop it (the point is redone).
+        f.set_len(keep).map_err(|e| Error::io(&file, e))?;
+    }
+    if keep == 0 {
+        writeln!(f, "{header}").map_err(|e| Error::io(&file, e))?;
+    }
+    let todo: Vec<usize> = (0..sweep.len())
+        .filter(|&i| shard.contains(i) && !done.contains(&i))
+        .collect();
+    let total_in_shard = (0..sweep.len()).filter(|&i| shard.contains(i)).count();
+    progress(Progress::Start {
+        todo: todo.len() as u64,
+    });
+    let out = std::sync::Mutex::new(f);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .map_err(|e| Error::field("--jobs", e.to_string()))?;
+    let write_err: std::sync::Mutex<Option<Error>> = std::sync::Mutex::new(None);
+    pool.install(|| {
+        use rayon::prelude::*;
+        todo.par_iter().for_each(|&i| {
+            let row = sweep.run_point(i);
+            let mut g = out.lock().unwrap_or_else(|e| e.into_inner());
+            if let Err(e) = g
+                .write_all(format!("{row}\n").as_bytes())
+                .and_then(|_| g.flush())
+            {
+                *write_err.lock().unwrap_or_else(|e| e.into_inner()) = Some(Error::io(&file, e));
+            }
+            progress(Progress::Done);
+        });
+    });
+    if let Some(e) = write_err.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        return Err(e);
+    }
+    Ok(SweepReport {
+        file,
+        total_in_shard,
+        already_done: done.len(),
+        computed: todo.len(),
+        dropped_partial_row: partial,
+    })
+}
+
+/// Progress events of [`run`].
+#[derive(Clone, Copy, Debug)]
+pub enum Progress {
+    Start { todo: u64 },
+    Done,
+}
+
+/// Merge the shard files of `dir` into `points.csv`, sorted by index. Fails, naming the
+/// missing points, if the shards do not cover the grid.
+pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
+    let header = sweep.header();
+    let mut rows: std::collections::BTreeMap<usize, String> = Default::default();
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        if !(name.starts_with("points.shard-") && name.ends_with(".csv")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(e.path()).map_err(|er| Error::io(e.path(), er))?;
+        let mut lines = text.lines();
+        if lines.next() != Some(header.as_str()) {
+            return Err(Error::field(
+                "sweep",
+                format!("{name} was written by a different sweep"),
+            ));
+        }
+        for l in lines {
+            if let Some(i) = l.split(',').next().and_then(|i| i.parse::<usize>().ok()) {
+                rows.insert(i, l.to_string());
+            }
+        }
+    }
+    let missing: Vec<usize> = (0..sweep.len()).filter(|i| !rows.contains_key(i)).collect();
+    if !missing.is_empty() {
+        let list: Vec<String> = missing.iter().take(10).map(|i| i.to_string()).collect();
+        return Err(Error::field(
+            "sweep",
+            format!(
+                "{} of {} points have no row yet (e.g. {}): run the missing shards first",
+                missing.len(),
+                sweep.len(),
+                list.join(", ")
+            ),
+        ));
+    }
+    let mut text = header;
+    text.push('\n');
+    for r in rows.values() {
+        text.push_str(r);
+        text.push('\n');
+    }
+    if dir.join("points.csv").exists() {
+        return Err(Error::OutputExists(dir.join("points.csv")));
+    }
+    crate::output::write_atomic(dir, "points.csv", &text)?;
+    Ok(dir.join("points.csv"))
+}
