@@ -83,7 +83,7 @@ impl PlateauMetrics {
             if let Some(i0) = (1..rows.len()).find(|&i| k[i] < thr) {
                 let s = lerp(i0, &k, thr);
                 start = Some(s);
-                match (i0 + 1..rows.len()).find(|&i| !(k[i] < thr)) {
+                match (i0 + 1..rows.len()).find(|&i| k[i].is_nan() || k[i] >= thr) {
                     Some(i1) => end = Some(lerp(i1, &k, thr)),
                     None => {
                         end = Some(d[d.len() - 1]);
