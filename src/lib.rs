@@ -12,6 +12,7 @@
 pub mod assembly;
 pub mod bspline;
 pub mod continuation;
+pub mod design;
 pub mod discretization;
 pub mod energy;
 pub mod error;

@@ -40,6 +40,17 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Search mesh parameters whose plateau meets a target force and width (Nelder–Mead).
+    Design {
+        /// Design file (TOML: name, base scene, [target], [vary], [search]).
+        design: PathBuf,
+        /// Output folder (default: results/designs/<design name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a non-empty output folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Run a parameter sweep (grid over scene keys) in parallel: one row of plateau metrics per point.
     /// Resumes an interrupted sweep in the same folder without redoing finished points.
     Sweep {
@@ -81,6 +92,7 @@ fn main() {
             merge,
             force,
         }) => run_sweep(&sweep, out, shard, jobs, merge, force),
+        Some(Command::Design { design, out, force }) => run_design(&design, out, force),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");
@@ -272,5 +284,76 @@ fn run_sweep(
         t0.elapsed().as_secs_f64() * 1e3 / report.computed.max(1) as f64,
         report.file.display()
     );
+    Ok(())
+}
+
+fn run_design(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
+    use braidmesh::design::{log_csv, Design};
+    let design = Design::from_file(file)?;
+    let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
+    prepare_dir(
+        &dir,
+        if force {
+            Overwrite::Force
+        } else {
+            Overwrite::Never
+        },
+    )?;
+    let t = design.spec.target;
+    let vary: Vec<String> = design
+        .parameters
+        .iter()
+        .map(|p| format!("{} in [{}, {}] from {}", p.key, p.min, p.max, p.start))
+        .collect();
+    println!(
+        "design `{}`: target plateau force {} N, width {} mm; varying {}",
+        design.spec.name,
+        t.plateau_force_n,
+        t.plateau_width_mm,
+        vary.join(", ")
+    );
+    let t0 = Instant::now();
+    let best = design.search()?;
+    let evals = design.log.lock().map(|l| l.len()).unwrap_or(0);
+    println!(
+        "{} evaluations in {:.1} s; best misfit {:.3e}",
+        evals,
+        t0.elapsed().as_secs_f64(),
+        best.misfit
+    );
+    for (p, v) in design.parameters.iter().zip(&best.values) {
+        println!("  {} = {:.6}", p.key, v);
+    }
+    if let Some(m) = &best.metrics {
+        println!(
+            "  plateau force {} N (target {}), width {} mm (target {})",
+            m.plateau_mean_force_n
+                .map_or("—".into(), |v| format!("{v:.4}")),
+            t.plateau_force_n,
+            m.plateau_width_mm.map_or("—".into(), |v| format!("{v:.3}")),
+            t.plateau_width_mm
+        );
+    }
+    println!("the path of the best design:");
+    let scene = design.scene(&best.values)?;
+    run(&scene, Some(dir.clone()), true)?;
+    write_atomic(&dir, "evaluations.csv", &log_csv(&design))?;
+    let mut summary = format!(
+        "design = \"{}\"\nevaluations = {}\nmisfit = {:e}\ntarget_plateau_force_n = {}\ntarget_plateau_width_mm = {}\n",
+        design.spec.name, evals, best.misfit, t.plateau_force_n, t.plateau_width_mm
+    );
+    if let Some(m) = &best.metrics {
+        summary.push_str(&format!(
+            "plateau_mean_force_n = {}\nplateau_width_mm = {}\n",
+            m.plateau_mean_force_n.unwrap_or(f64::NAN),
+            m.plateau_width_mm.unwrap_or(f64::NAN)
+        ));
+    }
+    summary.push_str("\n[parameters]\n");
+    for (p, v) in design.parameters.iter().zip(&best.values) {
+        summary.push_str(&format!("\"{}\" = {}\n", p.key, v));
+    }
+    write_atomic(&dir, "design.toml", &summary)?;
+    println!("design, evaluation log and best path in {}", dir.display());
     Ok(())
 }

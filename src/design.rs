@@ -1,0 +1,443 @@
+//! Design search: find mesh parameters whose plateau has a target force and width.
+//!
+//! A design file names a base scene, the target, and the scene keys allowed to change with
+//! their bounds:
+//!
+//! ```toml
+//! name = "plateau-1N-25mm"
+//! base = "../paper_cases/paper-darboux-clamped.toml"
+//! unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]   # defaults follow θ0
+//!
+//! [target]
+//! plateau_force_n = 1.0
+//! plateau_width_mm = 25.0
+//!
+//! [vary]
+//! "mesh.braid_angle_deg" = { min = 62.0, max = 78.0 }          # start: the base value
+//! "fiber.diameter_mm" = { min = 0.2, max = 0.35, start = 0.3 }
+//!
+//! [search]
+//! max_evaluations = 150
+//! tolerance = 1e-4        # stop when the misfit is below this
+//! ```
+//!
+//! The misfit is $J = \left(\frac{\bar F - F_\star}{F_\star}\right)^2 +
+//! \left(\frac{w - w_\star}{w_\star}\right)^2$ with the plateau metrics of
+//! [`crate::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
+//! still points toward softer designs. The plateau metrics are not smooth in the
+//! parameters (thresholds on the tangent stiffness over discrete levels), so the search is
+//! derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1] (outside the
+//! box a quadratic penalty applies and the point is clamped).
+
+use crate::error::{Error, Result};
+use crate::metrics::PlateauMetrics;
+use crate::scene::Scene;
+use crate::sweep::{set_key, unset_key, MetricsSpec};
+use argmin::core::{CostFunction, Executor};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::DVector;
+use serde::Deserialize;
+use std::path::Path;
+use std::sync::Mutex;
+
+/// The design file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSpec {
+    pub name: String,
+    pub base: String,
+    #[serde(default)]
+    pub unset: Vec<String>,
+    pub target: Target,
+    pub vary: toml::Table,
+    #[serde(default)]
+    pub search: Search,
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+/// `[target]`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Target {
+    pub plateau_force_n: f64,
+    pub plateau_width_mm: f64,
+}
+
+/// `[search]`.
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Search {
+    #[serde(default = "default_evals")]
+    pub max_evaluations: u64,
+    #[serde(default = "default_tol")]
+    pub tolerance: f64,
+}
+fn default_evals() -> u64 {
+    150
+}
+fn default_tol() -> f64 {
+    1e-4
+}
+impl Default for Search {
+    fn default() -> Self {
+        Search {
+            max_evaluations: default_evals(),
+            tolerance: default_tol(),
+        }
+    }
+}
+
+/// A parameter allowed to change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parameter {
+    pub key: String,
+    pub min: f64,
+    pub max: f64,
+    pub start: f64,
+}
+
+/// One evaluated design.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    pub values: Vec<f64>,
+    pub misfit: f64,
+    pub metrics: Option<PlateauMetrics>,
+    pub message: String,
+}
+
+/// A loaded design problem.
+#[derive(Debug)]
+pub struct Design {
+    pub spec: DesignSpec,
+    pub base: toml::Table,
+    pub parameters: Vec<Parameter>,
+    /// Every evaluation, in order.
+    pub log: Mutex<Vec<Evaluation>>,
+}
+
+fn get_number(table: &toml::Table, key: &str) -> Option<f64> {
+    let mut t = table;
+    let parts: Vec<&str> = key.split('.').collect();
+    for p in &parts[..parts.len() - 1] {
+        t = t.get(*p)?.as_table()?;
+    }
+    match t.get(parts[parts.len() - 1])? {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+impl Design {
+    /// Read a design file and its base scene.
+    pub fn from_file(path: &Path) -> Result<Design> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let spec: DesignSpec = toml::from_str(&text).map_err(|e| Error::SceneParse {
+            path: path.display().to_string(),
+            message: e.message().to_string(),
+        })?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+        let base_text =
+            std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
+        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| Error::SceneParse {
+            path: base_path.display().to_string(),
+            message: e.message().to_string(),
+        })?;
+        for k in &spec.unset {
+            unset_key(&mut base, k)?;
+        }
+        let t = spec.target;
+        if !(t.plateau_force_n.is_finite() && t.plateau_force_n > 0.0) {
+            return Err(Error::field("target.plateau_force_n", "must be > 0"));
+        }
+        if !(t.plateau_width_mm.is_finite() && t.plateau_width_mm > 0.0) {
+            return Err(Error::field("target.plateau_width_mm", "must be > 0"));
+        }
+        if spec.vary.is_empty() {
+            return Err(Error::field("vary", "needs at least one parameter"));
+        }
+        let mut parameters = Vec::new();
+        for (key, v) in &spec.vary {
+            let field = format!("vary.\"{key}\"");
+            let tab = v.as_table().ok_or_else(|| {
+                Error::field(&field, "must be { min, max } (and optionally start)")
+            })?;
+            let num = |n: &str| -> Option<f64> {
+                match tab.get(n)? {
+                    toml::Value::Float(x) => Some(*x),
+                    toml::Value::Integer(i) => Some(*i as f64),
+                    _ => None,
+                }
+            };
+            for k in tab.keys() {
+                if !["min", "max", "start"].contains(&k.as_str()) {
+                    return Err(Error::field(
+                        format!("{field}.{k}"),
+                        "unknown: allowed are min, max, start",
+                    ));
+                }
+            }
+            let min = num("min")
+                .ok_or_else(|| Error::field(format!("{field}.min"), "missing or not a number"))?;
+            let max = num("max")
+                .ok_or_else(|| Error::field(format!("{field}.max"), "missing or not a number"))?;
+            if !(min.is_finite() && max.is_finite() && min < max) {
+                return Err(Error::field(
+                    &field,
+                    format!("needs finite min < max, got {min}, {max}"),
+                ));
+            }
+            let start = num("start")
+                .or_else(|| get_number(&base, key))
+                .unwrap_or(0.5 * (min + max))
+                .clamp(min, max);
+            parameters.push(Parameter {
+                key: key.clone(),
+                min,
+                max,
+                start,
+            });
+        }
+        let d = Design {
+            spec,
+            base,
+            parameters,
+            log: Mutex::new(Vec::new()),
+        };
+        d.scene(&d.parameters.iter().map(|p| p.start).collect::<Vec<_>>())?
+            .resolve()?;
+        Ok(d)
+    }
+
+    /// The scene with parameter values `values`.
+    pub fn scene(&self, values: &[f64]) -> Result<Scene> {
+        let mut t = self.base.clone();
+        for (p, v) in self.parameters.iter().zip(values) {
+            let is_int = matches!(
+                get_number_raw(&self.base, &p.key),
+                Some(toml::Value::Integer(_))
+            );
+            let val = if is_int {
+                toml::Value::Integer(v.round() as i64)
+            } else {
+                toml::Value::Float(*v)
+            };
+            set_key(&mut t, &p.key, val)?;
+        }
+        t.insert("name".into(), toml::Value::String(self.spec.name.clone()));
+        let text = toml::to_string(&t).map_err(|e| Error::field("vary", e.to_string()))?;
+        Scene::from_toml(&text, "design point")
+    }
+
+    /// Misfit of one design (and its metrics).
+    pub fn evaluate(&self, values: &[f64]) -> Evaluation {
+        let t = self.spec.target;
+        let run = || -> Result<(PlateauMetrics, Option<String>)> {
+            let s = self.scene(values)?;
+            let r = s.resolve()?;
+            let sim = crate::simulation::Simulation::new(&r)?;
+            let out = sim.run(|_| {});
+            let rows: Vec<_> = out
+                .points
+                .iter()
+                .map(|pt| {
+                    crate::report::level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt)
+                })
+                .collect();
+            let m = PlateauMetrics::from_path(
+                &rows,
+                r.theta_min.to_degrees(),
+                self.spec.metrics.plateau_fraction,
+            )
+            .ok_or_else(|| Error::NotConverged {
+                level: 0,
+                reason: "no level solved".into(),
+            })?;
+            Ok((m, out.failure.map(|e| e.to_string())))
+        };
+        match run() {
+            Ok((m, failure)) => {
+                let misfit = match (m.plateau_mean_force_n, m.plateau_width_mm) {
+                    (Some(f), Some(w)) => {
+                        ((f - t.plateau_force_n) / t.plateau_force_n).powi(2)
+                            + ((w - t.plateau_width_mm) / t.plateau_width_mm).powi(2)
+                    }
+                    _ => 10.0 + (m.min_stiffness_n_per_mm / m.initial_stiffness_n_per_mm).powi(2),
+                };
+                let misfit = if failure.is_some() {
+                    misfit + 10.0
+                } else {
+                    misfit
+                };
+                Evaluation {
+                    values: values.to_vec(),
+                    misfit,
+                    metrics: Some(m),
+                    message: failure.unwrap_or_default(),
+                }
+            }
+            Err(e) => Evaluation {
+                values: values.to_vec(),
+                misfit: 1e3,
+                metrics: None,
+                message: e.to_string(),
+            },
+        }
+    }
+
+    fn to_values(&self, u: &[f64]) -> (Vec<f64>, f64) {
+        let mut pen = 0.0;
+        let v = self
+            .parameters
+            .iter()
+            .zip(u)
+            .map(|(p, &ui)| {
+                let c = ui.clamp(0.0, 1.0);
+                pen += (ui - c) * (ui - c);
+                p.min + c * (p.max - p.min)
+            })
+            .collect();
+        (v, pen)
+    }
+
+    /// Run the search; returns the best evaluation.
+    pub fn search(&self) -> Result<Evaluation> {
+        let m = self.parameters.len();
+        let u0: Vec<f64> = self
+            .parameters
+            .iter()
+            .map(|p| (p.start - p.min) / (p.max - p.min))
+            .collect();
+        let best = |log: &Mutex<Vec<Evaluation>>| {
+            log.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .iter()
+                .min_by(|a, b| a.misfit.total_cmp(&b.misfit))
+                .cloned()
+        };
+        // Nelder–Mead, restarted once (smaller simplex) from the best point if the target
+        // is not met: the metrics are piecewise smooth and a simplex can stall on a kink.
+        let mut start = u0;
+        let mut size = 0.25;
+        for _round in 0..2 {
+            let mut simplex = vec![DVector::from_vec(start.clone())];
+            for i in 0..m {
+                let mut u = start.clone();
+                u[i] = if u[i] + size <= 1.0 {
+                    u[i] + size
+                } else {
+                    u[i] - size
+                };
+                simplex.push(DVector::from_vec(u));
+            }
+            let solver = NelderMead::new(simplex)
+                .with_sd_tolerance(self.spec.search.tolerance * 1e-3)
+                .map_err(|e| Error::field("search.tolerance", e.to_string()))?;
+            let used = self.log.lock().map(|l| l.len() as u64).unwrap_or(0);
+            let max_iters = self.spec.search.max_evaluations.saturating_sub(used);
+            if max_iters == 0 {
+                break;
+            }
+            let target_cost = self.spec.search.tolerance;
+            match Executor::new(Objective { design: self }, solver)
+                .configure(|s| s.max_iters(max_iters).target_cost(target_cost))
+                .run()
+            {
+                Ok(_) => {}
+                // the budget ran out inside an iteration: a normal end of the search
+                Err(e) if e.to_string().contains(BUDGET) => break,
+                Err(e) => {
+                    return Err(Error::NotConverged {
+                        level: 0,
+                        reason: format!("design search: {e}"),
+                    })
+                }
+            }
+            match best(&self.log) {
+                Some(b) if b.misfit > target_cost => {
+                    start = self
+                        .parameters
+                        .iter()
+                        .zip(&b.values)
+                        .map(|(p, v)| (v - p.min) / (p.max - p.min))
+                        .collect();
+                    size = 0.05;
+                }
+                _ => break,
+            }
+        }
+        best(&self.log).ok_or_else(|| Error::NotConverged {
+            level: 0,
+            reason: "no design evaluated".into(),
+        })
+    }
+}
+
+fn get_number_raw<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut t = table;
+    let parts: Vec<&str> = key.split('.').collect();
+    for p in &parts[..parts.len() - 1] {
+        t = t.get(*p)?.as_table()?;
+    }
+    t.get(parts[parts.len() - 1])
+}
+
+/// Marker of the evaluation budget running out (a normal end of the search).
+const BUDGET: &str = "evaluation budget exhausted";
+
+struct Objective<'a> {
+    design: &'a Design,
+}
+
+impl CostFunction for Objective<'_> {
+    type Param = DVector<f64>;
+    type Output = f64;
+    fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
+        let used = self.design.log.lock().map(|l| l.len() as u64).unwrap_or(0);
+        if used >= self.design.spec.search.max_evaluations {
+            return Err(argmin::core::Error::msg(BUDGET));
+        }
+        let (values, pen) = self.design.to_values(u.as_slice());
+        let mut e = self.design.evaluate(&values);
+        e.misfit += 10.0 * pen;
+        let j = e.misfit;
+        self.design
+            .log
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(e);
+        Ok(j)
+    }
+}
+
+/// CSV of the evaluation log.
+pub fn log_csv(design: &Design) -> String {
+    let keys: Vec<String> = design
+        .parameters
+        .iter()
+        .map(|p| crate::sweep::csv_field(&p.key))
+        .collect();
+    let mut s = format!(
+        "evaluation,{},misfit,plateau_mean_force_N,plateau_width_mm,plateau_start_mm,plateau_end_mm,lock_onset_mm,message\n",
+        keys.join(",")
+    );
+    let log = design.log.lock().unwrap_or_else(|e| e.into_inner());
+    let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.8e}"));
+    for (i, e) in log.iter().enumerate() {
+        let vals: Vec<String> = e.values.iter().map(|v| format!("{v:.10e}")).collect();
+        let m = e.metrics.as_ref();
+        s.push_str(&format!(
+            "{i},{},{:.6e},{},{},{},{},{},{}\n",
+            vals.join(","),
+            e.misfit,
+            o(m.and_then(|m| m.plateau_mean_force_n)),
+            o(m.and_then(|m| m.plateau_width_mm)),
+            o(m.and_then(|m| m.plateau_start_mm)),
+            o(m.and_then(|m| m.plateau_end_mm)),
+            o(m.and_then(|m| m.lock_onset_mm)),
+            crate::sweep::csv_field(&e.message)
+        ));
+    }
+    s
+}

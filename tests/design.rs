@@ -1,0 +1,53 @@
+//! The design search finds parameters that meet a plateau target.
+
+use braidmesh::design::Design;
+
+#[test]
+fn design_search_meets_a_reachable_target() {
+    let d = std::env::temp_dir().join(format!("braidmesh-design-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
+        .replace("coefficients = 43", "coefficients = 21")
+        .replace("levels = 41", "levels = 21");
+    std::fs::write(d.join("base.toml"), base).unwrap();
+    // A target taken from a known design: θ0 = 70°, d = 0.3 mm.
+    let probe = r#"
+name = "probe"
+base = "base.toml"
+unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
+[target]
+plateau_force_n = 1.0
+plateau_width_mm = 20.0
+[vary]
+"mesh.braid_angle_deg" = { min = 66.0, max = 76.0, start = 70.0 }
+"fiber.diameter_mm" = { min = 0.24, max = 0.34, start = 0.3 }
+[search]
+max_evaluations = 1
+"#;
+    std::fs::write(d.join("probe.toml"), probe).unwrap();
+    let pd = Design::from_file(&d.join("probe.toml")).unwrap();
+    let m = pd.evaluate(&[70.0, 0.3]).metrics.unwrap();
+    let (f, w) = (m.plateau_mean_force_n.unwrap(), m.plateau_width_mm.unwrap());
+    let spec = probe
+        .replace("plateau_force_n = 1.0", &format!("plateau_force_n = {f}"))
+        .replace(
+            "plateau_width_mm = 20.0",
+            &format!("plateau_width_mm = {w}"),
+        )
+        .replace("start = 70.0", "start = 73.0")
+        .replace("start = 0.3 ", "start = 0.26 ")
+        .replace("max_evaluations = 1", "max_evaluations = 80");
+    std::fs::write(d.join("design.toml"), spec).unwrap();
+    let design = Design::from_file(&d.join("design.toml")).unwrap();
+    let start = design.evaluate(&[73.0, 0.26]).misfit;
+    let best = design.search().unwrap();
+    assert!(
+        best.misfit < 1e-2 * start,
+        "misfit {} from {start}",
+        best.misfit
+    );
+    assert!(best.misfit < 2e-3, "misfit {}", best.misfit);
+    let bm = best.metrics.unwrap();
+    assert!((bm.plateau_mean_force_n.unwrap() - f).abs() < 0.03 * f);
+    assert!(design.log.lock().unwrap().len() <= 80);
+}
