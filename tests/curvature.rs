@@ -112,7 +112,7 @@ fn darboux_curvatures_match_finite_differences() {
     let sim = sim_of("paper-darboux-clamped.toml", |s| s);
     check(&sim, 10.0, 0.05, 1e-4); // softening
     check(&sim, 25.0, 0.05, 1e-4); // plateau
-    check(&sim, 47.3, 0.05, 1e-3); // locked core, between two coefficient locks
+    check(&sim, 47.3, 0.05, 1e-4); // locked core, between two coefficient locks
 }
 
 #[test]

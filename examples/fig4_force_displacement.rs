@@ -1,0 +1,298 @@
+//! Paper Fig. 4: axial force against top-base displacement for φ ≡ 0 (Darboux hypothesis)
+//! and φ free, with the plateau and the lock onsets marked, the tangent stiffness
+//! (exact, `braidmesh::sensitivity`), and the equilibrium meridian profiles r(z) at 11
+//! compression levels (the figure's insets).
+//!
+//! `cargo run --release --example fig4_force_displacement` → `results/fig4_force_displacement/`.
+
+mod common;
+
+use braidmesh::continuation::PathPoint;
+use common::*;
+
+/// Plateau: levels before the lock onset whose tangent stiffness is below this fraction
+/// of the initial stiffness.
+const PLATEAU_FRACTION: f64 = 0.1;
+
+/// Whether some θ coefficient sits on the lower bound θmin.
+fn locked(run: &Run, p: &PathPoint) -> bool {
+    let pr = &run.sim.problem;
+    pr.disc
+        .theta_coefficients(&p.x)
+        .iter()
+        .any(|&t| t <= pr.theta_bounds.0 + 1e-10)
+}
+
+struct Summary {
+    k0: f64,
+    onset: Option<(f64, f64)>,
+    plateau: Option<(f64, f64, f64, f64)>,
+    kmin: (f64, f64),
+}
+
+fn summarize(run: &Run, k: &[f64]) -> Summary {
+    let onset_i = run.points.iter().position(|p| locked(run, p));
+    let end = onset_i.unwrap_or(run.points.len());
+    let k0 = k[0];
+    let plateau_idx: Vec<usize> = (0..end)
+        .filter(|&i| k[i].abs() < PLATEAU_FRACTION * k0)
+        .collect();
+    let plateau = match (plateau_idx.first(), plateau_idx.last()) {
+        (Some(&a), Some(&b)) => {
+            let f: Vec<f64> = (a..=b).map(|i| run.reports[i].force_n).collect();
+            Some((
+                run.reports[a].displacement_mm,
+                run.reports[b].displacement_mm,
+                f.iter().cloned().fold(f64::INFINITY, f64::min),
+                f.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+            ))
+        }
+        _ => None,
+    };
+    let (mut kmin, mut at) = (f64::INFINITY, 0.0);
+    for i in 0..end {
+        if k[i] < kmin {
+            kmin = k[i];
+            at = run.reports[i].displacement_mm;
+        }
+    }
+    Summary {
+        k0,
+        onset: onset_i.map(|i| (run.reports[i].displacement_mm, run.reports[i].force_n)),
+        plateau,
+        kmin: (kmin, at),
+    }
+}
+
+fn main() -> Res<()> {
+    init_fonts()?;
+    let dir = out_dir("fig4_force_displacement")?;
+    let same = |s: String| s;
+    let pinned = |s: String| s.replace("ends = \"clamped\"", "ends = \"pinned\"");
+
+    // The paper's continuation (41 levels), timed.
+    let d41 = run_case("paper-darboux-clamped.toml", None, &same)?;
+    let p41 = run_case("paper-phifree-clamped.toml", None, &same)?;
+    // Fine paths (0.125 mm steps) for smooth curves and a sharp lock onset.
+    let fine = 401;
+    let d = run_case("paper-darboux-clamped.toml", Some(fine), &same)?;
+    let p = run_case("paper-phifree-clamped.toml", Some(fine), &same)?;
+    let dp = run_case("paper-darboux-clamped.toml", Some(fine), &pinned)?;
+    let kd: Vec<f64> = d.reports.iter().map(|r| r.stiffness_n_per_mm).collect();
+    let kp: Vec<f64> = p.reports.iter().map(|r| r.stiffness_n_per_mm).collect();
+    let kdp: Vec<f64> = dp.reports.iter().map(|r| r.stiffness_n_per_mm).collect();
+    let sd = summarize(&d, &kd);
+    let sp = summarize(&p, &kp);
+
+    let rows: Vec<Vec<f64>> = (0..fine)
+        .map(|i| {
+            vec![
+                d.reports[i].displacement_mm,
+                d.reports[i].force_n,
+                p.reports[i].force_n,
+                dp.reports[i].force_n,
+                kd[i],
+                kp[i],
+                kdp[i],
+            ]
+        })
+        .collect();
+    write_csv(
+        &dir,
+        "force_displacement.csv",
+        "displacement_mm,force_darboux_N,force_phifree_N,force_darboux_pinned_N,stiffness_darboux_N_per_mm,stiffness_phifree_N_per_mm,stiffness_darboux_pinned_N_per_mm",
+        &rows,
+    )?;
+    let rows41: Vec<Vec<f64>> = (0..d41.reports.len())
+        .map(|i| {
+            vec![
+                d41.reports[i].displacement_mm,
+                d41.reports[i].force_n,
+                p41.reports[i].force_n,
+            ]
+        })
+        .collect();
+    write_csv(
+        &dir,
+        "paper_levels.csv",
+        "displacement_mm,force_darboux_N,force_phifree_N",
+        &rows41,
+    )?;
+
+    // Force-displacement.
+    let mut fp = Plot::new(
+        "Axial force vs. displacement (paper Fig. 4), clamped ends",
+        "top-base displacement δ [mm]",
+        "compressive force F [N]",
+    );
+    fp.series.push(Series::new(
+        "φ ≡ 0 (Darboux hypothesis)",
+        d.force_curve(),
+        DARBOUX,
+        Kind::Solid,
+    ));
+    fp.series
+        .push(Series::new("", d41.force_curve(), DARBOUX, Kind::Dots));
+    fp.series
+        .push(Series::new("φ free", p.force_curve(), PHI_FREE, Kind::Solid));
+    fp.series
+        .push(Series::new("", p41.force_curve(), PHI_FREE, Kind::Dots));
+    fp.series.push(Series::new(
+        "φ ≡ 0, pinned ends (θ_v free)",
+        dp.force_curve(),
+        GREY,
+        Kind::Dashed,
+    ));
+    fp.series.push(Series::new(
+        "dots: the paper's 41 levels",
+        vec![],
+        GREY,
+        Kind::Dots,
+    ));
+    if let Some((a, b, f0, f1)) = sd.plateau {
+        fp.bands.push((
+            a,
+            b,
+            format!("plateau φ≡0: {f0:.2}–{f1:.2} N"),
+            DARBOUX,
+        ));
+    }
+    if let Some((a, _)) = sd.onset {
+        fp.vlines
+            .push((a, format!("lock onset φ≡0: {a:.2} mm"), DARBOUX));
+    }
+    if let Some((a, _)) = sp.onset {
+        fp.vlines
+            .push((a, format!("lock onset φ free: {a:.2} mm"), PHI_FREE));
+    }
+    fp.x_range = Some((0.0, 50.0));
+    fp.y_range = Some((0.0, 4.6));
+    fp.save(&dir, "force_displacement")?;
+
+    // Tangent stiffness.
+    let mut kpl = Plot::new(
+        "Tangent stiffness dF/dδ (exact sensitivity)",
+        "top-base displacement δ [mm]",
+        "dF/dδ [N/mm]",
+    );
+    let curve = |r: &Run, k: &[f64]| -> Vec<(f64, f64)> {
+        r.reports
+            .iter()
+            .zip(k)
+            .map(|(r, k)| (r.displacement_mm, *k))
+            .collect()
+    };
+    kpl.series
+        .push(Series::new("φ ≡ 0", curve(&d, &kd), DARBOUX, Kind::Solid));
+    kpl.series
+        .push(Series::new("φ free", curve(&p, &kp), PHI_FREE, Kind::Solid));
+    kpl.series.push(Series::new(
+        "φ ≡ 0, pinned ends",
+        curve(&dp, &kdp),
+        GREY,
+        Kind::Dashed,
+    ));
+    kpl.hlines.push((0.0, String::new(), BLACK_RGB));
+    if let Some((a, _)) = sd.onset {
+        kpl.vlines.push((a, "lock onset φ≡0".into(), DARBOUX));
+    }
+    if let Some((a, _)) = sp.onset {
+        kpl.vlines.push((a, "lock onset φ free".into(), PHI_FREE));
+    }
+    kpl.x_range = Some((0.0, 50.0));
+    kpl.y_range = Some((-0.05, 0.6));
+    kpl.legend = plotters::prelude::SeriesLabelPosition::UpperRight;
+    kpl.save(&dir, "stiffness")?;
+
+    // Meridian profiles at 11 levels (φ ≡ 0), side by side.
+    let targets: Vec<f64> = (0..11).map(|k| 5.0 * k as f64).collect();
+    let spacing = 26.0;
+    let theta_min = d.sim.problem.theta_bounds.0.to_degrees();
+    let mut shapes = Plot::new(
+        "Equilibrium shapes, φ ≡ 0 (paper Fig. 4 insets); red: locked core θ = θmin",
+        "radius r about each axis [mm] (profiles 26 mm apart)",
+        "height z [mm]",
+    );
+    let mut srows = Vec::new();
+    for (j, t) in targets.iter().enumerate() {
+        let i = d.nearest(*t);
+        let prof = d.profile(i, 301);
+        let off = spacing * j as f64;
+        let c = ramp_color(j as f64 / 10.0);
+        for side in [-1.0, 1.0] {
+            let pts: Vec<(f64, f64)> = prof.iter().map(|q| (off + side * q.r_mm, q.z_mm)).collect();
+            shapes.series.push(Series::new("", pts, c, Kind::Solid));
+            // the locked part, drawn over in red
+            let mut run: Vec<(f64, f64)> = Vec::new();
+            for q in &prof {
+                if q.theta_deg <= theta_min + 0.06 {
+                    run.push((off + side * q.r_mm, q.z_mm));
+                } else if !run.is_empty() {
+                    shapes
+                        .series
+                        .push(Series::new("", std::mem::take(&mut run), PHI_FREE, Kind::Solid).width(4));
+                }
+            }
+            if !run.is_empty() {
+                shapes
+                    .series
+                    .push(Series::new("", run, PHI_FREE, Kind::Solid).width(4));
+            }
+        }
+        shapes.notes.push((
+            off - 8.0,
+            100.0,
+            format!("{:.0} mm", d.reports[i].displacement_mm.abs()),
+        ));
+        for q in &prof {
+            srows.push(vec![d.reports[i].displacement_mm, q.v_mm, q.r_mm, q.z_mm, q.theta_deg]);
+        }
+    }
+    shapes.x_range = Some((-spacing * 0.6, spacing * 10.6));
+    shapes.y_range = Some((-3.0, 104.0));
+    // roughly equal scales on both axes
+    let px = 5.2;
+    shapes.size = (
+        (px * spacing * 11.2) as u32 + 140,
+        (px * 107.0) as u32 + 160,
+    );
+    shapes.save(&dir, "shapes")?;
+    write_csv(&dir, "shapes.csv", "displacement_mm,v_mm,r_mm,z_mm,theta_deg", &srows)?;
+
+    // Headline numbers.
+    println!("paper case, clamped ends (θ = θ0, θ_v = 0 at both ends)");
+    for (name, s, r41, fine_run) in [("φ ≡ 0 ", &sd, &d41, &d), ("φ free", &sp, &p41, &p)] {
+        println!(
+            "{name}: k(0) = {:.4} N/mm; min k before locking = {:.4} N/mm at δ = {:.2} mm; F(50 mm) = {:.3} N",
+            s.k0,
+            s.kmin.0,
+            s.kmin.1,
+            fine_run.reports.last().map_or(f64::NAN, |r| r.force_n)
+        );
+        match s.plateau {
+            Some((a, b, f0, f1)) => println!(
+                "        plateau (|k| < {:.0}% of k(0)): δ = {a:.2}–{b:.2} mm, F = {f0:.3}–{f1:.3} N",
+                PLATEAU_FRACTION * 100.0
+            ),
+            None => println!("        no plateau by the {:.0}% criterion", PLATEAU_FRACTION * 100.0),
+        }
+        if let Some((a, f)) = s.onset {
+            println!("        lock onset (first θ coefficient at θmin): δ = {a:.3} mm, F = {f:.3} N");
+        }
+        println!(
+            "        41 paper levels solved in {:.1} ms ({} Newton iterations); the paper: 4.71 s",
+            r41.seconds * 1e3,
+            r41.points.iter().map(|p| p.newton_iterations).sum::<u64>()
+        );
+    }
+    println!(
+        "φ ≡ 0 pinned ends: F(35 mm) = {:.3} N (clamped {:.3} N), F(50 mm) = {:.3} N (clamped {:.3} N)",
+        dp.reports[dp.nearest(35.0)].force_n,
+        d.reports[d.nearest(35.0)].force_n,
+        dp.reports.last().map_or(f64::NAN, |r| r.force_n),
+        d.reports.last().map_or(f64::NAN, |r| r.force_n)
+    );
+    Ok(())
+}
+
+const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
