@@ -7,21 +7,11 @@
 
 mod common;
 
-use braidmesh::continuation::PathPoint;
 use common::*;
 
 /// Plateau: levels before the lock onset whose tangent stiffness is below this fraction
 /// of the initial stiffness.
 const PLATEAU_FRACTION: f64 = 0.1;
-
-/// Whether some θ coefficient sits on the lower bound θmin.
-fn locked(run: &Run, p: &PathPoint) -> bool {
-    let pr = &run.sim.problem;
-    pr.disc
-        .theta_coefficients(&p.x)
-        .iter()
-        .any(|&t| t <= pr.theta_bounds.0 + 1e-10)
-}
 
 struct Summary {
     k0: f64,
@@ -31,7 +21,7 @@ struct Summary {
 }
 
 fn summarize(run: &Run, k: &[f64]) -> Summary {
-    let onset_i = run.points.iter().position(|p| locked(run, p));
+    let onset_i = run.lock_onset();
     let end = onset_i.unwrap_or(run.points.len());
     let k0 = k[0];
     let plateau_idx: Vec<usize> = (0..end)

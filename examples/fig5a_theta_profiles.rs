@@ -44,8 +44,8 @@ fn main() -> Res<()> {
     ));
     plot.x_range = Some((0.0, h0_mm));
     plot.y_range = Some((15.0, 75.0));
-    plot.legend = plotters::prelude::SeriesLabelPosition::LowerRight;
-    plot.size = (1000, 700);
+    plot.legend_outside = true;
+    plot.size = (1150, 700);
     plot.save(&dir, "theta_profiles")?;
     write_csv(&dir, "theta_profiles.csv", "displacement_mm,v_mm,theta_deg", &rows)?;
 
@@ -88,7 +88,13 @@ fn main() -> Res<()> {
 
     // Headline numbers.
     for (name, r) in [("φ ≡ 0 ", &df), ("φ free", &pf)] {
-        match r.lock_onset() {
+        if let Some(i) = r.lock_onset() {
+            println!(
+                "{name}: first θ coefficient reaches θmin at δ = {:.3} mm (F = {:.3} N)",
+                r.reports[i].displacement_mm, r.reports[i].force_n
+            );
+        }
+        match r.visible_lock() {
             Some(i) => {
                 let prof = r.profile(i, 4001);
                 let vmin = prof
@@ -96,7 +102,7 @@ fn main() -> Res<()> {
                     .min_by(|a, b| a.theta_deg.total_cmp(&b.theta_deg))
                     .map_or(f64::NAN, |q| q.v_mm);
                 println!(
-                    "{name}: locked core appears at δ = {:.3} mm, nucleating at v = {vmin:.2} mm (H0/2 = {:.2} mm)",
+                    "        θ(v) within 0.057° of θmin from δ = {:.3} mm, first at v = {vmin:.2} mm (H0/2 = {:.2} mm)",
                     r.reports[i].displacement_mm,
                     h0_mm / 2.0
                 );

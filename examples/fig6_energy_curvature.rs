@@ -24,7 +24,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     plot.series.push(Series::new(
         "bending (1 + 2)",
         col(&|t| t.bending_curvature()),
-        DARBOUX,
+        PURPLE,
         Kind::Solid,
     ));
     plot.series.push(Series::new(
@@ -55,10 +55,16 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
             .push((a, format!("lock onset {a:.2} mm"), PHI_FREE));
     }
     plot.x_range = Some((0.0, 50.0));
-    plot.y_range = Some((-0.35, 0.6));
-    plot.legend = plotters::prelude::SeriesLabelPosition::UpperLeft;
-    plot.size = (1000, 700);
+    plot.y_range = Some((-0.05, 0.55));
+    plot.legend_outside = true;
+    plot.size = (1200, 700);
     plot.save(dir, &format!("energy_curvature_{tag}"))?;
+    // Zoom on the plateau, where the bending curvatures turn negative.
+    let mut zoom = plot.clone();
+    zoom.title = format!("{title}: plateau detail");
+    zoom.x_range = Some((5.0, onset.map_or(50.0, |a| (a + 4.0).min(50.0))));
+    zoom.y_range = Some((-0.03, 0.06));
+    zoom.save(dir, &format!("energy_curvature_{tag}_zoom"))?;
     let rows: Vec<Vec<f64>> = (0..t.len())
         .map(|i| {
             vec![
@@ -143,4 +149,5 @@ fn main() -> Res<()> {
 }
 
 const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
+const PURPLE: plotters::style::RGBColor = plotters::style::RGBColor(120, 40, 160);
 const RGBA_CYAN: plotters::style::RGBColor = plotters::style::RGBColor(0, 170, 220);

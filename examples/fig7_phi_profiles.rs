@@ -53,8 +53,8 @@ fn main() -> Res<()> {
     plot.hlines.push((0.0, String::new(), GREY));
     plot.vlines.push((h0_mm / 2.0, "H0/2".into(), GREY));
     plot.x_range = Some((0.0, h0_mm));
-    plot.legend = plotters::prelude::SeriesLabelPosition::UpperRight;
-    plot.size = (1000, 700);
+    plot.legend_outside = true;
+    plot.size = (1150, 700);
     plot.save(&dir, "phi_profiles")?;
     write_csv(&dir, "phi_profiles.csv", "displacement_mm,v_mm,phi_deg", &rows)?;
     let peak = p

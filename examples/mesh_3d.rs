@@ -172,10 +172,10 @@ fn main() -> Res<()> {
     plot.series.push(Series::new("left-handed", vec![], LEFT, Kind::Solid));
     plot.x_range = Some((-0.6 * spacing, spacing * (targets.len() as f64 - 0.4)));
     plot.y_range = Some((-8.0, 108.0));
-    plot.legend = plotters::prelude::SeriesLabelPosition::UpperRight;
+    plot.legend_outside = true;
     let px = 7.0;
     plot.size = (
-        (px * spacing * targets.len() as f64) as u32 + 140,
+        (px * spacing * targets.len() as f64) as u32 + 330,
         (px * 116.0) as u32 + 160,
     );
     plot.save(&dir, "fibers")?;

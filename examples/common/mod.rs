@@ -84,8 +84,22 @@ impl Run {
         }
         best
     }
-    /// First level with a locked region (θ at θmin somewhere), if any.
+    /// Whether some θ coefficient of level `i` sits on the lower bound θmin (the bound
+    /// is active: by the convex-hull property θ(v) ≥ θmin everywhere, with equality
+    /// reached where the core locks).
+    pub fn locked(&self, i: usize) -> bool {
+        let pr = &self.sim.problem;
+        pr.disc
+            .theta_coefficients(&self.points[i].x)
+            .iter()
+            .any(|&t| t <= pr.theta_bounds.0 + 1e-10)
+    }
+    /// Lock onset: the first level with a θ coefficient on θmin, if any.
     pub fn lock_onset(&self) -> Option<usize> {
+        (0..self.points.len()).find(|&i| self.locked(i))
+    }
+    /// First level where the locked length (θ within `report::LOCK_TOL` of θmin) is > 0.
+    pub fn visible_lock(&self) -> Option<usize> {
         self.reports.iter().position(|r| r.locked_length_mm > 0.0)
     }
     /// Force-displacement series (mm, N).
@@ -220,6 +234,8 @@ pub struct Plot {
     pub y_range: Option<(f64, f64)>,
     pub size: (u32, u32),
     pub legend: SeriesLabelPosition,
+    /// Draw the legend in a column right of the chart instead of inside it.
+    pub legend_outside: bool,
 }
 
 impl Plot {
@@ -237,6 +253,7 @@ impl Plot {
             y_range: None,
             size: (1000, 650),
             legend: SeriesLabelPosition::UpperLeft,
+            legend_outside: false,
         }
     }
 
@@ -279,6 +296,27 @@ impl Plot {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
+        let root = if self.legend_outside {
+            let (w, _) = root.dim_in_pixel();
+            let (left, right) = root.split_horizontally(w.saturating_sub(190));
+            let mut y = 70;
+            for s in self.series.iter().filter(|s| s.label.is_some()) {
+                let label = s.label.clone().unwrap_or_default();
+                right.draw(&PathElement::new(
+                    vec![(5, y), (35, y)],
+                    s.color.stroke_width(3),
+                ))?;
+                right.draw(&Text::new(
+                    label,
+                    (42, y - 10),
+                    ("sans-serif", 18).into_font(),
+                ))?;
+                y += 26;
+            }
+            left
+        } else {
+            root
+        };
         let (x0, x1) = self.range(0);
         let (y0, y1) = self.range(1);
         let mut chart = ChartBuilder::on(&root)
@@ -319,7 +357,7 @@ impl Plot {
             if !label.is_empty() {
                 chart.draw_series(std::iter::once(Text::new(
                     label.clone(),
-                    (x0 + 0.01 * (x1 - x0), *y + 0.012 * (y1 - y0)),
+                    (x0 + 0.01 * (x1 - x0), *y - 0.015 * (y1 - y0)),
                     ("sans-serif", 16).into_font().color(c),
                 )))?;
             }
@@ -379,7 +417,7 @@ impl Plot {
                 ("sans-serif", 16).into_font().color(&BLACK),
             )))?;
         }
-        if self.series.iter().any(|s| s.label.is_some()) {
+        if !self.legend_outside && self.series.iter().any(|s| s.label.is_some()) {
             chart
                 .configure_series_labels()
                 .position(self.legend.clone())
