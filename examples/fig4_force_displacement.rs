@@ -40,10 +40,10 @@ fn summarize(run: &Run, k: &[f64]) -> Summary {
         _ => None,
     };
     let (mut kmin, mut at) = (f64::INFINITY, 0.0);
-    for i in 0..end {
-        if k[i] < kmin {
-            kmin = k[i];
-            at = run.reports[i].displacement_mm;
+    for (ki, r) in k.iter().zip(&run.reports).take(end) {
+        if *ki < kmin {
+            kmin = *ki;
+            at = r.displacement_mm;
         }
     }
     Summary {
@@ -123,8 +123,12 @@ fn main() -> Res<()> {
     ));
     fp.series
         .push(Series::new("", d41.force_curve(), DARBOUX, Kind::Dots));
-    fp.series
-        .push(Series::new("φ free", p.force_curve(), PHI_FREE, Kind::Solid));
+    fp.series.push(Series::new(
+        "φ free",
+        p.force_curve(),
+        PHI_FREE,
+        Kind::Solid,
+    ));
     fp.series
         .push(Series::new("", p41.force_curve(), PHI_FREE, Kind::Dots));
     fp.series.push(Series::new(
@@ -140,12 +144,8 @@ fn main() -> Res<()> {
         Kind::Dots,
     ));
     if let Some((a, b, f0, f1)) = sd.plateau {
-        fp.bands.push((
-            a,
-            b,
-            format!("plateau φ≡0: {f0:.2}–{f1:.2} N"),
-            DARBOUX,
-        ));
+        fp.bands
+            .push((a, b, format!("plateau φ≡0: {f0:.2}–{f1:.2} N"), DARBOUX));
     }
     if let Some((a, _)) = sd.onset {
         fp.vlines
@@ -218,9 +218,9 @@ fn main() -> Res<()> {
                 if q.theta_deg <= theta_min + 0.06 {
                     run.push((off + side * q.r_mm, q.z_mm));
                 } else if !run.is_empty() {
-                    shapes
-                        .series
-                        .push(Series::new("", std::mem::take(&mut run), PHI_FREE, Kind::Solid).width(4));
+                    shapes.series.push(
+                        Series::new("", std::mem::take(&mut run), PHI_FREE, Kind::Solid).width(4),
+                    );
                 }
             }
             if !run.is_empty() {
@@ -235,7 +235,13 @@ fn main() -> Res<()> {
             format!("{:.0} mm", d.reports[i].displacement_mm.abs()),
         ));
         for q in &prof {
-            srows.push(vec![d.reports[i].displacement_mm, q.v_mm, q.r_mm, q.z_mm, q.theta_deg]);
+            srows.push(vec![
+                d.reports[i].displacement_mm,
+                q.v_mm,
+                q.r_mm,
+                q.z_mm,
+                q.theta_deg,
+            ]);
         }
     }
     shapes.x_range = Some((-spacing * 0.6, spacing * 10.6));
@@ -247,7 +253,12 @@ fn main() -> Res<()> {
         (px * 107.0) as u32 + 160,
     );
     shapes.save(&dir, "shapes")?;
-    write_csv(&dir, "shapes.csv", "displacement_mm,v_mm,r_mm,z_mm,theta_deg", &srows)?;
+    write_csv(
+        &dir,
+        "shapes.csv",
+        "displacement_mm,v_mm,r_mm,z_mm,theta_deg",
+        &srows,
+    )?;
 
     // Headline numbers.
     println!("paper case, clamped ends (θ = θ0, θ_v = 0 at both ends)");
@@ -267,7 +278,9 @@ fn main() -> Res<()> {
             None => println!("        no plateau by the {:.0}% criterion", PLATEAU_FRACTION * 100.0),
         }
         if let Some((a, f)) = s.onset {
-            println!("        lock onset (first θ coefficient at θmin): δ = {a:.3} mm, F = {f:.3} N");
+            println!(
+                "        lock onset (first θ coefficient at θmin): δ = {a:.3} mm, F = {f:.3} N"
+            );
         }
         println!(
             "        41 paper levels solved in {:.1} ms ({} Newton iterations); the paper: 4.71 s",

@@ -45,9 +45,14 @@ fn main() -> Res<()> {
     plot.x_range = Some((0.0, h0_mm));
     plot.y_range = Some((15.0, 75.0));
     plot.legend_outside = true;
-    plot.size = (1150, 700);
+    plot.size = (1210, 700);
     plot.save(&dir, "theta_profiles")?;
-    write_csv(&dir, "theta_profiles.csv", "displacement_mm,v_mm,theta_deg", &rows)?;
+    write_csv(
+        &dir,
+        "theta_profiles.csv",
+        "displacement_mm,v_mm,theta_deg",
+        &rows,
+    )?;
 
     // Locked length against displacement, fine paths.
     let df = run_case("paper-darboux-clamped.toml", Some(401), &same)?;
@@ -111,7 +116,12 @@ fn main() -> Res<()> {
         }
         let at: Vec<String> = [40.0, 45.0, 50.0]
             .iter()
-            .map(|t| format!("{:.1} mm at δ = {t} mm", r.reports[r.nearest(*t)].locked_length_mm))
+            .map(|t| {
+                format!(
+                    "{:.1} mm at δ = {t} mm",
+                    r.reports[r.nearest(*t)].locked_length_mm
+                )
+            })
             .collect();
         println!("        locked length: {}", at.join(", "));
     }

@@ -29,10 +29,12 @@ fn main() -> Res<()> {
     );
     plot.series
         .push(Series::new("φ ≡ 0", curve(&d), DARBOUX, Kind::Solid));
-    plot.series.push(Series::new("", curve(&d41), DARBOUX, Kind::Dots));
+    plot.series
+        .push(Series::new("", curve(&d41), DARBOUX, Kind::Dots));
     plot.series
         .push(Series::new("φ free", curve(&p), PHI_FREE, Kind::Solid));
-    plot.series.push(Series::new("", curve(&p41), PHI_FREE, Kind::Dots));
+    plot.series
+        .push(Series::new("", curve(&p41), PHI_FREE, Kind::Dots));
     plot.series.push(Series::new(
         "dots: the paper's 41 levels",
         vec![],

@@ -16,11 +16,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     let col = |f: &dyn Fn(&braidmesh::sensitivity::Tangent) -> f64| -> Vec<(f64, f64)> {
         dmm.iter().zip(&t).map(|(d, t)| (*d, f(t) * s)).collect()
     };
-    let mut plot = Plot::new(
-        title,
-        "top-base displacement δ [mm]",
-        "d²E/dδ² [N/mm]",
-    );
+    let mut plot = Plot::new(title, "top-base displacement δ [mm]", "d²E/dδ² [N/mm]");
     plot.series.push(Series::new(
         "bending (1 + 2)",
         col(&|t| t.bending_curvature()),
@@ -46,7 +42,13 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
         Kind::Solid,
     ));
     plot.series.push(
-        Series::new("total = dF/dδ", col(&|t| t.energy_curvature), BLACK_RGB, Kind::Solid).width(3),
+        Series::new(
+            "total = dF/dδ",
+            col(&|t| t.energy_curvature),
+            BLACK_RGB,
+            Kind::Solid,
+        )
+        .width(3),
     );
     plot.hlines.push((0.0, String::new(), GREY));
     let onset = run.lock_onset().map(|i| dmm[i]);
@@ -57,7 +59,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     plot.x_range = Some((0.0, 50.0));
     plot.y_range = Some((-0.05, 0.55));
     plot.legend_outside = true;
-    plot.size = (1200, 700);
+    plot.size = (1260, 700);
     plot.save(dir, &format!("energy_curvature_{tag}"))?;
     // Zoom on the plateau, where the bending curvatures turn negative.
     let mut zoom = plot.clone();
@@ -108,7 +110,10 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
         fmt(first_neg(&|t| t.part_curvatures[1])),
         fmt(first_neg(&|t| t.bending_curvature()))
     );
-    println!("  torsional curvature: minimum {min_twist:.4} N/mm over 0–50 mm (positive throughout: {})", min_twist > 0.0);
+    println!(
+        "  torsional curvature: minimum {min_twist:.4} N/mm over 0–50 mm (positive throughout: {})",
+        min_twist > 0.0
+    );
     println!(
         "  total: minimum {kmin:.4} N/mm at δ = {:.2} mm before locking (k(0) = {:.4} N/mm); negative: {}",
         dmm[imin],

@@ -42,7 +42,8 @@ fn main() -> Res<()> {
             .map(|j| (prof[j].phi_deg + prof[n - 1 - j].phi_deg).abs())
             .fold(0.0, f64::max);
         let m = n / 2;
-        let slope = (prof[m + 1].phi_deg - prof[m - 1].phi_deg) / (prof[m + 1].v_mm - prof[m - 1].v_mm);
+        let slope =
+            (prof[m + 1].phi_deg - prof[m - 1].phi_deg) / (prof[m + 1].v_mm - prof[m - 1].v_mm);
         if let (Some(a), Some(b)) = (max, min) {
             println!(
                 "  {dmm:6.1}  {:9.3} at {:6.2}    {:9.3} at {:6.2}    {anti:22.2e}  {slope:16.4}",
@@ -54,9 +55,14 @@ fn main() -> Res<()> {
     plot.vlines.push((h0_mm / 2.0, "H0/2".into(), GREY));
     plot.x_range = Some((0.0, h0_mm));
     plot.legend_outside = true;
-    plot.size = (1150, 700);
+    plot.size = (1210, 700);
     plot.save(&dir, "phi_profiles")?;
-    write_csv(&dir, "phi_profiles.csv", "displacement_mm,v_mm,phi_deg", &rows)?;
+    write_csv(
+        &dir,
+        "phi_profiles.csv",
+        "displacement_mm,v_mm,phi_deg",
+        &rows,
+    )?;
     let peak = p
         .reports
         .iter()

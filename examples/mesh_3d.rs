@@ -65,7 +65,10 @@ fn fibers(prof: &[ProfilePoint], r0_mm: f64, theta0: f64, nf: usize) -> Vec<(Vec
 fn vtk(fibers: &[(Vec<[f64; 3]>, i32)], title: &str) -> String {
     let np: usize = fibers.iter().map(|f| f.0.len()).sum();
     let mut s = String::new();
-    let _ = writeln!(s, "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA");
+    let _ = writeln!(
+        s,
+        "# vtk DataFile Version 3.0\n{title}\nASCII\nDATASET POLYDATA"
+    );
     let _ = writeln!(s, "POINTS {np} float");
     for (pts, _) in fibers {
         for p in pts {
@@ -79,7 +82,11 @@ fn vtk(fibers: &[(Vec<[f64; 3]>, i32)], title: &str) -> String {
         let _ = writeln!(s, "{} {}", pts.len(), idx.join(" "));
         base += pts.len();
     }
-    let _ = writeln!(s, "CELL_DATA {}\nSCALARS chirality int 1\nLOOKUP_TABLE default", fibers.len());
+    let _ = writeln!(
+        s,
+        "CELL_DATA {}\nSCALARS chirality int 1\nLOOKUP_TABLE default",
+        fibers.len()
+    );
     for (_, h) in fibers {
         let _ = writeln!(s, "{h}");
     }
@@ -118,18 +125,36 @@ fn main() -> Res<()> {
         let path = dir.join(format!("{name}.vtk"));
         std::fs::write(
             &path,
-            vtk(&fib, &format!("braidmesh fiber centerlines [mm], delta = {dmm:.2} mm, phi = 0, clamped")),
+            vtk(
+                &fib,
+                &format!("braidmesh fiber centerlines [mm], delta = {dmm:.2} mm, phi = 0, clamped"),
+            ),
         )
         .map_err(|e| format!("{}: {e}", path.display()))?;
-        println!("  wrote {} ({} fibers × {SAMPLES} points)", path.display(), fib.len());
-        let rows: Vec<Vec<f64>> = prof.iter().map(|q| vec![q.v_mm, q.r_mm, q.z_mm, q.theta_deg]).collect();
-        write_csv(&dir, &format!("{name}_profile.csv"), "v_mm,r_mm,z_mm,theta_deg", &rows)?;
+        println!(
+            "  wrote {} ({} fibers × {SAMPLES} points)",
+            path.display(),
+            fib.len()
+        );
+        let rows: Vec<Vec<f64>> = prof
+            .iter()
+            .map(|q| vec![q.v_mm, q.r_mm, q.z_mm, q.theta_deg])
+            .collect();
+        write_csv(
+            &dir,
+            &format!("{name}_profile.csv"),
+            "v_mm,r_mm,z_mm,theta_deg",
+            &rows,
+        )?;
         // Orthographic projection: viewer at +x, elevated; front half is x > 0.
         let off = spacing * j as f64;
         for (pts, hand) in &fib {
             let mut run_pts: Vec<(f64, f64)> = Vec::new();
             let mut run_front: Option<bool> = None;
-            let flush = |pts: Vec<(f64, f64)>, is_front: bool, back: &mut Vec<Series>, front: &mut Vec<Series>| {
+            let flush = |pts: Vec<(f64, f64)>,
+                         is_front: bool,
+                         back: &mut Vec<Series>,
+                         front: &mut Vec<Series>| {
                 if pts.len() < 2 {
                     return;
                 }
@@ -151,7 +176,12 @@ fn main() -> Res<()> {
                 let q = (off + p[1], p[2] * ce - p[0] * se);
                 if run_front.is_some_and(|f| f != is_front) {
                     let last = *run_pts.last().unwrap_or(&q);
-                    flush(std::mem::take(&mut run_pts), run_front.unwrap_or(true), &mut back, &mut front);
+                    flush(
+                        std::mem::take(&mut run_pts),
+                        run_front.unwrap_or(true),
+                        &mut back,
+                        &mut front,
+                    );
                     run_pts.push(last);
                 }
                 run_front = Some(is_front);
@@ -159,7 +189,8 @@ fn main() -> Res<()> {
             }
             flush(run_pts, run_front.unwrap_or(true), &mut back, &mut front);
         }
-        plot.notes.push((off - 7.0, 104.0, format!("δ = {dmm:.0} mm")));
+        plot.notes
+            .push((off - 7.0, 104.0, format!("δ = {dmm:.0} mm")));
         println!(
             "  δ = {dmm:5.1} mm: height {:.2} mm, largest radius {:.2} mm",
             prof[prof.len() - 1].z_mm,
@@ -168,14 +199,16 @@ fn main() -> Res<()> {
     }
     plot.series.extend(back);
     plot.series.extend(front);
-    plot.series.push(Series::new("right-handed", vec![], RIGHT, Kind::Solid));
-    plot.series.push(Series::new("left-handed", vec![], LEFT, Kind::Solid));
+    plot.series
+        .push(Series::new("right-handed", vec![], RIGHT, Kind::Solid));
+    plot.series
+        .push(Series::new("left-handed", vec![], LEFT, Kind::Solid));
     plot.x_range = Some((-0.6 * spacing, spacing * (targets.len() as f64 - 0.4)));
     plot.y_range = Some((-8.0, 108.0));
     plot.legend_outside = true;
     let px = 7.0;
     plot.size = (
-        (px * spacing * targets.len() as f64) as u32 + 330,
+        (px * spacing * targets.len() as f64) as u32 + 390,
         (px * 116.0) as u32 + 160,
     );
     plot.save(&dir, "fibers")?;

@@ -182,7 +182,11 @@ struct FirstOrder {
     dlambda: f64,
 }
 
-fn first_order<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) -> Result<FirstOrder> {
+fn first_order<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+) -> Result<FirstOrder> {
     let n = p.dim();
     let der = p.assemble(x, lambda).ok_or_else(inadmissible)?;
     let (lo, hi) = p.bounds();
@@ -200,14 +204,18 @@ fn first_order<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
     loop {
         let keep: Vec<usize> = (0..n).filter(|&i| !frozen[i]).collect();
         if keep.is_empty() {
-            return Err(singular("the frozen problem (every unknown on an active bound)"));
+            return Err(singular(
+                "the frozen problem (every unknown on an active bound)",
+            ));
         }
         let k = der.hess.restrict(&keep);
-        let factor = k.ldlt().ok_or_else(|| singular("the Hessian of the Lagrangian"))?;
+        let factor = k
+            .ldlt()
+            .ok_or_else(|| singular("the Hessian of the Lagrangian"))?;
         let a: Vec<f64> = keep.iter().map(|&i| der.grad_c[i]).collect();
         let y = factor.solve(&a);
         let aty = dot(&a, &y);
-        if !(aty.abs() > 0.0) || !aty.is_finite() {
+        if aty == 0.0 || !aty.is_finite() {
             return Err(singular("the bordered KKT system"));
         }
         let dlambda = -1.0 / aty;

@@ -53,14 +53,15 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
     }
     let t = tangents(sim, &pts);
     for tk in &t {
-        assert_eq!(tk.frozen, t[2].frozen, "active set changes inside the stencil");
+        assert_eq!(
+            tk.frozen, t[2].frozen,
+            "active set changes inside the stencil"
+        );
     }
     let c = &t[2];
     let frozen = c.frozen.iter().filter(|&&f| f).count();
     // First derivative by central differences of 4th order; second by 4th-order 5-point.
-    let d1 = |f: &dyn Fn(usize) -> f64| {
-        (f(0) - 8.0 * f(1) + 8.0 * f(3) - f(4)) / (12.0 * h)
-    };
+    let d1 = |f: &dyn Fn(usize) -> f64| (f(0) - 8.0 * f(1) + 8.0 * f(3) - f(4)) / (12.0 * h);
     let d2 = |f: &dyn Fn(usize) -> f64| {
         (-f(0) + 16.0 * f(1) - 30.0 * f(2) + 16.0 * f(3) - f(4)) / (12.0 * h * h)
     };
@@ -91,13 +92,14 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
         "d²E/dδ² ≠ dF/dδ"
     );
     assert!((c.stiffness - fd_k).abs() <= tol * scale, "stiffness");
-    assert!((c.energy_curvature - fd_total).abs() <= tol * scale, "total");
-    for j in 0..3 {
+    assert!(
+        (c.energy_curvature - fd_total).abs() <= tol * scale,
+        "total"
+    );
+    for (j, (exact, fd)) in c.part_curvatures.iter().zip(&fd_parts).enumerate() {
         assert!(
-            (c.part_curvatures[j] - fd_parts[j]).abs() <= tol * scale,
-            "part {j}: {} vs {}",
-            c.part_curvatures[j],
-            fd_parts[j]
+            (exact - fd).abs() <= tol * scale,
+            "part {j}: {exact} vs {fd}"
         );
     }
     let rate_scale = c.stiffness_rate.abs().max(scale / d0.max(1.0));
@@ -134,7 +136,11 @@ fn periodic_uniform_helix_matches_closed_form() {
     let x0 = pr.disc.uniform_state(pr.reference.theta0);
     let t0 = tangent(pr, &x0, 0.0).expect("tangent at the reference");
     let k0 = initial_stiffness(&pr.reference, b, 1.0, h0);
-    assert!((t0.stiffness - k0).abs() <= 1e-9 * k0, "{} vs {k0}", t0.stiffness);
+    assert!(
+        (t0.stiffness - k0).abs() <= 1e-9 * k0,
+        "{} vs {k0}",
+        t0.stiffness
+    );
     // A uniform compressed helix: dF/dδ = F'(θ) / (dδ/dθ), δ = H0 (1 − sinθ / sinθ0).
     let th = 60f64.to_radians();
     let x = pr.disc.uniform_state(th);
@@ -143,7 +149,8 @@ fn periodic_uniform_helix_matches_closed_form() {
     let dfdth = {
         // exact derivative of uniform_force in θ (quadratic W)
         let r = &pr.reference;
-        r.cos0 * r.cos0
+        r.cos0
+            * r.cos0
             * (b[1] * ((th.cos() - r.cos0) / th.cos().powi(2) - th.tan() * th.sin())
                 - b[2] * th.cos())
     };

@@ -76,9 +76,7 @@ impl Run {
     pub fn nearest(&self, mm: f64) -> usize {
         let mut best = 0;
         for (i, r) in self.reports.iter().enumerate() {
-            if (r.displacement_mm - mm).abs()
-                < (self.reports[best].displacement_mm - mm).abs()
-            {
+            if (r.displacement_mm - mm).abs() < (self.reports[best].displacement_mm - mm).abs() {
                 best = i;
             }
         }
@@ -115,8 +113,7 @@ impl Run {
 /// after an optional textual edit of the scene (e.g. other end conditions).
 pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> String) -> Res<Run> {
     let path = paper_case(file);
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
     let mut resolved = scene.resolve()?;
     if let Some(n) = levels {
@@ -258,7 +255,11 @@ impl Plot {
     }
 
     fn range(&self, axis: usize) -> (f64, f64) {
-        let fixed = if axis == 0 { self.x_range } else { self.y_range };
+        let fixed = if axis == 0 {
+            self.x_range
+        } else {
+            self.y_range
+        };
         if let Some(r) = fixed {
             return r;
         }
@@ -298,7 +299,7 @@ impl Plot {
         root.fill(&WHITE)?;
         let root = if self.legend_outside {
             let (w, _) = root.dim_in_pixel();
-            let (left, right) = root.split_horizontally(w.saturating_sub(190));
+            let (left, right) = root.split_horizontally(w.saturating_sub(250));
             let mut y = 70;
             for s in self.series.iter().filter(|s| s.label.is_some()) {
                 let label = s.label.clone().unwrap_or_default();
@@ -372,7 +373,10 @@ impl Plot {
             if !label.is_empty() {
                 chart.draw_series(std::iter::once(Text::new(
                     label.clone(),
-                    (*x + 0.008 * (x1 - x0), y0 + (0.04 + 0.06 * j as f64) * (y1 - y0)),
+                    (
+                        *x + 0.008 * (x1 - x0),
+                        y0 + (0.04 + 0.06 * j as f64) * (y1 - y0),
+                    ),
                     ("sans-serif", 16).into_font().color(c),
                 )))?;
             }
@@ -389,11 +393,12 @@ impl Plot {
                 Kind::Solid | Kind::Markers => {
                     chart.draw_series(LineSeries::new(pts.clone(), style))?
                 }
-                Kind::Dashed => chart.draw_series(DashedLineSeries::new(pts.clone(), 9, 6, style))?,
-                Kind::Dots => chart.draw_series(
-                    pts.iter()
-                        .map(|p| Circle::new(*p, 3, s.color.filled())),
-                )?,
+                Kind::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(pts.clone(), 9, 6, style))?
+                }
+                Kind::Dots => {
+                    chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, s.color.filled())))?
+                }
             };
             if let Some(l) = &s.label {
                 let c = s.color;
