@@ -288,6 +288,13 @@ fn main() -> Res<()> {
             r41.points.iter().map(|p| p.newton_iterations).sum::<u64>()
         );
     }
+    let spin = summarize(&dp, &kdp);
+    if let (Some((a, b, f0, f1)), Some((o, fo))) = (spin.plateau, spin.onset) {
+        println!(
+            "φ ≡ 0 pinned ends: k(0) = {:.4} N/mm; plateau δ = {a:.2}–{b:.2} mm, F = {f0:.3}–{f1:.3} N; lock onset δ = {o:.3} mm, F = {fo:.3} N",
+            spin.k0
+        );
+    }
     println!(
         "φ ≡ 0 pinned ends: F(35 mm) = {:.3} N (clamped {:.3} N), F(50 mm) = {:.3} N (clamped {:.3} N)",
         dp.reports[dp.nearest(35.0)].force_n,

@@ -381,38 +381,40 @@ impl Plot {
                 )))?;
             }
         }
+        let inside = |p: &(f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
         for s in &self.series {
             let style = s.color.stroke_width(s.width);
-            let pts: Vec<(f64, f64)> = s
-                .pts
-                .iter()
-                .copied()
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .collect();
-            let drawn = match s.kind {
-                Kind::Solid | Kind::Markers => {
-                    chart.draw_series(LineSeries::new(pts.clone(), style))?
-                }
-                Kind::Dashed => {
-                    chart.draw_series(DashedLineSeries::new(pts.clone(), 9, 6, style))?
+            let runs = clip_polyline(&s.pts, (x0, x1), (y0, y1));
+            let dots: Vec<(f64, f64)> = s.pts.iter().copied().filter(inside).collect();
+            let mut first = true;
+            match s.kind {
+                Kind::Solid | Kind::Markers | Kind::Dashed => {
+                    if runs.is_empty() && s.label.is_some() {
+                        let a = chart.draw_series(LineSeries::new(Vec::new(), style))?;
+                        add_legend(a, s);
+                    }
+                    for r in runs {
+                        let a = if s.kind == Kind::Dashed {
+                            chart.draw_series(DashedLineSeries::new(r, 9, 6, style))?
+                        } else {
+                            chart.draw_series(LineSeries::new(r, style))?
+                        };
+                        if first {
+                            add_legend(a, s);
+                            first = false;
+                        }
+                    }
+                    if s.kind == Kind::Markers {
+                        chart.draw_series(
+                            dots.iter().map(|p| Circle::new(*p, 3, s.color.filled())),
+                        )?;
+                    }
                 }
                 Kind::Dots => {
-                    chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, s.color.filled())))?
+                    let a = chart
+                        .draw_series(dots.iter().map(|p| Circle::new(*p, 3, s.color.filled())))?;
+                    add_legend(a, s);
                 }
-            };
-            if let Some(l) = &s.label {
-                let c = s.color;
-                let kind = s.kind;
-                drawn.label(l.clone()).legend(move |(x, y)| {
-                    let dots = kind == Kind::Dots;
-                    let path = if dots { vec![] } else { vec![(0, 0), (24, 0)] };
-                    EmptyElement::at((x, y))
-                        + Circle::new((12, 0), if dots { 4 } else { 0 }, c.filled())
-                        + PathElement::new(path, c.stroke_width(3))
-                });
-            }
-            if s.kind == Kind::Markers {
-                chart.draw_series(pts.iter().map(|p| Circle::new(*p, 3, s.color.filled())))?;
             }
         }
         for (x, y, t) in &self.notes {
@@ -434,6 +436,90 @@ impl Plot {
         root.present()?;
         Ok(())
     }
+}
+
+/// Attach the legend entry of `s` (if labelled) to a drawn series.
+fn add_legend<'a, DB: DrawingBackend + 'a>(
+    anno: &mut plotters::chart::SeriesAnno<'a, DB>,
+    s: &Series,
+) {
+    if let Some(l) = &s.label {
+        let c = s.color;
+        let dots = s.kind == Kind::Dots;
+        anno.label(l.clone()).legend(move |(x, y)| {
+            let path = if dots { vec![] } else { vec![(0, 0), (24, 0)] };
+            EmptyElement::at((x, y))
+                + Circle::new((12, 0), if dots { 4 } else { 0 }, c.filled())
+                + PathElement::new(path, c.stroke_width(3))
+        });
+    }
+}
+
+/// Clip a polyline to the box [x0, x1] × [y0, y1] (Liang–Barsky per segment); returns
+/// the visible runs.
+pub fn clip_polyline(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let clip = |p: (f64, f64), q: (f64, f64)| -> Option<((f64, f64), (f64, f64))> {
+        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (pk, qk) in [
+            (-dx, p.0 - x.0),
+            (dx, x.1 - p.0),
+            (-dy, p.1 - y.0),
+            (dy, y.1 - p.1),
+        ] {
+            if pk == 0.0 {
+                if qk < 0.0 {
+                    return None;
+                }
+            } else {
+                let t = qk / pk;
+                if pk < 0.0 {
+                    t0 = t0.max(t);
+                } else {
+                    t1 = t1.min(t);
+                }
+            }
+        }
+        (t0 <= t1).then(|| {
+            (
+                (p.0 + t0 * dx, p.1 + t0 * dy),
+                (p.0 + t1 * dx, p.1 + t1 * dy),
+            )
+        })
+    };
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for w in pts.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        if !(p.0.is_finite() && p.1.is_finite() && q.0.is_finite() && q.1.is_finite()) {
+            if cur.len() >= 2 {
+                runs.push(std::mem::take(&mut cur));
+            }
+            cur.clear();
+            continue;
+        }
+        match clip(p, q) {
+            Some((a, b)) => {
+                if cur.last() != Some(&a) {
+                    if cur.len() >= 2 {
+                        runs.push(std::mem::take(&mut cur));
+                    }
+                    cur = vec![a];
+                }
+                cur.push(b);
+            }
+            None => {
+                if cur.len() >= 2 {
+                    runs.push(std::mem::take(&mut cur));
+                }
+                cur.clear();
+            }
+        }
+    }
+    if cur.len() >= 2 {
+        runs.push(cur);
+    }
+    runs
 }
 
 /// Colors of the two φ cases (used consistently in every figure).
