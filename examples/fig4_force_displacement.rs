@@ -13,6 +13,9 @@ use common::*;
 /// of the initial stiffness.
 const PLATEAU_FRACTION: f64 = 0.1;
 
+/// Repetitions of the 41-level paths for the timing (minimum and median reported).
+const TIMING_REPEATS: usize = 7;
+
 struct Summary {
     k0: f64,
     onset: Option<(f64, f64)>,
@@ -60,9 +63,18 @@ fn main() -> Res<()> {
     let same = |s: String| s;
     let pinned = |s: String| s.replace("ends = \"clamped\"", "ends = \"pinned\"");
 
-    // The paper's continuation (41 levels), timed.
+    // The paper's continuation (41 levels), timed over a few repetitions.
     let d41 = run_case("paper-darboux-clamped.toml", None, &same)?;
     let p41 = run_case("paper-phifree-clamped.toml", None, &same)?;
+    let timing = |file: &str| -> Res<(f64, f64)> {
+        let mut t: Vec<f64> = (0..TIMING_REPEATS)
+            .map(|_| run_case(file, None, &same).map(|r| r.seconds))
+            .collect::<Res<_>>()?;
+        t.sort_by(f64::total_cmp);
+        Ok((t[0], t[t.len() / 2]))
+    };
+    let td = timing("paper-darboux-clamped.toml")?;
+    let tp = timing("paper-phifree-clamped.toml")?;
     // Fine paths (0.125 mm steps) for smooth curves and a sharp lock onset.
     let fine = 401;
     let d = run_case("paper-darboux-clamped.toml", Some(fine), &same)?;
@@ -262,7 +274,9 @@ fn main() -> Res<()> {
 
     // Headline numbers.
     println!("paper case, clamped ends (θ = θ0, θ_v = 0 at both ends)");
-    for (name, s, r41, fine_run) in [("φ ≡ 0 ", &sd, &d41, &d), ("φ free", &sp, &p41, &p)] {
+    for (name, s, r41, fine_run, tm) in
+        [("φ ≡ 0 ", &sd, &d41, &d, td), ("φ free", &sp, &p41, &p, tp)]
+    {
         println!(
             "{name}: k(0) = {:.4} N/mm; min k before locking = {:.4} N/mm at δ = {:.2} mm; F(50 mm) = {:.3} N",
             s.k0,
@@ -283,8 +297,10 @@ fn main() -> Res<()> {
             );
         }
         println!(
-            "        41 paper levels solved in {:.1} ms ({} Newton iterations); the paper: 4.71 s",
-            r41.seconds * 1e3,
+            "        41 paper levels ({} unknowns) solved in {:.1} ms (min of {TIMING_REPEATS}; median {:.1} ms; {} Newton iterations); the paper: 4.71 s",
+            r41.sim.problem.disc.ndof,
+            tm.0 * 1e3,
+            tm.1 * 1e3,
             r41.points.iter().map(|p| p.newton_iterations).sum::<u64>()
         );
     }
