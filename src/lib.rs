@@ -18,6 +18,7 @@ pub mod error;
 pub mod geometry;
 pub mod helix;
 pub mod linalg;
+pub mod metrics;
 pub mod output;
 pub mod quadrature;
 pub mod report;
@@ -26,6 +27,7 @@ pub mod sensitivity;
 pub mod simulation;
 pub mod solver;
 pub mod strains;
+pub mod sweep;
 pub mod units;
 
 pub use error::{Error, Result};
