@@ -215,7 +215,7 @@ fn first_order<W: EnergyDensity>(
         let a: Vec<f64> = keep.iter().map(|&i| der.grad_c[i]).collect();
         let y = factor.solve(&a);
         let aty = dot(&a, &y);
-        if !(aty.abs() > 0.0) || !aty.is_finite() {
+        if aty == 0.0 || !aty.is_finite() {
             return Err(singular("the bordered KKT system"));
         }
         let dlambda = -1.0 / aty;

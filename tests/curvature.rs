@@ -96,12 +96,10 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
         (c.energy_curvature - fd_total).abs() <= tol * scale,
         "total"
     );
-    for j in 0..3 {
+    for (j, (exact, fd)) in c.part_curvatures.iter().zip(&fd_parts).enumerate() {
         assert!(
-            (c.part_curvatures[j] - fd_parts[j]).abs() <= tol * scale,
-            "part {j}: {} vs {}",
-            c.part_curvatures[j],
-            fd_parts[j]
+            (exact - fd).abs() <= tol * scale,
+            "part {j}: {exact} vs {fd}"
         );
     }
     let rate_scale = c.stiffness_rate.abs().max(scale / d0.max(1.0));
@@ -116,7 +114,7 @@ fn darboux_curvatures_match_finite_differences() {
     let sim = sim_of("paper-darboux-clamped.toml", |s| s);
     check(&sim, 10.0, 0.05, 1e-4); // softening
     check(&sim, 25.0, 0.05, 1e-4); // plateau
-    check(&sim, 47.3, 0.05, 1e-3); // locked core, between two coefficient locks
+    check(&sim, 47.3, 0.05, 1e-4); // locked core, between two coefficient locks
 }
 
 #[test]
