@@ -1,12 +1,18 @@
-//! Result folders: `path.csv`, `profiles.csv`, the resolved `scene.toml`, and `run.toml`
-//! (metadata). Files are written to a temporary name and renamed, so no file is ever
+//! Result folders: `path.csv`, `profiles.csv`, the resolved `scene.toml`, `run.toml`
+//! (metadata) and `metrics.json` (plateau metrics). Files are written to a temporary name and renamed, so no file is ever
 //! half-written; an existing folder is only replaced when the caller allows it.
 
 use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 /// The files a run writes.
-pub const RUN_FILES: &[&str] = &["path.csv", "profiles.csv", "scene.toml", "run.toml"];
+pub const RUN_FILES: &[&str] = &[
+    "path.csv",
+    "profiles.csv",
+    "scene.toml",
+    "run.toml",
+    "metrics.json",
+];
 
 /// What may happen to an existing, non-empty output folder.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,10 +90,14 @@ pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
     Ok(())
 }
 
-/// Write `contents` to `dir/name` atomically (temporary file, then rename). CSV files are
-/// checked first: a non-finite value is never written.
+/// The all-numeric result tables of a run, checked by [`write_atomic`].
+pub const NUMERIC_CSV: &[&str] = &["path.csv", "profiles.csv"];
+
+/// Write `contents` to `dir/name` atomically (temporary file, then rename). The result
+/// tables of a run ([`NUMERIC_CSV`]) are checked first: a non-finite value is never
+/// written into them.
 pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
-    if name.ends_with(".csv") {
+    if NUMERIC_CSV.contains(&name) {
         ensure_finite_csv(name, contents)?;
     }
     let tmp = dir.join(format!(".{name}.tmp"));

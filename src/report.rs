@@ -26,16 +26,18 @@ pub struct LevelReport {
     pub locked_length_mm: f64,
     pub iterations: u64,
     pub solve_ms: f64,
+    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::sensitivity`]; NaN if singular).
+    pub stiffness_n_per_mm: f64,
 }
 
 /// Column names of `path.csv`, in order.
-pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms";
+pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm";
 
 impl LevelReport {
     /// The CSV row (same order as [`PATH_COLUMNS`]).
     pub fn csv_row(&self) -> String {
         format!(
-            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.4}",
+            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.4},{:.10e}",
             self.level,
             self.displacement_mm,
             self.height_mm,
@@ -49,7 +51,8 @@ impl LevelReport {
             self.max_abs_phi_deg,
             self.locked_length_mm,
             self.iterations,
-            self.solve_ms
+            self.solve_ms,
+            self.stiffness_n_per_mm
         )
     }
 }
@@ -71,9 +74,10 @@ pub fn level_report<W: EnergyDensity>(
     let mut max_phi = 0.0f64;
     let mut locked = 0.0;
     let mut prev: Option<(f64, f64)> = None;
+    let ev = p.evaluator(&pt.x);
     for k in 0..SAMPLES {
         let v = h0 * k as f64 / (SAMPLES - 1) as f64;
-        let f = p.fields_at(&pt.x, v);
+        let f = ev.at(v);
         min_theta = min_theta.min(f[0]);
         max_phi = max_phi.max(f[3].abs());
         let e = f[0] - theta_min - LOCK_TOL; // ≤ 0 where locked
@@ -82,7 +86,7 @@ pub fn level_report<W: EnergyDensity>(
         }
         prev = Some((v, e));
     }
-    let probe = p.fields_at(&pt.x, probe_v_fraction * h0)[0];
+    let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
     LevelReport {
         level: pt.level,
@@ -99,6 +103,8 @@ pub fn level_report<W: EnergyDensity>(
         locked_length_mm: locked * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
+        stiffness_n_per_mm: crate::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
+            .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
     }
 }
 
@@ -147,17 +153,18 @@ pub fn profile<W: EnergyDensity>(
     let mm = sc.length * 1e3;
     let mut z = 0.0;
     let mut out = Vec::with_capacity(points);
+    let ev = p.evaluator(&pt.x);
     for k in 0..points {
         let v = h0 * k as f64 / (points - 1) as f64;
         if k > 0 {
             let v0 = h0 * (k - 1) as f64 / (points - 1) as f64;
             for (x, w) in gx.iter().zip(&gw) {
                 let s = v0 + 0.5 * (x + 1.0) * (v - v0);
-                let f = p.fields_at(&pt.x, s);
+                let f = ev.at(s);
                 z += 0.5 * (v - v0) * w * p.reference.z_v(f[0], f[1]).unwrap_or(0.0);
             }
         }
-        let f = p.fields_at(&pt.x, v);
+        let f = ev.at(v);
         out.push(ProfilePoint {
             displacement_mm: pt.displacement * mm,
             v_mm: v * mm,
