@@ -301,7 +301,14 @@ fn extreme<W: EnergyDensity>(p: &BraidProblem<W>, sign: f64, tol: f64) -> (f64, 
         return (h_ref, true, x_ref);
     }
     let mut best: Option<(f64, bool, Vec<f64>)> = None;
-    for y0 in starts(p, &o, target) {
+    // Descend from the two best starts only (the search costs far more than the solve of
+    // a path otherwise).
+    let mut ys: Vec<(f64, Vec<f64>)> = starts(p, &o, target)
+        .into_iter()
+        .filter_map(|y| o.height(&y).map(|h| (sign * h, y)))
+        .collect();
+    ys.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (_, y0) in ys.into_iter().take(2) {
         if let Some(r) = descend(p, sign, tol, &y0) {
             if best.as_ref().is_none_or(|b| sign * r.0 < sign * b.0) {
                 best = Some(r);
@@ -337,4 +344,28 @@ pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRa
         x_min,
         x_max,
     }
+}
+
+/// Heights that are certainly reachable, without any optimization: the lowest and tallest
+/// heights of the admissible starting states of [`height_range`]. Every height between
+/// them has admissible states (convexity); [`height_range`] extends the interval.
+pub fn certain_heights<W: EnergyDensity>(p: &BraidProblem<W>) -> (f64, f64) {
+    let x_ref = p.disc.uniform_state(p.reference.theta0);
+    let h_ref = p
+        .energy_and_height(&x_ref)
+        .map_or(p.disc.basis.length(), |v| v.1);
+    let (mut lo, mut hi) = (h_ref, h_ref);
+    for (sign, target) in [(1.0, p.theta_bounds.0), (-1.0, p.theta_bounds.1)] {
+        let o = HeightObjective::new(p, sign);
+        if o.theta.is_empty() {
+            continue;
+        }
+        for y in starts(p, &o, target) {
+            if let Some(h) = o.height(&y) {
+                lo = lo.min(h);
+                hi = hi.max(h);
+            }
+        }
+    }
+    (lo, hi)
 }

@@ -7,7 +7,7 @@ use crate::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::error::Result;
 use crate::geometry::Reference;
 use crate::helix::initial_stiffness;
-use crate::reach::{height_range, HeightRange};
+use crate::reach::{certain_heights, height_range, HeightRange};
 use crate::scene::{Control, Resolved};
 use crate::snap::SnapCheck;
 use crate::solver::Settings;
@@ -111,12 +111,32 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
         let loads = self.loads();
         match self.scene.control {
             Control::Displacement => {
-                let range = self.reachable();
+                // The full range search only when some target lies beyond the heights
+                // that are certainly reachable.
+                let (lo, hi) = certain_heights(&self.problem);
+                let h0 = self.problem.disc.basis.length();
+                let inside = loads.iter().all(|l| match l {
+                    Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
+                    Load::Force(_) => true,
+                });
+                let range = if inside {
+                    HeightRange {
+                        min: lo,
+                        max: hi,
+                        min_attained: false,
+                        max_attained: false,
+                        x_min: Vec::new(),
+                        x_max: Vec::new(),
+                    }
+                } else {
+                    self.reachable()
+                };
                 let stop = self.first_unreachable(&loads, &range);
                 let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
                 let mut out = follow(&self.problem, &loads[..end], &self.settings, on_level);
                 if let Some(crate::Error::NotConverged { level, reason }) = &mut out.failure {
                     if let Some(Load::Displacement(d)) = loads.get(*level) {
+                        let range = if inside { self.reachable() } else { range };
                         let h0 = self.problem.disc.basis.length();
                         let above = h0 - d - range.min;
                         if above < 0.1 * (h0 - range.min) {
