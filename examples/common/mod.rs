@@ -480,12 +480,10 @@ pub fn clip_polyline(pts: &[(f64, f64)], x: (f64, f64), y: (f64, f64)) -> Vec<Ve
                 }
             }
         }
-        (t0 <= t1).then(|| {
-            (
-                (p.0 + t0 * dx, p.1 + t0 * dy),
-                (p.0 + t1 * dx, p.1 + t1 * dy),
-            )
-        })
+        (t0 <= t1).then_some((
+            (p.0 + t0 * dx, p.1 + t0 * dy),
+            (p.0 + t1 * dx, p.1 + t1 * dy),
+        ))
     };
     let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
     let mut cur: Vec<(f64, f64)> = Vec::new();
