@@ -11,8 +11,11 @@
 //! $$\begin{bmatrix} H_L & a\\ a^\top & 0\end{bmatrix}
 //!   \begin{bmatrix} x' \\ -\lambda'\end{bmatrix} = \begin{bmatrix} 0 \\ -1\end{bmatrix},
 //! \qquad H_L = \nabla^2E - \lambda\nabla^2h,\ a = \nabla h,$$
-//! solved here by one banded LDLᵀ solve $y = H_L^{-1}a$: $\lambda' = -1/(a^\top y)$,
-//! $x' = \lambda' y$, so $dF/d\delta = -\lambda' = 1/(a^\top H_L^{-1} a)$.
+//! solved by banded LDLᵀ solves with $H_L$, $y = H_L^{-1}a$: $\lambda' = -1/(a^\top y)$,
+//! $x' = \lambda' y$, so $dF/d\delta = -\lambda' = 1/(a^\top H_L^{-1} a)$. Where $H_L$
+//! itself is singular but the bordered matrix is not (with φ free the stiffness changes
+//! sign, and there $a^\top H_L^{-1}a$ passes through ±∞), the bordered matrix is factored
+//! densely with partial pivoting instead (≤ 87 × 87 for the paper case).
 //! Differentiating twice,
 //! $$H_L x'' = \lambda'' a + 2\lambda'\,\nabla^2h\,x' - D^3L[x', x'],\qquad
 //!   a^\top x'' = -x'^\top\nabla^2h\,x',$$
@@ -36,9 +39,10 @@ use crate::assembly::BraidProblem;
 use crate::discretization::QuadPoint;
 use crate::energy::EnergyDensity;
 use crate::error::{Error, Result};
-use crate::linalg::dot;
+use crate::linalg::{dot, Ldlt, SymBanded};
 use crate::solver::problem::ConstrainedProblem;
 use crate::strains::Local;
+use nalgebra::{DMatrix, DVector, Dyn, LU};
 use num_dual::{DualNum, HyperHyperDual64};
 
 /// Multiplier (scaled gradient of the Lagrangian) above which a bound counts as active.
@@ -168,16 +172,87 @@ fn singular(what: &str) -> Error {
     ))
 }
 
-/// First-order part: frozen set, $H_L$ factor, $y = H_L^{-1} a$, $x'$, $\lambda'$.
+/// Solver of the bordered KKT system on the kept unknowns,
+/// $\begin{bmatrix}K & a\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\ \mu\end{bmatrix}
+/// = \begin{bmatrix}b\\ s\end{bmatrix}$, $K = H_L$ restricted.
+enum Bordered {
+    /// Two banded LDLᵀ solves: $y = K^{-1}a$, then $u = K^{-1}b - \mu y$ with
+    /// $\mu = (a^\top K^{-1}b - s)/(a^\top y)$.
+    Banded {
+        factor: Ldlt,
+        a: Vec<f64>,
+        y: Vec<f64>,
+        aty: f64,
+    },
+    /// Dense LU with partial pivoting of the whole bordered matrix. Used when $K$ itself
+    /// is singular (e.g. where the stiffness changes sign, φ free: $a^\top K^{-1}a$ passes
+    /// through ±∞) while the bordered system is not.
+    Dense(LU<f64, Dyn, Dyn>),
+}
+
+impl Bordered {
+    fn new(k: &SymBanded, a: Vec<f64>) -> Result<Self> {
+        if let Some(factor) = k.ldlt() {
+            let y = factor.solve(&a);
+            let aty = dot(&a, &y);
+            if aty != 0.0 && aty.is_finite() && y.iter().all(|v| v.is_finite()) {
+                return Ok(Bordered::Banded { factor, a, y, aty });
+            }
+        }
+        Self::dense(k, &a)
+    }
+
+    fn dense(k: &SymBanded, a: &[f64]) -> Result<Self> {
+        let m = a.len();
+        let mut d = DMatrix::<f64>::zeros(m + 1, m + 1);
+        for i in 0..m {
+            for j in 0..m {
+                d[(i, j)] = k.get(i, j);
+            }
+            d[(i, m)] = a[i];
+            d[(m, i)] = a[i];
+        }
+        let lu = d.lu();
+        if !lu.is_invertible() {
+            return Err(singular("the bordered KKT system"));
+        }
+        Ok(Bordered::Dense(lu))
+    }
+
+    /// $(u, \mu)$ for the right-hand side $(b, s)$.
+    fn solve(&self, b: &[f64], s: f64) -> Result<(Vec<f64>, f64)> {
+        let (u, mu) = match self {
+            Bordered::Banded { factor, a, y, aty } => {
+                let kb = factor.solve(b);
+                let mu = (dot(a, &kb) - s) / aty;
+                let u: Vec<f64> = kb.iter().zip(y).map(|(kb, y)| kb - mu * y).collect();
+                (u, mu)
+            }
+            Bordered::Dense(lu) => {
+                let m = b.len();
+                let mut r = DVector::<f64>::zeros(m + 1);
+                for (ri, bi) in r.iter_mut().zip(b) {
+                    *ri = *bi;
+                }
+                r[m] = s;
+                let sol = lu
+                    .solve(&r)
+                    .ok_or_else(|| singular("the bordered KKT system"))?;
+                (sol.rows(0, m).iter().copied().collect(), sol[m])
+            }
+        };
+        if !(mu.is_finite() && u.iter().all(|v| v.is_finite())) {
+            return Err(singular("the bordered KKT system"));
+        }
+        Ok((u, mu))
+    }
+}
+
+/// First-order part: frozen set, the bordered system, $x'$, $\lambda'$.
 struct FirstOrder {
     frozen: Vec<bool>,
     keep: Vec<usize>,
-    factor: crate::linalg::Ldlt,
-    /// $H_L^{-1}a$ on the kept unknowns.
-    y: Vec<f64>,
-    /// $a$ on the kept unknowns.
-    a: Vec<f64>,
-    aty: f64,
+    sys: Bordered,
     dx: Vec<f64>,
     dlambda: f64,
 }
@@ -209,19 +284,14 @@ fn first_order<W: EnergyDensity>(
             ));
         }
         let k = der.hess.restrict(&keep);
-        let factor = k
-            .ldlt()
-            .ok_or_else(|| singular("the Hessian of the Lagrangian"))?;
         let a: Vec<f64> = keep.iter().map(|&i| der.grad_c[i]).collect();
-        let y = factor.solve(&a);
-        let aty = dot(&a, &y);
-        if aty == 0.0 || !aty.is_finite() {
-            return Err(singular("the bordered KKT system"));
-        }
-        let dlambda = -1.0 / aty;
+        let sys = Bordered::new(&k, a)?;
+        // [H_L a; aᵀ 0][x'; −λ'] = [0; −1]
+        let (u, mu) = sys.solve(&vec![0.0; keep.len()], -1.0)?;
+        let dlambda = -mu;
         let mut dx = vec![0.0; n];
         for (j, &i) in keep.iter().enumerate() {
-            dx[i] = dlambda * y[j];
+            dx[i] = u[j];
         }
         let crossing: Vec<usize> = keep
             .iter()
@@ -232,10 +302,7 @@ fn first_order<W: EnergyDensity>(
             return Ok(FirstOrder {
                 frozen,
                 keep,
-                factor,
-                y,
-                a,
-                aty,
+                sys,
                 dx,
                 dlambda,
             });
@@ -286,11 +353,12 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         scatter(&dofs, &jac, q.weight, &local, &mut r);
     }
     let rk: Vec<f64> = fo.keep.iter().map(|&i| r[i]).collect();
-    let z0 = fo.factor.solve(&rk);
-    let d2lambda = (-xhx - dot(&fo.a, &z0)) / fo.aty;
+    // [H_L a; aᵀ 0][x''; −λ''] = [r; −x'ᵀ∇²h x']
+    let (z, mu) = fo.sys.solve(&rk, -xhx)?;
+    let d2lambda = -mu;
     let mut d2x = vec![0.0; n];
     for (j, &i) in fo.keep.iter().enumerate() {
-        d2x[i] = d2lambda * fo.y[j] + z0[j];
+        d2x[i] = z[j];
     }
     // d²E_i/dδ² = D²E_i[x', x'] + DE_i[x''] for the parts and the total.
     let mut parts = [0.0; 3];
@@ -318,4 +386,54 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         energy_curvature: total,
         part_curvatures: parts,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tridiagonal(d: &[f64], off: f64) -> SymBanded {
+        let mut k = SymBanded::zeros(d.len(), 1);
+        for (i, di) in d.iter().enumerate() {
+            k.add(i, i, *di);
+            if i > 0 {
+                k.add(i, i - 1, off);
+            }
+        }
+        k
+    }
+
+    #[test]
+    fn bordered_banded_and_dense_agree() {
+        let k = tridiagonal(&[4.0, -3.0, 5.0, 6.0], 1.0);
+        let a = vec![1.0, 2.0, -1.0, 0.5];
+        let b = [0.3, -1.0, 2.0, 0.7];
+        let banded = Bordered::new(&k, a.clone()).unwrap();
+        assert!(matches!(banded, Bordered::Banded { .. }));
+        let dense = Bordered::dense(&k, &a).unwrap();
+        let (u1, m1) = banded.solve(&b, -1.5).unwrap();
+        let (u2, m2) = dense.solve(&b, -1.5).unwrap();
+        assert!((m1 - m2).abs() < 1e-12);
+        for (x, y) in u1.iter().zip(&u2) {
+            assert!((x - y).abs() < 1e-12);
+        }
+        // residuals of K u + μ a = b and aᵀu = s
+        let ku = k.matvec(&u1);
+        for i in 0..4 {
+            assert!((ku[i] + m1 * a[i] - b[i]).abs() < 1e-12);
+        }
+        assert!((dot(&a, &u1) + 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bordered_handles_singular_hessian() {
+        // K singular, bordered system regular: falls back to the dense LU.
+        let k = tridiagonal(&[1.0, 0.0, 2.0], 0.0);
+        let a = vec![0.0, 1.0, 0.0];
+        let sys = Bordered::new(&k, a).unwrap();
+        assert!(matches!(sys, Bordered::Dense(_)));
+        let (u, mu) = sys.solve(&[1.0, 2.0, 3.0], 4.0).unwrap();
+        assert!((u[0] - 1.0).abs() < 1e-14 && (u[1] - 4.0).abs() < 1e-14);
+        assert!((u[2] - 1.5).abs() < 1e-14 && (mu - 2.0).abs() < 1e-14);
+    }
 }

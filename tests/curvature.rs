@@ -122,6 +122,8 @@ fn phi_free_curvatures_match_finite_differences() {
     let sim = sim_of("paper-phifree-clamped.toml", |s| s);
     check(&sim, 10.0, 0.05, 1e-4);
     check(&sim, 25.0, 0.05, 1e-4);
+    // where dF/dδ changes sign (≈ 24.0 mm): H_L is nearly singular there
+    check(&sim, 24.0, 0.05, 1e-4);
 }
 
 #[test]
