@@ -203,7 +203,8 @@ fn main() -> Res<()> {
     }
     kpl.x_range = Some((0.0, 50.0));
     kpl.y_range = Some((-0.05, 0.6));
-    kpl.legend = plotters::prelude::SeriesLabelPosition::UpperRight;
+    kpl.legend = plotters::prelude::SeriesLabelPosition::UpperLeft;
+    kpl.vline_labels_top = true;
     kpl.save(&dir, "stiffness")?;
 
     // Meridian profiles at 11 levels (φ ≡ 0), side by side.

@@ -233,6 +233,8 @@ pub struct Plot {
     pub legend: SeriesLabelPosition,
     /// Draw the legend in a column right of the chart instead of inside it.
     pub legend_outside: bool,
+    /// Put the labels of vertical lines near the top instead of near the bottom.
+    pub vline_labels_top: bool,
 }
 
 impl Plot {
@@ -251,6 +253,7 @@ impl Plot {
             size: (1000, 650),
             legend: SeriesLabelPosition::UpperLeft,
             legend_outside: false,
+            vline_labels_top: false,
         }
     }
 
@@ -375,7 +378,11 @@ impl Plot {
                     label.clone(),
                     (
                         *x + 0.008 * (x1 - x0),
-                        y0 + (0.04 + 0.06 * j as f64) * (y1 - y0),
+                        if self.vline_labels_top {
+                            y1 - (0.06 + 0.06 * j as f64) * (y1 - y0)
+                        } else {
+                            y0 + (0.04 + 0.06 * j as f64) * (y1 - y0)
+                        },
                     ),
                     ("sans-serif", 16).into_font().color(c),
                 )))?;
