@@ -293,6 +293,11 @@ fn bounded_step(
                 newton[i] = p[k];
             }
         }
+        if !clipped && pass == 0 {
+            // Interior step: the exact trust-region step of the full model; bound
+            // handling costs nothing while no bound is reached.
+            return newton;
+        }
         if !clipped || pass == 3 {
             break;
         }
