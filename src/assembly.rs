@@ -16,8 +16,9 @@ use crate::geometry::Reference;
 use crate::linalg::SymBanded;
 use crate::solver::problem::{ConstrainedProblem, Derivatives};
 use crate::strains::Local;
-use nalgebra::SVector;
-use num_dual::{hessian, Dual2SVec64, DualNum};
+use nalgebra::{Const, SMatrix, SVector, U1};
+use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
+use std::sync::Mutex;
 
 /// The discretized mechanics of one braided mesh in scaled units.
 #[derive(Clone, Debug)]
@@ -31,6 +32,91 @@ pub struct BraidProblem<W> {
     pub theta_bounds: (f64, f64),
     lower: Vec<f64>,
     upper: Vec<f64>,
+    cache: AssemblyCache,
+}
+
+/// The energy and height parts of an assembly at one point `x`, kept apart so that the
+/// Hessian of $E - \nu h$ for any ν is one banded update away.
+#[derive(Clone, Debug)]
+struct Parts {
+    x: Vec<f64>,
+    e: f64,
+    h: f64,
+    grad_e: Vec<f64>,
+    grad_h: Vec<f64>,
+    hess_e: SymBanded,
+    hess_h: SymBanded,
+}
+
+impl Parts {
+    fn combine(&self, nu: f64) -> Derivatives {
+        let mut hess = self.hess_e.clone();
+        hess.add_scaled(-nu, &self.hess_h);
+        Derivatives {
+            f: self.e,
+            c: self.h,
+            grad_f: self.grad_e.clone(),
+            grad_c: self.grad_h.clone(),
+            hess,
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct CacheData {
+    /// Last point whose energy and height were evaluated, and the result.
+    eval: Option<(Vec<f64>, Option<(f64, f64)>)>,
+    /// Last point assembled.
+    parts: Option<Parts>,
+}
+
+/// Memo of the last evaluation and the last assembly: the solvers ask for the value and
+/// then the derivatives at the same point, and for the derivatives at the same point with
+/// several multipliers (one per augmented-Lagrangian outer iteration). Cloning a problem
+/// gives an empty cache.
+#[derive(Debug, Default)]
+struct AssemblyCache(Mutex<CacheData>);
+
+impl Clone for AssemblyCache {
+    fn clone(&self) -> Self {
+        AssemblyCache::default()
+    }
+}
+
+impl AssemblyCache {
+    fn lock(&self) -> std::sync::MutexGuard<'_, CacheData> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// A three-input second-order dual number embedded in five inputs (the first three).
+fn lift(d: &Dual2SVec64<3>) -> Dual2SVec64<5> {
+    let g = d.v1.clone().unwrap_generic(U1, Const::<3>);
+    let h = d.v2.clone().unwrap_generic(Const::<3>, Const::<3>);
+    let mut g5 = SMatrix::<f64, 1, 5>::zeros();
+    let mut h5 = SMatrix::<f64, 5, 5>::zeros();
+    for a in 0..3 {
+        g5[(0, a)] = g[(0, a)];
+        for b in 0..3 {
+            h5[(a, b)] = h[(a, b)];
+        }
+    }
+    Dual2SVec64::new(d.re, Derivative::some(g5), Derivative::some(h5))
+}
+
+/// Value, gradient and Hessian of a second-order dual number in `N` inputs, padded to 5.
+fn extract<const N: usize>(w: Dual2SVec64<N>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
+    let g = w.v1.unwrap_generic(U1, Const::<N>);
+    let h = w.v2.unwrap_generic(Const::<N>, Const::<N>);
+    let mut g5 = [0.0; 5];
+    let mut h5 = [[0.0; 5]; 5];
+    for a in 0..N {
+        g5[a] = g[(0, a)];
+        for b in 0..N {
+            h5[a][b] = h[(a, b)];
+        }
+    }
+    (w.re, g5, h5)
 }
 
 /// Field values at one point: θ, θ_v, θ_vv, φ, φ_v.
@@ -63,7 +149,13 @@ impl<W: EnergyDensity> BraidProblem<W> {
             theta_bounds,
             lower,
             upper,
+            cache: AssemblyCache::default(),
         }
+    }
+
+    /// Forget the memo of the last evaluation and assembly (for benchmarks).
+    pub fn clear_cache(&self) {
+        *self.cache.lock() = CacheData::default();
     }
 
     /// Whether φ is a field of the problem.
@@ -74,8 +166,13 @@ impl<W: EnergyDensity> BraidProblem<W> {
     /// Energy integrand $W(u - u_0)/\sin\theta_0$ at a point, generic over dual numbers.
     pub fn energy_integrand<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<D> {
         let u = self.reference.strains(x)?;
+        Some(self.energy_of_strains(u))
+    }
+
+    /// $W(u - u_0)/\sin\theta_0$ for given rod strains $u$.
+    pub fn energy_of_strains<D: DualNum<f64> + Copy>(&self, u: [D; 3]) -> D {
         let du = [u[0] - self.u0[0], u[1] - self.u0[1], u[2] - self.u0[2]];
-        Some(self.density.density(du, &self.stiffness) / self.reference.sin0)
+        self.density.density(du, &self.stiffness) / self.reference.sin0
     }
 
     /// Field values at every quadrature point.
@@ -124,53 +221,57 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
     /// Local value, gradient and Hessian of the energy integrand in the local inputs
     /// (3 inputs with φ ≡ 0, else 5), padded to 5.
+    ///
+    /// The Darboux strains $y$ depend on $(\theta, \theta_{,v}, \theta_{,vv})$ only, so they are
+    /// differentiated in those three inputs; with φ free they are then embedded in five
+    /// inputs for the rotation by φ (Eq. 19) and the density. Exact, like differentiating
+    /// [`Self::energy_integrand`] in all five inputs, at about half the cost.
     pub fn local_energy_hessian(&self, f: &Fields) -> Option<(f64, [f64; 5], [[f64; 5]; 5])> {
+        let t: [Dual2SVec64<3>; 3] =
+            std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
+        let y = self.reference.darboux_strains(t[0], t[1], t[2])?;
+        if self.has_phi() {
+            let y5 = [lift(&y[0]), lift(&y[1]), lift(&y[2])];
+            let phi = Dual2SVec64::<5>::from_re(f[3]).derivative(3);
+            let phi_v = Dual2SVec64::<5>::from_re(f[4]).derivative(4);
+            let u = self.reference.rotate_strains(y5, phi, phi_v);
+            Some(extract(self.energy_of_strains(u)))
+        } else {
+            // φ ≡ 0: the rod strains are the Darboux strains (Eq. 19 with φ = 0).
+            Some(extract(self.energy_of_strains(y)))
+        }
+    }
+
+    /// Local value, gradient and Hessian of the energy integrand by differentiating
+    /// [`Self::energy_integrand`] in all its inputs at once (the reference for
+    /// [`Self::local_energy_hessian`]).
+    pub fn local_energy_hessian_direct(
+        &self,
+        f: &Fields,
+    ) -> Option<(f64, [f64; 5], [[f64; 5]; 5])> {
+        let x = SVector::<f64, 5>::from(*f);
+        let nin = if self.has_phi() { 5 } else { 3 };
+        let (v, g, h) = hessian(
+            |y: SVector<Dual2SVec64<5>, 5>| {
+                self.energy_integrand(&Local {
+                    theta: y[0],
+                    theta_v: y[1],
+                    theta_vv: y[2],
+                    phi: y[3],
+                    phi_v: y[4],
+                })
+            },
+            &x,
+        )?;
         let mut g5 = [0.0; 5];
         let mut h5 = [[0.0; 5]; 5];
-        if self.has_phi() {
-            let x = SVector::<f64, 5>::from(*f);
-            let (v, g, h) = hessian(
-                |y: SVector<Dual2SVec64<5>, 5>| {
-                    self.energy_integrand(&Local {
-                        theta: y[0],
-                        theta_v: y[1],
-                        theta_vv: y[2],
-                        phi: y[3],
-                        phi_v: y[4],
-                    })
-                },
-                &x,
-            )?;
-            for a in 0..5 {
-                g5[a] = g[a];
-                for b in 0..5 {
-                    h5[a][b] = h[(a, b)];
-                }
+        for a in 0..nin {
+            g5[a] = g[a];
+            for b in 0..nin {
+                h5[a][b] = h[(a, b)];
             }
-            Some((v, g5, h5))
-        } else {
-            let x = SVector::<f64, 3>::new(f[0], f[1], f[2]);
-            let (v, g, h) = hessian(
-                |y: SVector<Dual2SVec64<3>, 3>| {
-                    let zero = Dual2SVec64::<3>::from_re(0.0);
-                    self.energy_integrand(&Local {
-                        theta: y[0],
-                        theta_v: y[1],
-                        theta_vv: y[2],
-                        phi: zero,
-                        phi_v: zero,
-                    })
-                },
-                &x,
-            )?;
-            for a in 0..3 {
-                g5[a] = g[a];
-                for b in 0..3 {
-                    h5[a][b] = h[(a, b)];
-                }
-            }
-            Some((v, g5, h5))
         }
+        Some((v, g5, h5))
     }
 
     /// Local value, gradient and Hessian of $z_{,v}(\theta, \theta_{,v})$.
@@ -189,10 +290,16 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
     /// Energy, height, their gradients and the banded Hessian of $E - \nu h$.
     pub fn assemble(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
+        Some(self.assemble_parts(x)?.combine(nu))
+    }
+
+    /// Energy and height with their gradients and banded Hessians, separately.
+    fn assemble_parts(&self, x: &[f64]) -> Option<Parts> {
         let n = self.disc.ndof;
         let mut grad_e = vec![0.0; n];
         let mut grad_h = vec![0.0; n];
-        let mut hess = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut hess_e = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut hess_h = SymBanded::zeros(n, self.disc.bandwidth);
         let mut e = 0.0;
         let mut hgt = 0.0;
         let nin = if self.has_phi() { 5 } else { 3 };
@@ -212,13 +319,6 @@ impl<W: EnergyDensity> BraidProblem<W> {
                 jac[3][4 + k] = d[0][k];
                 jac[4][4 + k] = d[1][k];
             }
-            // Local Hessian of the Lagrangian integrand in the inputs.
-            let mut hl = he;
-            for a in 0..2 {
-                for b in 0..2 {
-                    hl[a][b] -= nu * hh[a][b];
-                }
-            }
             let w = q.weight;
             for (al, da) in dofs.iter().enumerate() {
                 let Some(i) = *da else { continue };
@@ -227,39 +327,49 @@ impl<W: EnergyDensity> BraidProblem<W> {
                     gsum += ge[a] * jac[a][al];
                 }
                 grad_e[i] += w * gsum;
-                if al < 4 {
-                    grad_h[i] += w * (gh[0] * jac[0][al] + gh[1] * jac[1][al]);
-                }
-                // t_a = sum_b hl[a][b] jac[b][al]
+                // t_a = sum_b he[a][b] jac[b][al]; th likewise for the height (θ only).
                 let mut t = [0.0; 5];
                 for a in 0..nin {
                     for b in 0..nin {
-                        t[a] += hl[a][b] * jac[b][al];
+                        t[a] += he[a][b] * jac[b][al];
+                    }
+                }
+                let theta_slot = al < 4;
+                let mut th = [0.0; 2];
+                if theta_slot {
+                    grad_h[i] += w * (gh[0] * jac[0][al] + gh[1] * jac[1][al]);
+                    for a in 0..2 {
+                        th[a] = hh[a][0] * jac[0][al] + hh[a][1] * jac[1][al];
                     }
                 }
                 for (be, db) in dofs.iter().enumerate().take(al + 1) {
                     let Some(j) = *db else { continue };
+                    // two local slots of one unknown (periodic with few coefficients)
+                    let twice = if i == j && al != be { 2.0 } else { 1.0 };
                     let mut s = 0.0;
                     for a in 0..nin {
                         s += jac[a][be] * t[a];
                     }
                     if s != 0.0 {
-                        if i == j && al != be {
-                            // two local slots of one unknown (periodic with few coefficients)
-                            hess.add(i, j, 2.0 * w * s);
-                        } else {
-                            hess.add(i, j, w * s);
+                        hess_e.add(i, j, twice * w * s);
+                    }
+                    if theta_slot && be < 4 {
+                        let sh = jac[0][be] * th[0] + jac[1][be] * th[1];
+                        if sh != 0.0 {
+                            hess_h.add(i, j, twice * w * sh);
                         }
                     }
                 }
             }
         }
-        Some(Derivatives {
-            f: e,
-            c: hgt,
-            grad_f: grad_e,
-            grad_c: grad_h,
-            hess,
+        Some(Parts {
+            x: x.to_vec(),
+            e,
+            h: hgt,
+            grad_e,
+            grad_h,
+            hess_e,
+            hess_h,
         })
     }
 }
@@ -298,9 +408,25 @@ impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
         (&self.lower, &self.upper)
     }
     fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
-        self.energy_and_height(x)
+        let mut c = self.cache.lock();
+        if let Some(p) = c.parts.as_ref().filter(|p| p.x == x) {
+            return Some((p.e, p.h));
+        }
+        if let Some((_, v)) = c.eval.as_ref().filter(|(y, _)| y == x) {
+            return *v;
+        }
+        let v = self.energy_and_height(x);
+        c.eval = Some((x.to_vec(), v));
+        v
     }
     fn derivatives(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
-        self.assemble(x, nu)
+        let mut c = self.cache.lock();
+        if let Some(p) = c.parts.as_ref().filter(|p| p.x == x) {
+            return Some(p.combine(nu));
+        }
+        let p = self.assemble_parts(x)?;
+        let d = p.combine(nu);
+        c.parts = Some(p);
+        Some(d)
     }
 }

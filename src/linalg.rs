@@ -57,6 +57,13 @@ impl SymBanded {
             self.data[k] += s;
         }
     }
+    /// self += s · other (same size and bandwidth).
+    pub fn add_scaled(&mut self, s: f64, other: &SymBanded) {
+        assert!(self.n == other.n && self.bw == other.bw, "shape mismatch");
+        for (a, b) in self.data.iter_mut().zip(&other.data) {
+            *a += s * b;
+        }
+    }
     /// Largest absolute row sum (a bound on the spectral radius).
     pub fn norm_inf(&self) -> f64 {
         let mut rows = vec![0.0; self.n];

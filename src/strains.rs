@@ -46,13 +46,17 @@ impl Reference {
     /// $u_1 = \cos\varphi\,y_1 + \sin\varphi\,y_2$, $u_2 = \cos\varphi\,y_2 - \sin\varphi\,y_1$,
     /// $u_3 = y_3 + \sin\theta_0\,\varphi_{,v}$.
     pub fn strains<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<[D; 3]> {
-        let [y1, y2, y3] = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
-        let (sp, cp) = x.phi.sin_cos();
-        Some([
-            cp * y1 + sp * y2,
-            cp * y2 - sp * y1,
-            y3 + x.phi_v * self.sin0,
-        ])
+        let y = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
+        Some(self.rotate_strains(y, x.phi, x.phi_v))
+    }
+
+    /// The rotation of Eq. 19 from Darboux-frame strains `y` to rod strains, by the
+    /// misalignment φ (split from [`Reference::strains`] so that the assembly can
+    /// differentiate `y` in the three θ inputs only).
+    pub fn rotate_strains<D: DualNum<f64> + Copy>(&self, y: [D; 3], phi: D, phi_v: D) -> [D; 3] {
+        let [y1, y2, y3] = y;
+        let (sp, cp) = phi.sin_cos();
+        [cp * y1 + sp * y2, cp * y2 - sp * y1, y3 + phi_v * self.sin0]
     }
 
     /// Strains when $\varphi \equiv 0$ (Darboux hypothesis): $u = y$.
