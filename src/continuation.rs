@@ -3,7 +3,9 @@
 //! Displacement control prescribes the height $h_\star = H_0 - \delta$ (Eq. 30) and reports
 //! the compressive force $F = -\lambda_h = dE^*/d\delta$; force control minimizes
 //! $E + F\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
-//! The predictor is a secant through the last two solutions (projected onto the bounds).
+//! The predictor is a quadratic through the last three solutions on smooth stretches, a
+//! secant through the last two where the active set just changed (projected onto the
+//! bounds).
 
 use crate::assembly::BraidProblem;
 use crate::energy::EnergyDensity;
@@ -52,8 +54,18 @@ impl Load {
     }
 }
 
-/// Secant predictor through the last two points, projected on the bounds; falls back to
-/// the last point if the prediction is not admissible.
+/// Number of unknowns at a bound (to tell whether the active set changed).
+fn active_count(lo: &[f64], hi: &[f64], x: &[f64]) -> usize {
+    x.iter()
+        .zip(lo.iter().zip(hi))
+        .filter(|(x, (l, h))| **x <= **l || **x >= **h)
+        .count()
+}
+
+/// Polynomial predictor through the last points, projected on the bounds: quadratic
+/// through the last three when they share the same number of active bounds (a smooth
+/// stretch of the path), else the secant through the last two; falls back to the last
+/// point if the prediction is not admissible.
 fn predict<W: EnergyDensity>(
     p: &BraidProblem<W>,
     pts: &[PathPoint],
@@ -65,17 +77,43 @@ fn predict<W: EnergyDensity>(
     if n < 2 {
         return (last.x.clone(), -last.force);
     }
-    let prev = &pts[n - 2];
-    let (l1, l0) = (loads[n - 1], loads[n - 2]);
-    if (l1 - l0).abs() < f64::EPSILON {
-        return (last.x.clone(), -last.force);
-    }
-    let t = (next - l1) / (l1 - l0);
     let (lo, hi) = p.bounds();
-    let x: Vec<f64> = (0..last.x.len())
-        .map(|i| (last.x[i] + t * (last.x[i] - prev.x[i])).clamp(lo[i], hi[i]))
+    let k = if n >= 3
+        && (0..3)
+            .map(|j| active_count(lo, hi, &pts[n - 1 - j].x))
+            .collect::<Vec<_>>()
+            .windows(2)
+            .all(|w| w[0] == w[1])
+    {
+        3
+    } else {
+        2
+    };
+    let nodes: Vec<f64> = (0..k).map(|j| loads[n - k + j]).collect();
+    for a in 0..k {
+        for b in 0..a {
+            if (nodes[a] - nodes[b]).abs() < f64::EPSILON {
+                return (last.x.clone(), -last.force);
+            }
+        }
+    }
+    // Lagrange weights of the nodes at `next`.
+    let w: Vec<f64> = (0..k)
+        .map(|a| {
+            (0..k)
+                .filter(|&b| b != a)
+                .map(|b| (next - nodes[b]) / (nodes[a] - nodes[b]))
+                .product()
+        })
         .collect();
-    let lambda = -last.force + t * (-last.force + prev.force);
+    let used = &pts[n - k..];
+    let x: Vec<f64> = (0..last.x.len())
+        .map(|i| {
+            let v: f64 = used.iter().zip(&w).map(|(pt, wa)| wa * pt.x[i]).sum();
+            v.clamp(lo[i], hi[i])
+        })
+        .collect();
+    let lambda = -used.iter().zip(&w).map(|(pt, wa)| wa * pt.force).sum::<f64>();
     if p.eval(&x).is_some() {
         (x, lambda)
     } else {

@@ -3,7 +3,9 @@
 //! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
 //! $$L_A(x) = f(x) - \lambda\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
 //! over the box with [`ProjectedTrustRegion`], then updates
-//! $\lambda \leftarrow \lambda - \mu (c - c_\star)$ (and raises μ if the violation does not
+//! $\lambda \leftarrow \lambda - (\mu + \kappa) (c - c_\star)$, a Newton step on the dual with
+//! κ the constrained stiffness (the classical $\lambda - \mu(c - c_\star)$ where κ is not
+//! available; see `dual_gain`) (and raises μ if the violation does not
 //! shrink fast enough). At the inner optimum $\nabla L_A = \nabla f - \lambda_{new}\nabla c$,
 //! so the returned multiplier satisfies the KKT conditions to the inner tolerance.
 //! The Hessian of $L_A$ is the banded $\nabla^2 f - \nu\nabla^2 c$, $\nu = \lambda - \mu(c - c_\star)$,
@@ -199,8 +201,11 @@ pub fn solve_constrained<P: ConstrainedProblem>(
         radius = r.max(1e-6);
         let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
         let viol = c - target;
-        lambda -= mu * viol;
+        // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
+        // λ ← λ − μ r if κ is not available.
         if viol.abs() <= s.constraint_tol {
+            lambda -= mu * viol; // the multiplier of the KKT conditions at x
+
             return Ok(Solution {
                 x,
                 lambda,
@@ -211,6 +216,8 @@ pub fn solve_constrained<P: ConstrainedProblem>(
                 projected_gradient: pg,
             });
         }
+        let gain = dual_gain(problem, &x, lambda - mu * viol, mu).unwrap_or(mu);
+        lambda -= gain * viol;
         if viol.abs() > 0.1 * prev_violation {
             mu = (mu * 10.0).min(1e12);
         }
@@ -220,6 +227,35 @@ pub fn solve_constrained<P: ConstrainedProblem>(
     Err(Failure::Constraint {
         violation: c - target,
     })
+}
+
+/// The gain $\mu + \kappa$ of the Newton update of the multiplier,
+/// $\lambda \leftarrow \lambda - (\mu + \kappa)(c - c_\star)$, where
+/// $\kappa = 1/(a^\top K^{-1} a)$ with $a = \nabla c$ and $K = \nabla^2 f - \nu\nabla^2 c$ on the
+/// free variables (the stiffness of the constrained structure along the constraint).
+///
+/// The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = s/(1 + \mu s)$, $s = a^\top K^{-1}a$,
+/// so this update zeroes the linearized violation; the classical $\lambda - \mu r$ is its
+/// limit $\mu \gg \kappa$. Costs one banded factorization (the Hessian at `x` is the one the
+/// inner solve ended with, memoized by [`crate::assembly::BraidProblem`]). `None` if $K$ is
+/// singular or the gain is not positive.
+fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
+    let d = problem.derivatives(x, nu)?;
+    let (lo, hi) = problem.bounds();
+    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i] > lo[i] && x[i] < hi[i]).collect();
+    if free.is_empty() {
+        return None;
+    }
+    let k = if free.len() == x.len() {
+        d.hess
+    } else {
+        d.hess.restrict(&free)
+    };
+    let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
+    let z = k.ldlt()?.solve(&a);
+    let s: f64 = a.iter().zip(&z).map(|(p, q)| p * q).sum();
+    let gain = mu + 1.0 / s;
+    (gain.is_finite() && gain > 0.0).then_some(gain)
 }
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
