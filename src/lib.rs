@@ -7,7 +7,8 @@
 //! [`geometry`] (kinematics, Eq. 16) → [`strains`] (Eqs. 19, 24–28) → [`energy`] (W) →
 //! [`bspline`], [`quadrature`], [`discretization`] → [`assembly`] (exact derivatives by
 //! num-dual) → [`solver`] (bounds, augmented Lagrangian, trust-region Newton) →
-//! [`continuation`] (load paths) → [`scene`], [`report`], [`output`] (input and results).
+//! [`continuation`] (load paths) → [`scene`], [`report`], [`output`] (input and results);
+//! [`study`] (accuracy against cost).
 
 pub mod assembly;
 pub mod bspline;
@@ -25,6 +26,7 @@ pub mod scene;
 pub mod simulation;
 pub mod solver;
 pub mod strains;
+pub mod study;
 pub mod units;
 
 pub use error::{Error, Result};

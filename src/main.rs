@@ -39,6 +39,22 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Studies of the numerics.
+    #[command(subcommand)]
+    Study(StudyCommand),
+}
+
+#[derive(Subcommand)]
+enum StudyCommand {
+    /// Accuracy against cost: sweep n, q and the solver tolerance over the scene's path and
+    /// write accuracy.md, accuracy.csv and accuracy.svg.
+    Accuracy {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder (default: results/<scene name>/study-accuracy/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() {
@@ -50,6 +66,12 @@ fn main() {
         }
         Some(Command::Run { scene, out, force }) => {
             Scene::from_file(&scene).and_then(|s| run(&s, out, force))
+        }
+        Some(Command::Study(StudyCommand::Accuracy { scene, out })) => {
+            Scene::from_file(&scene).and_then(|s| s.resolve()).and_then(|r| {
+                let dir = out.unwrap_or_else(|| Path::new("results").join(&r.name).join("study-accuracy"));
+                braidmesh::study::accuracy_command(&r, &dir, Default::default()).map(|_| ())
+            })
         }
     };
     if let Err(e) = result {

@@ -1,0 +1,856 @@
+//! `braidmesh study accuracy`: what accuracy costs in time.
+//!
+//! Runs the scene's whole load path for a set of discretizations and solver tolerances and
+//! compares each run with the finest one at the same displacement levels (every run uses
+//! the scene's levels). Reported per run: the largest relative force error before locking
+//! and in the locked regime (separately: the locked regime converges more slowly), the
+//! largest relative energy error, the largest locked-length error, the wall time of the
+//! whole path, and the Newton iterations.
+//!
+//! Design (the full 6 × 4 × 4 product is not needed to see the effects):
+//! * the n × tolerance grid at q = 3 (the default quadrature),
+//! * the q sweep at n = 43 and at n = 341 with the finest tolerance,
+//! * the scene's own settings (the defaults unless the scene overrides them).
+//!
+//! The finest run (largest n, largest q, smallest tolerance) is the reference. The height
+//! tolerance is tied to the gradient tolerance as `height = gradient / 10` (relative to H0),
+//! the ratio of the defaults (1e-9, 1e-10).
+
+use crate::error::{Error, Result};
+use crate::report::level_report;
+use crate::scene::Resolved;
+use crate::simulation::Simulation;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// One setting of the study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setting {
+    /// Coefficients per field.
+    pub n: usize,
+    /// Gauss points per span.
+    pub q: usize,
+    /// Gradient tolerance (scaled units); the height tolerance is a tenth of it.
+    pub tol: f64,
+}
+
+/// The grid of a study: which n, q and tolerances, and the default point.
+#[derive(Clone, Debug)]
+pub struct Design {
+    pub ns: Vec<usize>,
+    pub qs: Vec<usize>,
+    pub tols: Vec<f64>,
+    /// q of the n × tolerance grid.
+    pub grid_q: usize,
+    /// n values of the q sweeps (at the smallest tolerance).
+    pub q_sweep_ns: Vec<usize>,
+    /// Timing: repeat a run until this much time was spent (at most `max_repeats`), take the
+    /// fastest.
+    pub min_timing_seconds: f64,
+    pub max_repeats: usize,
+}
+
+impl Default for Design {
+    fn default() -> Self {
+        Design {
+            ns: vec![11, 21, 43, 85, 171, 341],
+            qs: vec![2, 3, 4, 5],
+            tols: vec![1e-4, 1e-6, 1e-8, 1e-10],
+            grid_q: 3,
+            q_sweep_ns: vec![43, 341],
+            min_timing_seconds: 1.0,
+            max_repeats: 15,
+        }
+    }
+}
+
+impl Design {
+    /// The settings run, the reference (finest) first, without duplicates.
+    pub fn settings(&self, scene_default: Setting) -> Vec<Setting> {
+        let nmax = *self.ns.iter().max().unwrap_or(&43);
+        let qmax = *self.qs.iter().max().unwrap_or(&3);
+        let tmin = self.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let mut out = vec![Setting {
+            n: nmax,
+            q: qmax,
+            tol: tmin,
+        }];
+        let mut push = |s: Setting| {
+            if !out.contains(&s) {
+                out.push(s);
+            }
+        };
+        for &n in &self.ns {
+            for &tol in &self.tols {
+                push(Setting {
+                    n,
+                    q: self.grid_q,
+                    tol,
+                });
+            }
+        }
+        for &n in &self.q_sweep_ns {
+            for &q in &self.qs {
+                push(Setting { n, q, tol: tmin });
+            }
+        }
+        push(scene_default);
+        out
+    }
+
+    /// A one-line statement of the design (written into the outputs).
+    pub fn describe(&self) -> String {
+        format!(
+            "n × tolerance grid n ∈ {:?}, tol ∈ {:?} at q = {}; q sweep q ∈ {:?} at n ∈ {:?} with tol = {:e}; plus the scene's own setting. Reference: the finest run. Height tolerance = tol/10 (relative to H0). Wall time: fastest of up to {} repeats (≥ {} s in total), one thread.",
+            self.ns,
+            self.tols,
+            self.grid_q,
+            self.qs,
+            self.q_sweep_ns,
+            self.tols.iter().cloned().fold(f64::INFINITY, f64::min),
+            self.max_repeats,
+            self.min_timing_seconds
+        )
+    }
+}
+
+/// The SI results of one run, per level.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub setting: Setting,
+    pub is_scene_default: bool,
+    /// Per level: force [N], energy [J], locked length [mm].
+    pub force: Vec<f64>,
+    pub energy: Vec<f64>,
+    pub locked: Vec<f64>,
+    pub seconds: f64,
+    pub newton: u64,
+    pub failure: Option<String>,
+}
+
+/// Errors of a run against the reference.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Errors {
+    /// Largest relative force error over the levels before locking (reference locked
+    /// length 0; the unloaded level, F = 0, is skipped).
+    pub force_free: f64,
+    /// Largest relative force error over the locked levels.
+    pub force_locked: f64,
+    /// Largest relative energy error (unloaded level skipped).
+    pub energy: f64,
+    /// Largest locked-length error [mm].
+    pub locked_mm: f64,
+}
+
+impl Errors {
+    /// The force error over the whole path.
+    pub fn force(&self) -> f64 {
+        self.force_free.max(self.force_locked)
+    }
+}
+
+/// Run one setting of a scene: path, SI results, fastest wall time of the repeats.
+pub fn run_setting(
+    base: &Resolved,
+    s: Setting,
+    is_scene_default: bool,
+    d: &Design,
+) -> Result<RunResult> {
+    let mut r = base.clone();
+    r.coefficients = s.n;
+    r.quadrature_points = s.q;
+    r.gradient_tolerance = s.tol;
+    r.height_tolerance = s.tol / 10.0;
+    let sim = Simulation::new(&r)?;
+    let mut best = f64::INFINITY;
+    let mut spent = 0.0;
+    let mut outcome = None;
+    for _ in 0..d.max_repeats.max(1) {
+        let t0 = Instant::now();
+        let out = sim.run(|_| {});
+        let t = t0.elapsed().as_secs_f64();
+        best = best.min(t);
+        spent += t;
+        let failed = out.failure.is_some();
+        outcome = Some(out);
+        if spent >= d.min_timing_seconds || failed {
+            break;
+        }
+    }
+    let out = outcome.expect("at least one run");
+    let mut res = RunResult {
+        setting: s,
+        is_scene_default,
+        force: Vec::new(),
+        energy: Vec::new(),
+        locked: Vec::new(),
+        seconds: best,
+        newton: out.points.iter().map(|p| p.newton_iterations).sum(),
+        failure: out.failure.map(|e| e.to_string()),
+    };
+    for p in &out.points {
+        let rep = level_report(&sim.problem, &sim.scales, r.probe_v_fraction, p);
+        res.force.push(rep.force_n);
+        res.energy.push(rep.energy_j);
+        res.locked.push(rep.locked_length_mm);
+    }
+    Ok(res)
+}
+
+/// Errors of `run` against `reference` at the common levels.
+pub fn errors(run: &RunResult, reference: &RunResult) -> Errors {
+    let mut e = Errors::default();
+    let fscale = reference.force.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    let escale = reference.energy.iter().fold(0.0f64, |m, f| m.max(f.abs()));
+    let levels = run.force.len().min(reference.force.len());
+    for k in 0..levels {
+        let fr = reference.force[k];
+        if fr.abs() > 1e-9 * fscale {
+            let rel = (run.force[k] - fr).abs() / fr.abs();
+            if reference.locked[k] > 0.0 {
+                e.force_locked = e.force_locked.max(rel);
+            } else {
+                e.force_free = e.force_free.max(rel);
+            }
+        }
+        let er = reference.energy[k];
+        if er.abs() > 1e-9 * escale {
+            e.energy = e.energy.max((run.energy[k] - er).abs() / er.abs());
+        }
+        e.locked_mm = e
+            .locked_mm
+            .max((run.locked[k] - reference.locked[k]).abs());
+    }
+    if levels < reference.force.len() {
+        // an incomplete path has no error bound
+        e.force_free = f64::INFINITY;
+        e.force_locked = f64::INFINITY;
+    }
+    e
+}
+
+/// Wall time of one Newton step at `n` coefficients and `q` points per span: the model
+/// (value, gradient, banded Hessian) at a realistic state (the middle level of the path,
+/// solved first), the trust-region step (banded LDLᵀ) and the trial value; fastest of
+/// repeats filling `min_seconds`. `None` if the path fails before the middle level.
+pub fn newton_step_seconds(base: &Resolved, n: usize, q: usize, min_seconds: f64) -> Result<Option<f64>> {
+    use crate::solver::augmented_lagrangian::Augmented;
+    use crate::solver::trust_region::{trust_region_step, BoundedObjective};
+    use crate::solver::ConstrainedProblem;
+    let mut r = base.clone();
+    r.coefficients = n;
+    r.quadrature_points = q;
+    let sim = Simulation::new(&r)?;
+    let loads = sim.loads();
+    let k = loads.len() / 2;
+    let out = crate::continuation::follow(&sim.problem, &loads[..=k], &sim.settings, |_| {});
+    let Some(pt) = out.points.get(k) else {
+        return Ok(None);
+    };
+    let p = &sim.problem;
+    let obj = Augmented {
+        problem: p,
+        lambda: -pt.force,
+        mu: sim.settings.penalty,
+        target: pt.height,
+    };
+    // start a little away from the solution so that the step is not zero
+    let x: Vec<f64> = pt.x.iter().map(|v| v * (1.0 - 1e-4)).collect();
+    let (lo, hi) = p.bounds();
+    let mut best = f64::INFINITY;
+    let mut spent = 0.0;
+    let mut reps = 0;
+    while (spent < min_seconds || reps < 5) && reps < 100_000 {
+        p.clear_cache();
+        let t0 = Instant::now();
+        let Some(m) = obj.model(&x) else {
+            return Ok(None);
+        };
+        let st = trust_region_step(&m.h, &m.g, sim.settings.radius);
+        let trial: Vec<f64> = (0..x.len())
+            .map(|i| (x[i] + st[i]).clamp(lo[i], hi[i]))
+            .collect();
+        std::hint::black_box(obj.value(&trial));
+        let t = t0.elapsed().as_secs_f64();
+        best = best.min(t);
+        spent += t;
+        reps += 1;
+    }
+    Ok(Some(best))
+}
+
+/// Least-squares slope of log y against log x.
+pub fn loglog_slope(pts: &[(f64, f64)]) -> f64 {
+    let m = pts.len() as f64;
+    let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
+    let ly: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
+    let mx = lx.iter().sum::<f64>() / m;
+    let my = ly.iter().sum::<f64>() / m;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
+    sxy / sxx
+}
+
+/// Indices of the Pareto-optimal runs (no other run is both faster and more accurate),
+/// sorted by time.
+pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len())
+        .filter(|&i| points[i].0.is_finite() && points[i].1.is_finite())
+        .collect();
+    idx.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0));
+    let mut out = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in idx {
+        if points[i].1 < best {
+            best = points[i].1;
+            out.push(i);
+        }
+    }
+    out
+}
+
+/// The whole study: runs, errors, the exponent of time per Newton step.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub scene: String,
+    pub design: Design,
+    pub runs: Vec<RunResult>,
+    pub errors: Vec<Errors>,
+    /// (n, seconds) of one Newton step (assembly, trust-region step, trial value) at the
+    /// grid's q, measured on its own (fastest of many repeats).
+    pub newton_step: Vec<(f64, f64)>,
+}
+
+impl Study {
+    /// Run a study of `base` (a resolved scene); `progress` is called before each run.
+    pub fn run(
+        base: &Resolved,
+        design: Design,
+        mut progress: impl FnMut(usize, usize, &Setting),
+    ) -> Result<Study> {
+        let scene_default = Setting {
+            n: base.coefficients,
+            q: base.quadrature_points,
+            tol: base.gradient_tolerance,
+        };
+        let settings = design.settings(scene_default);
+        let mut runs = Vec::with_capacity(settings.len());
+        for (i, s) in settings.iter().enumerate() {
+            progress(i, settings.len(), s);
+            runs.push(run_setting(base, *s, *s == scene_default, &design)?);
+        }
+        if let Some(f) = &runs[0].failure {
+            return Err(Error::Inadmissible(format!(
+                "the reference run (n = {}, q = {}, tol = {:e}) failed: {f}",
+                runs[0].setting.n, runs[0].setting.q, runs[0].setting.tol
+            )));
+        }
+        let errors = runs.iter().map(|r| errors(r, &runs[0])).collect();
+        let mut newton_step = Vec::new();
+        for &n in &design.ns {
+            if let Some(t) = newton_step_seconds(base, n, design.grid_q, 0.05)? {
+                newton_step.push((n as f64, t));
+            }
+        }
+        Ok(Study {
+            scene: base.name.clone(),
+            design,
+            runs,
+            errors,
+            newton_step,
+        })
+    }
+
+    /// (n, time per Newton step [s]) at the grid's q and the given tolerance.
+    pub fn step_times(&self, tol: f64) -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = self
+            .runs
+            .iter()
+            .filter(|r| {
+                r.setting.q == self.design.grid_q
+                    && r.setting.tol == tol
+                    && r.failure.is_none()
+                    && r.newton > 0
+            })
+            .map(|r| (r.setting.n as f64, r.seconds / r.newton as f64))
+            .collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        v
+    }
+
+    /// Exponent p of time per Newton step ∝ n^p, fitted over n ≥ `from_n`, at the smallest
+    /// tolerance of the grid.
+    pub fn step_exponent(&self, from_n: usize) -> Option<f64> {
+        let tol = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let pts: Vec<(f64, f64)> = self
+            .step_times(tol)
+            .into_iter()
+            .filter(|p| p.0 >= from_n as f64)
+            .collect();
+        (pts.len() >= 2).then(|| loglog_slope(&pts))
+    }
+
+    /// The cheapest run whose force error over the whole path is at most `target`.
+    pub fn cheapest_for(&self, target: f64) -> Option<usize> {
+        self.cheapest_by(target, |e| e.force())
+    }
+
+    /// The cheapest run whose error `metric` is at most `target`.
+    pub fn cheapest_by(&self, target: f64, metric: impl Fn(&Errors) -> f64) -> Option<usize> {
+        (0..self.runs.len())
+            .filter(|&i| i > 0 && self.runs[i].failure.is_none())
+            .filter(|&i| metric(&self.errors[i]) <= target)
+            .min_by(|&a, &b| self.runs[a].seconds.total_cmp(&self.runs[b].seconds))
+    }
+
+    /// The Markdown report: design, table, recommendations, cost exponent.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# Accuracy and cost: `{}`\n", self.scene);
+        let _ = writeln!(s, "Design: {}\n", self.design.describe());
+        let r0 = &self.runs[0].setting;
+        let _ = writeln!(
+            s,
+            "Errors are against the reference run n = {}, q = {}, tol = {:e}, at the same {} displacement levels. \
+             Force errors are the largest relative error over the levels before locking and over the locked levels; \
+             energy: largest relative error; locked length: largest absolute error. `*` marks the scene's own \
+             setting, `P` the Pareto front (force error over the whole path against time).\n",
+            r0.n,
+            r0.q,
+            r0.tol,
+            self.runs[0].force.len()
+        );
+        let pts: Vec<(f64, f64)> = self
+            .runs
+            .iter()
+            .zip(&self.errors)
+            .enumerate()
+            .map(|(i, (r, e))| {
+                if i == 0 {
+                    (f64::NAN, f64::NAN)
+                } else {
+                    (r.seconds, e.force())
+                }
+            })
+            .collect();
+        let front = pareto(&pts);
+        let _ = writeln!(
+            s,
+            "| n | q | tol | force error (before locking) | force error (locked) | energy error | locked length error [mm] | time [ms] | Newton iterations | ms per Newton step | |"
+        );
+        let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|");
+        let mut order: Vec<usize> = (0..self.runs.len()).collect();
+        order.sort_by_key(|&i| {
+            let st = &self.runs[i].setting;
+            (st.q, st.n, (-st.tol.log10() * 100.0) as i64)
+        });
+        for i in order {
+            let r = &self.runs[i];
+            let e = &self.errors[i];
+            let mut mark = String::new();
+            if i == 0 {
+                mark.push_str("reference ");
+            }
+            if r.is_scene_default {
+                mark.push('*');
+            }
+            if front.contains(&i) {
+                mark.push('P');
+            }
+            if let Some(f) = &r.failure {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:e} | failed: {} | | | | {:.2} | {} | | {} |",
+                    r.setting.n,
+                    r.setting.q,
+                    r.setting.tol,
+                    f.replace('|', "/"),
+                    r.seconds * 1e3,
+                    r.newton,
+                    mark
+                );
+                continue;
+            }
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:e} | {} | {} | {} | {} | {:.2} | {} | {:.4} | {} |",
+                r.setting.n,
+                r.setting.q,
+                r.setting.tol,
+                sci(e.force_free),
+                sci(e.force_locked),
+                sci(e.energy),
+                sci(e.locked_mm),
+                r.seconds * 1e3,
+                r.newton,
+                r.seconds * 1e3 / r.newton.max(1) as f64,
+                mark.trim()
+            );
+        }
+        let _ = writeln!(s);
+        for target in [1e-3, 1e-6] {
+            for (what, metric) in [
+                ("whole path", (|e: &Errors| e.force()) as fn(&Errors) -> f64),
+                ("before locking", |e: &Errors| e.force_free),
+            ] {
+                match self.cheapest_by(target, metric) {
+                    Some(i) => {
+                        let r = &self.runs[i];
+                        let _ = writeln!(
+                            s,
+                            "- Force accuracy {target:e} ({what}): cheapest run n = {}, q = {}, tol = {:e}: {:.2} ms, {} Newton iterations (measured error {}).",
+                            r.setting.n,
+                            r.setting.q,
+                            r.setting.tol,
+                            r.seconds * 1e3,
+                            r.newton,
+                            sci(metric(&self.errors[i]))
+                        );
+                    }
+                    None => {
+                        let _ = writeln!(
+                            s,
+                            "- Force accuracy {target:e} ({what}): no run other than the reference reaches it."
+                        );
+                    }
+                }
+            }
+        }
+        if self.newton_step.len() >= 2 {
+            let upper: Vec<(f64, f64)> =
+                self.newton_step.iter().cloned().filter(|p| p.0 >= 43.0).collect();
+            let _ = writeln!(
+                s,
+                "- Time of one Newton step (assembly + trust-region step + trial value, measured alone) at q = {}: {}. Exponent p of t ∝ n^p: {:.2} over all n, {:.2} over n ≥ 43 (banded LDLᵀ: linear growth expected).",
+                self.design.grid_q,
+                self.newton_step
+                    .iter()
+                    .map(|(n, t)| format!("n = {n}: {:.1} µs", t * 1e6))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                loglog_slope(&self.newton_step),
+                if upper.len() >= 2 { loglog_slope(&upper) } else { f64::NAN }
+            );
+        }
+        if let (Some(all), Some(upper)) = (self.step_exponent(0), self.step_exponent(43)) {
+            let _ = writeln!(
+                s,
+                "- From the whole paths (time / Newton iterations, includes the per-level work) at q = {}: p = {all:.2} over all n, {upper:.2} over n ≥ 43.",
+                self.design.grid_q
+            );
+        }
+        s.push_str(&self.reference_error_note());
+        s
+    }
+
+    /// An estimate of the reference's own discretization error from the observed
+    /// convergence in n (the two finest n of the grid below the reference's n, at the
+    /// finest tolerance): with e ∝ n^(−p) and n doubling, e(n_ref) ≈ e(n_prev)/(2^p − 1).
+    pub fn reference_error_note(&self) -> String {
+        let tol = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let mut grid: Vec<(usize, Errors)> = self
+            .runs
+            .iter()
+            .zip(&self.errors)
+            .filter(|(r, _)| r.setting.q == self.design.grid_q && r.setting.tol == tol)
+            .map(|(r, e)| (r.setting.n, *e))
+            .collect();
+        grid.sort_by_key(|g| g.0);
+        let nref = self.runs[0].setting.n;
+        grid.retain(|g| g.0 < nref);
+        if grid.len() < 2 {
+            return String::new();
+        }
+        let (a, b) = (&grid[grid.len() - 2], &grid[grid.len() - 1]);
+        let est = |ea: f64, eb: f64| -> Option<(f64, f64)> {
+            let ratio = ea / eb;
+            let h = b.0 as f64 / a.0 as f64;
+            let p = ratio.ln() / h.ln();
+            let href = nref as f64 / b.0 as f64;
+            (p.is_finite() && p > 0.0).then(|| (p, eb / (href.powf(p) - 1.0)))
+        };
+        let mut out = String::new();
+        for (name, ea, eb) in [
+            ("before locking", a.1.force_free, b.1.force_free),
+            ("locked regime", a.1.force_locked, b.1.force_locked),
+        ] {
+            if let Some((p, e)) = est(ea, eb) {
+                let _ = writeln!(
+                    out,
+                    "- Observed order of convergence in n of the force ({name}), from n = {} and {}: {p:.1}; the reference's own force error is then about {} (errors below that are not resolved).",
+                    a.0,
+                    b.0,
+                    sci(e)
+                );
+            }
+        }
+        out
+    }
+
+    /// The runs as CSV.
+    pub fn csv(&self) -> String {
+        let mut s = String::from("n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure\n");
+        for (r, e) in self.runs.iter().zip(&self.errors) {
+            let _ = writeln!(
+                s,
+                "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{}",
+                r.setting.n,
+                r.setting.q,
+                r.setting.tol,
+                e.force_free,
+                e.force_locked,
+                e.energy,
+                e.locked_mm,
+                r.seconds,
+                r.newton,
+                r.is_scene_default,
+                r.failure.as_deref().unwrap_or("").replace(',', ";")
+            );
+        }
+        s
+    }
+
+    /// The log–log plot of force error against wall time, Pareto front marked, as SVG.
+    pub fn svg(&self, path: &Path) -> Result<()> {
+        use plotters::prelude::*;
+        let err = |e: &dyn std::fmt::Display| {
+            Error::io(path, std::io::Error::other(e.to_string()))
+        };
+        // Errors below round-off are drawn at a floor so that the log axis stays finite.
+        const FLOOR: f64 = 1e-13;
+        let pts: Vec<(f64, f64, usize)> = self
+            .runs
+            .iter()
+            .zip(&self.errors)
+            .enumerate()
+            .skip(1)
+            .filter(|(_, (r, e))| r.failure.is_none() && e.force().is_finite())
+            .map(|(i, (r, e))| (r.seconds * 1e3, e.force().max(FLOOR), i))
+            .collect();
+        if pts.is_empty() {
+            return Ok(());
+        }
+        let (mut tmin, mut tmax, mut emin, mut emax) =
+            (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+        for p in &pts {
+            tmin = tmin.min(p.0);
+            tmax = tmax.max(p.0);
+            emin = emin.min(p.1);
+            emax = emax.max(p.1);
+        }
+        let root = SVGBackend::new(path, (960, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("{}: force error vs wall time of the whole path", self.scene),
+                ("sans-serif", 22),
+            )
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(
+                (tmin / 1.5..tmax * 1.5).log_scale(),
+                (emin / 3.0..emax * 3.0).log_scale(),
+            )
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("wall time of the whole path [ms] (one thread)")
+            .y_desc("max relative force error (whole path)")
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .x_label_formatter(&|v| format!("{v:.3}"))
+            .draw()
+            .map_err(|e| err(&e))?;
+        let palette = [
+            RGBColor(31, 119, 180),
+            RGBColor(255, 127, 14),
+            RGBColor(44, 160, 44),
+            RGBColor(148, 103, 189),
+        ];
+        let tmin_grid = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        // n × tol grid at grid_q: one colour per tolerance.
+        for (k, tol) in self.design.tols.iter().enumerate() {
+            let c = palette[k % palette.len()];
+            let series: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| {
+                    let s = &self.runs[p.2].setting;
+                    s.tol == *tol && s.q == self.design.grid_q
+                })
+                .map(|p| (p.0, p.1))
+                .collect();
+            chart
+                .draw_series(series.iter().map(|p| Circle::new(*p, 5, c.filled())))
+                .map_err(|e| err(&e))?
+                .label(format!("q = {}, tol = {tol:e} (n = 11…341)", self.design.grid_q))
+                .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
+        }
+        let qsweep: Vec<(f64, f64)> = pts
+            .iter()
+            .filter(|p| {
+                let s = &self.runs[p.2].setting;
+                s.q != self.design.grid_q && s.tol == tmin_grid
+            })
+            .map(|p| (p.0, p.1))
+            .collect();
+        chart
+            .draw_series(
+                qsweep
+                    .iter()
+                    .map(|p| TriangleMarker::new(*p, 7, BLACK.filled())),
+            )
+            .map_err(|e| err(&e))?
+            .label(format!("q sweep at n ∈ {:?}, tol = {tmin_grid:e}", self.design.q_sweep_ns))
+            .legend(|(x, y)| TriangleMarker::new((x, y), 7, BLACK.filled()));
+        let pp: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
+        let front: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
+        chart
+            .draw_series(LineSeries::new(front.clone(), RED.stroke_width(2)))
+            .map_err(|e| err(&e))?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+        chart
+            .draw_series(front.iter().map(|p| Circle::new(*p, 8, RED.stroke_width(2))))
+            .map_err(|e| err(&e))?;
+        for p in &pts {
+            let s = &self.runs[p.2].setting;
+            let on_front = front.contains(&(p.0, p.1));
+            if on_front || self.runs[p.2].is_scene_default {
+                let label = format!(
+                    "{}n={} q={} tol={:.0e}",
+                    if self.runs[p.2].is_scene_default { "default " } else { "" },
+                    s.n,
+                    s.q,
+                    s.tol
+                );
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        label,
+                        (p.0 * 1.06, p.1),
+                        ("sans-serif", 12),
+                    )))
+                    .map_err(|e| err(&e))?;
+            }
+            if self.runs[p.2].is_scene_default {
+                chart
+                    .draw_series(std::iter::once(Cross::new((p.0, p.1), 9, BLACK.stroke_width(2))))
+                    .map_err(|e| err(&e))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    }
+}
+
+/// `1.23e-4`, or `0` for an exact zero.
+fn sci(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.is_finite() {
+        format!("{v:.2e}")
+    } else {
+        "—".into()
+    }
+}
+
+/// `braidmesh study accuracy`: run the study with a progress bar and write
+/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
+pub fn accuracy_command(base: &Resolved, out: &Path, design: Design) -> Result<Study> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let total = design
+        .settings(Setting {
+            n: base.coefficients,
+            q: base.quadrature_points,
+            tol: base.gradient_tolerance,
+        })
+        .len();
+    println!("accuracy study of `{}`: {total} runs", base.name);
+    println!("design: {}", design.describe());
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {elapsed_precise}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let study = Study::run(base, design, |i, _, s| {
+        bar.set_position(i as u64);
+        bar.set_message(format!("n = {}, q = {}, tol = {:e}", s.n, s.q, s.tol));
+    })?;
+    bar.finish_and_clear();
+    let md = study.markdown();
+    crate::output::write_atomic(out, "accuracy.md", &md)?;
+    crate::output::write_atomic(out, "accuracy.csv", &study.csv())?;
+    study.svg(&out.join("accuracy.svg"))?;
+    println!("{md}");
+    if study.newton_step.len() >= 2 {
+        println!(
+            "time per Newton step ∝ n^p up to n = {}: p = {:.2} (all n), measured alone at q = {}",
+            study.newton_step.last().map(|p| p.0).unwrap_or(0.0),
+            loglog_slope(&study.newton_step),
+            study.design.grid_q
+        );
+    }
+    println!(
+        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg in {}",
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(study)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+
+    #[test]
+    fn pareto_front_and_slope() {
+        let pts = [(1.0, 1e-2), (2.0, 1e-3), (3.0, 2e-3), (4.0, 1e-5)];
+        assert_eq!(pareto(&pts), vec![0, 1, 3]);
+        let lin: Vec<(f64, f64)> = [1.0, 2.0, 4.0, 8.0].iter().map(|&n| (n, 3.0 * n)).collect();
+        assert!((loglog_slope(&lin) - 1.0).abs() < 1e-12);
+    }
+
+    /// The study runs end to end on a tiny grid (short path, small n).
+    #[test]
+    fn tiny_study_runs() {
+        let text = include_str!("../paper_cases/paper-darboux-clamped.toml")
+            .replace("levels = 41", "levels = 5")
+            .replace("final_displacement_mm = 50.0", "final_displacement_mm = 10.0");
+        let scene = Scene::from_toml(&text, "tiny").unwrap();
+        let base = scene.resolve().unwrap();
+        let design = Design {
+            ns: vec![11, 21],
+            qs: vec![2, 3],
+            tols: vec![1e-6, 1e-8],
+            grid_q: 3,
+            q_sweep_ns: vec![21],
+            min_timing_seconds: 0.0,
+            max_repeats: 1,
+        };
+        let dir = std::env::temp_dir().join(format!("braidmesh-study-{}", std::process::id()));
+        let study = accuracy_command(&base, &dir, design).unwrap();
+        assert!(study.errors[0].force() == 0.0);
+        assert!(study.runs.iter().all(|r| r.failure.is_none()));
+        // finer runs are closer to the reference than the coarsest
+        let coarse = study
+            .runs
+            .iter()
+            .position(|r| r.setting.n == 11 && r.setting.tol == 1e-8)
+            .unwrap();
+        assert!(study.errors[coarse].force() > 0.0);
+        for f in ["accuracy.md", "accuracy.csv", "accuracy.svg"] {
+            assert!(dir.join(f).exists(), "{f} missing");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
