@@ -32,7 +32,11 @@ struct Case {
 fn case(phi_free: bool) -> &'static Case {
     static D: OnceLock<Case> = OnceLock::new();
     static P: OnceLock<Case> = OnceLock::new();
-    let (cell, text) = if phi_free { (&P, PHIFREE) } else { (&D, DARBOUX) };
+    let (cell, text) = if phi_free {
+        (&P, PHIFREE)
+    } else {
+        (&D, DARBOUX)
+    };
     cell.get_or_init(|| {
         let scene = Scene::from_toml(text, "bench").unwrap();
         let sim = Simulation::new(&scene.resolve().unwrap()).unwrap();
@@ -129,7 +133,8 @@ fn one_level(bencher: Bencher, phi_free: bool) {
     let p = &c.sim.problem;
     let h0 = p.disc.basis.length();
     let (x0, lambda0, d) = predicted(c, LEVEL);
-    bencher.bench(|| solve_constrained(p, black_box(&x0), lambda0, h0 - d, &c.sim.settings).unwrap());
+    bencher
+        .bench(|| solve_constrained(p, black_box(&x0), lambda0, h0 - d, &c.sim.settings).unwrap());
 }
 
 /// The whole 41-level paper path (0 to 50 mm), default accuracy (n = 43, q = 3).

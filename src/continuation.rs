@@ -113,7 +113,11 @@ fn predict<W: EnergyDensity>(
             v.clamp(lo[i], hi[i])
         })
         .collect();
-    let lambda = -used.iter().zip(&w).map(|(pt, wa)| wa * pt.force).sum::<f64>();
+    let lambda = -used
+        .iter()
+        .zip(&w)
+        .map(|(pt, wa)| wa * pt.force)
+        .sum::<f64>();
     if p.eval(&x).is_some() {
         (x, lambda)
     } else {

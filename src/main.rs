@@ -1,13 +1,14 @@
 //! The `braidmesh` command line.
 
 use braidmesh::continuation::PathPoint;
+use braidmesh::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use braidmesh::output::{clear_run_files, prepare_dir, write_atomic, Overwrite};
 use braidmesh::report::{
     level_report, nearest_levels, profile, LevelReport, PATH_COLUMNS, PROFILE_COLUMNS,
 };
 use braidmesh::scene::Scene;
 use braidmesh::simulation::Simulation;
-use braidmesh::{Error, Result};
+use braidmesh::Result;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -67,12 +68,13 @@ fn main() {
         Some(Command::Run { scene, out, force }) => {
             Scene::from_file(&scene).and_then(|s| run(&s, out, force))
         }
-        Some(Command::Study(StudyCommand::Accuracy { scene, out })) => {
-            Scene::from_file(&scene).and_then(|s| s.resolve()).and_then(|r| {
-                let dir = out.unwrap_or_else(|| Path::new("results").join(&r.name).join("study-accuracy"));
+        Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
+            .and_then(|s| s.resolve())
+            .and_then(|r| {
+                let dir = out
+                    .unwrap_or_else(|| Path::new("results").join(&r.name).join("study-accuracy"));
                 braidmesh::study::accuracy_command(&r, &dir, Default::default()).map(|_| ())
-            })
-        }
+            }),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");
@@ -135,6 +137,13 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         csv.push('\n');
     }
     write_atomic(&dir, "path.csv", &csv)?;
+    if let Some(m) =
+        PlateauMetrics::from_path(&rows, resolved.theta_min.to_degrees(), DEFAULT_FRACTION)
+    {
+        let json = serde_json::to_string_pretty(&m).unwrap_or_default();
+        write_atomic(&dir, "metrics.json", &(json + "\n"))?;
+        println!("{}", m.summary());
+    }
     let targets: Vec<f64> = resolved
         .profiles_at
         .iter()
@@ -190,6 +199,3 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         None => Ok(()),
     }
 }
-
-#[allow(dead_code)]
-fn unused(_: Error) {}

@@ -218,9 +218,7 @@ pub fn errors(run: &RunResult, reference: &RunResult) -> Errors {
         if er.abs() > 1e-9 * escale {
             e.energy = e.energy.max((run.energy[k] - er).abs() / er.abs());
         }
-        e.locked_mm = e
-            .locked_mm
-            .max((run.locked[k] - reference.locked[k]).abs());
+        e.locked_mm = e.locked_mm.max((run.locked[k] - reference.locked[k]).abs());
     }
     if levels < reference.force.len() {
         // an incomplete path has no error bound
@@ -234,7 +232,12 @@ pub fn errors(run: &RunResult, reference: &RunResult) -> Errors {
 /// (value, gradient, banded Hessian) at a realistic state (the middle level of the path,
 /// solved first), the trust-region step (banded LDLᵀ) and the trial value; fastest of
 /// repeats filling `min_seconds`. `None` if the path fails before the middle level.
-pub fn newton_step_seconds(base: &Resolved, n: usize, q: usize, min_seconds: f64) -> Result<Option<f64>> {
+pub fn newton_step_seconds(
+    base: &Resolved,
+    n: usize,
+    q: usize,
+    min_seconds: f64,
+) -> Result<Option<f64>> {
     use crate::solver::augmented_lagrangian::Augmented;
     use crate::solver::trust_region::{trust_region_step, BoundedObjective};
     use crate::solver::ConstrainedProblem;
@@ -382,7 +385,12 @@ impl Study {
     /// Exponent p of time per Newton step ∝ n^p, fitted over n ≥ `from_n`, at the smallest
     /// tolerance of the grid.
     pub fn step_exponent(&self, from_n: usize) -> Option<f64> {
-        let tol = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let tol = self
+            .design
+            .tols
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let pts: Vec<(f64, f64)> = self
             .step_times(tol)
             .into_iter()
@@ -439,7 +447,10 @@ impl Study {
             s,
             "| n | q | tol | force error (before locking) | force error (locked) | energy error | locked length error [mm] | time [ms] | Newton iterations | ms per Newton step | |"
         );
-        let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|");
+        let _ = writeln!(
+            s,
+            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"
+        );
         let mut order: Vec<usize> = (0..self.runs.len()).collect();
         order.sort_by_key(|&i| {
             let st = &self.runs[i].setting;
@@ -518,8 +529,12 @@ impl Study {
             }
         }
         if self.newton_step.len() >= 2 {
-            let upper: Vec<(f64, f64)> =
-                self.newton_step.iter().cloned().filter(|p| p.0 >= 43.0).collect();
+            let upper: Vec<(f64, f64)> = self
+                .newton_step
+                .iter()
+                .cloned()
+                .filter(|p| p.0 >= 43.0)
+                .collect();
             let _ = writeln!(
                 s,
                 "- Time of one Newton step (assembly + trust-region step + trial value, measured alone) at q = {}: {}. Exponent p of t ∝ n^p: {:.2} over all n, {:.2} over n ≥ 43 (banded LDLᵀ: linear growth expected).",
@@ -548,7 +563,12 @@ impl Study {
     /// convergence in n (the two finest n of the grid below the reference's n, at the
     /// finest tolerance): with e ∝ n^(−p) and n doubling, e(n_ref) ≈ e(n_prev)/(2^p − 1).
     pub fn reference_error_note(&self) -> String {
-        let tol = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let tol = self
+            .design
+            .tols
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let mut grid: Vec<(usize, Errors)> = self
             .runs
             .iter()
@@ -614,9 +634,12 @@ impl Study {
     /// The log–log plot of force error against wall time, Pareto front marked, as SVG.
     pub fn svg(&self, path: &Path) -> Result<()> {
         use plotters::prelude::*;
-        let err = |e: &dyn std::fmt::Display| {
-            Error::io(path, std::io::Error::other(e.to_string()))
-        };
+        let err = |e: &dyn std::fmt::Display| Error::io(path, std::io::Error::other(e.to_string()));
+        // Text metrics come from the bundled DejaVu Sans (plotters' ab_glyph backend needs a
+        // registered font; no system fonts are used).
+        static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .map_err(|_| err(&"the bundled font could not be loaded"))?;
         // Errors below round-off are drawn at a floor so that the log axis stays finite.
         const FLOOR: f64 = 1e-13;
         let pts: Vec<(f64, f64, usize)> = self
@@ -668,7 +691,12 @@ impl Study {
             RGBColor(44, 160, 44),
             RGBColor(148, 103, 189),
         ];
-        let tmin_grid = self.design.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let tmin_grid = self
+            .design
+            .tols
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         // n × tol grid at grid_q: one colour per tolerance.
         for (k, tol) in self.design.tols.iter().enumerate() {
             let c = palette[k % palette.len()];
@@ -683,7 +711,10 @@ impl Study {
             chart
                 .draw_series(series.iter().map(|p| Circle::new(*p, 5, c.filled())))
                 .map_err(|e| err(&e))?
-                .label(format!("q = {}, tol = {tol:e} (n = 11…341)", self.design.grid_q))
+                .label(format!(
+                    "q = {}, tol = {tol:e} (n = 11…341)",
+                    self.design.grid_q
+                ))
                 .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
         }
         let qsweep: Vec<(f64, f64)> = pts
@@ -701,7 +732,10 @@ impl Study {
                     .map(|p| TriangleMarker::new(*p, 7, BLACK.filled())),
             )
             .map_err(|e| err(&e))?
-            .label(format!("q sweep at n ∈ {:?}, tol = {tmin_grid:e}", self.design.q_sweep_ns))
+            .label(format!(
+                "q sweep at n ∈ {:?}, tol = {tmin_grid:e}",
+                self.design.q_sweep_ns
+            ))
             .legend(|(x, y)| TriangleMarker::new((x, y), 7, BLACK.filled()));
         let pp: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
         let front: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
@@ -711,7 +745,11 @@ impl Study {
             .label("Pareto front")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
         chart
-            .draw_series(front.iter().map(|p| Circle::new(*p, 8, RED.stroke_width(2))))
+            .draw_series(
+                front
+                    .iter()
+                    .map(|p| Circle::new(*p, 8, RED.stroke_width(2))),
+            )
             .map_err(|e| err(&e))?;
         for p in &pts {
             let s = &self.runs[p.2].setting;
@@ -719,7 +757,11 @@ impl Study {
             if on_front || self.runs[p.2].is_scene_default {
                 let label = format!(
                     "{}n={} q={} tol={:.0e}",
-                    if self.runs[p.2].is_scene_default { "default " } else { "" },
+                    if self.runs[p.2].is_scene_default {
+                        "default "
+                    } else {
+                        ""
+                    },
                     s.n,
                     s.q,
                     s.tol
@@ -734,7 +776,11 @@ impl Study {
             }
             if self.runs[p.2].is_scene_default {
                 chart
-                    .draw_series(std::iter::once(Cross::new((p.0, p.1), 9, BLACK.stroke_width(2))))
+                    .draw_series(std::iter::once(Cross::new(
+                        (p.0, p.1),
+                        9,
+                        BLACK.stroke_width(2),
+                    )))
                     .map_err(|e| err(&e))?;
             }
         }
@@ -825,7 +871,10 @@ mod tests {
     fn tiny_study_runs() {
         let text = include_str!("../paper_cases/paper-darboux-clamped.toml")
             .replace("levels = 41", "levels = 5")
-            .replace("final_displacement_mm = 50.0", "final_displacement_mm = 10.0");
+            .replace(
+                "final_displacement_mm = 50.0",
+                "final_displacement_mm = 10.0",
+            );
         let scene = Scene::from_toml(&text, "tiny").unwrap();
         let base = scene.resolve().unwrap();
         let design = Design {

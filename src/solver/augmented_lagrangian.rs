@@ -201,11 +201,11 @@ pub fn solve_constrained<P: ConstrainedProblem>(
         radius = r.max(1e-6);
         let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
         let viol = c - target;
-        // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
-        // λ ← λ − μ r if κ is not available.
         if viol.abs() <= s.constraint_tol {
-            lambda -= mu * viol; // the multiplier of the KKT conditions at x
-
+            // The multiplier of the KKT conditions at x, then one Newton step of the KKT
+            // system along the constraint (see `polish`).
+            let nu = lambda - mu * viol;
+            let (x, lambda, f, c) = polish(problem, &x, nu, target, viol).unwrap_or((x, nu, f, c));
             return Ok(Solution {
                 x,
                 lambda,
@@ -216,6 +216,8 @@ pub fn solve_constrained<P: ConstrainedProblem>(
                 projected_gradient: pg,
             });
         }
+        // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
+        // λ ← λ − μ r if κ is not available.
         let gain = dual_gain(problem, &x, lambda - mu * viol, mu).unwrap_or(mu);
         lambda -= gain * viol;
         if viol.abs() > 0.1 * prev_violation {
@@ -240,9 +242,24 @@ pub fn solve_constrained<P: ConstrainedProblem>(
 /// inner solve ended with, memoized by [`crate::assembly::BraidProblem`]). `None` if $K$ is
 /// singular or the gain is not positive.
 fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
+    let (_, _, s) = constraint_direction(problem, x, nu)?;
+    let gain = mu + 1.0 / s;
+    (gain.is_finite() && gain > 0.0).then_some(gain)
+}
+
+/// The free variables at `x` (strictly inside their bounds), $z = K^{-1}a$ on them and
+/// $s = a^\top z$, with $K = \nabla^2 f - \nu\nabla^2 c$ and $a = \nabla c$ restricted to the free
+/// set. `None` if there is no free variable or $K$ is singular.
+fn constraint_direction<P: ConstrainedProblem>(
+    problem: &P,
+    x: &[f64],
+    nu: f64,
+) -> Option<(Vec<usize>, Vec<f64>, f64)> {
     let d = problem.derivatives(x, nu)?;
     let (lo, hi) = problem.bounds();
-    let free: Vec<usize> = (0..x.len()).filter(|&i| x[i] > lo[i] && x[i] < hi[i]).collect();
+    let free: Vec<usize> = (0..x.len())
+        .filter(|&i| x[i] > lo[i] && x[i] < hi[i])
+        .collect();
     if free.is_empty() {
         return None;
     }
@@ -254,8 +271,36 @@ fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) ->
     let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
     let z = k.ldlt()?.solve(&a);
     let s: f64 = a.iter().zip(&z).map(|(p, q)| p * q).sum();
-    let gain = mu + 1.0 / s;
-    (gain.is_finite() && gain > 0.0).then_some(gain)
+    (s.is_finite() && s != 0.0).then_some((free, z, s))
+}
+
+/// One Newton step of the KKT system at a converged inner solution, with the active set
+/// fixed: the equilibrium condition $\nabla f - \nu\nabla c = 0$ is kept to first order while
+/// the residual violation $r = c - c_\star$ is removed, $x \leftarrow x - (r/s)\,z$,
+/// $\nu \leftarrow \nu - r/s$ (notation of `constraint_direction`). The outer loop stops at
+/// $|r| \le$ `constraint_tol`; this makes the returned height, energy and force those at the
+/// target to $O(r^2)$ instead of $O(r)$, for one banded factorization (of the memoized
+/// Hessian) and one evaluation. Returns `(x, λ, f, c)`, or `None` if the step does not
+/// reduce the violation.
+fn polish<P: ConstrainedProblem>(
+    problem: &P,
+    x: &[f64],
+    nu: f64,
+    target: f64,
+    r: f64,
+) -> Option<(Vec<f64>, f64, f64, f64)> {
+    if r == 0.0 {
+        return None;
+    }
+    let (free, z, s) = constraint_direction(problem, x, nu)?;
+    let (lo, hi) = problem.bounds();
+    let t = r / s;
+    let mut y = x.to_vec();
+    for (k, &i) in free.iter().enumerate() {
+        y[i] = (x[i] - t * z[k]).clamp(lo[i], hi[i]);
+    }
+    let (f, c) = problem.eval(&y)?;
+    ((c - target).abs() < r.abs()).then_some((y, nu - t, f, c))
 }
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
