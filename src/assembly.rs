@@ -62,10 +62,13 @@ impl Parts {
     }
 }
 
+/// A point and its energy and height (`None`: not embeddable).
+type EvalMemo = (Vec<f64>, Option<(f64, f64)>);
+
 #[derive(Debug, Default)]
 struct CacheData {
     /// Last point whose energy and height were evaluated, and the result.
-    eval: Option<(Vec<f64>, Option<(f64, f64)>)>,
+    eval: Option<EvalMemo>,
     /// Last point assembled.
     parts: Option<Parts>,
 }
@@ -91,8 +94,8 @@ impl AssemblyCache {
 
 /// A three-input second-order dual number embedded in five inputs (the first three).
 fn lift(d: &Dual2SVec64<3>) -> Dual2SVec64<5> {
-    let g = d.v1.clone().unwrap_generic(U1, Const::<3>);
-    let h = d.v2.clone().unwrap_generic(Const::<3>, Const::<3>);
+    let g = d.v1.unwrap_generic(U1, Const::<3>);
+    let h = d.v2.unwrap_generic(Const::<3>, Const::<3>);
     let mut g5 = SMatrix::<f64, 1, 5>::zeros();
     let mut h5 = SMatrix::<f64, 5, 5>::zeros();
     for a in 0..3 {
@@ -308,53 +311,55 @@ impl<W: EnergyDensity> BraidProblem<W> {
             let (vh, gh, hh) = self.local_height_hessian(&f)?;
             e += q.weight * ve;
             hgt += q.weight * vh;
-            // Jacobian of the local inputs with respect to the 8 local coefficients.
+            // Chain through the basis: the local inputs are θ^(a) = Σ_k d[a][k] c_k (a = 0, 1, 2;
+            // slots 0..4) and φ, φ_v = Σ_k d[0|1][k] p_k (slots 4..8).
             let dofs = self.disc.local_dofs(&q.basis);
             let d = &q.basis.d;
-            let mut jac = [[0.0f64; 8]; 5];
-            for k in 0..4 {
-                for a in 0..3 {
-                    jac[a][k] = d[a][k];
-                }
-                jac[3][4 + k] = d[0][k];
-                jac[4][4 + k] = d[1][k];
-            }
             let w = q.weight;
-            for (al, da) in dofs.iter().enumerate() {
-                let Some(i) = *da else { continue };
-                let mut gsum = 0.0;
-                for a in 0..nin {
-                    gsum += ge[a] * jac[a][al];
-                }
-                grad_e[i] += w * gsum;
-                // t_a = sum_b he[a][b] jac[b][al]; th likewise for the height (θ only).
-                let mut t = [0.0; 5];
-                for a in 0..nin {
-                    for b in 0..nin {
-                        t[a] += he[a][b] * jac[b][al];
+            let nslots = if nin == 5 { 8 } else { 4 };
+            // t[a][slot] = Σ_b he[a][b] ∂(input b)/∂(slot)
+            let mut t = [[0.0f64; 8]; 5];
+            for a in 0..nin {
+                for k in 0..4 {
+                    t[a][k] = he[a][0] * d[0][k] + he[a][1] * d[1][k] + he[a][2] * d[2][k];
+                    if nin == 5 {
+                        t[a][4 + k] = he[a][3] * d[0][k] + he[a][4] * d[1][k];
                     }
                 }
+            }
+            for al in 0..nslots {
+                let Some(i) = dofs[al] else { continue };
+                let k = al % 4;
                 let theta_slot = al < 4;
+                let ga = if theta_slot {
+                    ge[0] * d[0][k] + ge[1] * d[1][k] + ge[2] * d[2][k]
+                } else {
+                    ge[3] * d[0][k] + ge[4] * d[1][k]
+                };
+                grad_e[i] += w * ga;
+                // th[a] = Σ_b hh[a][b] ∂(input b)/∂(slot) for the height (θ, θ_v only)
                 let mut th = [0.0; 2];
                 if theta_slot {
-                    grad_h[i] += w * (gh[0] * jac[0][al] + gh[1] * jac[1][al]);
+                    grad_h[i] += w * (gh[0] * d[0][k] + gh[1] * d[1][k]);
                     for a in 0..2 {
-                        th[a] = hh[a][0] * jac[0][al] + hh[a][1] * jac[1][al];
+                        th[a] = hh[a][0] * d[0][k] + hh[a][1] * d[1][k];
                     }
                 }
-                for (be, db) in dofs.iter().enumerate().take(al + 1) {
-                    let Some(j) = *db else { continue };
+                for be in 0..=al {
+                    let Some(j) = dofs[be] else { continue };
                     // two local slots of one unknown (periodic with few coefficients)
                     let twice = if i == j && al != be { 2.0 } else { 1.0 };
-                    let mut s = 0.0;
-                    for a in 0..nin {
-                        s += jac[a][be] * t[a];
+                    let sv = if theta_slot {
+                        d[0][k] * t[0][be] + d[1][k] * t[1][be] + d[2][k] * t[2][be]
+                    } else {
+                        d[0][k] * t[3][be] + d[1][k] * t[4][be]
+                    };
+                    if sv != 0.0 {
+                        hess_e.add(i, j, twice * w * sv);
                     }
-                    if s != 0.0 {
-                        hess_e.add(i, j, twice * w * s);
-                    }
-                    if theta_slot && be < 4 {
-                        let sh = jac[0][be] * th[0] + jac[1][be] * th[1];
+                    if theta_slot {
+                        let kb = be % 4;
+                        let sh = d[0][kb] * th[0] + d[1][kb] * th[1];
                         if sh != 0.0 {
                             hess_h.add(i, j, twice * w * sh);
                         }

@@ -302,14 +302,38 @@ fn bounded_step(
     let gnorm = norm(&m.g);
     let mut cauchy = vec![0.0; n];
     if gnorm > 0.0 {
+        // Variables at a bound with the gradient pointing out stay there for every t; while
+        // no other variable is clipped the step is s = −t g̃ (g̃: g without them) and the
+        // model change is −t g̃ᵀg̃ + ½ t² g̃ᵀHg̃, so the halving needs no product with H.
+        let stuck: Vec<bool> = (0..n)
+            .map(|i| (x[i] == lo[i] && m.g[i] > 0.0) || (x[i] == hi[i] && m.g[i] < 0.0))
+            .collect();
+        let gt: Vec<f64> = (0..n)
+            .map(|i| if stuck[i] { 0.0 } else { m.g[i] })
+            .collect();
+        let gg = dot(&gt, &gt);
+        let ghg = dot(&gt, &m.h.apply(&gt));
         let mut t = radius / gnorm;
         for _ in 0..60 {
-            let s: Vec<f64> = (0..n)
-                .map(|i| (x[i] - t * m.g[i]).clamp(lo[i], hi[i]) - x[i])
-                .collect();
-            if norm(&s) <= radius && model_change(m, &s) <= 0.1 * dot(&m.g, &s) {
-                cauchy = s;
-                break;
+            let clipped = (0..n).any(|i| {
+                let v = x[i] - t * m.g[i];
+                !stuck[i] && (v < lo[i] || v > hi[i])
+            });
+            let pass = if clipped {
+                None
+            } else {
+                Some(t * gg.sqrt() <= radius && -t * gg + 0.5 * t * t * ghg <= -0.1 * t * gg)
+            };
+            if pass != Some(false) {
+                let s: Vec<f64> = (0..n)
+                    .map(|i| (x[i] - t * m.g[i]).clamp(lo[i], hi[i]) - x[i])
+                    .collect();
+                if pass == Some(true)
+                    || (norm(&s) <= radius && model_change(m, &s) <= 0.1 * dot(&m.g, &s))
+                {
+                    cauchy = s;
+                    break;
+                }
             }
             t *= 0.5;
         }
