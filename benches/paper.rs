@@ -1,7 +1,7 @@
 //! Benchmarks of the paper case (Section 3): integrand, assembly, Newton step, one level,
 //! and the whole 41-level path, for φ ≡ 0 and φ free.
 //!
-//! Run with `cargo bench --bench paper` (one thread: `DIVAN_THREADS=1` is the default here).
+//! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
 use braidmesh::assembly::BraidProblem;
 use braidmesh::continuation::PathPoint;
@@ -87,11 +87,12 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let x = c.path[LEVEL].x.clone();
     let nu = -c.path[LEVEL].force;
-    bencher.bench(|| c.sim.problem.assemble(black_box(&x), nu));
+    bencher.bench(|| c.sim.problem.assemble(black_box(&x), nu)); // not memoized
 }
 
 /// One Newton iteration of the inner solve: model (value, gradient, Hessian) at the
-/// predicted point, the trust-region step, and the trial value.
+/// predicted point, the trust-region step (Moré–Sorensen on the banded LDLᵀ; without the
+/// bound handling of the full solver), and the trial value.
 #[divan::bench(args = [false, true])]
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
@@ -106,6 +107,7 @@ fn newton_step(bencher: Bencher, phi_free: bool) {
     };
     let (lo, hi) = p.bounds();
     bencher.bench(|| {
+        p.clear_cache(); // the problem memoizes the last assembly
         let m = obj.model(black_box(&x0)).unwrap();
         let s = trust_region_step(&m.h, &m.g, c.sim.settings.radius);
         let trial: Vec<f64> = x0

@@ -505,6 +505,22 @@ impl Study {
                 ("whole path", (|e: &Errors| e.force()) as fn(&Errors) -> f64),
                 ("before locking", |e: &Errors| e.force_free),
             ] {
+                let floor = self
+                    .reference_error()
+                    .iter()
+                    .filter(|r| what == "whole path" || r.0 == "before locking")
+                    .map(|r| (r.4, r.3, r.0))
+                    .max_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((e_ref, p, regime)) = floor.filter(|f| f.0 > target) {
+                    let nref = self.runs[0].setting.n as f64;
+                    let _ = writeln!(
+                        s,
+                        "- Force accuracy {target:e} ({what}): not resolved by this grid: the reference itself is only about {} accurate in the {regime} (order {p:.1} in n), so about n ≈ {:.0} coefficients would be needed.",
+                        sci(e_ref),
+                        nref * (e_ref / target).powf(1.0 / p)
+                    );
+                    continue;
+                }
                 match self.cheapest_by(target, metric) {
                     Some(i) => {
                         let r = &self.runs[i];
@@ -559,10 +575,11 @@ impl Study {
         s
     }
 
-    /// An estimate of the reference's own discretization error from the observed
-    /// convergence in n (the two finest n of the grid below the reference's n, at the
-    /// finest tolerance): with e ∝ n^(−p) and n doubling, e(n_ref) ≈ e(n_prev)/(2^p − 1).
-    pub fn reference_error_note(&self) -> String {
+    /// Estimates of the reference's own force error, before locking and in the locked
+    /// regime, from the observed convergence in n (the two finest n of the grid below the
+    /// reference's n, at the finest tolerance): with e ∝ n^(−p),
+    /// e(n_ref) ≈ e(n_b)/((n_ref/n_b)^p − 1). Returns (regime, n_a, n_b, p, estimate).
+    pub fn reference_error(&self) -> Vec<(&'static str, usize, usize, f64, f64)> {
         let tol = self
             .design
             .tols
@@ -573,37 +590,41 @@ impl Study {
             .runs
             .iter()
             .zip(&self.errors)
-            .filter(|(r, _)| r.setting.q == self.design.grid_q && r.setting.tol == tol)
+            .filter(|(r, _)| {
+                r.setting.q == self.design.grid_q && r.setting.tol == tol && r.failure.is_none()
+            })
             .map(|(r, e)| (r.setting.n, *e))
             .collect();
         grid.sort_by_key(|g| g.0);
         let nref = self.runs[0].setting.n;
         grid.retain(|g| g.0 < nref);
         if grid.len() < 2 {
-            return String::new();
+            return Vec::new();
         }
         let (a, b) = (&grid[grid.len() - 2], &grid[grid.len() - 1]);
-        let est = |ea: f64, eb: f64| -> Option<(f64, f64)> {
-            let ratio = ea / eb;
-            let h = b.0 as f64 / a.0 as f64;
-            let p = ratio.ln() / h.ln();
-            let href = nref as f64 / b.0 as f64;
-            (p.is_finite() && p > 0.0).then(|| (p, eb / (href.powf(p) - 1.0)))
-        };
-        let mut out = String::new();
+        let mut out = Vec::new();
         for (name, ea, eb) in [
             ("before locking", a.1.force_free, b.1.force_free),
             ("locked regime", a.1.force_locked, b.1.force_locked),
         ] {
-            if let Some((p, e)) = est(ea, eb) {
-                let _ = writeln!(
-                    out,
-                    "- Observed order of convergence in n of the force ({name}), from n = {} and {}: {p:.1}; the reference's own force error is then about {} (errors below that are not resolved).",
-                    a.0,
-                    b.0,
-                    sci(e)
-                );
+            let p = (ea / eb).ln() / (b.0 as f64 / a.0 as f64).ln();
+            let e = eb / ((nref as f64 / b.0 as f64).powf(p) - 1.0);
+            if p.is_finite() && p > 0.0 && e.is_finite() {
+                out.push((name, a.0, b.0, p, e));
             }
+        }
+        out
+    }
+
+    /// The reference-error estimates as Markdown bullets.
+    pub fn reference_error_note(&self) -> String {
+        let mut out = String::new();
+        for (name, na, nb, p, e) in self.reference_error() {
+            let _ = writeln!(
+                out,
+                "- Observed order of convergence in n of the force ({name}), from n = {na} and {nb}: {p:.1}; the reference's own force error ({name}) is then about {} (smaller errors against it are not resolved).",
+                sci(e)
+            );
         }
         out
     }
@@ -682,7 +703,13 @@ impl Study {
             .x_desc("wall time of the whole path [ms] (one thread)")
             .y_desc("max relative force error (whole path)")
             .y_label_formatter(&|v| format!("{v:.0e}"))
-            .x_label_formatter(&|v| format!("{v:.3}"))
+            .x_label_formatter(&|v| {
+                if *v >= 1.0 {
+                    format!("{v:.0}")
+                } else {
+                    format!("{v:.2}")
+                }
+            })
             .draw()
             .map_err(|e| err(&e))?;
         let palette = [
@@ -751,30 +778,16 @@ impl Study {
                     .map(|p| Circle::new(*p, 8, RED.stroke_width(2))),
             )
             .map_err(|e| err(&e))?;
-        for p in &pts {
+        // Labels: the default run, then the Pareto runs, skipping any that would overlap
+        // an earlier label (in decades of both axes).
+        let mut placed: Vec<(f64, f64)> = Vec::new();
+        let mut order: Vec<&(f64, f64, usize)> = pts.iter().collect();
+        order.sort_by_key(|p| !self.runs[p.2].is_scene_default);
+        for p in order {
             let s = &self.runs[p.2].setting;
             let on_front = front.contains(&(p.0, p.1));
-            if on_front || self.runs[p.2].is_scene_default {
-                let label = format!(
-                    "{}n={} q={} tol={:.0e}",
-                    if self.runs[p.2].is_scene_default {
-                        "default "
-                    } else {
-                        ""
-                    },
-                    s.n,
-                    s.q,
-                    s.tol
-                );
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        label,
-                        (p.0 * 1.06, p.1),
-                        ("sans-serif", 12),
-                    )))
-                    .map_err(|e| err(&e))?;
-            }
-            if self.runs[p.2].is_scene_default {
+            let is_default = self.runs[p.2].is_scene_default;
+            if is_default {
                 chart
                     .draw_series(std::iter::once(Cross::new(
                         (p.0, p.1),
@@ -783,10 +796,56 @@ impl Study {
                     )))
                     .map_err(|e| err(&e))?;
             }
+            if !(on_front || is_default) {
+                continue;
+            }
+            let at = if is_default {
+                (p.0 * 1.06, p.1 / 2.5) // below its marker
+            } else {
+                (p.0 * 1.06, p.1)
+            };
+            let key = (at.0.log10(), at.1.log10());
+            if placed
+                .iter()
+                .any(|q| (q.0 - key.0).abs() < 0.35 && (q.1 - key.1).abs() < 0.3)
+            {
+                continue;
+            }
+            placed.push(key);
+            let label = format!(
+                "{}n={} q={} tol={:.0e}",
+                if is_default { "default " } else { "" },
+                s.n,
+                s.q,
+                s.tol
+            );
+            chart
+                .draw_series(std::iter::once(Text::new(label, at, ("sans-serif", 12))))
+                .map_err(|e| err(&e))?;
+        }
+        if let Some(floor) = self
+            .reference_error()
+            .iter()
+            .map(|r| r.4)
+            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))))
+        {
+            if floor > emin / 3.0 && floor < emax * 3.0 {
+                let grey = RGBColor(90, 90, 90);
+                chart
+                    .draw_series(LineSeries::new(
+                        vec![(tmin / 1.5, floor), (tmax * 1.5, floor)],
+                        grey.stroke_width(2),
+                    ))
+                    .map_err(|e| err(&e))?
+                    .label("estimated error of the reference itself (below: not resolved)")
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2))
+                    });
+            }
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::LowerLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
