@@ -230,19 +230,42 @@ impl<W: EnergyDensity> BraidProblem<W> {
     /// inputs for the rotation by φ (Eq. 19) and the density. Exact, like differentiating
     /// [`Self::energy_integrand`] in all five inputs, at about half the cost.
     pub fn local_energy_hessian(&self, f: &Fields) -> Option<(f64, [f64; 5], [[f64; 5]; 5])> {
+        Some(self.local_hessians(f)?.0)
+    }
+
+    /// [`Self::local_energy_hessian`] and [`Self::local_height_hessian`] from one evaluation
+    /// ($z_{,v}$ is part of the strains).
+    #[allow(clippy::type_complexity)]
+    pub fn local_hessians(
+        &self,
+        f: &Fields,
+    ) -> Option<(
+        (f64, [f64; 5], [[f64; 5]; 5]),
+        (f64, [f64; 2], [[f64; 2]; 2]),
+    )> {
         let t: [Dual2SVec64<3>; 3] =
             std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
-        let y = self.reference.darboux_strains(t[0], t[1], t[2])?;
-        if self.has_phi() {
+        let zv = self.reference.z_v(t[0], t[1])?;
+        let y = self.reference.darboux_strains_at(t[0], t[1], t[2], zv);
+        let energy = if self.has_phi() {
             let y5 = [lift(&y[0]), lift(&y[1]), lift(&y[2])];
             let phi = Dual2SVec64::<5>::from_re(f[3]).derivative(3);
             let phi_v = Dual2SVec64::<5>::from_re(f[4]).derivative(4);
             let u = self.reference.rotate_strains(y5, phi, phi_v);
-            Some(extract(self.energy_of_strains(u)))
+            extract(self.energy_of_strains(u))
         } else {
             // φ ≡ 0: the rod strains are the Darboux strains (Eq. 19 with φ = 0).
-            Some(extract(self.energy_of_strains(y)))
-        }
+            extract(self.energy_of_strains(y))
+        };
+        let (vh, gh, hh) = extract(zv);
+        Some((
+            energy,
+            (
+                vh,
+                [gh[0], gh[1]],
+                [[hh[0][0], hh[0][1]], [hh[1][0], hh[1][1]]],
+            ),
+        ))
     }
 
     /// Local value, gradient and Hessian of the energy integrand by differentiating
@@ -307,8 +330,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
         let mut hgt = 0.0;
         let nin = if self.has_phi() { 5 } else { 3 };
         for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
-            let (ve, ge, he) = self.local_energy_hessian(&f)?;
-            let (vh, gh, hh) = self.local_height_hessian(&f)?;
+            let ((ve, ge, he), (vh, gh, hh)) = self.local_hessians(&f)?;
             e += q.weight * ve;
             hgt += q.weight * vh;
             // Chain through the basis: the local inputs are θ^(a) = Σ_k d[a][k] c_k (a = 0, 1, 2;

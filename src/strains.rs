@@ -32,6 +32,18 @@ impl Reference {
         theta_vv: D,
     ) -> Option<[D; 3]> {
         let zv = self.z_v(theta, theta_v)?;
+        Some(self.darboux_strains_at(theta, theta_v, theta_vv, zv))
+    }
+
+    /// [`Reference::darboux_strains`] with $z_{,v}$ already evaluated (the assembly needs
+    /// $z_{,v}$ for the height as well).
+    pub fn darboux_strains_at<D: DualNum<f64> + Copy>(
+        &self,
+        theta: D,
+        theta_v: D,
+        theta_vv: D,
+        zv: D,
+    ) -> [D; 3] {
         let (s, c) = theta.sin_cos();
         let k = self.cos0 * self.sin0 / self.r0;
         let a = self.r0 * self.tan0;
@@ -39,7 +51,7 @@ impl Reference {
         let y1 = theta_v * (2.0 * self.sin0);
         let y2 = -(zv * c / s) * k - s * s * q * a;
         let y3 = zv * k - s * c * q * a;
-        Some([y1, y2, y3])
+        [y1, y2, y3]
     }
 
     /// Rod strains $(u_1, u_2, u_3)$ of Eq. 19:
