@@ -60,7 +60,7 @@ impl Default for Design {
             grid_q: 3,
             q_sweep_ns: vec![43, 341],
             min_timing_seconds: 1.0,
-            max_repeats: 15,
+            max_repeats: 40,
         }
     }
 }
@@ -102,7 +102,7 @@ impl Design {
     /// A one-line statement of the design (written into the outputs).
     pub fn describe(&self) -> String {
         format!(
-            "n × tolerance grid n ∈ {:?}, tol ∈ {:?} at q = {}; q sweep q ∈ {:?} at n ∈ {:?} with tol = {:e}; plus the scene's own setting. Reference: the finest run. Height tolerance = tol/10 (relative to H0). Wall time: fastest of up to {} repeats (≥ {} s in total), one thread.",
+            "n × tolerance grid n ∈ {:?}, tol ∈ {:?} at q = {}; q sweep q ∈ {:?} at n ∈ {:?} with tol = {:e}; plus the scene's own setting. Reference: the finest run. Height tolerance = tol/10 (relative to H0). Wall time: fastest of up to {} repeats (stopping once {} s are spent), one thread.",
             self.ns,
             self.tols,
             self.grid_q,
