@@ -203,9 +203,10 @@ pub fn solve_constrained<P: ConstrainedProblem>(
         let viol = c - target;
         if viol.abs() <= s.constraint_tol {
             // The multiplier of the KKT conditions at x, then one Newton step of the KKT
-            // system along the constraint (see `polish`).
+            // system (see `polish`).
             let nu = lambda - mu * viol;
-            let (x, lambda, f, c) = polish(problem, &x, nu, target, viol).unwrap_or((x, nu, f, c));
+            let (x, lambda, f, c) =
+                polish(problem, &x, nu, target, viol, s.constraint_tol).unwrap_or((x, nu, f, c));
             return Ok(Solution {
                 x,
                 lambda,
@@ -242,19 +243,27 @@ pub fn solve_constrained<P: ConstrainedProblem>(
 /// inner solve ended with, memoized by [`crate::assembly::BraidProblem`]). `None` if $K$ is
 /// singular or the gain is not positive.
 fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
-    let (_, _, s) = constraint_direction(problem, x, nu)?;
-    let gain = mu + 1.0 / s;
+    let gain = mu + 1.0 / constraint_direction(problem, x, nu)?.s;
     (gain.is_finite() && gain > 0.0).then_some(gain)
 }
 
-/// The free variables at `x` (strictly inside their bounds), $z = K^{-1}a$ on them and
-/// $s = a^\top z$, with $K = \nabla^2 f - \nu\nabla^2 c$ and $a = \nabla c$ restricted to the free
-/// set. `None` if there is no free variable or $K$ is singular.
+/// The bordered KKT system at `x` on the free variables (strictly inside their bounds):
+/// $K = \nabla^2 f - \nu\nabla^2 c$, $a = \nabla c$, $z = K^{-1}a$, $s = a^\top z$, and for the
+/// gradient of the Lagrangian $g = \nabla f - \nu\nabla c$, $w = K^{-1}g$.
+struct Bordered {
+    free: Vec<usize>,
+    z: Vec<f64>,
+    s: f64,
+    w: Vec<f64>,
+    aw: f64,
+}
+
+/// [`Bordered`] at `x`; `None` if there is no free variable or $K$ is singular.
 fn constraint_direction<P: ConstrainedProblem>(
     problem: &P,
     x: &[f64],
     nu: f64,
-) -> Option<(Vec<usize>, Vec<f64>, f64)> {
+) -> Option<Bordered> {
     let d = problem.derivatives(x, nu)?;
     let (lo, hi) = problem.bounds();
     let free: Vec<usize> = (0..x.len())
@@ -269,38 +278,49 @@ fn constraint_direction<P: ConstrainedProblem>(
         d.hess.restrict(&free)
     };
     let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
-    let z = k.ldlt()?.solve(&a);
+    let g: Vec<f64> = free
+        .iter()
+        .map(|&i| d.grad_f[i] - nu * d.grad_c[i])
+        .collect();
+    let factor = k.ldlt()?;
+    let z = factor.solve(&a);
+    let w = factor.solve(&g);
     let s: f64 = a.iter().zip(&z).map(|(p, q)| p * q).sum();
-    (s.is_finite() && s != 0.0).then_some((free, z, s))
+    let aw: f64 = a.iter().zip(&w).map(|(p, q)| p * q).sum();
+    (s.is_finite() && s != 0.0 && aw.is_finite()).then_some(Bordered { free, z, s, w, aw })
 }
 
 /// One Newton step of the KKT system at a converged inner solution, with the active set
-/// fixed: the equilibrium condition $\nabla f - \nu\nabla c = 0$ is kept to first order while
-/// the residual violation $r = c - c_\star$ is removed, $x \leftarrow x - (r/s)\,z$,
-/// $\nu \leftarrow \nu - r/s$ (notation of `constraint_direction`). The outer loop stops at
-/// $|r| \le$ `constraint_tol`; this makes the returned height, energy and force those at the
-/// target to $O(r^2)$ instead of $O(r)$, for one banded factorization (of the memoized
-/// Hessian) and one evaluation. Returns `(x, λ, f, c)`, or `None` if the step does not
-/// reduce the violation.
+/// fixed: $K\,dx - d\nu\,a = -g$, $a^\top dx = -r$ (notation of [`Bordered`], $r = c - c_\star$),
+/// i.e. $d\nu = (a^\top w - r)/s$, $dx = d\nu\,z - w$. The outer loop stops at
+/// $|r| \le$ `constraint_tol` and the inner one at a projected gradient $\le$ `gradient_tol`;
+/// this step removes both residuals to second order, so the returned height, energy and
+/// force are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the
+/// memoized Hessian), two solves and one evaluation. Returns `(x, λ, f, c)`, or `None` if
+/// the step is not small (|dx|∞ > 1e-3) or does not keep the violation within `tol`.
 fn polish<P: ConstrainedProblem>(
     problem: &P,
     x: &[f64],
     nu: f64,
     target: f64,
     r: f64,
+    tol: f64,
 ) -> Option<(Vec<f64>, f64, f64, f64)> {
-    if r == 0.0 {
+    let b = constraint_direction(problem, x, nu)?;
+    let (lo, hi) = problem.bounds();
+    let dnu = (b.aw - r) / b.s;
+    let mut y = x.to_vec();
+    let mut big = 0.0f64;
+    for (k, &i) in b.free.iter().enumerate() {
+        let dx = dnu * b.z[k] - b.w[k];
+        big = big.max(dx.abs());
+        y[i] = (x[i] + dx).clamp(lo[i], hi[i]);
+    }
+    if !(big <= 1e-3) {
         return None;
     }
-    let (free, z, s) = constraint_direction(problem, x, nu)?;
-    let (lo, hi) = problem.bounds();
-    let t = r / s;
-    let mut y = x.to_vec();
-    for (k, &i) in free.iter().enumerate() {
-        y[i] = (x[i] - t * z[k]).clamp(lo[i], hi[i]);
-    }
     let (f, c) = problem.eval(&y)?;
-    ((c - target).abs() < r.abs()).then_some((y, nu - t, f, c))
+    ((c - target).abs() <= r.abs().max(1e-3 * tol)).then_some((y, nu + dnu, f, c))
 }
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
