@@ -316,7 +316,7 @@ fn polish<P: ConstrainedProblem>(
         big = big.max(dx.abs());
         y[i] = (x[i] + dx).clamp(lo[i], hi[i]);
     }
-    if !(big <= 1e-3) {
+    if big.is_nan() || big > 1e-3 {
         return None;
     }
     let (f, c) = problem.eval(&y)?;
