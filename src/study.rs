@@ -694,7 +694,7 @@ impl Study {
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(
-                (tmin / 1.5..tmax * 1.5).log_scale(),
+                (tmin / 1.5..tmax * 3.0).log_scale(),
                 (emin / 3.0..emax * 3.0).log_scale(),
             )
             .map_err(|e| err(&e))?;
@@ -833,7 +833,7 @@ impl Study {
                 let grey = RGBColor(90, 90, 90);
                 chart
                     .draw_series(LineSeries::new(
-                        vec![(tmin / 1.5, floor), (tmax * 1.5, floor)],
+                        vec![(tmin / 1.5, floor), (tmax * 3.0, floor)],
                         grey.stroke_width(2),
                     ))
                     .map_err(|e| err(&e))?
