@@ -32,6 +32,18 @@ impl Reference {
         theta_vv: D,
     ) -> Option<[D; 3]> {
         let zv = self.z_v(theta, theta_v)?;
+        Some(self.darboux_strains_at(theta, theta_v, theta_vv, zv))
+    }
+
+    /// [`Reference::darboux_strains`] with $z_{,v}$ already evaluated (the assembly needs
+    /// $z_{,v}$ for the height as well).
+    pub fn darboux_strains_at<D: DualNum<f64> + Copy>(
+        &self,
+        theta: D,
+        theta_v: D,
+        theta_vv: D,
+        zv: D,
+    ) -> [D; 3] {
         let (s, c) = theta.sin_cos();
         let k = self.cos0 * self.sin0 / self.r0;
         let a = self.r0 * self.tan0;
@@ -39,20 +51,24 @@ impl Reference {
         let y1 = theta_v * (2.0 * self.sin0);
         let y2 = -(zv * c / s) * k - s * s * q * a;
         let y3 = zv * k - s * c * q * a;
-        Some([y1, y2, y3])
+        [y1, y2, y3]
     }
 
     /// Rod strains $(u_1, u_2, u_3)$ of Eq. 19:
     /// $u_1 = \cos\varphi\,y_1 + \sin\varphi\,y_2$, $u_2 = \cos\varphi\,y_2 - \sin\varphi\,y_1$,
     /// $u_3 = y_3 + \sin\theta_0\,\varphi_{,v}$.
     pub fn strains<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<[D; 3]> {
-        let [y1, y2, y3] = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
-        let (sp, cp) = x.phi.sin_cos();
-        Some([
-            cp * y1 + sp * y2,
-            cp * y2 - sp * y1,
-            y3 + x.phi_v * self.sin0,
-        ])
+        let y = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
+        Some(self.rotate_strains(y, x.phi, x.phi_v))
+    }
+
+    /// The rotation of Eq. 19 from Darboux-frame strains `y` to rod strains, by the
+    /// misalignment φ (split from [`Reference::strains`] so that the assembly can
+    /// differentiate `y` in the three θ inputs only).
+    pub fn rotate_strains<D: DualNum<f64> + Copy>(&self, y: [D; 3], phi: D, phi_v: D) -> [D; 3] {
+        let [y1, y2, y3] = y;
+        let (sp, cp) = phi.sin_cos();
+        [cp * y1 + sp * y2, cp * y2 - sp * y1, y3 + phi_v * self.sin0]
     }
 
     /// Strains when $\varphi \equiv 0$ (Darboux hypothesis): $u = y$.

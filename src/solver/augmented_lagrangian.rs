@@ -3,7 +3,9 @@
 //! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
 //! $$L_A(x) = f(x) - \lambda\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
 //! over the box with [`ProjectedTrustRegion`], then updates
-//! $\lambda \leftarrow \lambda - \mu (c - c_\star)$ (and raises μ if the violation does not
+//! $\lambda \leftarrow \lambda - (\mu + \kappa) (c - c_\star)$, a Newton step on the dual with
+//! κ the constrained stiffness (the classical $\lambda - \mu(c - c_\star)$ where κ is not
+//! available; see `dual_gain`) (and raises μ if the violation does not
 //! shrink fast enough). At the inner optimum $\nabla L_A = \nabla f - \lambda_{new}\nabla c$,
 //! so the returned multiplier satisfies the KKT conditions to the inner tolerance.
 //! The Hessian of $L_A$ is the banded $\nabla^2 f - \nu\nabla^2 c$, $\nu = \lambda - \mu(c - c_\star)$,
@@ -199,8 +201,12 @@ pub fn solve_constrained<P: ConstrainedProblem>(
         radius = r.max(1e-6);
         let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
         let viol = c - target;
-        lambda -= mu * viol;
         if viol.abs() <= s.constraint_tol {
+            // The multiplier of the KKT conditions at x, then one Newton step of the KKT
+            // system (see `polish`).
+            let nu = lambda - mu * viol;
+            let (x, lambda, f, c) =
+                polish(problem, &x, nu, target, viol, s.constraint_tol).unwrap_or((x, nu, f, c));
             return Ok(Solution {
                 x,
                 lambda,
@@ -211,6 +217,10 @@ pub fn solve_constrained<P: ConstrainedProblem>(
                 projected_gradient: pg,
             });
         }
+        // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
+        // λ ← λ − μ r if κ is not available.
+        let gain = dual_gain(problem, &x, lambda - mu * viol, mu).unwrap_or(mu);
+        lambda -= gain * viol;
         if viol.abs() > 0.1 * prev_violation {
             mu = (mu * 10.0).min(1e12);
         }
@@ -220,6 +230,97 @@ pub fn solve_constrained<P: ConstrainedProblem>(
     Err(Failure::Constraint {
         violation: c - target,
     })
+}
+
+/// The gain $\mu + \kappa$ of the Newton update of the multiplier,
+/// $\lambda \leftarrow \lambda - (\mu + \kappa)(c - c_\star)$, where
+/// $\kappa = 1/(a^\top K^{-1} a)$ with $a = \nabla c$ and $K = \nabla^2 f - \nu\nabla^2 c$ on the
+/// free variables (the stiffness of the constrained structure along the constraint).
+///
+/// The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = s/(1 + \mu s)$, $s = a^\top K^{-1}a$,
+/// so this update zeroes the linearized violation; the classical $\lambda - \mu r$ is its
+/// limit $\mu \gg \kappa$. Costs one banded factorization (the Hessian at `x` is the one the
+/// inner solve ended with, memoized by [`crate::assembly::BraidProblem`]). `None` if $K$ is
+/// singular or the gain is not positive.
+fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
+    let gain = mu + 1.0 / constraint_direction(problem, x, nu)?.s;
+    (gain.is_finite() && gain > 0.0).then_some(gain)
+}
+
+/// The bordered KKT system at `x` on the free variables (strictly inside their bounds):
+/// $K = \nabla^2 f - \nu\nabla^2 c$, $a = \nabla c$, $z = K^{-1}a$, $s = a^\top z$, and for the
+/// gradient of the Lagrangian $g = \nabla f - \nu\nabla c$, $w = K^{-1}g$.
+struct Bordered {
+    free: Vec<usize>,
+    z: Vec<f64>,
+    s: f64,
+    w: Vec<f64>,
+    aw: f64,
+}
+
+/// [`Bordered`] at `x`; `None` if there is no free variable or $K$ is singular.
+fn constraint_direction<P: ConstrainedProblem>(
+    problem: &P,
+    x: &[f64],
+    nu: f64,
+) -> Option<Bordered> {
+    let d = problem.derivatives(x, nu)?;
+    let (lo, hi) = problem.bounds();
+    let free: Vec<usize> = (0..x.len())
+        .filter(|&i| x[i] > lo[i] && x[i] < hi[i])
+        .collect();
+    if free.is_empty() {
+        return None;
+    }
+    let k = if free.len() == x.len() {
+        d.hess
+    } else {
+        d.hess.restrict(&free)
+    };
+    let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
+    let g: Vec<f64> = free
+        .iter()
+        .map(|&i| d.grad_f[i] - nu * d.grad_c[i])
+        .collect();
+    let factor = k.ldlt()?;
+    let z = factor.solve(&a);
+    let w = factor.solve(&g);
+    let s: f64 = a.iter().zip(&z).map(|(p, q)| p * q).sum();
+    let aw: f64 = a.iter().zip(&w).map(|(p, q)| p * q).sum();
+    (s.is_finite() && s != 0.0 && aw.is_finite()).then_some(Bordered { free, z, s, w, aw })
+}
+
+/// One Newton step of the KKT system at a converged inner solution, with the active set
+/// fixed: $K\,dx - d\nu\,a = -g$, $a^\top dx = -r$ (notation of [`Bordered`], $r = c - c_\star$),
+/// i.e. $d\nu = (a^\top w - r)/s$, $dx = d\nu\,z - w$. The outer loop stops at
+/// $|r| \le$ `constraint_tol` and the inner one at a projected gradient $\le$ `gradient_tol`;
+/// this step removes both residuals to second order, so the returned height, energy and
+/// force are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the
+/// memoized Hessian), two solves and one evaluation. Returns `(x, λ, f, c)`, or `None` if
+/// the step is not small (|dx|∞ > 1e-3) or does not keep the violation within `tol`.
+fn polish<P: ConstrainedProblem>(
+    problem: &P,
+    x: &[f64],
+    nu: f64,
+    target: f64,
+    r: f64,
+    tol: f64,
+) -> Option<(Vec<f64>, f64, f64, f64)> {
+    let b = constraint_direction(problem, x, nu)?;
+    let (lo, hi) = problem.bounds();
+    let dnu = (b.aw - r) / b.s;
+    let mut y = x.to_vec();
+    let mut big = 0.0f64;
+    for (k, &i) in b.free.iter().enumerate() {
+        let dx = dnu * b.z[k] - b.w[k];
+        big = big.max(dx.abs());
+        y[i] = (x[i] + dx).clamp(lo[i], hi[i]);
+    }
+    if big.is_nan() || big > 1e-3 {
+        return None;
+    }
+    let (f, c) = problem.eval(&y)?;
+    ((c - target).abs() <= r.abs().max(1e-3 * tol)).then_some((y, nu + dnu, f, c))
 }
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
