@@ -230,7 +230,8 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
             if r.min_attained { "" } else { " (estimate)" },
             r.max * mm,
             if r.max_attained { "" } else { " (estimate)" },
-            (h0 - r.max) * mm,
+            // round-off below the printed digits is shown as 0, not −0.0000
+            Some((h0 - r.max) * mm).filter(|e| e.abs() >= 5e-5).unwrap_or(0.0),
             (h0 - r.min) * mm
         )
     }
