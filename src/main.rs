@@ -160,7 +160,7 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
         println!(
             "{:>5} {:>10.4} {:>11.5} {:>11.5} {:>9.3} {:>9.3} {:>10.3} {:>5} {:>8.3}",
             r.level,
-            r.displacement_mm,
+            tidy(r.displacement_mm),
             r.force_n,
             r.energy_j * 1e3,
             r.theta_probe_deg,
@@ -380,4 +380,13 @@ fn run_design(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
     write_atomic(&dir, "design.toml", &summary)?;
     println!("design, evaluation log and best path in {}", dir.display());
     Ok(())
+}
+
+/// A value for the printed table: round-off below the shown digits prints as 0, not −0.
+fn tidy(x: f64) -> f64 {
+    if x.abs() < 5e-5 {
+        0.0
+    } else {
+        x
+    }
 }
