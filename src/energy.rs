@@ -61,10 +61,12 @@ pub struct Superquadratic {
 
 impl EnergyDensity for Superquadratic {
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
-        let mut w = D::zero();
+        // The quadratic part is Quadratic's own expression, so that with C = 0 (quartic
+        // terms exactly +0, also in every derivative) the results are bitwise identical.
+        let mut w = Quadratic.density(du, k);
         for i in 0..3 {
             let d2 = du[i] * du[i];
-            w += d2 * (0.5 * k.b[i]) + d2 * d2 * (0.25 * self.c[i]);
+            w += d2 * d2 * (0.25 * self.c[i]);
         }
         w
     }

@@ -114,16 +114,20 @@ fn superquadratic_with_zero_quartic_reproduces_the_quadratic_paper_path() {
         assert!(matches!(sq.problem.density, Builtin::Superquadratic(_)));
         let a = run_ok(&q);
         let b = run_ok(&sq);
+        assert_eq!(a.points.len(), b.points.len());
         for (p, r) in a.points.iter().zip(&b.points) {
-            let scale = p.force.abs().max(1e-3);
-            assert!(
-                (p.force - r.force).abs() <= 1e-9 * scale,
+            // exactly: the quartic terms add +0 to the value and every derivative
+            assert_eq!(
+                p.force.to_bits(),
+                r.force.to_bits(),
                 "φ {phi}, level {}: {} vs {}",
                 p.level,
                 p.force,
                 r.force
             );
-            assert!((p.energy - r.energy).abs() <= 1e-9 * p.energy.abs().max(1e-6));
+            assert_eq!(p.energy.to_bits(), r.energy.to_bits());
+            assert_eq!(p.x, r.x);
+            assert_eq!(p.newton_iterations, r.newton_iterations);
         }
         let fa = last_force_n(&q, &a);
         let fb = last_force_n(&sq, &b);
