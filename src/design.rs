@@ -30,9 +30,10 @@
 //! box a quadratic penalty applies and the point is clamped).
 
 use crate::error::{Error, Result};
+use crate::metrics::scene_metrics;
 use crate::metrics::PlateauMetrics;
 use crate::scene::Scene;
-use crate::sweep::{set_key, unset_key, MetricsSpec};
+use crate::sweep::{get_key, set_key, toml_number, unset_key, MetricsSpec};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DVector;
@@ -116,19 +117,6 @@ pub struct Design {
     pub log: Mutex<Vec<Evaluation>>,
 }
 
-fn get_number(table: &toml::Table, key: &str) -> Option<f64> {
-    let mut t = table;
-    let parts: Vec<&str> = key.split('.').collect();
-    for p in &parts[..parts.len() - 1] {
-        t = t.get(*p)?.as_table()?;
-    }
-    match t.get(parts[parts.len() - 1])? {
-        toml::Value::Float(x) => Some(*x),
-        toml::Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
-}
-
 impl Design {
     /// Read a design file and its base scene.
     pub fn from_file(path: &Path) -> Result<Design> {
@@ -163,13 +151,7 @@ impl Design {
             let tab = v.as_table().ok_or_else(|| {
                 Error::field(&field, "must be { min, max } (and optionally start)")
             })?;
-            let num = |n: &str| -> Option<f64> {
-                match tab.get(n)? {
-                    toml::Value::Float(x) => Some(*x),
-                    toml::Value::Integer(i) => Some(*i as f64),
-                    _ => None,
-                }
-            };
+            let num = |n: &str| tab.get(n).and_then(toml_number);
             for k in tab.keys() {
                 if !["min", "max", "start"].contains(&k.as_str()) {
                     return Err(Error::field(
@@ -189,7 +171,7 @@ impl Design {
                 ));
             }
             let start = num("start")
-                .or_else(|| get_number(&base, key))
+                .or_else(|| get_key(&base, key).and_then(toml_number))
                 .unwrap_or(0.5 * (min + max))
                 .clamp(min, max);
             parameters.push(Parameter {
@@ -214,10 +196,7 @@ impl Design {
     pub fn scene(&self, values: &[f64]) -> Result<Scene> {
         let mut t = self.base.clone();
         for (p, v) in self.parameters.iter().zip(values) {
-            let is_int = matches!(
-                get_number_raw(&self.base, &p.key),
-                Some(toml::Value::Integer(_))
-            );
+            let is_int = matches!(get_key(&self.base, &p.key), Some(toml::Value::Integer(_)));
             let val = if is_int {
                 toml::Value::Integer(v.round() as i64)
             } else {
@@ -234,27 +213,9 @@ impl Design {
     pub fn evaluate(&self, values: &[f64]) -> Evaluation {
         let t = self.spec.target;
         let run = || -> Result<(PlateauMetrics, Option<String>)> {
-            let s = self.scene(values)?;
-            let r = s.resolve()?;
-            let sim = crate::simulation::Simulation::new(&r)?;
-            let out = sim.run(|_| {});
-            let rows: Vec<_> = out
-                .points
-                .iter()
-                .map(|pt| {
-                    crate::report::level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt)
-                })
-                .collect();
-            let m = PlateauMetrics::from_path(
-                &rows,
-                r.theta_min.to_degrees(),
-                self.spec.metrics.plateau_fraction,
-            )
-            .ok_or_else(|| Error::NotConverged {
-                level: 0,
-                reason: "no level solved".into(),
-            })?;
-            Ok((m, out.failure.map(|e| e.to_string())))
+            let (m, _, failure) =
+                scene_metrics(&self.scene(values)?, self.spec.metrics.plateau_fraction)?;
+            Ok((m, failure))
         };
         match run() {
             Ok((m, failure)) => {
@@ -372,15 +333,6 @@ impl Design {
             reason: "no design evaluated".into(),
         })
     }
-}
-
-fn get_number_raw<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut t = table;
-    let parts: Vec<&str> = key.split('.').collect();
-    for p in &parts[..parts.len() - 1] {
-        t = t.get(*p)?.as_table()?;
-    }
-    t.get(parts[parts.len() - 1])
 }
 
 /// Marker of the evaluation budget running out (a normal end of the search).

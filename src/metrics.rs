@@ -16,7 +16,10 @@
 //!
 //! Quantities that do not exist (no plateau, no locking) are `None` (`null` in JSON).
 
-use crate::report::{LevelReport, LOCK_TOL};
+use crate::error::{Error, Result};
+use crate::report::{level_report, LevelReport, LOCK_TOL};
+use crate::scene::Scene;
+use crate::simulation::Simulation;
 use serde::Serialize;
 
 /// Default plateau threshold: tangent stiffness below 10 % of the initial one.
@@ -180,4 +183,28 @@ impl PlateauMetrics {
             self.final_displacement_mm
         )
     }
+}
+
+/// The plateau metrics of a scene's whole path, the number of levels solved, and the
+/// failure that stopped the path early, if any (used by sweeps and the design search).
+pub fn scene_metrics(
+    scene: &Scene,
+    fraction: f64,
+) -> Result<(PlateauMetrics, usize, Option<String>)> {
+    let r = scene.resolve()?;
+    let sim = Simulation::new(&r)?;
+    let out = sim.run(|_| {});
+    let rows: Vec<_> = out
+        .points
+        .iter()
+        .map(|pt| level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt))
+        .collect();
+    let m =
+        PlateauMetrics::from_path(&rows, r.theta_min.to_degrees(), fraction).ok_or_else(|| {
+            Error::NotConverged {
+                level: 0,
+                reason: "no level solved".into(),
+            }
+        })?;
+    Ok((m, rows.len(), out.failure.map(|e| e.to_string())))
 }

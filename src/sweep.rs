@@ -21,12 +21,9 @@
 //! Points are numbered in row-major order (the last axis varies fastest). A point whose
 //! scene is invalid, or whose path fails, gets a row with its status and message.
 
-use crate::continuation::PathPoint;
 use crate::error::{Error, Result};
-use crate::metrics::{PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
-use crate::report::level_report;
+use crate::metrics::{scene_metrics, PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
 use crate::scene::Scene;
-use crate::simulation::Simulation;
 use serde::Deserialize;
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -124,6 +121,25 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
     Ok(())
 }
 
+/// A TOML integer or float as f64.
+pub fn toml_number(v: &toml::Value) -> Option<f64> {
+    match v {
+        toml::Value::Float(x) => Some(*x),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// The value at a dotted key of a TOML table.
+pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut t = table;
+    let parts: Vec<&str> = key.split('.').collect();
+    for p in &parts[..parts.len() - 1] {
+        t = t.get(*p)?.as_table()?;
+    }
+    t.get(parts[parts.len() - 1])
+}
+
 fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
     let field = format!("grid.\"{key}\"");
     match v {
@@ -131,14 +147,12 @@ fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
         toml::Value::Array(_) => Err(Error::field(field, "has no values")),
         toml::Value::Table(t) => {
             let num = |name: &str| -> Result<f64> {
-                match t.get(name) {
-                    Some(toml::Value::Float(x)) if x.is_finite() => Ok(*x),
-                    Some(toml::Value::Integer(i)) => Ok(*i as f64),
-                    _ => Err(Error::field(
-                        format!("{field}.{name}"),
-                        "must be a finite number",
-                    )),
-                }
+                t.get(name)
+                    .and_then(toml_number)
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| {
+                        Error::field(format!("{field}.{name}"), "must be a finite number")
+                    })
             };
             for k in t.keys() {
                 if !["from", "to", "steps"].contains(&k.as_str()) {
@@ -293,25 +307,7 @@ impl Sweep {
 
     /// Metrics of point `index`, the levels solved and the failure message, if any.
     pub fn evaluate(&self, index: usize) -> Result<(PlateauMetrics, usize, Option<String>)> {
-        let scene = self.scene(index)?;
-        let r = scene.resolve()?;
-        let sim = Simulation::new(&r)?;
-        let out = sim.run(|_: &PathPoint| {});
-        let rows: Vec<_> = out
-            .points
-            .iter()
-            .map(|pt| level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt))
-            .collect();
-        let m = PlateauMetrics::from_path(
-            &rows,
-            r.theta_min.to_degrees(),
-            self.spec.metrics.plateau_fraction,
-        )
-        .ok_or_else(|| Error::NotConverged {
-            level: 0,
-            reason: "no level solved".into(),
-        })?;
-        Ok((m, rows.len(), out.failure.map(|e| e.to_string())))
+        scene_metrics(&self.scene(index)?, self.spec.metrics.plateau_fraction)
     }
 }
 
