@@ -3,7 +3,7 @@
 //!
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
-use braidmesh::assembly::BraidProblem;
+use braidmesh::assembly::{to_local, BraidProblem};
 use braidmesh::continuation::PathPoint;
 use braidmesh::energy::Builtin;
 use braidmesh::scene::Scene;
@@ -11,7 +11,6 @@ use braidmesh::simulation::Simulation;
 use braidmesh::solver::augmented_lagrangian::Augmented;
 use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
 use braidmesh::solver::{solve_constrained, ConstrainedProblem};
-use braidmesh::strains::Local;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 
@@ -58,20 +57,10 @@ fn fields(c: &Case) -> [f64; 5] {
     p.fields_at_quadrature(&c.path[LEVEL].x)[60]
 }
 
-fn local(f: &[f64; 5]) -> Local<f64> {
-    Local {
-        theta: f[0],
-        theta_v: f[1],
-        theta_vv: f[2],
-        phi: f[3],
-        phi_v: f[4],
-    }
-}
-
 #[divan::bench(args = [false, true])]
 fn integrand_f64(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
-    let l = local(&fields(c));
+    let l = to_local(&fields(c));
     bencher.bench(|| c.sim.problem.energy_integrand(black_box(&l)));
 }
 

@@ -440,7 +440,8 @@ fn local_fields(b: &crate::bspline::LocalBasis, tc: &[f64], pc: Option<&[f64]>) 
     f
 }
 
-fn to_local(f: &Fields) -> Local<f64> {
+/// The field values of a point as the strains' [`Local`] inputs.
+pub fn to_local(f: &Fields) -> Local<f64> {
     Local {
         theta: f[0],
         theta_v: f[1],

@@ -33,7 +33,7 @@ use crate::error::{Error, Result};
 use crate::metrics::scene_metrics;
 use crate::metrics::PlateauMetrics;
 use crate::scene::Scene;
-use crate::sweep::{get_key, set_key, toml_number, unset_key, MetricsSpec};
+use crate::sweep::{get_key, load_base, read_toml, set_key, toml_number, MetricsSpec};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DVector;
@@ -120,21 +120,9 @@ pub struct Design {
 impl Design {
     /// Read a design file and its base scene.
     pub fn from_file(path: &Path) -> Result<Design> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let spec: DesignSpec = toml::from_str(&text).map_err(|e| Error::SceneParse {
-            path: path.display().to_string(),
-            message: e.message().to_string(),
-        })?;
+        let (spec, _): (DesignSpec, String) = read_toml(path)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
-        let base_text =
-            std::fs::read_to_string(&base_path).map_err(|e| Error::io(&base_path, e))?;
-        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| Error::SceneParse {
-            path: base_path.display().to_string(),
-            message: e.message().to_string(),
-        })?;
-        for k in &spec.unset {
-            unset_key(&mut base, k)?;
-        }
+        let base = load_base(&base_path, &spec.unset)?;
         let t = spec.target;
         if !(t.plateau_force_n.is_finite() && t.plateau_force_n > 0.0) {
             return Err(Error::field("target.plateau_force_n", "must be > 0"));

@@ -121,6 +121,27 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
     Ok(())
 }
 
+/// Parse a TOML file into `T`; errors name the file.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let value = toml::from_str(&text).map_err(|e| Error::SceneParse {
+        path: path.display().to_string(),
+        message: e.message().to_string(),
+    })?;
+    Ok((value, text))
+}
+
+/// The base scene of a sweep or design as a TOML table, with the `unset` keys removed.
+/// The file itself must be a valid scene.
+pub fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
+    let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
+    Scene::from_toml(&text, &base_path.display().to_string())?.resolve()?;
+    for k in unset {
+        unset_key(&mut base, k)?;
+    }
+    Ok(base)
+}
+
 /// A TOML integer or float as f64.
 pub fn toml_number(v: &toml::Value) -> Option<f64> {
     match v {
@@ -193,27 +214,14 @@ fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
 impl Sweep {
     /// Read a sweep file and its base scene.
     pub fn from_file(path: &Path) -> Result<Sweep> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        let spec: SweepSpec = toml::from_str(&text).map_err(|e| Error::SceneParse {
-            path: path.display().to_string(),
-            message: e.message().to_string(),
-        })?;
+        let (spec, text): (SweepSpec, String) = read_toml(path)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
         Sweep::new(spec, text, &base_path)
     }
 
     /// Build from a parsed spec and the base scene's path.
     pub fn new(spec: SweepSpec, text: String, base_path: &Path) -> Result<Sweep> {
-        let base_text = std::fs::read_to_string(base_path).map_err(|e| Error::io(base_path, e))?;
-        let mut base: toml::Table = toml::from_str(&base_text).map_err(|e| Error::SceneParse {
-            path: base_path.display().to_string(),
-            message: e.message().to_string(),
-        })?;
-        for k in &spec.unset {
-            unset_key(&mut base, k)?;
-        }
-        // the base must itself be a valid scene
-        Scene::from_toml(&base_text, &base_path.display().to_string())?.resolve()?;
+        let base = load_base(base_path, &spec.unset)?;
         if spec.grid.is_empty() {
             return Err(Error::field("grid", "needs at least one axis"));
         }
