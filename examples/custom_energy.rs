@@ -8,9 +8,9 @@
 //!
 //! Run: `cargo run --release --example custom_energy`
 
-use braidmesh::energy::{EnergyDensity, Stiffness};
-use braidmesh::scene::Scene;
-use braidmesh::simulation::Simulation;
+use braidmesh::io::scene::Scene;
+use braidmesh::model::energy::{EnergyDensity, Stiffness};
+use braidmesh::run::simulation::Simulation;
 use num_dual::DualNum;
 
 /// W = ½ B₁ Δu₁² + B₂ ε² (cosh(Δu₂/ε) − 1) + ½ B₃ Δu₃² (scaled units: strains × R0).

@@ -13,7 +13,7 @@
 
 mod common;
 
-use braidmesh::report::ProfilePoint;
+use braidmesh::run::report::ProfilePoint;
 use common::*;
 use plotters::style::RGBColor;
 use std::fmt::Write as _;

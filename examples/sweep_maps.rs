@@ -1,13 +1,13 @@
 //! Heat maps of the plateau over two design parameters: braid angle θ0 × fiber diameter.
 //!
 //! Runs (or resumes) a 13 × 11 sweep of the paper mesh (φ ≡ 0, clamped ends, θmin = 90° − θ0,
-//! θmax = θ0) with `braidmesh::sweep`, then draws the mean plateau force and the plateau
+//! θmax = θ0) with `braidmesh::apps::sweep`, then draws the mean plateau force and the plateau
 //! width as heat maps (SVG and PNG) under `results/sweep_maps/`.
 //!
 //! `cargo run --release --example sweep_maps`
 
 mod common;
-use braidmesh::sweep::{run, Progress, Shard, Sweep, SweepSpec};
+use braidmesh::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
 use common::*;
 use plotters::prelude::*;
 use std::path::Path;

@@ -11,11 +11,11 @@
 //! the load term), height $h = \int_0^{H_0} z_{,v}\,dv$.
 
 use crate::discretization::Discretization;
-use crate::energy::{quadratic_parts, EnergyDensity, Stiffness};
-use crate::geometry::Reference;
-use crate::linalg::SymBanded;
+use crate::model::energy::{quadratic_parts, EnergyDensity, Stiffness};
+use crate::model::geometry::Reference;
+use crate::model::strains::Local;
+use crate::solver::linalg::SymBanded;
 use crate::solver::problem::{ConstrainedProblem, Derivatives};
-use crate::strains::Local;
 use nalgebra::{Const, SMatrix, SVector, U1};
 use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
 use std::sync::Mutex;
@@ -412,7 +412,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
 /// Evaluates θ, θ_v, θ_vv, φ, φ_v of one state at any v (see [`BraidProblem::evaluator`]).
 pub struct FieldEvaluator<'a> {
-    basis: &'a crate::bspline::Basis,
+    basis: &'a crate::discretization::bspline::Basis,
     theta: Vec<f64>,
     phi: Option<Vec<f64>>,
 }
@@ -425,7 +425,11 @@ impl FieldEvaluator<'_> {
 }
 
 /// θ, θ_v, θ_vv, φ, φ_v from the coefficients at one local basis.
-fn local_fields(b: &crate::bspline::LocalBasis, tc: &[f64], pc: Option<&[f64]>) -> Fields {
+fn local_fields(
+    b: &crate::discretization::bspline::LocalBasis,
+    tc: &[f64],
+    pc: Option<&[f64]>,
+) -> Fields {
     let mut f = [0.0; 5];
     for k in 0..4 {
         let i = b.index[k];

@@ -8,7 +8,7 @@
 //! that entries that are zero by structure do not produce spurious huge ratios.
 //!
 //! ```no_run
-//! # use braidmesh::{scene::Scene, simulation::Simulation};
+//! # use braidmesh::{io::scene::Scene, run::simulation::Simulation};
 //! # let scene = Scene::from_toml("", "").unwrap().resolve().unwrap();
 //! let sim = Simulation::new(&scene).unwrap();
 //! let x = sim.problem.disc.uniform_state(scene.theta0 - 0.1);
@@ -18,8 +18,8 @@
 //! ```
 
 use crate::assembly::BraidProblem;
-use crate::energy::EnergyDensity;
 use crate::error::{Error, Result};
+use crate::model::energy::EnergyDensity;
 
 /// How many worst entries are kept per quantity.
 pub const KEEP_WORST: usize = 5;

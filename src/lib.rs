@@ -10,32 +10,16 @@
 //! [`continuation`] (load paths) → [`scene`], [`report`], [`output`] (input and results);
 //! [`study`] (accuracy against cost).
 
+pub mod apps;
 pub mod assembly;
-pub mod bspline;
 pub mod check;
-pub mod continuation;
-pub mod design;
 pub mod discretization;
-pub mod energy;
 pub mod error;
-pub mod geometry;
-pub mod helix;
-pub mod input_errors;
-pub mod linalg;
-pub mod locking;
-pub mod metrics;
-pub mod output;
-pub mod quadrature;
-pub mod reach;
-pub mod report;
-pub mod scene;
-pub mod sensitivity;
-pub mod simulation;
-pub mod snap;
+pub mod io;
+pub mod model;
+pub mod path;
+pub mod run;
 pub mod solver;
-pub mod strains;
-pub mod study;
-pub mod sweep;
 pub mod units;
 
 pub use error::{Error, Result};

@@ -1,13 +1,13 @@
 //! The `braidmesh` command line.
 
-use braidmesh::continuation::PathPoint;
-use braidmesh::metrics::{PlateauMetrics, DEFAULT_FRACTION};
-use braidmesh::output::{clear_run_files, prepare_dir, write_atomic, Overwrite};
-use braidmesh::report::{
+use braidmesh::apps::metrics::{PlateauMetrics, DEFAULT_FRACTION};
+use braidmesh::io::output::{clear_run_files, prepare_dir, write_atomic, Overwrite};
+use braidmesh::io::scene::Scene;
+use braidmesh::path::continuation::PathPoint;
+use braidmesh::run::report::{
     level_report, nearest_levels, profile, LevelReport, PATH_COLUMNS, PROFILE_COLUMNS,
 };
-use braidmesh::scene::Scene;
-use braidmesh::simulation::Simulation;
+use braidmesh::run::simulation::Simulation;
 use braidmesh::{Error, Result};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -61,7 +61,7 @@ enum Command {
         out: Option<PathBuf>,
         /// Run only the K-th of N slices (1-based), e.g. --shard 3/10 for a job array.
         #[arg(long, value_name = "K/N")]
-        shard: Option<braidmesh::sweep::Shard>,
+        shard: Option<braidmesh::apps::sweep::Shard>,
         /// Worker threads (default: all cores).
         #[arg(long, default_value_t = 0)]
         jobs: usize,
@@ -114,7 +114,7 @@ fn main() {
             .and_then(|r| {
                 let dir = out
                     .unwrap_or_else(|| Path::new("results").join(&r.name).join("study-accuracy"));
-                braidmesh::study::accuracy_command(&r, &dir, Default::default()).map(|_| ())
+                braidmesh::apps::study::accuracy_command(&r, &dir, Default::default()).map(|_| ())
             }),
     };
     if let Err(e) = result {
@@ -245,12 +245,12 @@ fn run(scene: &Scene, out: Option<PathBuf>, force: bool) -> Result<()> {
 fn run_sweep(
     file: &Path,
     out: Option<PathBuf>,
-    shard: Option<braidmesh::sweep::Shard>,
+    shard: Option<braidmesh::apps::sweep::Shard>,
     jobs: usize,
     merge: bool,
     force: bool,
 ) -> Result<()> {
-    use braidmesh::sweep::{Progress, Shard, Sweep};
+    use braidmesh::apps::sweep::{Progress, Shard, Sweep};
     let sweep = Sweep::from_file(file)?;
     let dir = out.unwrap_or_else(|| Path::new("results/sweeps").join(&sweep.spec.name));
     if force {
@@ -264,7 +264,7 @@ fn run_sweep(
         }
     }
     if merge {
-        let p = braidmesh::sweep::merge(&sweep, &dir)?;
+        let p = braidmesh::apps::sweep::merge(&sweep, &dir)?;
         println!("merged {} points into {}", sweep.len(), p.display());
         return Ok(());
     }
@@ -291,7 +291,7 @@ fn run_sweep(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = Instant::now();
-    let report = braidmesh::sweep::run(&sweep, &dir, shard, jobs, &|p| match p {
+    let report = braidmesh::apps::sweep::run(&sweep, &dir, shard, jobs, &|p| match p {
         Progress::Start { todo } => bar.set_length(todo),
         Progress::Done => bar.inc(1),
     })?;
@@ -312,7 +312,7 @@ fn run_sweep(
 }
 
 fn run_design(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
-    use braidmesh::design::{log_csv, Design};
+    use braidmesh::apps::design::{log_csv, Design};
     let design = Design::from_file(file)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(

@@ -3,8 +3,8 @@
 //! field (or file) and what is allowed, leaving no output. The scene reader is fuzzed.
 
 mod hc_common;
-use braidmesh::scene::Scene;
-use braidmesh::simulation::Simulation;
+use braidmesh::io::scene::Scene;
+use braidmesh::run::simulation::Simulation;
 use hc_common::*;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -586,7 +586,7 @@ fn writers_refuse_non_finite_values() {
     let dir = scratch("writers_refuse_non_finite_values");
     for bad in ["NaN", "inf", "-inf", ""] {
         let csv = format!("a,b\n1,2\n3,{bad}\n");
-        let e = braidmesh::output::write_atomic(&dir, "path.csv", &csv).unwrap_err();
+        let e = braidmesh::io::output::write_atomic(&dir, "path.csv", &csv).unwrap_err();
         assert!(
             e.to_string().contains("path.csv") && e.to_string().contains("column b"),
             "{e}"
@@ -594,7 +594,7 @@ fn writers_refuse_non_finite_values() {
         assert!(!dir.join("path.csv").exists());
         assert!(!dir.join(".path.csv.tmp").exists());
     }
-    braidmesh::output::write_atomic(&dir, "path.csv", "a,b\n1,2.5e-3\n").unwrap();
+    braidmesh::io::output::write_atomic(&dir, "path.csv", "a,b\n1,2.5e-3\n").unwrap();
     assert!(dir.join("path.csv").exists());
 }
 

@@ -1,6 +1,6 @@
 //! The design search finds parameters that meet a plateau target.
 
-use braidmesh::design::Design;
+use braidmesh::apps::design::Design;
 
 #[test]
 fn design_search_meets_a_reachable_target() {

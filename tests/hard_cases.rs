@@ -2,10 +2,10 @@
 //! output, or stops with an error naming the level and the reason, keeping solved levels.
 
 mod hc_common;
-use braidmesh::continuation::PathOutcome;
-use braidmesh::helix::uniform_force;
-use braidmesh::scene::Scene;
-use braidmesh::simulation::Simulation;
+use braidmesh::io::scene::Scene;
+use braidmesh::model::helix::uniform_force;
+use braidmesh::path::continuation::PathOutcome;
+use braidmesh::run::simulation::Simulation;
 use braidmesh::Error;
 use hc_common::*;
 
@@ -111,7 +111,7 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         assert!((last.height - r.min).abs() < 1e-9 * h0);
         // Fully locked: the reported force is the least that holds the state; with periodic
         // ends that is the closed-form helix force at θmin.
-        assert!(braidmesh::locking::locked_multipliers(&s.problem, &last.x).is_some());
+        assert!(braidmesh::path::locking::locked_multipliers(&s.problem, &last.x).is_some());
         if ends == "periodic" {
             let p = &s.problem;
             let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene.theta_min);
@@ -399,11 +399,11 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
 fn custom_density_runs_through_with_density() {
     #[derive(Clone, Copy)]
     struct Soft;
-    impl braidmesh::energy::EnergyDensity for Soft {
+    impl braidmesh::model::energy::EnergyDensity for Soft {
         fn density<D: num_dual::DualNum<f64> + Copy>(
             &self,
             du: [D; 3],
-            k: &braidmesh::energy::Stiffness,
+            k: &braidmesh::model::energy::Stiffness,
         ) -> D {
             (du[0] * du[0] * k.b[0] + du[1] * du[1] * k.b[1] + du[2] * du[2] * k.b[2]) * 0.25
         }

@@ -2,10 +2,10 @@
 //! and strains from the actual 3D fiber curve and its director frame.
 
 mod common;
+use braidmesh::discretization::quadrature::gauss_legendre;
 use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::geometry::Reference;
-use braidmesh::quadrature::gauss_legendre;
-use braidmesh::strains::Local;
+use braidmesh::model::geometry::Reference;
+use braidmesh::model::strains::Local;
 use common::*;
 
 #[test]

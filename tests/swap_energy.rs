@@ -4,8 +4,8 @@
 
 mod hc_common;
 use braidmesh::assembly::BraidProblem;
-use braidmesh::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
-use braidmesh::simulation::Simulation;
+use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
+use braidmesh::run::simulation::Simulation;
 use hc_common::*;
 use rand::{Rng, SeedableRng};
 

@@ -1,7 +1,7 @@
 //! Sweeps: shards cover the grid exactly once and merge to the full run; an interrupted
 //! sweep resumes without redoing finished points; a different sweep is not mixed in.
 
-use braidmesh::sweep::{merge, run, Progress, Shard, Sweep};
+use braidmesh::apps::sweep::{merge, run, Progress, Shard, Sweep};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

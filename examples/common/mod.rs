@@ -6,11 +6,11 @@
 //! machine without system fonts.
 #![allow(dead_code)]
 
-use braidmesh::continuation::{follow, ramp, Load, PathPoint};
-use braidmesh::report::{level_report, profile, LevelReport, ProfilePoint};
-use braidmesh::scene::Scene;
-use braidmesh::sensitivity::{tangent, Tangent};
-use braidmesh::simulation::Simulation;
+use braidmesh::io::scene::Scene;
+use braidmesh::path::continuation::{follow, ramp, Load, PathPoint};
+use braidmesh::path::sensitivity::{tangent, Tangent};
+use braidmesh::run::report::{level_report, profile, LevelReport, ProfilePoint};
+use braidmesh::run::simulation::Simulation;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::error::Error;

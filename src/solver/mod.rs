@@ -1,6 +1,7 @@
 //! Generic solvers: they minimize a [`problem::ConstrainedProblem`] and know nothing of braids.
 
 pub mod augmented_lagrangian;
+pub mod linalg;
 pub mod problem;
 pub mod trust_region;
 

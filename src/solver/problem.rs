@@ -4,7 +4,7 @@
 //! values, gradients, and the Hessian of the Lagrangian part $\nabla^2 f - \nu\nabla^2 c$
 //! as a banded matrix.
 
-use crate::linalg::SymBanded;
+use crate::solver::linalg::SymBanded;
 
 /// Values and derivatives at a point.
 #[derive(Clone, Debug)]

@@ -10,7 +10,7 @@
 //!
 //! It converges when the projected gradient $\|P(x - \nabla f) - x\|_\infty \le$ `tol`.
 
-use crate::linalg::{dot, norm, Ldlt, SymBanded};
+use crate::solver::linalg::{dot, norm, Ldlt, SymBanded};
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };

@@ -3,9 +3,9 @@
 
 use braidmesh::assembly::BraidProblem;
 use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::energy::Builtin;
-use braidmesh::scene::Scene;
-use braidmesh::simulation::Simulation;
+use braidmesh::io::scene::Scene;
+use braidmesh::model::energy::Builtin;
+use braidmesh::run::simulation::Simulation;
 
 pub const PAPER: &str = include_str!("../../paper_cases/paper-darboux-clamped.toml");
 
@@ -72,7 +72,7 @@ impl Rng {
 }
 
 /// A random admissible state: smooth random θ inside the bounds and embeddable, random φ.
-pub fn random_state<W: braidmesh::energy::EnergyDensity>(
+pub fn random_state<W: braidmesh::model::energy::EnergyDensity>(
     p: &BraidProblem<W>,
     rng: &mut Rng,
 ) -> Vec<f64> {

@@ -18,10 +18,10 @@
 //! A failure of 2. (or of its solves) stops the path with [`Error::Snap`] naming the level.
 
 use crate::assembly::BraidProblem;
-use crate::continuation::PathPoint;
-use crate::energy::EnergyDensity;
 use crate::error::Error;
-use crate::linalg::dot;
+use crate::model::energy::EnergyDensity;
+use crate::path::continuation::PathPoint;
+use crate::solver::linalg::dot;
 use crate::solver::{solve_constrained, ConstrainedProblem, Settings};
 use crate::units::Scales;
 

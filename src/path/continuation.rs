@@ -8,8 +8,8 @@
 //! bounds).
 
 use crate::assembly::BraidProblem;
-use crate::energy::EnergyDensity;
 use crate::error::Error;
+use crate::model::energy::EnergyDensity;
 use crate::solver::{
     solve_constrained, solve_fixed_multiplier, ConstrainedProblem, Settings, Solution,
 };
@@ -174,7 +174,7 @@ pub fn follow_checked<W: EnergyDensity>(
             force: match load {
                 // A fully locked state holds under a range of forces: report the least.
                 Load::Displacement(_) => {
-                    0.0 - crate::locking::reported_multiplier(p, &sol.x, sol.lambda)
+                    0.0 - crate::path::locking::reported_multiplier(p, &sol.x, sol.lambda)
                 }
                 Load::Force(_) => -sol.lambda,
             },

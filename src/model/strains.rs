@@ -5,7 +5,7 @@
 //! $d_1$ from the surface normal and $\varphi_{,v}$. Outputs: the strains
 //! $u_1, u_2$ (bending) and $u_3$ (twist) of a right-handed fiber.
 
-use crate::geometry::Reference;
+use crate::model::geometry::Reference;
 use num_dual::DualNum;
 
 /// The five local inputs of the strains: $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$.

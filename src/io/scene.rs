@@ -299,7 +299,7 @@ impl Scene {
     pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
         toml::from_str(text).map_err(|e| Error::SceneParse {
             path: origin.to_string(),
-            message: crate::input_errors::describe(text, e.message(), e.span()),
+            message: crate::io::input_errors::describe(text, e.message(), e.span()),
         })
     }
 
@@ -474,7 +474,7 @@ impl Scene {
                 ),
             ));
         }
-        let qmax = crate::quadrature::MAX_POINTS as i64;
+        let qmax = crate::discretization::quadrature::MAX_POINTS as i64;
         if !(1..=qmax).contains(&d.quadrature_points) {
             return Err(Error::field(
                 "discretization.quadrature_points",

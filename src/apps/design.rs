@@ -23,17 +23,17 @@
 //!
 //! The misfit is $J = \left(\frac{\bar F - F_\star}{F_\star}\right)^2 +
 //! \left(\frac{w - w_\star}{w_\star}\right)^2$ with the plateau metrics of
-//! [`crate::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
+//! [`crate::apps::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
 //! still points toward softer designs. The plateau metrics are not smooth in the
 //! parameters (thresholds on the tangent stiffness over discrete levels), so the search is
 //! derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1] (outside the
 //! box a quadratic penalty applies and the point is clamped).
 
+use crate::apps::metrics::scene_metrics;
+use crate::apps::metrics::PlateauMetrics;
+use crate::apps::sweep::{get_key, load_base, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
-use crate::metrics::scene_metrics;
-use crate::metrics::PlateauMetrics;
-use crate::scene::Scene;
-use crate::sweep::{get_key, load_base, read_toml, set_key, toml_number, MetricsSpec};
+use crate::io::scene::Scene;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DVector;
@@ -356,7 +356,7 @@ pub fn log_csv(design: &Design) -> String {
     let keys: Vec<String> = design
         .parameters
         .iter()
-        .map(|p| crate::sweep::csv_field(&p.key))
+        .map(|p| crate::apps::sweep::csv_field(&p.key))
         .collect();
     let mut s = format!(
         "evaluation,{},misfit,plateau_mean_force_N,plateau_width_mm,plateau_start_mm,plateau_end_mm,lock_onset_mm,message\n",
@@ -376,7 +376,7 @@ pub fn log_csv(design: &Design) -> String {
             o(m.and_then(|m| m.plateau_start_mm)),
             o(m.and_then(|m| m.plateau_end_mm)),
             o(m.and_then(|m| m.lock_onset_mm)),
-            crate::sweep::csv_field(&e.message)
+            crate::apps::sweep::csv_field(&e.message)
         ));
     }
     s

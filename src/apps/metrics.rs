@@ -1,7 +1,7 @@
 //! Plateau metrics of a load path (`metrics.json`).
 //!
 //! Definitions, all from the solved levels of a compression path (δ increasing) and the
-//! exact tangent stiffness $k = dF/d\delta$ of each level ([`crate::sensitivity`]):
+//! exact tangent stiffness $k = dF/d\delta$ of each level ([`crate::path::sensitivity`]):
 //! - **initial stiffness** $k_0$: $k$ at the first level (δ = 0);
 //! - **plateau**: the first contiguous run of δ where $k < \phi\,k_0$ (φ = `fraction`,
 //!   default 10 %); its **start** and **end** are where $k$ crosses $\phi k_0$, linearly
@@ -10,16 +10,16 @@
 //! - **mean plateau force**: $\frac{1}{\text{width}}\int F\,d\delta$ over the plateau
 //!   (trapezoids on the levels, with F interpolated at the ends);
 //! - **flatness**: max F / min F over the levels inside the plateau (1 = perfectly flat);
-//! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::report::LOCK_TOL`]),
+//! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::run::report::LOCK_TOL`]),
 //!   interpolated from `min_theta_deg` between levels;
 //! - **final force**: F at the last level.
 //!
 //! Quantities that do not exist (no plateau, no locking) are `None` (`null` in JSON).
 
 use crate::error::{Error, Result};
-use crate::report::{level_report, LevelReport, LOCK_TOL};
-use crate::scene::Scene;
-use crate::simulation::Simulation;
+use crate::io::scene::Scene;
+use crate::run::report::{level_report, LevelReport, LOCK_TOL};
+use crate::run::simulation::Simulation;
 use serde::Serialize;
 
 /// Default plateau threshold: tangent stiffness below 10 % of the initial one.

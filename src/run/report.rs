@@ -1,9 +1,9 @@
 //! SI results of solved levels: the columns of `path.csv` and `profiles.csv`.
 
 use crate::assembly::BraidProblem;
-use crate::continuation::PathPoint;
-use crate::energy::EnergyDensity;
-use crate::quadrature::gauss_legendre;
+use crate::discretization::quadrature::gauss_legendre;
+use crate::model::energy::EnergyDensity;
+use crate::path::continuation::PathPoint;
 use crate::units::Scales;
 
 /// Tolerance for "locked": θ within this of θmin [rad].
@@ -26,7 +26,7 @@ pub struct LevelReport {
     pub locked_length_mm: f64,
     pub iterations: u64,
     pub solve_ms: f64,
-    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::sensitivity`]; NaN if singular).
+    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::path::sensitivity`]; NaN if singular).
     pub stiffness_n_per_mm: f64,
 }
 
@@ -103,7 +103,7 @@ pub fn level_report<W: EnergyDensity>(
         locked_length_mm: locked * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
-        stiffness_n_per_mm: crate::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
+        stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
             .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
     }
 }

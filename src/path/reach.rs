@@ -16,8 +16,8 @@
 //! is marked as not attained on that side (the true extreme lies slightly beyond it).
 
 use crate::assembly::BraidProblem;
-use crate::energy::EnergyDensity;
-use crate::linalg::SymBanded;
+use crate::model::energy::EnergyDensity;
+use crate::solver::linalg::SymBanded;
 use crate::solver::trust_region::{
     BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState,
 };
@@ -90,7 +90,7 @@ impl<'a, W: EnergyDensity> HeightObjective<'a, W> {
             .unwrap_or(0);
         o
     }
-    fn local(&self, b: &crate::bspline::LocalBasis) -> [Option<usize>; 4] {
+    fn local(&self, b: &crate::discretization::bspline::LocalBasis) -> [Option<usize>; 4] {
         let mut out = [None; 4];
         for k in 0..4 {
             out[k] = self.p.disc.theta.dof[b.index[k]].and_then(|i| self.pos[i]);

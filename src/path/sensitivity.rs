@@ -37,11 +37,11 @@
 
 use crate::assembly::BraidProblem;
 use crate::discretization::QuadPoint;
-use crate::energy::EnergyDensity;
 use crate::error::{Error, Result};
-use crate::linalg::{dot, Ldlt, SymBanded};
+use crate::model::energy::EnergyDensity;
+use crate::model::strains::Local;
+use crate::solver::linalg::{dot, Ldlt, SymBanded};
 use crate::solver::problem::ConstrainedProblem;
-use crate::strains::Local;
 use nalgebra::{DMatrix, DVector, Dyn, LU};
 use num_dual::{DualNum, HyperHyperDual64};
 
@@ -127,7 +127,7 @@ fn scatter(dofs: &[Option<usize>; 8], jac: &[[f64; 8]; 5], w: f64, g: &[f64; 5],
 }
 
 /// The quadratic energy parts $\tfrac12 b_i\Delta u_i^2/\sin\theta_0$ (bend 1, bend 2,
-/// twist) at a point, generic over dual numbers (cf. [`crate::energy::quadratic_parts`]).
+/// twist) at a point, generic over dual numbers (cf. [`crate::model::energy::quadratic_parts`]).
 pub fn part_integrands<W: EnergyDensity, D: DualNum<f64> + Copy>(
     p: &BraidProblem<W>,
     x: &Local<D>,

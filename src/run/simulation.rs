@@ -1,15 +1,15 @@
 //! From a resolved scene to a scaled [`BraidProblem`] and back to SI results.
 
 use crate::assembly::BraidProblem;
-use crate::continuation::{follow, follow_checked, ramp, Load, PathOutcome, PathPoint};
 use crate::discretization::{Discretization, PhiMode};
-use crate::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::error::Result;
-use crate::geometry::Reference;
-use crate::helix::initial_stiffness;
-use crate::reach::{certain_heights, height_range, HeightRange};
-use crate::scene::{Control, Resolved};
-use crate::snap::SnapCheck;
+use crate::io::scene::{Control, Resolved};
+use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
+use crate::model::geometry::Reference;
+use crate::model::helix::initial_stiffness;
+use crate::path::continuation::{follow, follow_checked, ramp, Load, PathOutcome, PathPoint};
+use crate::path::reach::{certain_heights, height_range, HeightRange};
+use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
 use crate::units::Scales;
 
@@ -48,7 +48,7 @@ pub fn scales_of(scene: &Resolved) -> Scales {
     }
 }
 
-impl<W: crate::energy::EnergyDensity> Simulation<W> {
+impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// Build the problem of a scene with a user-supplied density (in scaled units).
     pub fn with_density(scene: &Resolved, density: W) -> Result<Self> {
         let scales = scales_of(scene);
@@ -106,7 +106,7 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
     /// Under displacement control the path is first checked against the reachable height
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
-    /// control each level is checked for a snap-through ([`crate::snap`]).
+    /// control each level is checked for a snap-through ([`crate::path::snap`]).
     pub fn run(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
         let loads = self.loads();
         match self.scene.control {
@@ -168,7 +168,7 @@ impl<W: crate::energy::EnergyDensity> Simulation<W> {
         }
     }
 
-    /// The reachable height range of the scene (scaled units): see [`crate::reach`].
+    /// The reachable height range of the scene (scaled units): see [`crate::path::reach`].
     pub fn reachable(&self) -> HeightRange {
         height_range(&self.problem, 1e-10)
     }

@@ -5,8 +5,8 @@
 //! $h = H_0\sin\theta/\sin\theta_0$. All quantities here are in the caller's units
 //! (scaled units if the inputs are scaled).
 
-use crate::energy::{EnergyDensity, Stiffness};
-use crate::geometry::Reference;
+use crate::model::energy::{EnergyDensity, Stiffness};
+use crate::model::geometry::Reference;
 
 /// Energy of the mesh with uniform θ and φ ≡ 0: $\frac{N_f}{\sin\theta_0} H_0 W$ per fiber
 /// count, computed from helix curvature and torsion (independent of Eqs. 24–26).

@@ -9,7 +9,7 @@
 //! limit along the load path (the force at which the last coefficient locks, or 0).
 
 use crate::assembly::BraidProblem;
-use crate::energy::EnergyDensity;
+use crate::model::energy::EnergyDensity;
 use crate::solver::ConstrainedProblem;
 
 /// The KKT interval [λlo, λhi] of a state whose θ unknowns are all at a bound, or `None`

@@ -17,9 +17,9 @@
 //! the ratio of the defaults (1e-9, 1e-10).
 
 use crate::error::{Error, Result};
-use crate::report::level_report;
-use crate::scene::Resolved;
-use crate::simulation::Simulation;
+use crate::io::scene::Resolved;
+use crate::run::report::level_report;
+use crate::run::simulation::Simulation;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -247,7 +247,7 @@ pub fn newton_step_seconds(
     let sim = Simulation::new(&r)?;
     let loads = sim.loads();
     let k = loads.len() / 2;
-    let out = crate::continuation::follow(&sim.problem, &loads[..=k], &sim.settings, |_| {});
+    let out = crate::path::continuation::follow(&sim.problem, &loads[..=k], &sim.settings, |_| {});
     let Some(pt) = out.points.get(k) else {
         return Ok(None);
     };
@@ -658,7 +658,7 @@ impl Study {
         let err = |e: &dyn std::fmt::Display| Error::io(path, std::io::Error::other(e.to_string()));
         // Text metrics come from the bundled DejaVu Sans (plotters' ab_glyph backend needs a
         // registered font; no system fonts are used).
-        static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+        static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
             .map_err(|_| err(&"the bundled font could not be loaded"))?;
         // Errors below round-off are drawn at a floor so that the log axis stays finite.
@@ -892,8 +892,8 @@ pub fn accuracy_command(base: &Resolved, out: &Path, design: Design) -> Result<S
     })?;
     bar.finish_and_clear();
     let md = study.markdown();
-    crate::output::write_atomic(out, "accuracy.md", &md)?;
-    crate::output::write_atomic(out, "accuracy.csv", &study.csv())?;
+    crate::io::output::write_atomic(out, "accuracy.md", &md)?;
+    crate::io::output::write_atomic(out, "accuracy.csv", &study.csv())?;
     study.svg(&out.join("accuracy.svg"))?;
     println!("{md}");
     if study.newton_step.len() >= 2 {
@@ -915,7 +915,7 @@ pub fn accuracy_command(base: &Resolved, out: &Path, design: Design) -> Result<S
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::Scene;
+    use crate::io::scene::Scene;
 
     #[test]
     fn pareto_front_and_slope() {
@@ -928,7 +928,7 @@ mod tests {
     /// The study runs end to end on a tiny grid (short path, small n).
     #[test]
     fn tiny_study_runs() {
-        let text = include_str!("../paper_cases/paper-darboux-clamped.toml")
+        let text = include_str!("../../paper_cases/paper-darboux-clamped.toml")
             .replace("levels = 41", "levels = 5")
             .replace(
                 "final_displacement_mm = 50.0",

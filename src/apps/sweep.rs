@@ -21,9 +21,9 @@
 //! Points are numbered in row-major order (the last axis varies fastest). A point whose
 //! scene is invalid, or whose path fails, gets a row with its status and message.
 
+use crate::apps::metrics::{scene_metrics, PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
 use crate::error::{Error, Result};
-use crate::metrics::{scene_metrics, PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
-use crate::scene::Scene;
+use crate::io::scene::Scene;
 use serde::Deserialize;
 use std::collections::BTreeSet;
 use std::io::Write;
@@ -444,7 +444,7 @@ pub fn run(
             ))
         }
         Ok(_) => {}
-        Err(_) => crate::output::write_atomic(dir, "sweep.toml", &sweep.text)?,
+        Err(_) => crate::io::output::write_atomic(dir, "sweep.toml", &sweep.text)?,
     }
     let file = dir.join(shard.file_name());
     let header = sweep.header();
@@ -554,6 +554,6 @@ pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
     if dir.join("points.csv").exists() {
         return Err(Error::OutputExists(dir.join("points.csv")));
     }
-    crate::output::write_atomic(dir, "points.csv", &text)?;
+    crate::io::output::write_atomic(dir, "points.csv", &text)?;
     Ok(dir.join("points.csv"))
 }

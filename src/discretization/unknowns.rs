@@ -5,9 +5,9 @@
 //! (θ₀, φ₀, θ₁, φ₁, …) so that the Hessian is banded. Coefficients fixed by an end
 //! condition are not unknowns. With φ ≡ 0 there is no φ field at all.
 
-use crate::bspline::{Basis, LocalBasis};
+use crate::discretization::bspline::{Basis, LocalBasis};
+use crate::discretization::quadrature::{gauss_legendre, MAX_POINTS};
 use crate::error::{Error, Result};
-use crate::quadrature::{gauss_legendre, MAX_POINTS};
 
 /// End conditions at v = 0 and v = H0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
