@@ -23,17 +23,16 @@
 //!
 //! The misfit is $J = \left(\frac{\bar F - F_\star}{F_\star}\right)^2 +
 //! \left(\frac{w - w_\star}{w_\star}\right)^2$ with the plateau metrics of
-//! [`crate::apps::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
+//! [`crate::run::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
 //! still points toward softer designs. The plateau metrics are not smooth in the
 //! parameters (thresholds on the tangent stiffness over discrete levels), so the search is
 //! derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1] (outside the
 //! box a quadratic penalty applies and the point is clamped).
 
-use crate::apps::metrics::scene_metrics;
-use crate::apps::metrics::PlateauMetrics;
-use crate::apps::sweep::{get_key, load_base, read_toml, set_key, toml_number, MetricsSpec};
+use super::spec::{get_key, load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
+use crate::run::metrics::PlateauMetrics;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DVector;
@@ -202,7 +201,7 @@ impl Design {
         let t = self.spec.target;
         let run = || -> Result<(PlateauMetrics, Option<String>)> {
             let (m, _, failure) =
-                scene_metrics(&self.scene(values)?, self.spec.metrics.plateau_fraction)?;
+                plateau_of(&self.scene(values)?, self.spec.metrics.plateau_fraction)?;
             Ok((m, failure))
         };
         match run() {
@@ -351,33 +350,101 @@ impl CostFunction for Objective<'_> {
     }
 }
 
-/// CSV of the evaluation log.
-pub fn log_csv(design: &Design) -> String {
-    let keys: Vec<String> = design
-        .parameters
-        .iter()
-        .map(|p| crate::apps::sweep::csv_field(&p.key))
-        .collect();
-    let mut s = format!(
-        "evaluation,{},misfit,plateau_mean_force_N,plateau_width_mm,plateau_start_mm,plateau_end_mm,lock_onset_mm,message\n",
-        keys.join(",")
+/// One row of `evaluations.csv`.
+#[derive(serde::Serialize)]
+struct EvaluationRow<'a> {
+    evaluation: usize,
+    /// The parameter values, one column per parameter.
+    values: &'a [f64],
+    misfit: f64,
+    plateau_mean_force_n: Option<f64>,
+    plateau_width_mm: Option<f64>,
+    plateau_start_mm: Option<f64>,
+    plateau_end_mm: Option<f64>,
+    lock_onset_mm: Option<f64>,
+    message: &'a str,
+}
+
+/// CSV of the evaluation log (`evaluations.csv`).
+pub fn log_csv(design: &Design) -> Result<String> {
+    let mut cols: Vec<String> = vec!["evaluation".into()];
+    cols.extend(design.parameters.iter().map(|p| p.key.clone()));
+    cols.extend(
+        [
+            "misfit",
+            "plateau_mean_force_N",
+            "plateau_width_mm",
+            "plateau_start_mm",
+            "plateau_end_mm",
+            "lock_onset_mm",
+            "message",
+        ]
+        .map(String::from),
     );
+    let mut s = crate::io::output::csv_header(&cols)?;
+    s.push('\n');
     let log = design.log.lock().unwrap_or_else(|e| e.into_inner());
-    let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.8e}"));
     for (i, e) in log.iter().enumerate() {
-        let vals: Vec<String> = e.values.iter().map(|v| format!("{v:.10e}")).collect();
         let m = e.metrics.as_ref();
-        s.push_str(&format!(
-            "{i},{},{:.6e},{},{},{},{},{},{}\n",
-            vals.join(","),
-            e.misfit,
-            o(m.and_then(|m| m.plateau_mean_force_n)),
-            o(m.and_then(|m| m.plateau_width_mm)),
-            o(m.and_then(|m| m.plateau_start_mm)),
-            o(m.and_then(|m| m.plateau_end_mm)),
-            o(m.and_then(|m| m.lock_onset_mm)),
-            crate::apps::sweep::csv_field(&e.message)
-        ));
+        let row = EvaluationRow {
+            evaluation: i,
+            values: &e.values,
+            misfit: e.misfit,
+            plateau_mean_force_n: m.and_then(|m| m.plateau_mean_force_n),
+            plateau_width_mm: m.and_then(|m| m.plateau_width_mm),
+            plateau_start_mm: m.and_then(|m| m.plateau_start_mm),
+            plateau_end_mm: m.and_then(|m| m.plateau_end_mm),
+            lock_onset_mm: m.and_then(|m| m.lock_onset_mm),
+            message: &e.message,
+        };
+        s.push_str(&crate::io::output::csv_row(&row)?);
+        s.push('\n');
     }
-    s
+    Ok(s)
+}
+
+/// The contents of `design.toml`: the search's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DesignSummary {
+    /// The design's name.
+    pub design: String,
+    /// Designs evaluated.
+    pub evaluations: usize,
+    /// Misfit of the best design.
+    pub misfit: f64,
+    /// Target plateau force, in N.
+    pub target_plateau_force_n: f64,
+    /// Target plateau width, in mm.
+    pub target_plateau_width_mm: f64,
+    /// Mean plateau force of the best design, in N (absent if it has no plateau).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plateau_mean_force_n: Option<f64>,
+    /// Plateau width of the best design, in mm (absent if it has no plateau).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plateau_width_mm: Option<f64>,
+    /// The best parameter values by scene key.
+    pub parameters: toml::Table,
+}
+
+impl DesignSummary {
+    /// The summary of a finished search with best evaluation `best`.
+    pub fn new(design: &Design, best: &Evaluation) -> Self {
+        let t = design.spec.target;
+        let evaluations = design.log.lock().map(|l| l.len()).unwrap_or(0);
+        DesignSummary {
+            design: design.spec.name.clone(),
+            evaluations,
+            misfit: best.misfit,
+            target_plateau_force_n: t.plateau_force_n,
+            target_plateau_width_mm: t.plateau_width_mm,
+            plateau_mean_force_n: best.metrics.as_ref().and_then(|m| m.plateau_mean_force_n),
+            plateau_width_mm: best.metrics.as_ref().and_then(|m| m.plateau_width_mm),
+            parameters: design
+                .parameters
+                .iter()
+                .zip(&best.values)
+                .map(|(p, v)| (p.key.clone(), toml::Value::Float(*v)))
+                .collect(),
+        }
+    }
 }

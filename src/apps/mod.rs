@@ -1,7 +1,6 @@
-//! Applications built on the one pipeline ([`crate::run`]): plateau [`metrics`], parameter
-//! [`sweep`]s, the plateau [`design`] search, and the accuracy [`study`].
+//! Applications built on the one pipeline ([`crate::run`]): parameter [`sweep`]s, the plateau [`design`] search, and the accuracy [`study`].
 
 pub mod design;
-pub mod metrics;
+pub mod spec;
 pub mod study;
 pub mod sweep;

@@ -18,8 +18,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::scene::Resolved;
-use crate::run::report::level_report;
-use crate::run::simulation::Simulation;
+use crate::run::{RunOptions, Simulation};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -117,7 +116,7 @@ impl Design {
 
 /// The SI results of one run, per level.
 #[derive(Clone, Debug)]
-pub struct RunResult {
+pub struct SettingRun {
     pub setting: Setting,
     pub is_scene_default: bool,
     /// Per level: force [N], energy [J], locked length [mm].
@@ -156,20 +155,24 @@ pub fn run_setting(
     s: Setting,
     is_scene_default: bool,
     d: &Design,
-) -> Result<RunResult> {
+) -> Result<SettingRun> {
     let mut r = base.clone();
     r.coefficients = s.n;
     r.quadrature_points = s.q;
     r.gradient_tolerance = s.tol;
     r.height_tolerance = s.tol / 10.0;
     let sim = Simulation::new(&r)?;
+    let options = RunOptions {
+        profiles: false,
+        plateau_fraction: None,
+        ..RunOptions::default()
+    };
     let mut best = f64::INFINITY;
     let mut spent = 0.0;
     let mut outcome = None;
     for _ in 0..d.max_repeats.max(1) {
-        let t0 = Instant::now();
-        let out = sim.run(|_| {});
-        let t = t0.elapsed().as_secs_f64();
+        let out = sim.run_with(&options, |_| {});
+        let t = out.solve_seconds;
         best = best.min(t);
         spent += t;
         let failed = out.failure.is_some();
@@ -178,28 +181,23 @@ pub fn run_setting(
             break;
         }
     }
-    let out = outcome.expect("at least one run");
-    let mut res = RunResult {
+    let Some(out) = outcome else {
+        return Err(Error::Inadmissible("the study ran no repeat".into()));
+    };
+    Ok(SettingRun {
         setting: s,
         is_scene_default,
-        force: Vec::new(),
-        energy: Vec::new(),
-        locked: Vec::new(),
+        force: out.rows.iter().map(|r| r.force_n).collect(),
+        energy: out.rows.iter().map(|r| r.energy_j).collect(),
+        locked: out.rows.iter().map(|r| r.locked_length_mm).collect(),
         seconds: best,
-        newton: out.points.iter().map(|p| p.newton_iterations).sum(),
-        failure: out.failure.map(|e| e.to_string()),
-    };
-    for p in &out.points {
-        let rep = level_report(&sim.problem, &sim.scales, r.probe_v_fraction, p);
-        res.force.push(rep.force_n);
-        res.energy.push(rep.energy_j);
-        res.locked.push(rep.locked_length_mm);
-    }
-    Ok(res)
+        newton: out.newton_iterations,
+        failure: out.failure.map(|e| e.message),
+    })
 }
 
 /// Errors of `run` against `reference` at the common levels.
-pub fn errors(run: &RunResult, reference: &RunResult) -> Errors {
+pub fn errors(run: &SettingRun, reference: &SettingRun) -> Errors {
     let mut e = Errors::default();
     let fscale = reference.force.iter().fold(0.0f64, |m, f| m.max(f.abs()));
     let escale = reference.energy.iter().fold(0.0f64, |m, f| m.max(f.abs()));
@@ -247,15 +245,15 @@ pub fn newton_step_seconds(
     let sim = Simulation::new(&r)?;
     let loads = sim.loads();
     let k = loads.len() / 2;
-    let out = crate::path::continuation::follow(&sim.problem, &loads[..=k], &sim.settings, |_| {});
+    let out = crate::path::continuation::follow(sim.problem(), &loads[..=k], sim.settings(), |_| {});
     let Some(pt) = out.points.get(k) else {
         return Ok(None);
     };
-    let p = &sim.problem;
+    let p = sim.problem();
     let obj = Augmented {
         problem: p,
         lambda: -pt.force,
-        mu: sim.settings.penalty,
+        mu: sim.settings().penalty,
         target: pt.height,
     };
     // start a little away from the solution so that the step is not zero
@@ -270,7 +268,7 @@ pub fn newton_step_seconds(
         let Some(m) = obj.model(&x) else {
             return Ok(None);
         };
-        let st = trust_region_step(&m.h, &m.g, sim.settings.radius);
+        let st = trust_region_step(&m.h, &m.g, sim.settings().radius);
         let trial: Vec<f64> = (0..x.len())
             .map(|i| (x[i] + st[i]).clamp(lo[i], hi[i]))
             .collect();
@@ -318,7 +316,7 @@ pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
 pub struct Study {
     pub scene: String,
     pub design: Design,
-    pub runs: Vec<RunResult>,
+    pub runs: Vec<SettingRun>,
     pub errors: Vec<Errors>,
     /// (n, seconds) of one Newton step (assembly, trust-region step, trial value) at the
     /// grid's q, measured on its own (fastest of many repeats).
@@ -630,29 +628,48 @@ impl Study {
     }
 
     /// The runs as CSV.
-    pub fn csv(&self) -> String {
-        let mut s = String::from("n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure\n");
-        for (r, e) in self.runs.iter().zip(&self.errors) {
-            let _ = writeln!(
-                s,
-                "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{}",
-                r.setting.n,
-                r.setting.q,
-                r.setting.tol,
-                e.force_free,
-                e.force_locked,
-                e.energy,
-                e.locked_mm,
-                r.seconds,
-                r.newton,
-                r.is_scene_default,
-                r.failure.as_deref().unwrap_or("").replace(',', ";")
-            );
+    pub fn csv(&self) -> Result<String> {
+        /// One row of `accuracy.csv`.
+        #[derive(serde::Serialize)]
+        struct Row<'a> {
+            n: usize,
+            q: usize,
+            tol: f64,
+            force_error_free: f64,
+            force_error_locked: f64,
+            energy_error: f64,
+            locked_length_error_mm: f64,
+            seconds: f64,
+            newton_iterations: u64,
+            scene_default: bool,
+            failure: &'a str,
         }
-        s
+        let rows: Vec<Row> = self
+            .runs
+            .iter()
+            .zip(&self.errors)
+            .map(|(r, e)| Row {
+                n: r.setting.n,
+                q: r.setting.q,
+                tol: r.setting.tol,
+                force_error_free: e.force_free,
+                force_error_locked: e.force_locked,
+                energy_error: e.energy,
+                locked_length_error_mm: e.locked_mm,
+                seconds: r.seconds,
+                newton_iterations: r.newton,
+                scene_default: r.is_scene_default,
+                failure: r.failure.as_deref().unwrap_or(""),
+            })
+            .collect();
+        crate::io::output::csv_text(
+            "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure",
+            &rows,
+        )
     }
 
     /// The log–log plot of force error against wall time, Pareto front marked, as SVG.
+    #[cfg(feature = "plots")]
     pub fn svg(&self, path: &Path) -> Result<()> {
         use plotters::prelude::*;
         let err = |e: &dyn std::fmt::Display| Error::io(path, std::io::Error::other(e.to_string()));
@@ -866,50 +883,17 @@ fn sci(v: f64) -> String {
     }
 }
 
-/// `braidmesh study accuracy`: run the study with a progress bar and write
-/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
-pub fn accuracy_command(base: &Resolved, out: &Path, design: Design) -> Result<Study> {
-    use indicatif::{ProgressBar, ProgressStyle};
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let total = design
-        .settings(Setting {
-            n: base.coefficients,
-            q: base.quadrature_points,
-            tol: base.gradient_tolerance,
-        })
-        .len();
-    println!("accuracy study of `{}`: {total} runs", base.name);
-    println!("design: {}", design.describe());
-    let bar = ProgressBar::new(total as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {elapsed_precise}  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let t0 = Instant::now();
-    let study = Study::run(base, design, |i, _, s| {
-        bar.set_position(i as u64);
-        bar.set_message(format!("n = {}, q = {}, tol = {:e}", s.n, s.q, s.tol));
-    })?;
-    bar.finish_and_clear();
-    let md = study.markdown();
-    crate::io::output::write_atomic(out, "accuracy.md", &md)?;
-    crate::io::output::write_atomic(out, "accuracy.csv", &study.csv())?;
-    study.svg(&out.join("accuracy.svg"))?;
-    println!("{md}");
-    if study.newton_step.len() >= 2 {
-        println!(
-            "time per Newton step ∝ n^p up to n = {}: p = {:.2} (all n), measured alone at q = {}",
-            study.newton_step.last().map(|p| p.0).unwrap_or(0.0),
-            loglog_slope(&study.newton_step),
-            study.design.grid_q
-        );
+impl Study {
+    /// Write `accuracy.md`, `accuracy.csv` and (with the `plots` feature) `accuracy.svg`
+    /// into `out` (created).
+    pub fn write(&self, out: &Path) -> Result<()> {
+        std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+        crate::io::output::write_atomic(out, "accuracy.md", &self.markdown())?;
+        crate::io::output::write_atomic(out, "accuracy.csv", &self.csv()?)?;
+        #[cfg(feature = "plots")]
+        self.svg(&out.join("accuracy.svg"))?;
+        Ok(())
     }
-    println!(
-        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg in {}",
-        t0.elapsed().as_secs_f64(),
-        out.display()
-    );
-    Ok(study)
 }
 
 #[cfg(test)]
@@ -946,7 +930,8 @@ mod tests {
             max_repeats: 1,
         };
         let dir = std::env::temp_dir().join(format!("braidmesh-study-{}", std::process::id()));
-        let study = accuracy_command(&base, &dir, design).unwrap();
+        let study = Study::run(&base, design, |_, _, _| {}).unwrap();
+        study.write(&dir).unwrap();
         assert!(study.errors[0].force() == 0.0);
         assert!(study.runs.iter().all(|r| r.failure.is_none()));
         // finer runs are closer to the reference than the coarsest
@@ -956,6 +941,7 @@ mod tests {
             .position(|r| r.setting.n == 11 && r.setting.tol == 1e-8)
             .unwrap();
         assert!(study.errors[coarse].force() > 0.0);
+        #[cfg(feature = "plots")]
         for f in ["accuracy.md", "accuracy.csv", "accuracy.svg"] {
             assert!(dir.join(f).exists(), "{f} missing");
         }

@@ -21,10 +21,12 @@
 //! Points are numbered in row-major order (the last axis varies fastest). A point whose
 //! scene is invalid, or whose path fails, gets a row with its status and message.
 
-use crate::apps::metrics::{scene_metrics, PlateauMetrics, DEFAULT_FRACTION, METRIC_COLUMNS};
+use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
+use crate::io::output::{csv_header, csv_row};
 use crate::io::scene::Scene;
-use serde::Deserialize;
+use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -45,41 +47,6 @@ pub struct SweepSpec {
     pub metrics: MetricsSpec,
 }
 
-/// Remove a dotted key from a TOML table; error if it is not there.
-pub fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let mut t = table;
-    for p in &parts[..parts.len() - 1] {
-        t = t
-            .get_mut(*p)
-            .and_then(|v| v.as_table_mut())
-            .ok_or_else(|| {
-                Error::field(format!("unset \"{key}\""), "is not a key of the base scene")
-            })?;
-    }
-    t.remove(parts[parts.len() - 1])
-        .map(|_| ())
-        .ok_or_else(|| Error::field(format!("unset \"{key}\""), "is not a key of the base scene"))
-}
-
-/// `[metrics]` of a sweep or design file.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MetricsSpec {
-    #[serde(default = "default_fraction")]
-    pub plateau_fraction: f64,
-}
-fn default_fraction() -> f64 {
-    DEFAULT_FRACTION
-}
-impl Default for MetricsSpec {
-    fn default() -> Self {
-        MetricsSpec {
-            plateau_fraction: DEFAULT_FRACTION,
-        }
-    }
-}
-
 /// One axis of the grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Axis {
@@ -94,71 +61,6 @@ pub struct Sweep {
     pub text: String,
     pub base: toml::Table,
     pub axes: Vec<Axis>,
-}
-
-/// Set a dotted key (`mesh.braid_angle_deg`) in a TOML table, creating sub-tables.
-pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(Error::field(
-            format!("grid.\"{key}\""),
-            "is not a dotted scene key",
-        ));
-    }
-    let mut t = table;
-    for p in &parts[..parts.len() - 1] {
-        let entry = t
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry.as_table_mut().ok_or_else(|| {
-            Error::field(
-                format!("grid.\"{key}\""),
-                format!("`{p}` is not a table in the scene"),
-            )
-        })?;
-    }
-    t.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
-}
-
-/// Parse a TOML file into `T`; errors name the file.
-pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let value = toml::from_str(&text).map_err(|e| Error::SceneParse {
-        path: path.display().to_string(),
-        message: e.message().to_string(),
-    })?;
-    Ok((value, text))
-}
-
-/// The base scene of a sweep or design as a TOML table, with the `unset` keys removed.
-/// The file itself must be a valid scene.
-pub fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
-    let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
-    Scene::from_toml(&text, &base_path.display().to_string())?.resolve()?;
-    for k in unset {
-        unset_key(&mut base, k)?;
-    }
-    Ok(base)
-}
-
-/// A TOML integer or float as f64.
-pub fn toml_number(v: &toml::Value) -> Option<f64> {
-    match v {
-        toml::Value::Float(x) => Some(*x),
-        toml::Value::Integer(i) => Some(*i as f64),
-        _ => None,
-    }
-}
-
-/// The value at a dotted key of a TOML table.
-pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut t = table;
-    let parts: Vec<&str> = key.split('.').collect();
-    for p in &parts[..parts.len() - 1] {
-        t = t.get(*p)?.as_table()?;
-    }
-    t.get(parts[parts.len() - 1])
 }
 
 fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
@@ -285,53 +187,59 @@ impl Sweep {
 
     /// CSV header of the result rows.
     pub fn header(&self) -> String {
-        let keys: Vec<String> = self.axes.iter().map(|a| csv_field(&a.key)).collect();
-        format!(
-            "index,{},status,levels_solved,{METRIC_COLUMNS},solve_ms,message",
-            keys.join(",")
-        )
+        let mut cols: Vec<String> = vec!["index".into()];
+        cols.extend(self.axes.iter().map(|a| a.key.clone()));
+        cols.extend(["status".into(), "levels_solved".into()]);
+        cols.extend(METRIC_COLUMNS.split(',').map(String::from));
+        cols.extend(["solve_ms".into(), "message".into()]);
+        csv_header(&cols).unwrap_or_default()
     }
 
     /// Run point `index` and return its CSV row (without newline).
     pub fn run_point(&self, index: usize) -> String {
-        let vals: Vec<String> = self.point(index).iter().map(value_str).collect();
+        let values: Vec<String> = self.point(index).iter().map(value_str).collect();
         let start = std::time::Instant::now();
-        let (status, levels, metrics, message) = match self.evaluate(index) {
-            Ok((m, n, None)) => ("ok", n, Some(m), String::new()),
-            Ok((m, n, Some(e))) => ("failed", n, Some(m), e),
-            Err(e) => ("invalid", 0, None, e.to_string()),
+        let (status, levels_solved, metrics, message) = match self.evaluate(index) {
+            Ok((m, n, None)) => ("ok", n, m.columns(), String::new()),
+            Ok((m, n, Some(e))) => ("failed", n, m.columns(), e),
+            Err(e) => ("invalid", 0, MetricColumns::default(), e.to_string()),
         };
-        let mcols = metrics.map_or_else(
-            || ",".repeat(METRIC_COLUMNS.matches(',').count()),
-            |m| m.csv_values(),
-        );
-        format!(
-            "{index},{},{status},{levels},{mcols},{:.3},{}",
-            vals.join(","),
-            start.elapsed().as_secs_f64() * 1e3,
-            csv_field(&message)
-        )
+        let row = PointRow {
+            index,
+            values,
+            status,
+            levels_solved,
+            metrics,
+            solve_ms: start.elapsed().as_secs_f64() * 1e3,
+            message: message.replace('\n', " "),
+        };
+        csv_row(&row).unwrap_or_else(|e| format!("{index},{e}"))
     }
 
     /// Metrics of point `index`, the levels solved and the failure message, if any.
     pub fn evaluate(&self, index: usize) -> Result<(PlateauMetrics, usize, Option<String>)> {
-        scene_metrics(&self.scene(index)?, self.spec.metrics.plateau_fraction)
+        plateau_of(&self.scene(index)?, self.spec.metrics.plateau_fraction)
     }
 }
 
+/// One row of a sweep's `points.csv`.
+#[derive(Serialize)]
+struct PointRow<'a> {
+    index: usize,
+    /// The axis values, one column per axis.
+    values: Vec<String>,
+    status: &'a str,
+    levels_solved: usize,
+    metrics: MetricColumns,
+    solve_ms: f64,
+    message: String,
+}
+
+/// A grid value as written in its CSV column (strings without TOML quotes).
 fn value_str(v: &toml::Value) -> String {
     match v {
-        toml::Value::String(s) => csv_field(s),
-        other => csv_field(&other.to_string()),
-    }
-}
-
-/// Quote a CSV field if needed.
-pub fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace('\n', " "))
-    } else {
-        s.to_string()
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
     }
 }
 
@@ -469,25 +377,35 @@ pub fn run(
         todo: todo.len() as u64,
     });
     let out = std::sync::Mutex::new(f);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .map_err(|e| Error::field("--jobs", e.to_string()))?;
     let write_err: std::sync::Mutex<Option<Error>> = std::sync::Mutex::new(None);
-    pool.install(|| {
-        use rayon::prelude::*;
-        todo.par_iter().for_each(|&i| {
-            let row = sweep.run_point(i);
-            let mut g = out.lock().unwrap_or_else(|e| e.into_inner());
-            if let Err(e) = g
-                .write_all(format!("{row}\n").as_bytes())
-                .and_then(|_| g.flush())
-            {
-                *write_err.lock().unwrap_or_else(|e| e.into_inner()) = Some(Error::io(&file, e));
-            }
-            progress(Progress::Done);
+    let work = |i: usize| {
+        let row = sweep.run_point(i);
+        let mut g = out.lock().unwrap_or_else(|e| e.into_inner());
+        if let Err(e) = g
+            .write_all(format!("{row}\n").as_bytes())
+            .and_then(|_| g.flush())
+        {
+            *write_err.lock().unwrap_or_else(|e| e.into_inner()) = Some(Error::io(&file, e));
+        }
+        progress(Progress::Done);
+    };
+    #[cfg(feature = "parallel")]
+    {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| Error::field("--jobs", e.to_string()))?;
+        pool.install(|| {
+            use rayon::prelude::*;
+            todo.par_iter().for_each(|&i| work(i));
         });
-    });
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        // Without the `parallel` feature the points run on this thread.
+        let _ = jobs;
+        todo.iter().for_each(|&i| work(i));
+    }
     if let Some(e) = write_err.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }

@@ -23,8 +23,12 @@ pub fn describe(text: &str, message: &str, span: Option<std::ops::Range<usize>>)
     let line = text[..start].matches('\n').count() + 1;
     match field_at(text, start, &msg) {
         Some(f) => {
-            if !msg.contains("expected") {
-                if let Some(allowed) = allowed_values(&f) {
+            if let Some(allowed) = allowed_values(&f) {
+                if msg.starts_with("unknown variant") {
+                    // serde's "unknown variant `x`, expected `a` or `b`": name them all alike
+                    let head = msg.split(", expected").next().unwrap_or(&msg).to_string();
+                    msg = format!("{head}: expected one of {allowed}");
+                } else if !msg.contains("expected") {
                     msg = format!("{msg}: expected one of {allowed}");
                 }
             }

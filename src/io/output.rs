@@ -1,8 +1,16 @@
-//! Result folders: `path.csv`, `profiles.csv`, the resolved `scene.toml`, `run.toml`
-//! (metadata) and `metrics.json` (plateau metrics). Files are written to a temporary name and renamed, so no file is ever
+//! The one writer of result files: every CSV, TOML and JSON file braidmesh writes goes
+//! through serde here ([`csv_text`], [`toml_text`], [`json_text`]) and [`write_atomic`].
+//!
+//! A run's folder holds `path.csv`, `profiles.csv`, the resolved `scene.toml`, `run.toml`
+//! (metadata) and `metrics.json` (plateau metrics), written by [`write_run`] from one
+//! [`RunResult`]. Files are written to a temporary name and renamed, so no file is ever
 //! half-written; an existing folder is only replaced when the caller allows it.
 
 use crate::error::{Error, Result};
+use crate::io::scene::Scene;
+use crate::run::report::{LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
+use crate::run::{ReachableRange, RunResult};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The files a run writes.
@@ -104,4 +112,143 @@ pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
     let dst = dir.join(name);
     std::fs::write(&tmp, contents).map_err(|e| Error::io(&tmp, e))?;
     std::fs::rename(&tmp, &dst).map_err(|e| Error::io(&dst, e))
+}
+
+fn csv_error(e: impl std::fmt::Display) -> Error {
+    Error::Inadmissible(format!("CSV serialization: {e}"))
+}
+
+/// The CSV record of the given fields (quoted where needed), without a line end.
+pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.write_record(fields.iter().map(|f| f.as_ref()))
+        .map_err(csv_error)?;
+    finish(w)
+}
+
+/// One serde-serialized CSV row (fields in declaration order; nested structs and
+/// sequences are flattened into the row), without a line end.
+pub fn csv_row<T: Serialize>(row: &T) -> Result<String> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::new());
+    w.serialize(row).map_err(csv_error)?;
+    finish(w)
+}
+
+fn finish(w: csv::Writer<Vec<u8>>) -> Result<String> {
+    let bytes = w.into_inner().map_err(csv_error)?;
+    let mut s = String::from_utf8(bytes).map_err(csv_error)?;
+    while s.ends_with(['\n', '\r']) {
+        s.pop();
+    }
+    Ok(s)
+}
+
+/// CSV text of `rows` under the header `columns` (comma-separated names; written even
+/// when there are no rows), one serde-serialized row per line.
+pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
+    let names: Vec<&str> = columns.split(',').collect();
+    let mut out = csv_header(&names)?;
+    out.push('\n');
+    for r in rows {
+        out.push_str(&csv_row(r)?);
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+/// TOML text of a value.
+pub fn toml_text<T: Serialize>(value: &T) -> Result<String> {
+    toml::to_string(value).map_err(|e| Error::Inadmissible(format!("TOML serialization: {e}")))
+}
+
+/// Pretty JSON text of a value, with a final newline.
+pub fn json_text<T: Serialize>(value: &T) -> Result<String> {
+    serde_json::to_string_pretty(value)
+        .map(|s| s + "\n")
+        .map_err(|e| Error::Inadmissible(format!("JSON serialization: {e}")))
+}
+
+/// The contents of `run.toml`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunMeta {
+    /// The braidmesh version that wrote the folder.
+    pub braidmesh_version: String,
+    /// The scene's name.
+    pub scene: String,
+    /// `"complete"` or `"failed"`.
+    pub status: String,
+    /// Levels the scene asks for.
+    pub levels_requested: usize,
+    /// Levels solved (rows of `path.csv`).
+    pub levels_solved: usize,
+    /// Newton iterations over the path.
+    pub newton_iterations: u64,
+    /// Wall time of the path's solves, in s.
+    pub solve_seconds: f64,
+    /// Wall time of the whole run (solves and reports), in s.
+    pub total_seconds: f64,
+    /// The problem's size and the effects simulated.
+    pub problem: String,
+    /// The failure message, if the path stopped early.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+    /// The level that failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure_level: Option<usize>,
+    /// The reachable range, when the run computed it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reach: Option<ReachableRange>,
+}
+
+impl RunMeta {
+    /// The metadata of a run.
+    pub fn of(result: &RunResult) -> Self {
+        RunMeta {
+            braidmesh_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene: result.scene.clone(),
+            status: if result.failure.is_some() {
+                "failed"
+            } else {
+                "complete"
+            }
+            .to_string(),
+            levels_requested: result.levels_requested,
+            levels_solved: result.rows.len(),
+            newton_iterations: result.newton_iterations,
+            solve_seconds: result.solve_seconds,
+            total_seconds: result.total_seconds,
+            problem: result.description.clone(),
+            failure: result.failure.as_ref().map(|f| f.message.clone()),
+            failure_level: result.failure.as_ref().map(|f| f.level),
+            reach: result.reach,
+        }
+    }
+}
+
+/// Write the result folder of a run into `dir` (which [`prepare_dir`] made ready):
+/// `scene.toml` (the scene with every default written out), `path.csv`, `profiles.csv`,
+/// `metrics.json` (when the run has metrics) and `run.toml`, each atomically, after
+/// removing the run files of an earlier run. The numeric tables are checked first: a
+/// non-finite value is an error and nothing is replaced.
+pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
+    let scene_text = toml_text(&scene.with_defaults()?)?;
+    let path = csv_text::<LevelRow>(PATH_COLUMNS, &result.rows)?;
+    ensure_finite_csv("path.csv", &path)?;
+    let points: Vec<&ProfilePoint> = result.profiles.iter().flat_map(|p| &p.points).collect();
+    let profiles = csv_text(PROFILE_COLUMNS, &points)?;
+    ensure_finite_csv("profiles.csv", &profiles)?;
+    let metrics = result.metrics.as_ref().map(json_text).transpose()?;
+    let meta = toml_text(&RunMeta::of(result))?;
+    clear_run_files(dir)?;
+    write_atomic(dir, "scene.toml", &scene_text)?;
+    write_atomic(dir, "path.csv", &path)?;
+    write_atomic(dir, "profiles.csv", &profiles)?;
+    if let Some(m) = metrics {
+        write_atomic(dir, "metrics.json", &m)?;
+    }
+    write_atomic(dir, "run.toml", &meta)
 }

@@ -73,9 +73,10 @@ pub struct Model {
     pub phi: PhiMode,
     #[serde(default = "default_ends")]
     pub ends: Ends,
-    /// `"quadratic"` (the paper's W) or `"superquadratic"` (then `[model.superquadratic]`).
+    /// The energy density W: `"quadratic"` (the paper's) or `"superquadratic"` (then
+    /// `[model.superquadratic]`).
     #[serde(default = "default_energy")]
-    pub energy: String,
+    pub energy: EnergyChoice,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub superquadratic: Option<SuperquadraticSpec>,
 }
@@ -94,8 +95,18 @@ fn default_phi() -> PhiMode {
 fn default_ends() -> Ends {
     Ends::Clamped
 }
-fn default_energy() -> String {
-    "quadratic".into()
+fn default_energy() -> EnergyChoice {
+    EnergyChoice::Quadratic
+}
+
+/// `[model] energy`: the built-in densities a scene can name.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum EnergyChoice {
+    /// The paper's quadratic W ([`crate::model::energy::Quadratic`]).
+    Quadratic,
+    /// Quadratic plus quartic terms ([`crate::model::energy::Superquadratic`]).
+    Superquadratic,
 }
 
 impl Default for Model {
@@ -244,35 +255,126 @@ impl Default for SolverSpec {
     }
 }
 
-/// A checked scene in SI units and radians.
+/// A checked scene in SI units and radians, with every default filled in.
+///
+/// Only [`Scene::resolve`] makes one, so every value in it has passed validation: the
+/// fields are read through methods of the same name and cannot be changed. To change a
+/// setting, edit the [`Scene`] (in the file's units) and resolve it again.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Resolved {
-    pub name: String,
-    pub radius: f64,
-    pub height: f64,
-    pub fibers: usize,
-    pub theta0: f64,
-    pub theta_min: f64,
-    pub theta_max: f64,
-    /// B1, B2, B3 [N m²].
-    pub stiffness: [f64; 3],
-    /// Quartic coefficients [N m⁴] when the density is superquadratic.
-    pub quartic: Option<[f64; 3]>,
-    pub phi: PhiMode,
-    pub ends: Ends,
-    pub coefficients: usize,
-    pub quadrature_points: usize,
-    pub control: Control,
-    /// Final displacement [m] or force [N].
-    pub final_load: f64,
-    pub levels: usize,
-    pub probe_v_fraction: f64,
-    /// Profile displacements [m].
-    pub profiles_at: Vec<f64>,
-    pub profile_points: usize,
-    pub gradient_tolerance: f64,
-    pub height_tolerance: f64,
-    pub max_newton: u64,
+    pub(crate) name: String,
+    pub(crate) radius: f64,
+    pub(crate) height: f64,
+    pub(crate) fibers: usize,
+    pub(crate) theta0: f64,
+    pub(crate) theta_min: f64,
+    pub(crate) theta_max: f64,
+    pub(crate) stiffness: [f64; 3],
+    pub(crate) quartic: Option<[f64; 3]>,
+    pub(crate) phi: PhiMode,
+    pub(crate) ends: Ends,
+    pub(crate) coefficients: usize,
+    pub(crate) quadrature_points: usize,
+    pub(crate) control: Control,
+    pub(crate) final_load: f64,
+    pub(crate) levels: usize,
+    pub(crate) probe_v_fraction: f64,
+    pub(crate) profiles_at: Vec<f64>,
+    pub(crate) profile_points: usize,
+    pub(crate) gradient_tolerance: f64,
+    pub(crate) height_tolerance: f64,
+    pub(crate) max_newton: u64,
+}
+
+impl Resolved {
+    /// Scene name (also the default output folder name).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Initial radius $R_0$ in m.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+    /// Free length $H_0$ in m.
+    pub fn height(&self) -> f64 {
+        self.height
+    }
+    /// Number of fibers $N_f$ (even).
+    pub fn fibers(&self) -> usize {
+        self.fibers
+    }
+    /// Initial braiding angle $\theta_0$ in rad.
+    pub fn theta0(&self) -> f64 {
+        self.theta0
+    }
+    /// Locking angle $\theta_\mathrm{min}$ in rad ($0 < \theta_\mathrm{min} < \theta_0$).
+    pub fn theta_min(&self) -> f64 {
+        self.theta_min
+    }
+    /// Largest braiding angle $\theta_\mathrm{max}$ in rad ($\theta_0 \le \theta_\mathrm{max} < \pi/2$).
+    pub fn theta_max(&self) -> f64 {
+        self.theta_max
+    }
+    /// Rod stiffnesses $B_1, B_2, B_3$ in N m².
+    pub fn stiffness(&self) -> [f64; 3] {
+        self.stiffness
+    }
+    /// Quartic coefficients $C_1, C_2, C_3$ in N m⁴ when the density is superquadratic.
+    pub fn quartic(&self) -> Option<[f64; 3]> {
+        self.quartic
+    }
+    /// Whether φ is a field ([`PhiMode`]).
+    pub fn phi(&self) -> PhiMode {
+        self.phi
+    }
+    /// End conditions ([`Ends`]).
+    pub fn ends(&self) -> Ends {
+        self.ends
+    }
+    /// B-spline coefficients per field.
+    pub fn coefficients(&self) -> usize {
+        self.coefficients
+    }
+    /// Gauss–Legendre points per knot span.
+    pub fn quadrature_points(&self) -> usize {
+        self.quadrature_points
+    }
+    /// What the path prescribes ([`Control`]).
+    pub fn control(&self) -> Control {
+        self.control
+    }
+    /// Final displacement in m (displacement control) or final force in N (force control).
+    pub fn final_load(&self) -> f64 {
+        self.final_load
+    }
+    /// Number of load levels, including the unloaded one.
+    pub fn levels(&self) -> usize {
+        self.levels
+    }
+    /// Where θ is probed, as a fraction of $H_0$.
+    pub fn probe_v_fraction(&self) -> f64 {
+        self.probe_v_fraction
+    }
+    /// Displacements (m) at which profiles are reported (nearest level).
+    pub fn profiles_at(&self) -> &[f64] {
+        &self.profiles_at
+    }
+    /// Points per profile.
+    pub fn profile_points(&self) -> usize {
+        self.profile_points
+    }
+    /// Projected-gradient tolerance (scaled units).
+    pub fn gradient_tolerance(&self) -> f64 {
+        self.gradient_tolerance
+    }
+    /// Height tolerance relative to $H_0$.
+    pub fn height_tolerance(&self) -> f64 {
+        self.height_tolerance
+    }
+    /// Newton iterations allowed per inner solve.
+    pub fn max_newton(&self) -> u64 {
+        self.max_newton
+    }
 }
 
 fn finite(field: &str, v: f64) -> Result<f64> {
@@ -430,38 +532,31 @@ impl Scene {
                 [b, b, t]
             }
         };
-        let quartic =
-            match (self.model.energy.as_str(), &self.model.superquadratic) {
-                ("quadratic", None) => None,
-                ("quadratic", Some(_)) => return Err(Error::field(
+        let quartic = match (self.model.energy, &self.model.superquadratic) {
+            (EnergyChoice::Quadratic, None) => None,
+            (EnergyChoice::Quadratic, Some(_)) => {
+                return Err(Error::field(
                     "model.superquadratic",
                     "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
-                )),
-                ("superquadratic", Some(s)) => {
-                    for (i, c) in s.quartic_nm4.iter().enumerate() {
-                        let name = format!("model.superquadratic.quartic_nm4[{i}]");
-                        finite(&name, *c)?;
-                        if *c < 0.0 {
-                            return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
-                        }
+                ))
+            }
+            (EnergyChoice::Superquadratic, Some(s)) => {
+                for (i, c) in s.quartic_nm4.iter().enumerate() {
+                    let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                    finite(&name, *c)?;
+                    if *c < 0.0 {
+                        return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
                     }
-                    Some(s.quartic_nm4)
                 }
-                ("superquadratic", None) => {
-                    return Err(Error::field(
-                        "model.superquadratic",
-                        "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
-                    ))
-                }
-                (other, _) => {
-                    return Err(Error::field(
-                        "model.energy",
-                        format!(
-                    "unknown density \"{other}\": allowed are \"quadratic\", \"superquadratic\""
-                ),
-                    ))
-                }
-            };
+                Some(s.quartic_nm4)
+            }
+            (EnergyChoice::Superquadratic, None) => {
+                return Err(Error::field(
+                    "model.superquadratic",
+                    "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+                ))
+            }
+        };
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         if d.coefficients < min_n || d.coefficients > 100_000 {

@@ -1,94 +1,217 @@
-//! SI results of solved levels: the columns of `path.csv` and `profiles.csv`.
+//! SI results of solved levels: the rows of `path.csv` and `profiles.csv`.
+//!
+//! Everything here converts from the solver's scaled units (lengths by $R_0$, energies by
+//! $N_f B_\mathrm{ref}/R_0$, forces by $N_f B_\mathrm{ref}/R_0^2$, see [`Scales`]) to the
+//! units named in each field. The per-level extremes (min θ, max |φ|) and the locked
+//! length are exact for the discrete fields: on each knot span θ and φ are cubic
+//! polynomials, which are analysed in closed form (critical points, and the roots of
+//! $\theta - \theta_\mathrm{min} - \epsilon$ on the monotone pieces), so a row costs
+//! O(spans) evaluations, not a sampling.
 
 use crate::assembly::BraidProblem;
 use crate::discretization::quadrature::gauss_legendre;
 use crate::model::energy::EnergyDensity;
 use crate::path::continuation::PathPoint;
 use crate::units::Scales;
+use serde::{Deserialize, Serialize};
 
-/// Tolerance for "locked": θ within this of θmin [rad].
+/// Tolerance for "locked": θ within this of θmin (rad).
 pub const LOCK_TOL: f64 = 1e-3;
 
-/// One row of `path.csv` (SI units as named).
-#[derive(Clone, Debug, PartialEq)]
-pub struct LevelReport {
+/// One row of `path.csv`: a solved level in SI units (the field names say the unit; the
+/// CSV column names are the serde names).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LevelRow {
+    /// Level index (0 is the unloaded state).
     pub level: usize,
+    /// Shortening δ = H0 − h of the top end, in mm (negative: extension).
     pub displacement_mm: f64,
+    /// Height h of the mesh, in mm.
     pub height_mm: f64,
+    /// Axial force on the top end, in N (compression positive).
+    #[serde(rename = "force_N")]
     pub force_n: f64,
+    /// Elastic energy of all fibers, in J.
+    #[serde(rename = "energy_J")]
     pub energy_j: f64,
+    /// Quadratic part ½B₁Δu₁² of the energy (bending about d₁), in J.
+    #[serde(rename = "energy_bend1_J")]
     pub energy_bend1_j: f64,
+    /// Quadratic part ½B₂Δu₂² of the energy (bending about d₂), in J.
+    #[serde(rename = "energy_bend2_J")]
     pub energy_bend2_j: f64,
+    /// Quadratic part ½B₃Δu₃² of the energy (twist), in J.
+    #[serde(rename = "energy_twist_J")]
     pub energy_twist_j: f64,
+    /// θ at the probe height `output.probe_v_fraction` · H0, in degrees.
     pub theta_probe_deg: f64,
+    /// Smallest θ over the height, in degrees.
     pub min_theta_deg: f64,
+    /// Largest |φ| over the height, in degrees (0 with φ ≡ 0).
     pub max_abs_phi_deg: f64,
+    /// Length of the locked core (θ within [`LOCK_TOL`] of θmin), in mm.
     pub locked_length_mm: f64,
+    /// Newton iterations of the level (hidden sub-steps included).
     pub iterations: u64,
+    /// Wall time of the level's solve, in ms.
     pub solve_ms: f64,
-    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::path::sensitivity`]; NaN if singular).
+    /// Exact tangent stiffness dF/dδ, in N/mm ([`crate::path::sensitivity`]; NaN where the
+    /// tangent is not unique).
+    #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
 }
 
-/// Column names of `path.csv`, in order.
+/// Column names of `path.csv`, in order (the serde names of [`LevelRow`]).
 pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm";
 
-impl LevelReport {
-    /// The CSV row (same order as [`PATH_COLUMNS`]).
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.4},{:.10e}",
-            self.level,
-            self.displacement_mm,
-            self.height_mm,
-            self.force_n,
-            self.energy_j,
-            self.energy_bend1_j,
-            self.energy_bend2_j,
-            self.energy_twist_j,
-            self.theta_probe_deg,
-            self.min_theta_deg,
-            self.max_abs_phi_deg,
-            self.locked_length_mm,
-            self.iterations,
-            self.solve_ms,
-            self.stiffness_n_per_mm
-        )
+/// A cubic $a + bt + ct^2 + dt^3$ on $t \in [0, 1]$.
+#[derive(Clone, Copy, Debug)]
+struct Cubic([f64; 4]);
+
+impl Cubic {
+    /// The cubic through values `p0`, `p1` and slopes `m0`, `m1` (per unit v) at the ends of
+    /// a span of width `h` (Hermite form: exact for a cubic).
+    fn hermite(p0: f64, m0: f64, p1: f64, m1: f64, h: f64) -> Self {
+        let (m0, m1) = (m0 * h, m1 * h);
+        Cubic([
+            p0,
+            m0,
+            3.0 * (p1 - p0) - 2.0 * m0 - m1,
+            2.0 * (p0 - p1) + m0 + m1,
+        ])
+    }
+    fn at(&self, t: f64) -> f64 {
+        let [a, b, c, d] = self.0;
+        a + t * (b + t * (c + t * d))
+    }
+    /// 0, the critical points inside (0, 1) in increasing order, 1.
+    fn breakpoints(&self) -> Vec<f64> {
+        let [_, b, c, d] = self.0;
+        // p'(t) = b + 2c t + 3d t²
+        let (qa, qb, qc) = (3.0 * d, 2.0 * c, b);
+        let mut roots = Vec::new();
+        let scale = qa.abs().max(qb.abs()).max(qc.abs());
+        if scale > 0.0 {
+            if qa.abs() <= 1e-14 * scale {
+                if qb != 0.0 {
+                    roots.push(-qc / qb);
+                }
+            } else {
+                let disc = qb * qb - 4.0 * qa * qc;
+                if disc >= 0.0 {
+                    let s = disc.sqrt();
+                    let q = -0.5 * (qb + qb.signum() * s);
+                    roots.push(q / qa);
+                    if q != 0.0 {
+                        roots.push(qc / q);
+                    }
+                }
+            }
+        }
+        let mut out = vec![0.0];
+        roots.retain(|t| *t > 0.0 && *t < 1.0);
+        roots.sort_by(f64::total_cmp);
+        out.extend(roots);
+        out.push(1.0);
+        out
+    }
+    /// Smallest and largest value on [0, 1].
+    fn range(&self) -> (f64, f64) {
+        self.breakpoints()
+            .into_iter()
+            .map(|t| self.at(t))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    }
+    /// Measure of {t ∈ [0, 1] : p(t) ≤ thr}.
+    fn measure_below(&self, thr: f64) -> f64 {
+        let bp = self.breakpoints();
+        let mut m = 0.0;
+        for w in bp.windows(2) {
+            let (t0, t1) = (w[0], w[1]);
+            let (e0, e1) = (self.at(t0) - thr, self.at(t1) - thr);
+            m += match (e0 <= 0.0, e1 <= 0.0) {
+                (true, true) => t1 - t0,
+                (false, false) => 0.0,
+                // monotone piece with one crossing: bisect for it
+                (below0, _) => {
+                    let (mut a, mut b) = (t0, t1);
+                    for _ in 0..60 {
+                        let mid = 0.5 * (a + b);
+                        if (self.at(mid) - thr <= 0.0) == below0 {
+                            a = mid;
+                        } else {
+                            b = mid;
+                        }
+                    }
+                    let root = 0.5 * (a + b);
+                    if below0 {
+                        root - t0
+                    } else {
+                        t1 - root
+                    }
+                }
+            };
+        }
+        m
     }
 }
 
-/// Number of samples used for min θ, max |φ| and the locked length.
-const SAMPLES: usize = 4001;
+/// Per-level extremes of the fields, exact for the discrete state (scaled lengths).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldExtremes {
+    /// Smallest θ (rad).
+    pub min_theta: f64,
+    /// Largest |φ| (rad).
+    pub max_abs_phi: f64,
+    /// Length where θ ≤ θmin + [`LOCK_TOL`] (scaled by R0).
+    pub locked_length: f64,
+}
 
-/// The SI report of a solved level.
-pub fn level_report<W: EnergyDensity>(
+/// Min θ, max |φ| and the locked length of state `x`, span by span (see the module docs).
+pub fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> FieldExtremes {
+    let basis = &p.disc.basis;
+    let spans = basis.spans();
+    let h = basis.span_width();
+    let ev = p.evaluator(x);
+    let knots: Vec<[f64; 5]> = (0..=spans).map(|s| ev.at(s as f64 * h)).collect();
+    let thr = p.theta_bounds.0 + LOCK_TOL;
+    let mut out = FieldExtremes {
+        min_theta: f64::INFINITY,
+        max_abs_phi: 0.0,
+        locked_length: 0.0,
+    };
+    for s in 0..spans {
+        let (a, b) = (&knots[s], &knots[s + 1]);
+        let theta = Cubic::hermite(a[0], a[1], b[0], b[1], h);
+        let (lo, _) = theta.range();
+        out.min_theta = out.min_theta.min(lo);
+        if lo <= thr {
+            out.locked_length += h * theta.measure_below(thr);
+        }
+        if p.has_phi() {
+            let phi = Cubic::hermite(a[3], a[4], b[3], b[4], h);
+            let (plo, phi_hi) = phi.range();
+            out.max_abs_phi = out.max_abs_phi.max(plo.abs()).max(phi_hi.abs());
+        }
+    }
+    out
+}
+
+/// The SI row of a solved level; θ is probed at `probe_v_fraction` · H0.
+pub fn level_row<W: EnergyDensity>(
     p: &BraidProblem<W>,
     sc: &Scales,
     probe_v_fraction: f64,
     pt: &PathPoint,
-) -> LevelReport {
+) -> LevelRow {
     let h0 = p.disc.basis.length();
     let parts = p.energy_parts(&pt.x).unwrap_or([f64::NAN; 3]);
-    let theta_min = p.theta_bounds.0;
-    let mut min_theta = f64::INFINITY;
-    let mut max_phi = 0.0f64;
-    let mut locked = 0.0;
-    let mut prev: Option<(f64, f64)> = None;
-    let ev = p.evaluator(&pt.x);
-    for k in 0..SAMPLES {
-        let v = h0 * k as f64 / (SAMPLES - 1) as f64;
-        let f = ev.at(v);
-        min_theta = min_theta.min(f[0]);
-        max_phi = max_phi.max(f[3].abs());
-        let e = f[0] - theta_min - LOCK_TOL; // ≤ 0 where locked
-        if let Some((v0, e0)) = prev {
-            locked += locked_part(v0, e0, v, e);
-        }
-        prev = Some((v, e));
-    }
-    let probe = ev.at(probe_v_fraction * h0)[0];
+    let ext = field_extremes(p, &pt.x);
+    let probe = p.evaluator(&pt.x).at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
-    LevelReport {
+    LevelRow {
         level: pt.level,
         displacement_mm: pt.displacement * mm,
         height_mm: pt.height * mm,
@@ -98,9 +221,9 @@ pub fn level_report<W: EnergyDensity>(
         energy_bend2_j: parts[1] * sc.energy(),
         energy_twist_j: parts[2] * sc.energy(),
         theta_probe_deg: probe.to_degrees(),
-        min_theta_deg: min_theta.to_degrees(),
-        max_abs_phi_deg: max_phi.to_degrees(),
-        locked_length_mm: locked * mm,
+        min_theta_deg: ext.min_theta.to_degrees(),
+        max_abs_phi_deg: ext.max_abs_phi.to_degrees(),
+        locked_length_mm: ext.locked_length * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
         stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
@@ -108,46 +231,35 @@ pub fn level_report<W: EnergyDensity>(
     }
 }
 
-/// Length of [v0, v1] where the linear interpolant of e is ≤ 0.
-fn locked_part(v0: f64, e0: f64, v1: f64, e1: f64) -> f64 {
-    match (e0 <= 0.0, e1 <= 0.0) {
-        (true, true) => v1 - v0,
-        (false, false) => 0.0,
-        (true, false) => (v1 - v0) * e0 / (e0 - e1),
-        (false, true) => (v1 - v0) * e1 / (e1 - e0),
-    }
-}
-
-/// One row of `profiles.csv`.
-#[derive(Clone, Debug, PartialEq)]
+/// One row of `profiles.csv`: the fields at one height coordinate of one level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ProfilePoint {
+    /// Shortening δ of the level, in mm.
     pub displacement_mm: f64,
+    /// Height coordinate v of the undeformed mesh, in mm.
     pub v_mm: f64,
+    /// Braiding angle θ(v), in degrees.
     pub theta_deg: f64,
+    /// Misalignment φ(v), in degrees.
     pub phi_deg: f64,
+    /// Radius r(v) of the envelope, in mm.
     pub r_mm: f64,
+    /// Axial position z(v) of the envelope, in mm.
     pub z_mm: f64,
 }
 
-/// Column names of `profiles.csv`.
+/// Column names of `profiles.csv` (the serde names of [`ProfilePoint`]).
 pub const PROFILE_COLUMNS: &str = "displacement_mm,v_mm,theta_deg,phi_deg,r_mm,z_mm";
 
-impl ProfilePoint {
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
-            self.displacement_mm, self.v_mm, self.theta_deg, self.phi_deg, self.r_mm, self.z_mm
-        )
-    }
-}
-
-/// θ, φ, r and z at `points` equally spaced v; z(v) = ∫₀^v z_v by 8-point Gauss rules.
+/// θ, φ, r and z at `points` equally spaced v (`points` ≥ 2); $z(v) = \int_0^v z_{,v}$
+/// by 8-point Gauss rules.
 pub fn profile<W: EnergyDensity>(
     p: &BraidProblem<W>,
     sc: &Scales,
     pt: &PathPoint,
     points: usize,
 ) -> Vec<ProfilePoint> {
+    let points = points.max(2);
     let h0 = p.disc.basis.length();
     let (gx, gw) = gauss_legendre(8);
     let mm = sc.length * 1e3;
@@ -177,7 +289,8 @@ pub fn profile<W: EnergyDensity>(
     out
 }
 
-/// Indices of the levels nearest to each requested displacement (deduplicated, in order).
+/// Indices of the levels nearest to each requested displacement (scaled, like
+/// [`PathPoint::displacement`]); deduplicated, in order.
 pub fn nearest_levels(points: &[PathPoint], targets: &[f64]) -> Vec<usize> {
     let mut out: Vec<usize> = Vec::new();
     for t in targets {
@@ -193,4 +306,23 @@ pub fn nearest_levels(points: &[PathPoint], targets: &[f64]) -> Vec<usize> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cubic_range_and_measure() {
+        // p(t) = (t − 0.5)² − 0.01 = t² − t + 0.24: min −0.01 at 0.5, below 0 on (0.4, 0.6)
+        let c = Cubic([0.24, -1.0, 1.0, 0.0]);
+        let (lo, hi) = c.range();
+        assert!((lo + 0.01).abs() < 1e-15 && (hi - 0.24).abs() < 1e-15);
+        assert!((c.measure_below(0.0) - 0.2).abs() < 1e-12);
+        // Hermite form reproduces a cubic: p = 1 + 2t − t³ on a span of width 2 (v = 2t)
+        let h = Cubic::hermite(1.0, 1.0, 2.0, -0.5, 2.0);
+        for t in [0.0, 0.3, 0.7, 1.0] {
+            assert!((h.at(t) - (1.0 + 2.0 * t - t * t * t)).abs() < 1e-14);
+        }
+    }
 }

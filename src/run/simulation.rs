@@ -1,5 +1,8 @@
 //! From a resolved scene to a scaled [`BraidProblem`] and back to SI results.
 
+use super::metrics::PlateauMetrics;
+use super::report::{level_row, nearest_levels, profile, LevelRow};
+use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
@@ -12,14 +15,19 @@ use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
 use crate::units::Scales;
+use std::sync::OnceLock;
+use std::time::Instant;
 
-/// A ready-to-run simulation: the scene, its scales, and the scaled problem.
+/// A ready-to-run simulation: a resolved scene, its scales, the scaled problem and the
+/// solver settings. [`Simulation::run`] is the one pipeline from there to a [`RunResult`].
 #[derive(Clone, Debug)]
 pub struct Simulation<W = Builtin> {
-    pub scene: Resolved,
-    pub scales: Scales,
-    pub problem: BraidProblem<W>,
-    pub settings: Settings,
+    scene: Resolved,
+    scales: Scales,
+    problem: BraidProblem<W>,
+    settings: Settings,
+    /// The reachable height range, computed at most once.
+    reach: OnceLock<HeightRange>,
 }
 
 impl Simulation<Builtin> {
@@ -83,7 +91,25 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             scales,
             problem,
             settings,
+            reach: OnceLock::new(),
         })
+    }
+
+    /// The resolved scene.
+    pub fn scene(&self) -> &Resolved {
+        &self.scene
+    }
+    /// The scales between SI and the solver's units.
+    pub fn scales(&self) -> &Scales {
+        &self.scales
+    }
+    /// The scaled discrete problem.
+    pub fn problem(&self) -> &BraidProblem<W> {
+        &self.problem
+    }
+    /// The solver settings (scaled tolerances).
+    pub fn settings(&self) -> &Settings {
+        &self.settings
     }
 
     /// The scaled loads of the scene's path.
@@ -101,13 +127,83 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         }
     }
 
-    /// Run the whole path; `on_level` sees each solved level.
+    /// Run the scene: the one pipeline, with the default [`RunOptions`].
+    pub fn run(&self) -> RunResult {
+        self.run_with(&RunOptions::default(), |_| {})
+    }
+
+    /// Run the scene with `options`; `on_level` sees each level's SI row as soon as it is
+    /// solved (for progress output).
+    ///
+    /// Solves the path ([`Simulation::solve_path`]), reports each level in SI units, and
+    /// then computes what `options` ask for: profiles at the scene's levels, plateau
+    /// metrics, the reachable range. A failed level ends the path; the result holds the
+    /// levels before it and the failure.
+    pub fn run_with(&self, options: &RunOptions, mut on_level: impl FnMut(&LevelRow)) -> RunResult {
+        let t0 = Instant::now();
+        let mut rows: Vec<LevelRow> = Vec::with_capacity(self.scene.levels);
+        let probe = self.scene.probe_v_fraction;
+        let outcome = self.solve_path(|pt| {
+            let row = level_row(&self.problem, &self.scales, probe, pt);
+            on_level(&row);
+            rows.push(row);
+        });
+        let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
+        let metrics = options.plateau_fraction.and_then(|f| {
+            PlateauMetrics::from_path(&rows, self.scene.theta_min.to_degrees(), f)
+        });
+        let profiles = if options.profiles {
+            let targets: Vec<f64> = self
+                .scene
+                .profiles_at
+                .iter()
+                .map(|d| d / self.scales.length)
+                .collect();
+            nearest_levels(&outcome.points, &targets)
+                .into_iter()
+                .map(|i| {
+                    let pt = &outcome.points[i];
+                    Profile {
+                        level: pt.level,
+                        displacement_mm: pt.displacement * self.scales.length * 1e3,
+                        points: profile(
+                            &self.problem,
+                            &self.scales,
+                            pt,
+                            self.scene.profile_points,
+                        ),
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        if options.reach == Reach::Always {
+            self.reachable();
+        }
+        RunResult {
+            scene: self.scene.name.clone(),
+            description: self.describe(),
+            levels_requested: self.scene.levels,
+            newton_iterations: rows.iter().map(|r| r.iterations).sum(),
+            rows,
+            profiles,
+            metrics,
+            failure: outcome.failure.as_ref().map(RunFailure::from_error),
+            reach: self.reach.get().map(|r| self.reachable_si(r)),
+            solve_seconds,
+            total_seconds: t0.elapsed().as_secs_f64(),
+            states: outcome.points,
+        }
+    }
+
+    /// Solve the whole path in scaled units; `on_level` sees each solved level.
     ///
     /// Under displacement control the path is first checked against the reachable height
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
     /// control each level is checked for a snap-through ([`crate::path::snap`]).
-    pub fn run(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
+    pub fn solve_path(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
         let loads = self.loads();
         match self.scene.control {
             Control::Displacement => {
@@ -119,24 +215,21 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
                     Load::Force(_) => true,
                 });
-                let range = if inside {
-                    HeightRange {
-                        min: lo,
-                        max: hi,
-                        min_attained: false,
-                        max_attained: false,
-                        x_min: Vec::new(),
-                        x_max: Vec::new(),
-                    }
-                } else {
-                    self.reachable()
+                let certain = HeightRange {
+                    min: lo,
+                    max: hi,
+                    min_attained: false,
+                    max_attained: false,
+                    x_min: Vec::new(),
+                    x_max: Vec::new(),
                 };
-                let stop = self.first_unreachable(&loads, &range);
+                let range = if inside { &certain } else { self.reachable() };
+                let stop = self.first_unreachable(&loads, range);
                 let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
                 let mut out = follow(&self.problem, &loads[..end], &self.settings, on_level);
                 if let Some(crate::Error::NotConverged { level, reason }) = &mut out.failure {
                     if let Some(Load::Displacement(d)) = loads.get(*level) {
-                        let range = if inside { self.reachable() } else { range };
+                        let range = self.reachable();
                         let h0 = self.problem.disc.basis.length();
                         let above = h0 - d - range.min;
                         if above < 0.1 * (h0 - range.min) {
@@ -168,9 +261,29 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         }
     }
 
-    /// The reachable height range of the scene (scaled units): see [`crate::path::reach`].
-    pub fn reachable(&self) -> HeightRange {
-        height_range(&self.problem, 1e-10)
+    /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
+    /// computed on the first call and kept.
+    pub fn reachable(&self) -> &HeightRange {
+        self.reach
+            .get_or_init(|| height_range(&self.problem, 1e-10))
+    }
+
+    /// [`Simulation::reachable`] in mm.
+    pub fn reachable_range(&self) -> ReachableRange {
+        self.reachable_si(self.reachable())
+    }
+
+    fn reachable_si(&self, r: &HeightRange) -> ReachableRange {
+        let h0 = self.problem.disc.basis.length();
+        let mm = self.scales.length * 1e3;
+        ReachableRange {
+            min_height_mm: r.min * mm,
+            max_height_mm: r.max * mm,
+            min_attained: r.min_attained,
+            max_attained: r.max_attained,
+            max_compression_mm: (h0 - r.min) * mm,
+            max_extension_mm: (r.max - h0) * mm,
+        }
     }
 
     /// The first level of `loads` whose prescribed height lies outside `range`, with the
@@ -217,23 +330,6 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             return Some((k, crate::Error::Unreachable { level: k, reason }));
         }
         None
-    }
-
-    /// One line on the reachable range, in mm.
-    pub fn describe_reach(&self) -> String {
-        let r = self.reachable();
-        let h0 = self.problem.disc.basis.length();
-        let mm = self.scales.length * 1e3;
-        format!(
-            "reachable heights {:.4}{} .. {:.4}{} mm: displacement from {:.4} (extension) to {:.4} mm (compression)",
-            r.min * mm,
-            if r.min_attained { "" } else { " (estimate)" },
-            r.max * mm,
-            if r.max_attained { "" } else { " (estimate)" },
-            // round-off below the printed digits is shown as 0, not −0.0000
-            Some((h0 - r.max) * mm).filter(|e| e.abs() >= 5e-5).unwrap_or(0.0),
-            (h0 - r.min) * mm
-        )
     }
 
     /// One line on the problem size and the effects simulated.

@@ -16,17 +16,14 @@
 //!
 //! Quantities that do not exist (no plateau, no locking) are `None` (`null` in JSON).
 
-use crate::error::{Error, Result};
-use crate::io::scene::Scene;
-use crate::run::report::{level_report, LevelReport, LOCK_TOL};
-use crate::run::simulation::Simulation;
-use serde::Serialize;
+use super::report::{LevelRow, LOCK_TOL};
+use serde::{Deserialize, Serialize};
 
 /// Default plateau threshold: tangent stiffness below 10 % of the initial one.
 pub const DEFAULT_FRACTION: f64 = 0.1;
 
 /// Plateau metrics of one path (SI: N, mm, N/mm).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlateauMetrics {
     pub fraction: f64,
     pub initial_stiffness_n_per_mm: f64,
@@ -44,16 +41,34 @@ pub struct PlateauMetrics {
     pub levels: usize,
 }
 
-/// Column names of the metrics in a sweep CSV, in the order of [`PlateauMetrics::csv_values`].
+/// Column names of the metrics in a sweep CSV (the serde names of [`MetricColumns`]).
 pub const METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or(String::new(), |v| format!("{v:.10e}"))
+/// The metrics as the columns of a sweep's `points.csv`; `None` fields are empty (every
+/// field is `None` for a point without metrics).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)] // the fields are those of PlateauMetrics
+pub struct MetricColumns {
+    #[serde(rename = "initial_stiffness_N_per_mm")]
+    pub initial_stiffness_n_per_mm: Option<f64>,
+    pub plateau_start_mm: Option<f64>,
+    pub plateau_end_mm: Option<f64>,
+    pub plateau_width_mm: Option<f64>,
+    pub plateau_open: Option<bool>,
+    #[serde(rename = "plateau_mean_force_N")]
+    pub plateau_mean_force_n: Option<f64>,
+    pub plateau_flatness: Option<f64>,
+    #[serde(rename = "min_stiffness_N_per_mm")]
+    pub min_stiffness_n_per_mm: Option<f64>,
+    pub lock_onset_mm: Option<f64>,
+    pub final_displacement_mm: Option<f64>,
+    #[serde(rename = "final_force_N")]
+    pub final_force_n: Option<f64>,
 }
 
 impl PlateauMetrics {
     /// Metrics of a path; `theta_min_deg` is the locking angle.
-    pub fn from_path(rows: &[LevelReport], theta_min_deg: f64, fraction: f64) -> Option<Self> {
+    pub fn from_path(rows: &[LevelRow], theta_min_deg: f64, fraction: f64) -> Option<Self> {
         let first = rows.first()?;
         let last = rows.last()?;
         let d: Vec<f64> = rows.iter().map(|r| r.displacement_mm).collect();
@@ -142,22 +157,21 @@ impl PlateauMetrics {
         })
     }
 
-    /// Values in the order of [`METRIC_COLUMNS`] (empty where undefined).
-    pub fn csv_values(&self) -> String {
-        format!(
-            "{:.10e},{},{},{},{},{},{},{:.10e},{},{:.10e},{:.10e}",
-            self.initial_stiffness_n_per_mm,
-            opt(self.plateau_start_mm),
-            opt(self.plateau_end_mm),
-            opt(self.plateau_width_mm),
-            self.plateau_open,
-            opt(self.plateau_mean_force_n),
-            opt(self.plateau_flatness),
-            self.min_stiffness_n_per_mm,
-            opt(self.lock_onset_mm),
-            self.final_displacement_mm,
-            self.final_force_n
-        )
+    /// The sweep-CSV columns of these metrics.
+    pub fn columns(&self) -> MetricColumns {
+        MetricColumns {
+            initial_stiffness_n_per_mm: Some(self.initial_stiffness_n_per_mm),
+            plateau_start_mm: self.plateau_start_mm,
+            plateau_end_mm: self.plateau_end_mm,
+            plateau_width_mm: self.plateau_width_mm,
+            plateau_open: Some(self.plateau_open),
+            plateau_mean_force_n: self.plateau_mean_force_n,
+            plateau_flatness: self.plateau_flatness,
+            min_stiffness_n_per_mm: Some(self.min_stiffness_n_per_mm),
+            lock_onset_mm: self.lock_onset_mm,
+            final_displacement_mm: Some(self.final_displacement_mm),
+            final_force_n: Some(self.final_force_n),
+        }
     }
 
     /// A short human-readable summary.
@@ -183,28 +197,4 @@ impl PlateauMetrics {
             self.final_displacement_mm
         )
     }
-}
-
-/// The plateau metrics of a scene's whole path, the number of levels solved, and the
-/// failure that stopped the path early, if any (used by sweeps and the design search).
-pub fn scene_metrics(
-    scene: &Scene,
-    fraction: f64,
-) -> Result<(PlateauMetrics, usize, Option<String>)> {
-    let r = scene.resolve()?;
-    let sim = Simulation::new(&r)?;
-    let out = sim.run(|_| {});
-    let rows: Vec<_> = out
-        .points
-        .iter()
-        .map(|pt| level_report(&sim.problem, &sim.scales, r.probe_v_fraction, pt))
-        .collect();
-    let m =
-        PlateauMetrics::from_path(&rows, r.theta_min.to_degrees(), fraction).ok_or_else(|| {
-            Error::NotConverged {
-                level: 0,
-                reason: "no level solved".into(),
-            }
-        })?;
-    Ok((m, rows.len(), out.failure.map(|e| e.to_string())))
 }

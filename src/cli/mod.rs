@@ -1,0 +1,269 @@
+//! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
+//! `design` and `study accuracy` print, their progress bars, and where their results go.
+//! The computing is done by [`crate::run`] and [`crate::apps`]; the files are written by
+//! [`crate::io::output`]. `src/main.rs` only parses the arguments and calls these.
+
+use crate::apps::design::{log_csv, Design, DesignSummary};
+use crate::apps::study::{loglog_slope, Study};
+use crate::apps::sweep::{Progress, Shard, Sweep};
+use crate::error::{Error, Result};
+use crate::io::output::{prepare_dir, toml_text, write_atomic, write_run, Overwrite};
+use crate::io::scene::Scene;
+use crate::run::report::LevelRow;
+use crate::run::{Reach, RunOptions, Simulation};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A value for the printed table: round-off below the shown digits prints as 0, not −0.
+fn tidy(x: f64) -> f64 {
+    if x.abs() < 5e-5 {
+        0.0
+    } else {
+        x
+    }
+}
+
+/// `braidmesh run`: solve a scene's path, print one line per level, write the result
+/// folder (`out`, default `results/<scene name>/`). `reach` asks for the reachable range
+/// even when no level needs it. Returns the failure of a path that stopped early as the
+/// error (after writing the levels solved).
+pub fn run_command(scene: &Scene, out: Option<PathBuf>, force: bool, reach: bool) -> Result<()> {
+    let resolved = scene.resolve()?;
+    let (dir, policy) = match out {
+        Some(d) => (
+            d,
+            if force {
+                Overwrite::Force
+            } else {
+                Overwrite::Never
+            },
+        ),
+        None => (
+            Path::new("results").join(resolved.name()),
+            Overwrite::OwnOutput,
+        ),
+    };
+    let sim = Simulation::new(&resolved)?;
+    let replacing = prepare_dir(&dir, policy)?;
+    println!("scene `{}`: {}", resolved.name(), sim.describe());
+    println!(
+        "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",
+        "level", "δ [mm]", "F [N]", "E [mJ]", "θp [°]", "θmin [°]", "lock [mm]", "iter", "ms"
+    );
+    let options = RunOptions {
+        reach: if reach { Reach::Always } else { Reach::WhenNeeded },
+        ..RunOptions::default()
+    };
+    let result = sim.run_with(&options, |r: &LevelRow| {
+        println!(
+            "{:>5} {:>10.4} {:>11.5} {:>11.5} {:>9.3} {:>9.3} {:>10.3} {:>5} {:>8.3}",
+            r.level,
+            tidy(r.displacement_mm),
+            r.force_n,
+            r.energy_j * 1e3,
+            r.theta_probe_deg,
+            r.min_theta_deg,
+            r.locked_length_mm,
+            r.iterations,
+            r.solve_ms
+        );
+    });
+    if let Some(r) = &result.reach {
+        println!("{}", r.describe());
+    }
+    if let Some(m) = &result.metrics {
+        println!("{}", m.summary());
+    }
+    if replacing {
+        println!("replacing the earlier output in {}", dir.display());
+    }
+    write_run(&dir, scene, &result)?;
+    println!(
+        "{} levels in {:.1} ms ({:.1} ms solving; {} Newton iterations, {:.2} per level); results in {}",
+        result.rows.len(),
+        result.total_seconds * 1e3,
+        result.solve_seconds * 1e3,
+        result.newton_iterations,
+        result.newton_iterations as f64 / result.rows.len().max(1) as f64,
+        dir.display()
+    );
+    match result.failure {
+        Some(f) => Err(f.to_error()),
+        None => Ok(()),
+    }
+}
+
+/// `braidmesh sweep`: run (or resume, or merge) a sweep with a progress bar.
+pub fn sweep_command(
+    file: &Path,
+    out: Option<PathBuf>,
+    shard: Option<Shard>,
+    jobs: usize,
+    merge: bool,
+    force: bool,
+) -> Result<()> {
+    let sweep = Sweep::from_file(file)?;
+    let dir = out.unwrap_or_else(|| Path::new("results/sweeps").join(&sweep.spec.name));
+    if force {
+        if let Ok(rd) = std::fs::read_dir(&dir) {
+            for e in rd.flatten() {
+                let n = e.file_name().to_string_lossy().to_string();
+                if n == "sweep.toml" || (n.starts_with("points") && n.ends_with(".csv")) {
+                    std::fs::remove_file(e.path()).map_err(|er| Error::io(e.path(), er))?;
+                }
+            }
+        }
+    }
+    if merge {
+        let p = crate::apps::sweep::merge(&sweep, &dir)?;
+        println!("merged {} points into {}", sweep.len(), p.display());
+        return Ok(());
+    }
+    let shard = shard.unwrap_or(Shard::ALL);
+    let axes: Vec<String> = sweep
+        .axes
+        .iter()
+        .map(|a| format!("{} ({} values)", a.key, a.values.len()))
+        .collect();
+    println!(
+        "sweep `{}`: {} points over {}; shard {}/{} → {}",
+        sweep.spec.name,
+        sweep.len(),
+        axes.join(" × "),
+        shard.k,
+        shard.n,
+        dir.join(shard.file_name()).display()
+    );
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let report = crate::apps::sweep::run(&sweep, &dir, shard, jobs, &|p| match p {
+        Progress::Start { todo } => bar.set_length(todo),
+        Progress::Done => bar.inc(1),
+    })?;
+    bar.finish_and_clear();
+    if report.dropped_partial_row {
+        println!("dropped the incomplete last row of the interrupted run (that point was redone)");
+    }
+    println!(
+        "{} points computed, {} already done (resumed), {} in this shard; {:.2} s ({:.1} ms per point); results in {}",
+        report.computed,
+        report.already_done,
+        report.total_in_shard,
+        t0.elapsed().as_secs_f64(),
+        t0.elapsed().as_secs_f64() * 1e3 / report.computed.max(1) as f64,
+        report.file.display()
+    );
+    Ok(())
+}
+
+/// `braidmesh design`: the plateau design search, then the best design's full run.
+pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
+    let design = Design::from_file(file)?;
+    let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
+    prepare_dir(
+        &dir,
+        if force {
+            Overwrite::Force
+        } else {
+            Overwrite::Never
+        },
+    )?;
+    let t = design.spec.target;
+    let vary: Vec<String> = design
+        .parameters
+        .iter()
+        .map(|p| format!("{} in [{}, {}] from {}", p.key, p.min, p.max, p.start))
+        .collect();
+    println!(
+        "design `{}`: target plateau force {} N, width {} mm; varying {}",
+        design.spec.name,
+        t.plateau_force_n,
+        t.plateau_width_mm,
+        vary.join(", ")
+    );
+    let t0 = Instant::now();
+    let best = design.search()?;
+    let evals = design.log.lock().map(|l| l.len()).unwrap_or(0);
+    println!(
+        "{} evaluations in {:.1} s; best misfit {:.3e}",
+        evals,
+        t0.elapsed().as_secs_f64(),
+        best.misfit
+    );
+    for (p, v) in design.parameters.iter().zip(&best.values) {
+        println!("  {} = {:.6}", p.key, v);
+    }
+    if let Some(m) = &best.metrics {
+        println!(
+            "  plateau force {} N (target {}), width {} mm (target {})",
+            m.plateau_mean_force_n
+                .map_or("—".into(), |v| format!("{v:.4}")),
+            t.plateau_force_n,
+            m.plateau_width_mm.map_or("—".into(), |v| format!("{v:.3}")),
+            t.plateau_width_mm
+        );
+    }
+    // The search's own results first: they are kept even if the best path fails below.
+    write_atomic(&dir, "evaluations.csv", &log_csv(&design)?)?;
+    write_atomic(
+        &dir,
+        "design.toml",
+        &toml_text(&DesignSummary::new(&design, &best))?,
+    )?;
+    println!("the path of the best design:");
+    let scene = design.scene(&best.values)?;
+    run_command(&scene, Some(dir.clone()), true, false)?;
+    println!("design, evaluation log and best path in {}", dir.display());
+    Ok(())
+}
+
+/// `braidmesh study accuracy`: run the study with a progress bar and write
+/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
+pub fn study_accuracy_command(base: &crate::io::scene::Resolved, out: &Path, design: crate::apps::study::Design) -> Result<Study> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let total = design
+        .settings(crate::apps::study::Setting {
+            n: base.coefficients(),
+            q: base.quadrature_points(),
+            tol: base.gradient_tolerance(),
+        })
+        .len();
+    println!("accuracy study of `{}`: {total} runs", base.name());
+    println!("design: {}", design.describe());
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {elapsed_precise}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    let study = Study::run(base, design, |i, _, s| {
+        bar.set_position(i as u64);
+        bar.set_message(format!("n = {}, q = {}, tol = {:e}", s.n, s.q, s.tol));
+    })?;
+    bar.finish_and_clear();
+    let md = study.markdown();
+    study.write(out)?;
+    println!("{md}");
+    if study.newton_step.len() >= 2 {
+        println!(
+            "time per Newton step ∝ n^p up to n = {}: p = {:.2} (all n), measured alone at q = {}",
+            study.newton_step.last().map(|p| p.0).unwrap_or(0.0),
+            loglog_slope(&study.newton_step),
+            study.design.grid_q
+        );
+    }
+    println!(
+        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg in {}",
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(study)
+}
+

@@ -1,0 +1,226 @@
+//! What a run produces: [`RunResult`], in SI units, and the options that say what to
+//! compute beyond the path itself.
+
+use super::metrics::PlateauMetrics;
+use super::report::{LevelRow, ProfilePoint};
+use crate::error::Error;
+use crate::path::continuation::PathPoint;
+use serde::Serialize;
+
+/// When to compute the reachable height range (two optimizations over the admissible set,
+/// about as costly as the path itself; see [`crate::path::reach`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Reach {
+    /// Only when a level needs it: a prescribed height beyond the heights that are certainly
+    /// reachable, or a failed level close to the lowest height (the default).
+    #[default]
+    WhenNeeded,
+    /// Always (`braidmesh run --reach`).
+    Always,
+}
+
+/// What a run computes besides the levels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunOptions {
+    /// Profiles at the scene's `output.profiles_at_mm` (default true).
+    pub profiles: bool,
+    /// Plateau metrics with this stiffness fraction (default
+    /// [`super::metrics::DEFAULT_FRACTION`]); `None`: none.
+    pub plateau_fraction: Option<f64>,
+    /// When to compute the reachable range.
+    pub reach: Reach,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            profiles: true,
+            plateau_fraction: Some(super::metrics::DEFAULT_FRACTION),
+            reach: Reach::WhenNeeded,
+        }
+    }
+}
+
+/// Why a path stopped early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The prescribed height lies outside the reachable range.
+    Unreachable,
+    /// The solver did not converge at the level.
+    NotConverged,
+    /// Under force control the path passed a limit point (snap-through).
+    Snap,
+    /// Anything else (e.g. a non-finite result).
+    Other,
+}
+
+/// The failure that stopped a path: the level, its kind, and the message (the same text
+/// as the command line prints).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunFailure {
+    /// The level that failed (the levels before it are in [`RunResult::rows`]).
+    pub level: usize,
+    /// What kind of failure.
+    pub kind: FailureKind,
+    /// The reason, without the level prefix.
+    pub reason: String,
+    /// The whole message, as [`Error`]'s `Display` gives it.
+    pub message: String,
+}
+
+impl RunFailure {
+    /// From the error that stopped a path.
+    pub fn from_error(e: &Error) -> Self {
+        let (level, kind, reason) = match e {
+            Error::Unreachable { level, reason } => (*level, FailureKind::Unreachable, reason),
+            Error::NotConverged { level, reason } => (*level, FailureKind::NotConverged, reason),
+            Error::Snap { level, reason } => (*level, FailureKind::Snap, reason),
+            other => {
+                return RunFailure {
+                    level: 0,
+                    kind: FailureKind::Other,
+                    reason: other.to_string(),
+                    message: other.to_string(),
+                }
+            }
+        };
+        RunFailure {
+            level,
+            kind,
+            reason: reason.clone(),
+            message: e.to_string(),
+        }
+    }
+
+    /// The failure as an [`Error`] (for `?` in code that treats it as one).
+    pub fn to_error(&self) -> Error {
+        let (level, reason) = (self.level, self.reason.clone());
+        match self.kind {
+            FailureKind::Unreachable => Error::Unreachable { level, reason },
+            FailureKind::NotConverged => Error::NotConverged { level, reason },
+            FailureKind::Snap => Error::Snap { level, reason },
+            FailureKind::Other => Error::Inadmissible(reason),
+        }
+    }
+}
+
+impl std::fmt::Display for RunFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+/// The reachable height range in mm (see [`crate::path::reach`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ReachableRange {
+    /// Lowest height found, in mm.
+    pub min_height_mm: f64,
+    /// Tallest height found, in mm.
+    pub max_height_mm: f64,
+    /// Whether the lowest height is attained (false: the infimum lies at the
+    /// embeddability limit and `min_height_mm` is an estimate from above).
+    pub min_attained: bool,
+    /// Whether the tallest height is attained.
+    pub max_attained: bool,
+    /// Largest shortening, H0 − min height, in mm.
+    pub max_compression_mm: f64,
+    /// Largest extension, max height − H0, in mm (0 where θmax = θ0).
+    pub max_extension_mm: f64,
+}
+
+impl ReachableRange {
+    /// One line for people, in mm.
+    pub fn describe(&self) -> String {
+        format!(
+            "reachable heights {:.4}{} .. {:.4}{} mm: displacement from {:.4} (extension) to {:.4} mm (compression)",
+            self.min_height_mm,
+            if self.min_attained { "" } else { " (estimate)" },
+            self.max_height_mm,
+            if self.max_attained { "" } else { " (estimate)" },
+            // round-off below the printed digits is shown as 0, not −0.0000
+            Some(-self.max_extension_mm)
+                .filter(|e| e.abs() >= 5e-5)
+                .unwrap_or(0.0),
+            self.max_compression_mm
+        )
+    }
+}
+
+/// The profile of one level: θ, φ, r, z against v.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// The level it belongs to.
+    pub level: usize,
+    /// The level's shortening, in mm.
+    pub displacement_mm: f64,
+    /// The points, bottom to top.
+    pub points: Vec<ProfilePoint>,
+}
+
+/// Everything one run of a scene produces, in SI units (plus the scaled states for
+/// post-processing such as [`crate::path::sensitivity::tangent`]).
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// The scene's name.
+    pub scene: String,
+    /// One line on the problem size and the effects simulated.
+    pub description: String,
+    /// Levels requested by the scene.
+    pub levels_requested: usize,
+    /// One row per solved level (the rows of `path.csv`).
+    pub rows: Vec<LevelRow>,
+    /// Profiles at the requested levels (the rows of `profiles.csv`).
+    pub profiles: Vec<Profile>,
+    /// Plateau metrics of the solved levels (`metrics.json`), if asked for and defined.
+    pub metrics: Option<PlateauMetrics>,
+    /// The failure that stopped the path, if any.
+    pub failure: Option<RunFailure>,
+    /// The reachable height range, when it was computed.
+    pub reach: Option<ReachableRange>,
+    /// Newton iterations over the whole path.
+    pub newton_iterations: u64,
+    /// Wall time of the path's solves alone, in s.
+    pub solve_seconds: f64,
+    /// Wall time of the whole run (solves, reports, profiles, metrics, reach), in s.
+    pub total_seconds: f64,
+    /// The solved states in the solver's scaled units, one per row.
+    pub states: Vec<PathPoint>,
+}
+
+impl RunResult {
+    /// Whether every requested level was solved.
+    pub fn is_complete(&self) -> bool {
+        self.failure.is_none()
+    }
+    /// The row of the level nearest to a shortening of `mm` millimetres.
+    pub fn nearest(&self, mm: f64) -> Option<&LevelRow> {
+        self.rows.iter().min_by(|a, b| {
+            (a.displacement_mm - mm)
+                .abs()
+                .total_cmp(&(b.displacement_mm - mm).abs())
+        })
+    }
+    /// One column of `path.csv` by its name (e.g. `"force_N"`), or `None` for an unknown name.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let pick: fn(&LevelRow) -> f64 = match name {
+            "level" => |r| r.level as f64,
+            "displacement_mm" => |r| r.displacement_mm,
+            "height_mm" => |r| r.height_mm,
+            "force_N" => |r| r.force_n,
+            "energy_J" => |r| r.energy_j,
+            "energy_bend1_J" => |r| r.energy_bend1_j,
+            "energy_bend2_J" => |r| r.energy_bend2_j,
+            "energy_twist_J" => |r| r.energy_twist_j,
+            "theta_probe_deg" => |r| r.theta_probe_deg,
+            "min_theta_deg" => |r| r.min_theta_deg,
+            "max_abs_phi_deg" => |r| r.max_abs_phi_deg,
+            "locked_length_mm" => |r| r.locked_length_mm,
+            "iterations" => |r| r.iterations as f64,
+            "solve_ms" => |r| r.solve_ms,
+            "stiffness_N_per_mm" => |r| r.stiffness_n_per_mm,
+            _ => return None,
+        };
+        Some(self.rows.iter().map(pick).collect())
+    }
+}
