@@ -39,7 +39,7 @@ fn case(phi_free: bool) -> &'static Case {
     cell.get_or_init(|| {
         let scene = Scene::from_toml(text, "bench").unwrap();
         let sim = Simulation::new(&scene.resolve().unwrap()).unwrap();
-        let out = sim.run(|_| {});
+        let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none());
         Case {
             sim,
@@ -53,7 +53,7 @@ fn case(phi_free: bool) -> &'static Case {
 const LEVEL: usize = 20;
 
 fn fields(c: &Case) -> [f64; 5] {
-    let p = &c.sim.problem;
+    let p = c.sim.problem();
     p.fields_at_quadrature(&c.path[LEVEL].x)[60]
 }
 
@@ -61,14 +61,14 @@ fn fields(c: &Case) -> [f64; 5] {
 fn integrand_f64(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let l = to_local(&fields(c));
-    bencher.bench(|| c.sim.problem.energy_integrand(black_box(&l)));
+    bencher.bench(|| c.sim.problem().energy_integrand(black_box(&l)));
 }
 
 #[divan::bench(args = [false, true])]
 fn integrand_dual_hessian(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let f = fields(c);
-    bencher.bench(|| c.sim.problem.local_energy_hessian(black_box(&f)));
+    bencher.bench(|| c.sim.problem().local_energy_hessian(black_box(&f)));
 }
 
 #[divan::bench(args = [false, true])]
@@ -76,7 +76,7 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let x = c.path[LEVEL].x.clone();
     let nu = -c.path[LEVEL].force;
-    bencher.bench(|| c.sim.problem.assemble(black_box(&x), nu)); // not memoized
+    bencher.bench(|| c.sim.problem().assemble(black_box(&x), nu)); // not memoized
 }
 
 /// One Newton iteration of the inner solve: model (value, gradient, Hessian) at the
@@ -85,20 +85,20 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
 #[divan::bench(args = [false, true])]
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
-    let p: &BraidProblem<Builtin> = &c.sim.problem;
+    let p: &BraidProblem<Builtin> = c.sim.problem();
     let h0 = p.disc.basis.length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
     let obj = Augmented {
         problem: p,
         lambda: lambda0,
-        mu: c.sim.settings.penalty,
+        mu: c.sim.settings().penalty,
         target: h0 - target,
     };
     let (lo, hi) = p.bounds();
     bencher.bench(|| {
         p.clear_cache(); // the problem memoizes the last assembly
         let m = obj.model(black_box(&x0)).unwrap();
-        let s = trust_region_step(&m.h, &m.g, c.sim.settings.radius);
+        let s = trust_region_step(&m.h, &m.g, c.sim.settings().radius);
         let trial: Vec<f64> = x0
             .iter()
             .zip(&s)
@@ -121,11 +121,11 @@ fn predicted(c: &Case, k: usize) -> (Vec<f64>, f64, f64) {
 #[divan::bench(args = [false, true])]
 fn one_level(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
-    let p = &c.sim.problem;
+    let p = c.sim.problem();
     let h0 = p.disc.basis.length();
     let (x0, lambda0, d) = predicted(c, LEVEL);
     bencher
-        .bench(|| solve_constrained(p, black_box(&x0), lambda0, h0 - d, &c.sim.settings).unwrap());
+        .bench(|| solve_constrained(p, black_box(&x0), lambda0, h0 - d, c.sim.settings()).unwrap());
 }
 
 /// The whole 41-level paper path (0 to 50 mm), default accuracy (n = 43, q = 3).
@@ -133,7 +133,7 @@ fn one_level(bencher: Bencher, phi_free: bool) {
 fn paper_path(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     bencher.bench(|| {
-        let out = c.sim.run(|_| {});
+        let out = c.sim.solve_path(|_| {});
         assert!(out.failure.is_none());
         out.points.len()
     });

@@ -40,13 +40,13 @@ fn main() -> braidmesh::Result<()> {
     println!("{}", custom.describe());
 
     // The derivative check at a compressed, non-uniform state of the paper path.
-    let mid = paper.run(|_| {});
+    let mid = paper.solve_path(|_| {});
     let state = &mid.points[mid.points.len() / 2].x;
-    let report = braidmesh::check::derivatives(&custom.problem, state)?;
+    let report = braidmesh::check::derivatives(custom.problem(), state)?;
     print!("{report}");
     assert!(report.passes(1e-5), "AD and finite differences disagree");
 
-    let a = custom.run(|_| {});
+    let a = custom.solve_path(|_| {});
     if let Some(e) = &a.failure {
         eprintln!("custom W stopped: {e}");
     }
@@ -57,9 +57,9 @@ fn main() -> braidmesh::Result<()> {
     for (p, q) in mid.points.iter().zip(&a.points).step_by(5) {
         println!(
             "{:>8.2} {:>12.5} {:>12.5}",
-            p.displacement * paper.scales.length * 1e3,
-            p.force * paper.scales.force(),
-            q.force * custom.scales.force()
+            p.displacement * paper.scales().length * 1e3,
+            p.force * paper.scales().force(),
+            q.force * custom.scales().force()
         );
     }
     match a.failure {

@@ -210,7 +210,7 @@ fn main() -> Res<()> {
     // Meridian profiles at 11 levels (φ ≡ 0), side by side.
     let targets: Vec<f64> = (0..11).map(|k| 5.0 * k as f64).collect();
     let spacing = 26.0;
-    let theta_min = d.sim.problem.theta_bounds.0.to_degrees();
+    let theta_min = d.sim.problem().theta_bounds.0.to_degrees();
     let mut shapes = Plot::new(
         "Equilibrium shapes, φ ≡ 0 (paper Fig. 4 insets); red: locked core θ = θmin",
         "radius r about each axis [mm] (profiles 26 mm apart)",
@@ -299,7 +299,7 @@ fn main() -> Res<()> {
         }
         println!(
             "        41 paper levels ({} unknowns) solved in {:.1} ms (min of {TIMING_REPEATS}; median {:.1} ms; {} Newton iterations); the paper: 4.71 s",
-            r41.sim.problem.disc.ndof,
+            r41.sim.problem().disc.ndof,
             tm.0 * 1e3,
             tm.1 * 1e3,
             r41.points.iter().map(|p| p.newton_iterations).sum::<u64>()

@@ -13,8 +13,8 @@ fn main() -> Res<()> {
     let dir = out_dir("fig5a_theta_profiles")?;
     let same = |s: String| s;
     let d = run_case("paper-darboux-clamped.toml", None, &same)?;
-    let theta_min = d.sim.problem.theta_bounds.0.to_degrees();
-    let h0_mm = d.sim.scene.height * 1e3;
+    let theta_min = d.sim.problem().theta_bounds.0.to_degrees();
+    let h0_mm = d.sim.scene().height() * 1e3;
 
     let mut plot = Plot::new(
         "Braiding angle θ(v) at increasing compression, φ ≡ 0 (paper Fig. 5a)",

@@ -15,7 +15,7 @@ fn main() -> Res<()> {
     let p = run_case("paper-phifree-clamped.toml", Some(401), &same)?;
     let d41 = run_case("paper-darboux-clamped.toml", None, &same)?;
     let p41 = run_case("paper-phifree-clamped.toml", None, &same)?;
-    let frac = d.sim.scene.probe_v_fraction;
+    let frac = d.sim.scene().probe_v_fraction();
     let curve = |r: &Run| -> Vec<(f64, f64)> {
         r.reports
             .iter()
@@ -41,7 +41,7 @@ fn main() -> Res<()> {
         GREY,
         Kind::Dots,
     ));
-    let tmin = d.sim.problem.theta_bounds.0.to_degrees();
+    let tmin = d.sim.problem().theta_bounds.0.to_degrees();
     plot.hlines.push((tmin, format!("θmin = {tmin:.0}°"), GREY));
     plot.x_range = Some((0.0, 50.0));
     plot.y_range = Some((15.0, 75.0));

@@ -12,7 +12,7 @@ fn main() -> Res<()> {
     let dir = out_dir("fig7_phi_profiles")?;
     let same = |s: String| s;
     let p = run_case("paper-phifree-clamped.toml", None, &same)?;
-    let h0_mm = p.sim.scene.height * 1e3;
+    let h0_mm = p.sim.scene().height() * 1e3;
     let mut plot = Plot::new(
         "Misalignment angle φ(v), φ free (paper Fig. 7)",
         "reference height coordinate v [mm]",

@@ -103,9 +103,9 @@ fn main() -> Res<()> {
     let dir = out_dir("mesh_3d")?;
     let same = |s: String| s;
     let run = run_case("paper-darboux-clamped.toml", None, &same)?;
-    let r0_mm = run.sim.scene.radius * 1e3;
-    let theta0 = run.sim.scene.theta0;
-    let nf = run.sim.scene.fibers;
+    let r0_mm = run.sim.scene().radius() * 1e3;
+    let theta0 = run.sim.scene().theta0();
+    let nf = run.sim.scene().fibers();
     let targets = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0];
     let spacing = 30.0;
     let (se, ce) = ELEVATION.sin_cos();

@@ -606,7 +606,7 @@ fn read_anything(text: &str) {
         let _ = scene.to_toml();
         let _ = scene.with_defaults();
         if let Ok(r) = scene.resolve() {
-            if r.coefficients <= 2000 {
+            if r.coefficients() <= 2000 {
                 let _ = Simulation::new(&r);
             }
         }

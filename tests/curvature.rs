@@ -18,7 +18,7 @@ fn sim_of(file: &str, edit: impl Fn(String) -> String) -> Simulation {
 
 /// Solve a coarse ramp up to `d0 − 2h`, then the stencil d0 + k h, k = −2..2 (scaled).
 fn stencil(sim: &Simulation, d0: f64, h: f64) -> Vec<PathPoint> {
-    let coarse = 1.25e-3 / sim.scales.length; // 1.25 mm steps, as the paper's ramp
+    let coarse = 1.25e-3 / sim.scales().length; // 1.25 mm steps, as the paper's ramp
     let steps = ((d0 - 2.0 * h) / coarse).floor() as usize;
     let mut loads: Vec<Load> = (0..=steps)
         .map(|k| Load::Displacement(k as f64 * coarse))
@@ -26,7 +26,7 @@ fn stencil(sim: &Simulation, d0: f64, h: f64) -> Vec<PathPoint> {
     for k in -2..=2 {
         loads.push(Load::Displacement(d0 + k as f64 * h));
     }
-    let out = follow(&sim.problem, &loads, &sim.settings, |_| {});
+    let out = follow(sim.problem(), &loads, sim.settings(), |_| {});
     assert!(out.failure.is_none(), "path failed: {:?}", out.failure);
     let n = out.points.len();
     out.points[n - 5..].to_vec()
@@ -34,17 +34,17 @@ fn stencil(sim: &Simulation, d0: f64, h: f64) -> Vec<PathPoint> {
 
 fn tangents(sim: &Simulation, pts: &[PathPoint]) -> Vec<Tangent> {
     pts.iter()
-        .map(|p| tangent(&sim.problem, &p.x, -p.force).expect("tangent exists"))
+        .map(|p| tangent(sim.problem(), &p.x, -p.force).expect("tangent exists"))
         .collect()
 }
 
 fn parts(sim: &Simulation, p: &PathPoint) -> [f64; 3] {
-    sim.problem.energy_parts(&p.x).expect("embeddable")
+    sim.problem().energy_parts(&p.x).expect("embeddable")
 }
 
 /// Compare exact derivatives at the middle of the stencil with 4th-order differences.
 fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
-    let r0_mm = sim.scales.length * 1e3;
+    let r0_mm = sim.scales().length * 1e3;
     let (d0, h) = (d0_mm / r0_mm, h_mm / r0_mm);
     let pts = stencil(sim, d0, h);
     for (k, p) in pts.iter().enumerate() {
@@ -77,7 +77,7 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
     println!(
         "{} δ = {d0_mm} mm ({frozen} frozen): k = {:.8e} (fd {:.8e}), E'' = {:.8e} (fd {:.8e}), \
          parts {:?} (fd {:?}), k' = {:.6e} (fd {:.6e})",
-        sim.scene.name,
+        sim.scene().name(),
         c.stiffness,
         fd_k,
         c.energy_curvature,
@@ -131,7 +131,7 @@ fn periodic_uniform_helix_matches_closed_form() {
     let sim = sim_of("paper-darboux-clamped.toml", |s| {
         s.replace("ends = \"clamped\"", "ends = \"periodic\"")
     });
-    let pr = &sim.problem;
+    let pr = sim.problem();
     let h0 = pr.disc.basis.length();
     let b = pr.stiffness.b;
     // δ = 0: the initial stiffness k0.

@@ -13,7 +13,7 @@ fn gradient_and_hessian_match_finite_differences() {
     for ends in ENDS {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             let sim = paper_sim(ends, phi, 11, 2, 10.0);
-            let p = &sim.problem;
+            let p = sim.problem();
             for _ in 0..3 {
                 let x = random_state(p, &mut rng);
                 let nu = rng.uniform(-0.5, 0.5);

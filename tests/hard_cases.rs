@@ -43,12 +43,12 @@ fn braid_angle_85_degrees_narrow_embeddability_band() {
                 ("loading.levels", "21"),
             ],
         ));
-        assert!(s.problem.reference.max_theta_v() < 0.09);
+        assert!(s.problem().reference.max_theta_v() < 0.09);
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
         let f = last_force_n(&s, &out);
         assert!(f > 0.0, "{f}");
-        eprintln!("θ0 = 85°, φ {:?}: F(50 mm) = {f:.6} N", s.scene.phi);
+        eprintln!("θ0 = 85°, φ {:?}: F(50 mm) = {f:.6} N", s.scene().phi());
     }
 }
 
@@ -91,8 +91,8 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         );
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let h0 = s0.problem.disc.basis.length();
-        let expect = h0 * s0.scene.theta_min.sin() / s0.scene.theta0.sin();
+        let h0 = s0.problem().disc.basis.length();
+        let expect = h0 * s0.scene().theta_min().sin() / s0.scene().theta0().sin();
         assert!(
             r.min_attained && (r.min - expect).abs() < 1e-12 * h0,
             "{r:?}"
@@ -111,10 +111,10 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         assert!((last.height - r.min).abs() < 1e-9 * h0);
         // Fully locked: the reported force is the least that holds the state; with periodic
         // ends that is the closed-form helix force at θmin.
-        assert!(braidmesh::path::locking::locked_multipliers(&s.problem, &last.x).is_some());
+        assert!(braidmesh::path::locking::locked_multipliers(s.problem(), &last.x).is_some());
         if ends == "periodic" {
-            let p = &s.problem;
-            let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene.theta_min);
+            let p = s.problem();
+            let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene().theta_min());
             assert!((f - last.force).abs() < 1e-9 * f, "{f} vs {}", last.force);
         }
         let f0 = out.points[0].force;
@@ -133,7 +133,7 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
                 ("loading.levels", "12"),
             ],
         ));
-        let out = past.run(|_| {});
+        let out = past.solve_path(|_| {});
         let msg = expect_unreachable(&out, 11);
         assert_good(&past, &out, 1e-7);
         eprintln!("{msg}");
@@ -148,7 +148,7 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
         let toml = set(PAPER, "model.ends", &format!("\"{ends}\""));
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let dmax = (s0.problem.disc.basis.length() - r.min) * 4.0;
+        let dmax = (s0.problem().disc.basis.length() - r.min) * 4.0;
         assert!(dmax > 62.0 && dmax < 70.0, "{ends}: {dmax}");
         // 0, 20, 40, 60 mm converge (60 mm: the mesh is locked over most of its length) ...
         let s = sim(&with(
@@ -172,7 +172,7 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
                 ("loading.levels", "5"),
             ],
         ));
-        let out = past.run(|_| {});
+        let out = past.solve_path(|_| {});
         eprintln!("{}", expect_unreachable(&out, 4));
         assert_good(&past, &out, 1e-7);
     }
@@ -200,7 +200,7 @@ fn three_hundred_forty_one_coefficients() {
             ("loading.levels", "11"),
         ],
     ));
-    assert_eq!(s.problem.disc.ndof, 337);
+    assert_eq!(s.problem().disc.ndof, 337);
     let out = run_ok(&s);
     assert_good(&s, &out, 1e-7);
     let f341 = last_force_n(&s, &out);
@@ -218,7 +218,7 @@ fn eight_fibers_with_phi_free_scale_with_the_fiber_count() {
     let (a, b) = (run_ok(&s8), run_ok(&s144));
     assert_good(&s8, &a, 1e-7);
     for (p, q) in a.points.iter().zip(&b.points) {
-        let (f8, f144) = (p.force * s8.scales.force(), q.force * s144.scales.force());
+        let (f8, f144) = (p.force * s8.scales().force(), q.force * s144.scales().force());
         assert!((f8 * 144.0 / 8.0 - f144).abs() <= 1e-12 * f144.abs().max(1e-9));
         assert_eq!(p.newton_iterations, q.newton_iterations);
     }
@@ -234,7 +234,7 @@ fn fibers_a_million_times_stiffer_or_softer_scale_forces_exactly() {
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
         for (p, q) in out.points.iter().zip(&ref_out.points) {
-            let (f, f0) = (p.force * s.scales.force(), q.force * base.scales.force());
+            let (f, f0) = (p.force * s.scales().force(), q.force * base.scales().force());
             assert!(
                 (f / factor - f0).abs() <= 1e-10 * f0.abs().max(1e-9),
                 "×{factor}, level {}: {f} vs {f0}",
@@ -261,9 +261,9 @@ fn long_mesh_h0_200_r0_has_a_uniform_helix_middle() {
     assert_good(&s, &out, 1e-7);
     let last = out.points.last().unwrap();
     let mid = s
-        .problem
-        .fields_at(&last.x, s.problem.disc.basis.length() / 2.0)[0];
-    let helix = uniform_force(&s.problem.reference, s.problem.stiffness.b, 1.0, mid);
+        .problem()
+        .fields_at(&last.x, s.problem().disc.basis.length() / 2.0)[0];
+    let helix = uniform_force(&s.problem().reference, s.problem().stiffness.b, 1.0, mid);
     assert!(
         (helix - last.force).abs() < 1e-3 * last.force,
         "{helix} vs {}",
@@ -304,7 +304,7 @@ fn extension_to_the_tallest_shape_and_past_it() {
         );
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let h0 = s0.problem.disc.basis.length();
+        let h0 = s0.problem().disc.basis.length();
         assert!(r.max_attained && r.max > h0, "{r:?}");
         let dmin = -(r.max - h0) * 4.0; // mm, negative
         let s = sim(&with(
@@ -332,7 +332,7 @@ fn extension_to_the_tallest_shape_and_past_it() {
                 ("loading.levels", "7"),
             ],
         ));
-        let out = past.run(|_| {});
+        let out = past.solve_path(|_| {});
         eprintln!("{}", expect_unreachable(&out, 6));
     }
     // With θmax = θ0 no extension at all is possible.
@@ -343,7 +343,7 @@ fn extension_to_the_tallest_shape_and_past_it() {
             ("loading.levels", "3"),
         ],
     ));
-    expect_unreachable(&none.run(|_| {}), 1);
+    expect_unreachable(&none.solve_path(|_| {}), 1);
 }
 
 #[test]
@@ -359,7 +359,7 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
         )
     };
     let s = sim(&force(PHIFREE));
-    let out = s.run(|_| {});
+    let out = s.solve_path(|_| {});
     match &out.failure {
         Some(e @ Error::Snap { level, .. }) => {
             assert_eq!(*level, 15, "{e}");

@@ -13,7 +13,7 @@ fn reference_state_is_stress_free_with_zero_gradient() {
     for ends in [Ends::Clamped, Ends::Pinned, Ends::Free, Ends::Periodic] {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             let sim = paper_sim(ends, phi, 21, 2, 10.0);
-            let p = &sim.problem;
+            let p = sim.problem();
             let x = p.disc.uniform_state(p.reference.theta0);
             let d = p.assemble(&x, 0.0).unwrap();
             assert!(d.f.abs() < 1e-14, "{ends:?} {phi:?}: E = {}", d.f);

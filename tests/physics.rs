@@ -13,7 +13,7 @@ fn uniform_theta_energy_equals_the_helix_energy() {
     for phi in [PhiMode::Zero, PhiMode::Free] {
         for n in [8, 43] {
             let sim = paper_sim(Ends::Free, phi, n, 2, 10.0);
-            let p = &sim.problem;
+            let p = sim.problem();
             let h0 = p.disc.basis.length();
             for deg in [19.0f64, 30.0, 55.0, 70.0, 71.0] {
                 let th = deg.to_radians();
@@ -35,9 +35,9 @@ fn uniform_theta_energy_equals_the_helix_energy() {
 fn periodic_ends_reproduce_the_closed_form_force() {
     for phi in [PhiMode::Zero, PhiMode::Free] {
         let sim = paper_sim(Ends::Periodic, phi, 21, 9, 40.0);
-        let out = sim.run(|_| {});
+        let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none(), "{:?}", out.failure);
-        let p = &sim.problem;
+        let p = sim.problem();
         let h0 = p.disc.basis.length();
         let b = p.stiffness.b;
         for pt in &out.points {
@@ -61,7 +61,7 @@ fn periodic_ends_reproduce_the_closed_form_force() {
         let small = follow(
             p,
             &[Load::Displacement(0.0), Load::Displacement(1e-5)],
-            &sim.settings,
+            sim.settings(),
             |_| {},
         );
         let k = small.points[1].force / small.points[1].displacement;
@@ -72,7 +72,7 @@ fn periodic_ends_reproduce_the_closed_form_force() {
 #[test]
 fn zero_load_gives_zero_force_and_the_reference_state() {
     let sim = paper_sim(Ends::Clamped, PhiMode::Free, 43, 2, 10.0);
-    let out = sim.run(|_| {});
+    let out = sim.solve_path(|_| {});
     let p0 = &out.points[0];
     assert!(p0.force.abs() < 1e-10, "F(0) = {}", p0.force);
     assert!(p0.energy.abs() < 1e-15);
@@ -91,9 +91,9 @@ fn solutions_are_symmetric_about_mid_height() {
         // (a converged asymmetric equilibrium as the force starts to fall): see README.
     ] {
         let sim = paper_sim(ends, phi, 43, 11, 50.0);
-        let out = sim.run(|_| {});
+        let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none(), "{ends:?} {phi:?}: {:?}", out.failure);
-        let p = &sim.problem;
+        let p = sim.problem();
         let h0 = p.disc.basis.length();
         let mut max_phi = 0.0f64;
         for pt in &out.points {
@@ -124,9 +124,9 @@ fn solutions_are_symmetric_about_mid_height() {
 fn force_equals_the_derivative_of_the_solved_energy() {
     for phi in [PhiMode::Zero, PhiMode::Free] {
         let sim = paper_sim(Ends::Clamped, phi, 43, 41, 50.0);
-        let out = sim.run(|_| {});
+        let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none());
-        let p = &sim.problem;
+        let p = sim.problem();
         let h0 = p.disc.basis.length();
         // one level on the plateau, one in the locked regime
         for level in [16, 38] {
@@ -135,7 +135,7 @@ fn force_equals_the_derivative_of_the_solved_energy() {
             let mut e = [0.0; 2];
             for (k, s) in [-1.0, 1.0].iter().enumerate() {
                 let d = pt.displacement + s * eps;
-                let sol = solve_constrained(p, &pt.x, -pt.force, h0 - d, &sim.settings).unwrap();
+                let sol = solve_constrained(p, &pt.x, -pt.force, h0 - d, sim.settings()).unwrap();
                 // Lagrangian value: first-order correction for the residual |h − h⋆| ≤ tol.
                 e[k] = sol.f - sol.lambda * (sol.c - (h0 - d));
             }
@@ -152,9 +152,9 @@ fn force_equals_the_derivative_of_the_solved_energy() {
 #[test]
 fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
     let sim = paper_sim(Ends::Clamped, PhiMode::Zero, 43, 41, 50.0);
-    let out = sim.run(|_| {});
+    let out = sim.solve_path(|_| {});
     let pts = &out.points;
-    let p = &sim.problem;
+    let p = sim.problem();
     let h0 = p.disc.basis.length();
     let f: Vec<f64> = pts.iter().map(|q| q.force).collect();
     let d: Vec<f64> = pts.iter().map(|q| q.displacement).collect();

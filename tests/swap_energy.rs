@@ -61,14 +61,14 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
             );
             let base = sim(&toml);
             for w in densities(&base) {
-                let s = Simulation::with_density(&base.scene, w).unwrap();
+                let s = Simulation::with_density(base.scene(), w).unwrap();
                 for _ in 0..2 {
-                    let x = random_state(&s.problem, &mut rng);
-                    let r = braidmesh::check::derivatives(&s.problem, &x).unwrap();
+                    let x = random_state(s.problem(), &mut rng);
+                    let r = braidmesh::check::derivatives(s.problem(), &x).unwrap();
                     assert!(
                         r.passes(1e-5),
                         "{ends} ends, φ {phi}, W {}:\n{r}",
-                        s.problem.density.name()
+                        s.problem().density.name()
                     );
                     worst = worst.max(r.max_relative_error());
                 }
@@ -81,8 +81,8 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
 #[test]
 fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     let s = sim(&with(PAPER, &[("discretization.coefficients", "40")]));
-    let mut x = s.problem.disc.uniform_state(s.scene.theta0);
-    let r = braidmesh::check::derivatives(&s.problem, &x).unwrap();
+    let mut x = s.problem().disc.uniform_state(s.scene().theta0());
+    let r = braidmesh::check::derivatives(s.problem(), &x).unwrap();
     assert_eq!(r.quantities.len(), 4);
     for q in &r.quantities {
         assert!(!q.worst.is_empty() && q.worst.len() <= braidmesh::check::KEEP_WORST);
@@ -94,9 +94,9 @@ fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     assert!(r.to_string().contains("Hess E"));
     // A jump of 1 rad between neighbouring coefficients is far beyond |θ_v| < 1/tan θ0.
     x[2] -= 1.0;
-    let e = braidmesh::check::derivatives(&s.problem, &x).unwrap_err();
+    let e = braidmesh::check::derivatives(s.problem(), &x).unwrap_err();
     assert!(e.to_string().contains("not embeddable"), "{e}");
-    assert!(braidmesh::check::derivatives(&s.problem, &x[1..]).is_err());
+    assert!(braidmesh::check::derivatives(s.problem(), &x[1..]).is_err());
 }
 
 #[test]
@@ -111,7 +111,7 @@ fn superquadratic_with_zero_quartic_reproduces_the_quadratic_paper_path() {
                 ("model.superquadratic.quartic_nm4", "[0.0, 0.0, 0.0]"),
             ],
         ));
-        assert!(matches!(sq.problem.density, Builtin::Superquadratic(_)));
+        assert!(matches!(sq.problem().density, Builtin::Superquadratic(_)));
         let a = run_ok(&q);
         let b = run_ok(&sq);
         assert_eq!(a.points.len(), b.points.len());

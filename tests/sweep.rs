@@ -51,9 +51,9 @@ fn grid_points_and_scenes() {
     assert_eq!(s.point(1)[1].as_str(), Some("pinned"));
     assert_eq!(s.point(5)[0].as_float(), Some(74.0));
     let r = s.scene(5).unwrap().resolve().unwrap();
-    assert!((r.theta0.to_degrees() - 74.0).abs() < 1e-12);
+    assert!((r.theta0().to_degrees() - 74.0).abs() < 1e-12);
     assert!(
-        (r.theta_min.to_degrees() - 16.0).abs() < 1e-9,
+        (r.theta_min().to_degrees() - 16.0).abs() < 1e-9,
         "θmin follows θ0 when unset"
     );
 }

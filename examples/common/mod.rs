@@ -6,16 +6,14 @@
 //! machine without system fonts.
 #![allow(dead_code)]
 
-use braidmesh::io::scene::Scene;
-use braidmesh::path::continuation::{follow, ramp, Load, PathPoint};
+use braidmesh::path::continuation::PathPoint;
 use braidmesh::path::sensitivity::{tangent, Tangent};
-use braidmesh::run::report::{level_report, profile, LevelReport, ProfilePoint};
-use braidmesh::run::simulation::Simulation;
+use braidmesh::run::report::profile;
+use braidmesh::{LevelRow, ProfilePoint, RunOptions, Scene, Simulation};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::error::Error;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 pub type Res<T> = Result<T, Box<dyn Error>>;
 
@@ -47,7 +45,7 @@ pub fn paper_case(file: &str) -> PathBuf {
 pub struct Run {
     pub sim: Simulation,
     pub points: Vec<PathPoint>,
-    pub reports: Vec<LevelReport>,
+    pub reports: Vec<LevelRow>,
     /// Wall-clock time of the continuation alone [s].
     pub seconds: f64,
 }
@@ -55,22 +53,22 @@ pub struct Run {
 impl Run {
     /// Millimetres per scaled length.
     pub fn mm(&self) -> f64 {
-        self.sim.scales.length * 1e3
+        self.sim.scales().length * 1e3
     }
     /// N/mm per scaled stiffness (also J/mm² → N/mm for energy curvatures).
     pub fn n_per_mm(&self) -> f64 {
-        self.sim.scales.force() / self.sim.scales.length * 1e-3
+        self.sim.scales().force() / self.sim.scales().length * 1e-3
     }
     /// Exact sensitivity at every level.
     pub fn tangents(&self) -> Res<Vec<Tangent>> {
         self.points
             .iter()
-            .map(|p| tangent(&self.sim.problem, &p.x, -p.force).map_err(|e| e.into()))
+            .map(|p| tangent(self.sim.problem(), &p.x, -p.force).map_err(|e| e.into()))
             .collect()
     }
     /// Profile (θ, φ, r, z against v) of level `i` with `n` samples.
     pub fn profile(&self, i: usize, n: usize) -> Vec<ProfilePoint> {
-        profile(&self.sim.problem, &self.sim.scales, &self.points[i], n)
+        profile(self.sim.problem(), self.sim.scales(), &self.points[i], n)
     }
     /// Index of the level nearest to δ = `mm`.
     pub fn nearest(&self, mm: f64) -> usize {
@@ -86,7 +84,7 @@ impl Run {
     /// is active: by the convex-hull property θ(v) ≥ θmin everywhere, with equality
     /// reached where the core locks).
     pub fn locked(&self, i: usize) -> bool {
-        let pr = &self.sim.problem;
+        let pr = self.sim.problem();
         pr.disc
             .theta_coefficients(&self.points[i].x)
             .iter()
@@ -110,64 +108,36 @@ impl Run {
 }
 
 /// Solve a paper case with `levels` equally spaced displacement levels (None: the scene's),
-/// after an optional textual edit of the scene (e.g. other end conditions).
+/// after an optional textual edit of the scene (e.g. other end conditions), through the
+/// library's pipeline ([`Simulation::run_with`]; no profiles, no files).
 pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> String) -> Res<Run> {
     let path = paper_case(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
-    let mut resolved = scene.resolve()?;
+    let mut scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
     if let Some(n) = levels {
-        resolved.levels = n;
+        scene.loading.levels = n as i64;
     }
-    let sim = Simulation::new(&resolved)?;
-    let t0 = Instant::now();
-    let out = sim.run(|_| {});
-    let seconds = t0.elapsed().as_secs_f64();
-    if let Some(e) = out.failure {
-        return Err(e.into());
+    let sim = Simulation::new(&scene.resolve()?)?;
+    let options = RunOptions {
+        profiles: false,
+        ..RunOptions::default()
+    };
+    let result = sim.run_with(&options, |_| {});
+    if let Some(e) = result.failure {
+        return Err(e.to_error().into());
     }
-    let reports = out
-        .points
-        .iter()
-        .map(|p| level_report(&sim.problem, &sim.scales, resolved.probe_v_fraction, p))
-        .collect();
     Ok(Run {
         sim,
-        points: out.points,
-        reports,
-        seconds,
+        points: result.states,
+        reports: result.rows,
+        seconds: result.solve_seconds,
     })
 }
 
-/// Solve the loads `d_mm` (in mm, increasing from 0) on a given simulation.
-pub fn run_levels(sim: &Simulation, d_mm: &[f64]) -> Res<Vec<PathPoint>> {
-    let loads: Vec<Load> = d_mm
-        .iter()
-        .map(|d| Load::Displacement(d * 1e-3 / sim.scales.length))
-        .collect();
-    let out = follow(&sim.problem, &loads, &sim.settings, |_| {});
-    match out.failure {
-        Some(e) => Err(e.into()),
-        None => Ok(out.points),
-    }
-}
-
-/// `n` equally spaced values from 0 to `last`.
-pub fn levels_mm(last: f64, n: usize) -> Vec<f64> {
-    ramp(last, n)
-}
-
-/// Write a CSV file (header line + rows).
+/// Write a CSV file (header line + rows) through the library's writer.
 pub fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Res<()> {
-    let mut s = String::from(header);
-    s.push('\n');
-    for r in rows {
-        let line: Vec<String> = r.iter().map(|v| format!("{v:.10e}")).collect();
-        s.push_str(&line.join(","));
-        s.push('\n');
-    }
-    let p = dir.join(name);
-    std::fs::write(&p, s).map_err(|e| format!("{}: {e}", p.display()))?;
+    let text = braidmesh::io::output::csv_text(header, rows)?;
+    braidmesh::io::output::write_atomic(dir, name, &text)?;
     Ok(())
 }
 

@@ -30,6 +30,25 @@ pub struct Simulation<W = Builtin> {
     reach: OnceLock<HeightRange>,
 }
 
+impl<W> Simulation<W> {
+    /// The resolved scene.
+    pub fn scene(&self) -> &Resolved {
+        &self.scene
+    }
+    /// The scales between SI and the solver's units.
+    pub fn scales(&self) -> &Scales {
+        &self.scales
+    }
+    /// The scaled discrete problem.
+    pub fn problem(&self) -> &BraidProblem<W> {
+        &self.problem
+    }
+    /// The solver settings (scaled tolerances).
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+}
+
 impl Simulation<Builtin> {
     /// Build the problem of a resolved scene with its built-in density.
     pub fn new(scene: &Resolved) -> Result<Self> {
@@ -95,22 +114,6 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
-    /// The resolved scene.
-    pub fn scene(&self) -> &Resolved {
-        &self.scene
-    }
-    /// The scales between SI and the solver's units.
-    pub fn scales(&self) -> &Scales {
-        &self.scales
-    }
-    /// The scaled discrete problem.
-    pub fn problem(&self) -> &BraidProblem<W> {
-        &self.problem
-    }
-    /// The solver settings (scaled tolerances).
-    pub fn settings(&self) -> &Settings {
-        &self.settings
-    }
 
     /// The scaled loads of the scene's path.
     pub fn loads(&self) -> Vec<Load> {

@@ -86,7 +86,7 @@ pub fn sim(toml: &str) -> Simulation {
 
 /// θ even and φ odd about mid-height, to `tol` [rad], at 201 points.
 pub fn assert_symmetric<W: EnergyDensity>(s: &Simulation<W>, pt: &PathPoint, tol: f64) {
-    let p = &s.problem;
+    let p = s.problem();
     let h0 = p.disc.basis.length();
     for k in 0..=200 {
         let v = h0 * k as f64 / 200.0;
@@ -120,15 +120,15 @@ pub fn assert_good<W: EnergyDensity>(s: &Simulation<W>, out: &PathOutcome, tol: 
 
 /// Run and require every level to converge.
 pub fn run_ok<W: EnergyDensity>(s: &Simulation<W>) -> PathOutcome {
-    let out = s.run(|_| {});
+    let out = s.solve_path(|_| {});
     if let Some(e) = &out.failure {
         panic!("{e}");
     }
-    assert_eq!(out.points.len(), s.scene.levels);
+    assert_eq!(out.points.len(), s.scene().levels());
     out
 }
 
 /// Force of the last level [N].
 pub fn last_force_n<W>(s: &Simulation<W>, out: &PathOutcome) -> f64 {
-    out.points.last().unwrap().force * s.scales.force()
+    out.points.last().unwrap().force * s.scales().force()
 }
