@@ -28,7 +28,7 @@ pub struct BraidProblem<W> {
     pub u0: [f64; 3],
     pub density: W,
     pub disc: Discretization,
-    /// Bounds on θ [rad].
+    /// Bounds on θ (rad).
     pub theta_bounds: (f64, f64),
     lower: Vec<f64>,
     upper: Vec<f64>,

@@ -7,14 +7,26 @@ use std::path::PathBuf;
 pub enum Error {
     /// A scene field has a value outside its allowed range.
     #[error("scene field `{field}`: {reason}")]
-    InvalidField { field: String, reason: String },
+    InvalidField {
+        /// Dotted name of the field, e.g. `mesh.fibers`.
+        field: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
     /// The scene file could not be parsed (syntax, wrong type, unknown key).
     #[error("scene {path}: {message}")]
-    SceneParse { path: String, message: String },
+    SceneParse {
+        /// The file (or the origin given to `Scene::from_toml`).
+        path: String,
+        /// One-line message naming the key and the line.
+        message: String,
+    },
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     Io {
+        /// The file or folder.
         path: PathBuf,
+        /// The underlying error.
         #[source]
         source: std::io::Error,
     },
@@ -23,22 +35,41 @@ pub enum Error {
     OutputExists(PathBuf),
     /// The prescribed state cannot be reached under the bounds and end conditions.
     #[error("level {level}: {reason}")]
-    Unreachable { level: usize, reason: String },
+    Unreachable {
+        /// Level index as in `path.csv` (0 = unloaded).
+        level: usize,
+        /// Why, with the reachable limit.
+        reason: String,
+    },
     /// The solver did not converge at a continuation level.
     #[error("level {level} did not converge: {reason}")]
-    NotConverged { level: usize, reason: String },
+    NotConverged {
+        /// Level index as in `path.csv` (0 = unloaded).
+        level: usize,
+        /// How the iterations stopped.
+        reason: String,
+    },
     /// Under force control the path passed a limit point (negative stiffness) and the
     /// solver would jump to another branch.
     #[error("level {level}: snap-through: {reason}")]
-    Snap { level: usize, reason: String },
+    Snap {
+        /// Level index as in `path.csv` (0 = unloaded).
+        level: usize,
+        /// The displacement jump and what the path between the levels showed.
+        reason: String,
+    },
     /// A result file would have received a NaN or infinite value.
     #[error(
         "refusing to write a non-finite value `{value}` into {file} (line {line}, column {column})"
     )]
     NonFinite {
+        /// The file that would have received it.
         file: String,
+        /// Line of the file (1 = the header).
         line: usize,
+        /// Column name.
         column: String,
+        /// The field's text, e.g. `NaN` or `inf`.
         value: String,
     },
     /// A state outside the admissible set (e.g. not embeddable) was supplied.

@@ -4,11 +4,11 @@
 //! model of *Mechanics of tubular meshes formed by elastic helical fibers* (Sections 2–3).
 //!
 //! Layout, in the order of the model:
-//! [`geometry`] (kinematics, Eq. 16) → [`strains`] (Eqs. 19, 24–28) → [`energy`] (W) →
-//! [`bspline`], [`quadrature`], [`discretization`] → [`assembly`] (exact derivatives by
-//! num-dual) → [`solver`] (bounds, augmented Lagrangian, trust-region Newton) →
-//! [`continuation`] (load paths) → [`scene`], [`report`], [`output`] (input and results);
-//! [`study`] (accuracy against cost).
+//! [`model::geometry`] (kinematics, Eq. 16) → [`model::strains`] (Eqs. 19, 24–28) →
+//! [`model::energy`] (W) → [`discretization`] (B-splines, quadrature, unknowns) →
+//! [`assembly`] (exact derivatives by num-dual) → [`solver`] (bounds, augmented Lagrangian,
+//! trust-region Newton) → [`path`] (load paths) → [`io`] (scenes, output files), [`run`]
+//! (simulation, report); [`apps`] (study, sweep, design, metrics).
 
 pub mod apps;
 pub mod assembly;

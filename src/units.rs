@@ -8,20 +8,20 @@
 /// Conversion factors between SI and the solver's scaled units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scales {
-    /// Length scale $R_0$ [m].
+    /// Length scale $R_0$ (m).
     pub length: f64,
-    /// Stiffness scale $B_\mathrm{ref}$ [N m²].
+    /// Stiffness scale $B_\mathrm{ref}$ (N m²).
     pub stiffness: f64,
     /// Number of fibers $N_f$.
     pub fibers: f64,
 }
 
 impl Scales {
-    /// Energy scale $N_f B_\mathrm{ref}/R_0$ [J].
+    /// Energy scale $N_f B_\mathrm{ref}/R_0$ (J).
     pub fn energy(&self) -> f64 {
         self.fibers * self.stiffness / self.length
     }
-    /// Force scale $N_f B_\mathrm{ref}/R_0^2$ [N].
+    /// Force scale $N_f B_\mathrm{ref}/R_0^2$ (N).
     pub fn force(&self) -> f64 {
         self.energy() / self.length
     }

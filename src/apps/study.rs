@@ -120,7 +120,7 @@ impl Design {
 pub struct RunResult {
     pub setting: Setting,
     pub is_scene_default: bool,
-    /// Per level: force [N], energy [J], locked length [mm].
+    /// Per level: force (N), energy (J), locked length (mm).
     pub force: Vec<f64>,
     pub energy: Vec<f64>,
     pub locked: Vec<f64>,
@@ -139,7 +139,7 @@ pub struct Errors {
     pub force_locked: f64,
     /// Largest relative energy error (unloaded level skipped).
     pub energy: f64,
-    /// Largest locked-length error [mm].
+    /// Largest locked-length error (mm).
     pub locked_mm: f64,
 }
 
@@ -365,7 +365,7 @@ impl Study {
         })
     }
 
-    /// (n, time per Newton step [s]) at the grid's q and the given tolerance.
+    /// (n, time per Newton step in s) at the grid's q and the given tolerance.
     pub fn step_times(&self, tol: f64) -> Vec<(f64, f64)> {
         let mut v: Vec<(f64, f64)> = self
             .runs

@@ -11,7 +11,9 @@ pub const DEGREE: usize = 3;
 /// values `d[0]`, first derivatives `d[1]` and second derivatives `d[2]`.
 #[derive(Clone, Copy, Debug)]
 pub struct LocalBasis {
+    /// Indices of the four coefficients whose basis functions are non-zero, ascending.
     pub index: [usize; 4],
+    /// `d[k][j]`: the k-th derivative (k = 0, 1, 2) of the basis function of `index[j]`.
     pub d: [[f64; 4]; 3],
 }
 

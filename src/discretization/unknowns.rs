@@ -24,6 +24,7 @@ pub enum Ends {
 }
 
 impl Ends {
+    /// The name used in scene files (`"clamped"`, `"pinned"`, `"free"`, `"periodic"`).
     pub fn as_str(&self) -> &'static str {
         match self {
             Ends::Clamped => "clamped",
@@ -74,23 +75,32 @@ impl FieldMap {
 /// One quadrature point: position, weight, and the local basis there.
 #[derive(Clone, Copy, Debug)]
 pub struct QuadPoint {
+    /// Position on the reference height, $v \in [0, H_0]$ (scaled units).
     pub v: f64,
+    /// Quadrature weight (the Gauss weight times half the span width).
     pub weight: f64,
+    /// The non-zero basis functions and their derivatives at `v`.
     pub basis: LocalBasis,
 }
 
 /// The discretized fields and the quadrature rule.
 #[derive(Clone, Debug)]
 pub struct Discretization {
+    /// The B-spline basis shared by θ and φ (open, or periodic for periodic ends).
     pub basis: Basis,
+    /// The end conditions that fix coefficients.
     pub ends: Ends,
+    /// Coefficients of θ(v) and which of them are unknowns.
     pub theta: FieldMap,
+    /// Coefficients of φ(v), or `None` when φ ≡ 0 (no φ unknowns).
     pub phi: Option<FieldMap>,
     /// Number of unknowns.
     pub ndof: usize,
     /// Half-bandwidth of the Hessian in the unknowns' ordering.
     pub bandwidth: usize,
+    /// Every quadrature point over the height, span by span.
     pub quad: Vec<QuadPoint>,
+    /// Gauss–Legendre points per knot span (`discretization.quadrature_points`).
     pub points_per_span: usize,
 }
 

@@ -30,18 +30,18 @@ pub struct Scene {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Mesh {
-    /// Initial radius R0 [mm].
+    /// Initial radius R0 (mm).
     pub radius_mm: f64,
-    /// Free length H0 [mm].
+    /// Free length H0 (mm).
     pub height_mm: f64,
     /// Number of fibers Nf (even: pairs of opposite chirality).
     pub fibers: i64,
-    /// Initial braiding angle θ0 [deg], measured from the parallels.
+    /// Initial braiding angle θ0 (deg), measured from the parallels.
     pub braid_angle_deg: f64,
-    /// Locking angle θmin [deg]; default 90° − θ0 (the paper's choice).
+    /// Locking angle θmin (deg); default 90° − θ0 (the paper's choice).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta_min_deg: Option<f64>,
-    /// Largest braiding angle θmax [deg]; default θ0.
+    /// Largest braiding angle θmax (deg); default θ0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta_max_deg: Option<f64>,
 }
@@ -57,10 +57,10 @@ pub struct Fiber {
     pub young_modulus_gpa: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poisson_ratio: Option<f64>,
-    /// B1 = B2 [N m²].
+    /// B1 = B2 (N m²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bending_stiffness_nm2: Option<f64>,
-    /// B3 [N m²].
+    /// B3 (N m²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torsional_stiffness_nm2: Option<f64>,
 }
@@ -151,10 +151,10 @@ pub enum Control {
 pub struct Loading {
     #[serde(default = "default_control")]
     pub control: Control,
-    /// Final shortening [mm] (negative: extension); default 50 under displacement control.
+    /// Final shortening in mm (negative: extension); default 50 under displacement control.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_displacement_mm: Option<f64>,
-    /// Final compressive force [N] under force control.
+    /// Final compressive force (N) under force control.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_force_n: Option<f64>,
     /// Number of levels, including the unloaded one (default 41).
@@ -185,7 +185,7 @@ pub struct Output {
     /// θ is reported at v = probe_v_fraction · H0 (default 0.36, where the paper measures).
     #[serde(default = "default_probe")]
     pub probe_v_fraction: f64,
-    /// Displacements [mm] at which profiles are written (nearest level).
+    /// Displacements (mm) at which profiles are written (nearest level).
     #[serde(default = "default_profiles")]
     pub profiles_at_mm: Vec<f64>,
     /// Points per profile (default 201).
@@ -254,20 +254,20 @@ pub struct Resolved {
     pub theta0: f64,
     pub theta_min: f64,
     pub theta_max: f64,
-    /// B1, B2, B3 [N m²].
+    /// B1, B2, B3 (N m²).
     pub stiffness: [f64; 3],
-    /// Quartic coefficients [N m⁴] when the density is superquadratic.
+    /// Quartic coefficients (N m⁴) when the density is superquadratic.
     pub quartic: Option<[f64; 3]>,
     pub phi: PhiMode,
     pub ends: Ends,
     pub coefficients: usize,
     pub quadrature_points: usize,
     pub control: Control,
-    /// Final displacement [m] or force [N].
+    /// Final displacement (m) or force (N).
     pub final_load: f64,
     pub levels: usize,
     pub probe_v_fraction: f64,
-    /// Profile displacements [m].
+    /// Profile displacements (m).
     pub profiles_at: Vec<f64>,
     pub profile_points: usize,
     pub gradient_tolerance: f64,

@@ -13,6 +13,8 @@ use num_dual::DualNum;
 /// Scaled rod stiffnesses $b_i = B_i / B_\mathrm{ref}$: bending about $d_1$, $d_2$, twist.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stiffness {
+    /// $[b_1, b_2, b_3]$: the paper's $B_1, B_2$ (bending about $d_1$, $d_2$) and $B_3$
+    /// (torsion about $d_3$), divided by $B_\mathrm{ref}$.
     pub b: [f64; 3],
 }
 
@@ -56,6 +58,7 @@ pub fn quadratic_parts(du: [f64; 3], k: &Stiffness) -> [f64; 3] {
 /// it is [`Quadratic`] exactly.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Superquadratic {
+    /// Scaled quartic coefficients $[c_1, c_2, c_3] = C_i/(B_\mathrm{ref} R_0^2)$.
     pub c: [f64; 3],
 }
 
@@ -78,7 +81,9 @@ impl EnergyDensity for Superquadratic {
 /// The densities selectable from a scene file (`[model] energy`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Builtin {
+    /// `energy = "quadratic"`: the paper's density.
     Quadratic(Quadratic),
+    /// `energy = "superquadratic"`, with the coefficients of `[model.superquadratic]`.
     Superquadratic(Superquadratic),
 }
 

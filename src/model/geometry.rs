@@ -10,14 +10,19 @@ use num_dual::DualNum;
 pub struct Reference {
     /// Initial radius $R_0$ (internally 1: lengths are scaled by $R_0$).
     pub r0: f64,
-    /// Initial braiding angle $\theta_0 \in (0, \pi/2)$ [rad].
+    /// Initial braiding angle $\theta_0 \in (0, \pi/2)$ (rad).
     pub theta0: f64,
+    /// $\sin\theta_0$, kept with the angle (used at every quadrature point).
     pub sin0: f64,
+    /// $\cos\theta_0$.
     pub cos0: f64,
+    /// $\tan\theta_0$.
     pub tan0: f64,
 }
 
 impl Reference {
+    /// The reference geometry of radius `r0` and initial braiding angle `theta0` (rad),
+    /// with its sine, cosine and tangent.
     pub fn new(r0: f64, theta0: f64) -> Self {
         Reference {
             r0,

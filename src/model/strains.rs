@@ -11,10 +11,15 @@ use num_dual::DualNum;
 /// The five local inputs of the strains: $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$.
 #[derive(Clone, Copy, Debug)]
 pub struct Local<D> {
+    /// Braiding angle $\theta$ (rad).
     pub theta: D,
+    /// $\theta_{,v}$, the derivative along the reference height $v$.
     pub theta_v: D,
+    /// $\theta_{,vv}$.
     pub theta_vv: D,
+    /// Misalignment $\varphi$ of the director $d_1$ from the surface normal (rad).
     pub phi: D,
+    /// $\varphi_{,v}$.
     pub phi_v: D,
 }
 

@@ -48,7 +48,7 @@ use num_dual::{DualNum, HyperHyperDual64};
 /// Multiplier (scaled gradient of the Lagrangian) above which a bound counts as active.
 pub const ACTIVE_MULTIPLIER_TOL: f64 = 1e-7;
 
-/// Distance to a bound [rad] within which a θ coefficient counts as sitting on it.
+/// Distance to a bound (rad) within which a θ coefficient counts as sitting on it.
 pub const ON_BOUND_TOL: f64 = 1e-10;
 
 /// First- and second-order sensitivity of one equilibrium (scaled units: lengths by R0,

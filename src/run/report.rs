@@ -6,7 +6,7 @@ use crate::model::energy::EnergyDensity;
 use crate::path::continuation::PathPoint;
 use crate::units::Scales;
 
-/// Tolerance for "locked": θ within this of θmin [rad].
+/// Tolerance for "locked": θ within this of θmin (rad).
 pub const LOCK_TOL: f64 = 1e-3;
 
 /// One row of `path.csv` (SI units as named).
@@ -26,7 +26,7 @@ pub struct LevelReport {
     pub locked_length_mm: f64,
     pub iterations: u64,
     pub solve_ms: f64,
-    /// Tangent stiffness dF/dδ [N/mm] (exact, [`crate::path::sensitivity`]; NaN if singular).
+    /// Tangent stiffness dF/dδ in N/mm (exact, [`crate::path::sensitivity`]; NaN if singular).
     pub stiffness_n_per_mm: f64,
 }
 
