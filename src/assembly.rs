@@ -7,8 +7,8 @@
 //! through the B-spline basis, $\partial(\cdot)/\partial c_k = \sum_a g_a N_k^{(a)}$, and
 //! summed into the banded global matrix.
 //!
-//! Scaled energy: $\tilde E = \frac{1}{\sin\theta_0}\int_0^{H_0} W(u - u_0)\,dv$ (Eq. 29 without
-//! the load term), height $h = \int_0^{H_0} z_{,v}\,dv$.
+//! Scaled energy: $\tilde E = \frac{1}{\sin\theta_0}\int_0^{H_0} W(u - u_0)\\,dv$ (Eq. 29 without
+//! the load term), height $h = \int_0^{H_0} z_{,v}\\,dv$.
 
 use crate::discretization::Discretization;
 use crate::model::energy::{quadratic_parts, EnergyDensity, Stiffness};

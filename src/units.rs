@@ -2,7 +2,7 @@
 //! energies by $N_f B_\mathrm{ref}/R_0$ and forces by $N_f B_\mathrm{ref}/R_0^2$.
 //!
 //! With this scaling the scaled energy is $\tilde E = \frac{1}{\sin\theta_0}\int_0^{\tilde H_0}
-//! \tilde W\,d\tilde v$, forces of the paper case are O(0.1), and solver tolerances mean
+//! \tilde W\\,d\tilde v$, forces of the paper case are O(0.1), and solver tolerances mean
 //! the same for any mesh.
 
 /// Conversion factors between SI and the solver's scaled units.

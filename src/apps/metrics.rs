@@ -3,11 +3,11 @@
 //! Definitions, all from the solved levels of a compression path (δ increasing) and the
 //! exact tangent stiffness $k = dF/d\delta$ of each level ([`crate::path::sensitivity`]):
 //! - **initial stiffness** $k_0$: $k$ at the first level (δ = 0);
-//! - **plateau**: the first contiguous run of δ where $k < \phi\,k_0$ (φ = `fraction`,
+//! - **plateau**: the first contiguous run of δ where $k < \phi\\,k_0$ (φ = `fraction`,
 //!   default 10 %); its **start** and **end** are where $k$ crosses $\phi k_0$, linearly
 //!   interpolated between levels (an end at the last level is marked `plateau_open`);
 //!   **width** = end − start;
-//! - **mean plateau force**: $\frac{1}{\text{width}}\int F\,d\delta$ over the plateau
+//! - **mean plateau force**: $\frac{1}{\text{width}}\int F\\,d\delta$ over the plateau
 //!   (trapezoids on the levels, with F interpolated at the ends);
 //! - **flatness**: max F / min F over the levels inside the plateau (1 = perfectly flat);
 //! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::run::report::LOCK_TOL`]),

@@ -43,13 +43,13 @@ impl Reference {
         theta.cos() * (self.r0 / self.cos0)
     }
 
-    /// Argument of the square root in Eq. 16₂: $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$.
+    /// Argument of the square root in Eq. 16₂: $1 - R_0^2\tan^2\theta_0\\,\theta_{,v}^2$.
     pub fn embed_margin<D: DualNum<f64> + Copy>(&self, theta_v: D) -> D {
         let a = self.r0 * self.tan0;
         -(theta_v * theta_v * (a * a)) + 1.0
     }
 
-    /// Axial stretch $z_{,v} = \frac{\sin\theta}{\sin\theta_0}\sqrt{1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2}$
+    /// Axial stretch $z_{,v} = \frac{\sin\theta}{\sin\theta_0}\sqrt{1 - R_0^2\tan^2\theta_0\\,\theta_{,v}^2}$
     /// (Eq. 16₂); `None` where the surface is not embeddable (or $z_{,v} \le 0$).
     pub fn z_v<D: DualNum<f64> + Copy>(&self, theta: D, theta_v: D) -> Option<D> {
         let m = self.embed_margin(theta_v);

@@ -8,7 +8,7 @@
 use crate::model::geometry::Reference;
 use num_dual::DualNum;
 
-/// The five local inputs of the strains: $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$.
+/// The five local inputs of the strains (Eq. 27): $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$.
 #[derive(Clone, Copy, Debug)]
 pub struct Local<D> {
     /// Braiding angle $\theta$ (rad).
@@ -24,10 +24,10 @@ pub struct Local<D> {
 }
 
 impl Reference {
-    /// Darboux-frame strains $(y_1, y_2, y_3)$ (Eqs. 24, 25, 26, with the misprint of
+    /// Darboux-frame strains $(y_1, y_2, y_3)$ (Eqs. 20, 24, 25, 26, with the misprint of
     /// Eq. 26's first line corrected); `None` outside the embeddable set.
     ///
-    /// $y_1 = 2\sin\theta_0\,\theta_{,v}$,
+    /// $y_1 = 2\sin\theta_0\\,\theta_{,v}$,
     /// $y_2 = -\frac{\cos\theta_0\sin\theta_0}{R_0}\frac{z_{,v}}{\tan\theta} - R_0\tan\theta_0\sin^2\theta\frac{\theta_{,vv}}{z_{,v}}$,
     /// $y_3 = \frac{\cos\theta_0\sin\theta_0}{R_0} z_{,v} - \frac{R_0\tan\theta_0}{2}\sin 2\theta\frac{\theta_{,vv}}{z_{,v}}$.
     pub fn darboux_strains<D: DualNum<f64> + Copy>(
@@ -60,8 +60,8 @@ impl Reference {
     }
 
     /// Rod strains $(u_1, u_2, u_3)$ of Eq. 19:
-    /// $u_1 = \cos\varphi\,y_1 + \sin\varphi\,y_2$, $u_2 = \cos\varphi\,y_2 - \sin\varphi\,y_1$,
-    /// $u_3 = y_3 + \sin\theta_0\,\varphi_{,v}$.
+    /// $u_1 = \cos\varphi\\,y_1 + \sin\varphi\\,y_2$, $u_2 = \cos\varphi\\,y_2 - \sin\varphi\\,y_1$,
+    /// $u_3 = y_3 + \sin\theta_0\\,\varphi_{,v}$.
     pub fn strains<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<[D; 3]> {
         let y = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
         Some(self.rotate_strains(y, x.phi, x.phi_v))

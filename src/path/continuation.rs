@@ -2,7 +2,7 @@
 //!
 //! Displacement control prescribes the height $h_\star = H_0 - \delta$ (Eq. 30) and reports
 //! the compressive force $F = -\lambda_h = dE^*/d\delta$; force control minimizes
-//! $E + F\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
+//! $E + F\\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
 //! The predictor is a quadratic through the last three solutions on smooth stretches, a
 //! secant through the last two where the active set just changed (projected onto the
 //! bounds).

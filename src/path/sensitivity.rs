@@ -8,8 +8,8 @@
 //! with the force $F = -\lambda$. Freezing the active bounds (θ coefficients at a bound
 //! whose multiplier is nonzero stay fixed) and differentiating once in δ gives the
 //! bordered system
-//! $$\begin{bmatrix} H_L & a\\ a^\top & 0\end{bmatrix}
-//!   \begin{bmatrix} x' \\ -\lambda'\end{bmatrix} = \begin{bmatrix} 0 \\ -1\end{bmatrix},
+//! $$\begin{bmatrix} H_L & a\\\\ a^\top & 0\end{bmatrix}
+//!   \begin{bmatrix} x' \\\\ -\lambda'\end{bmatrix} = \begin{bmatrix} 0 \\\\ -1\end{bmatrix},
 //! \qquad H_L = \nabla^2E - \lambda\nabla^2h,\ a = \nabla h,$$
 //! solved by banded LDLᵀ solves with $H_L$, $y = H_L^{-1}a$: $\lambda' = -1/(a^\top y)$,
 //! $x' = \lambda' y$, so $dF/d\delta = -\lambda' = 1/(a^\top H_L^{-1} a)$. Where $H_L$
@@ -17,17 +17,17 @@
 //! sign, and there $a^\top H_L^{-1}a$ passes through ±∞), the bordered matrix is factored
 //! densely with partial pivoting instead (≤ 87 × 87 for the paper case).
 //! Differentiating twice,
-//! $$H_L x'' = \lambda'' a + 2\lambda'\,\nabla^2h\,x' - D^3L[x', x'],\qquad
-//!   a^\top x'' = -x'^\top\nabla^2h\,x',$$
-//! where $D^3L[x',x']$ is the gradient of $x'^\top\nabla^2 L\,x'$, $L = E - \lambda h$. Then
-//! $$\frac{d^2E_i}{d\delta^2} = x'^\top\nabla^2E_i\,x' + \nabla E_i^\top x''.$$
+//! $$H_L x'' = \lambda'' a + 2\lambda'\\,\nabla^2h\\,x' - D^3L[x', x'],\qquad
+//!   a^\top x'' = -x'^\top\nabla^2h\\,x',$$
+//! where $D^3L[x',x']$ is the gradient of $x'^\top\nabla^2 L\\,x'$, $L = E - \lambda h$. Then
+//! $$\frac{d^2E_i}{d\delta^2} = x'^\top\nabla^2E_i\\,x' + \nabla E_i^\top x''.$$
 //! For the total energy this equals $x'^\top H_L x' = -\lambda' = dF/d\delta$ (a built-in
 //! check, reported as [`Tangent::energy_curvature`]).
 //!
 //! All directional derivatives come from one [`HyperHyperDual64`] evaluation per local
 //! input and quadrature point, through the same generic integrands as the assembly
 //! (`BraidProblem::energy_integrand`, `Reference::z_v`): with the local inputs
-//! $l + (\varepsilon_1 + \varepsilon_2)\,l' + \varepsilon_3 e_a$, the
+//! $l + (\varepsilon_1 + \varepsilon_2)\\,l' + \varepsilon_3 e_a$, the
 //! $\varepsilon_1\varepsilon_2\varepsilon_3$ part is $D^3L_q[l', l', e_a]$ and the
 //! $\varepsilon_1\varepsilon_3$ part $D^2 z_{,v}[l', e_a]$.
 //!
@@ -65,7 +65,7 @@ pub struct Tangent {
     pub stiffness: f64,
     /// $d^2F/d\delta^2 = -d^2\lambda/d\delta^2$.
     pub stiffness_rate: f64,
-    /// $d^2E/d\delta^2 = x'^\top\nabla^2E\,x' + \nabla E^\top x''$ (equals `stiffness`).
+    /// $d^2E/d\delta^2 = x'^\top\nabla^2E\\,x' + \nabla E^\top x''$ (equals `stiffness`).
     pub energy_curvature: f64,
     /// $d^2E_i/d\delta^2$ of the quadratic parts (bend 1, bend 2, twist), as in
     /// [`BraidProblem::energy_parts`].
@@ -173,8 +173,8 @@ fn singular(what: &str) -> Error {
 }
 
 /// Solver of the bordered KKT system on the kept unknowns,
-/// $\begin{bmatrix}K & a\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\ \mu\end{bmatrix}
-/// = \begin{bmatrix}b\\ s\end{bmatrix}$, $K = H_L$ restricted.
+/// $\begin{bmatrix}K & a\\\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\\\ \mu\end{bmatrix}
+/// = \begin{bmatrix}b\\\\ s\end{bmatrix}$, $K = H_L$ restricted.
 enum Bordered {
     /// Two banded LDLᵀ solves: $y = K^{-1}a$, then $u = K^{-1}b - \mu y$ with
     /// $\mu = (a^\top K^{-1}b - s)/(a^\top y)$.

@@ -1,7 +1,7 @@
 //! The height constraint by an augmented Lagrangian, and the fixed-load variant.
 //!
 //! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
-//! $$L_A(x) = f(x) - \lambda\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
+//! $$L_A(x) = f(x) - \lambda\\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
 //! over the box with [`ProjectedTrustRegion`], then updates
 //! $\lambda \leftarrow \lambda - (\mu + \kappa) (c - c_\star)$, a Newton step on the dual with
 //! κ the constrained stiffness (the classical $\lambda - \mu(c - c_\star)$ where κ is not
@@ -291,8 +291,8 @@ fn constraint_direction<P: ConstrainedProblem>(
 }
 
 /// One Newton step of the KKT system at a converged inner solution, with the active set
-/// fixed: $K\,dx - d\nu\,a = -g$, $a^\top dx = -r$ (notation of [`Bordered`], $r = c - c_\star$),
-/// i.e. $d\nu = (a^\top w - r)/s$, $dx = d\nu\,z - w$. The outer loop stops at
+/// fixed: $K\\,dx - d\nu\\,a = -g$, $a^\top dx = -r$ (notation of [`Bordered`], $r = c - c_\star$),
+/// i.e. $d\nu = (a^\top w - r)/s$, $dx = d\nu\\,z - w$. The outer loop stops at
 /// $|r| \le$ `constraint_tol` and the inner one at a projected gradient $\le$ `gradient_tol`;
 /// this step removes both residuals to second order, so the returned height, energy and
 /// force are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the

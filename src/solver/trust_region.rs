@@ -8,7 +8,7 @@
 //! (iv) accepts or rejects it on the ratio of actual to predicted decrease. A trial point
 //! outside the objective's domain counts as a rejection; it is never evaluated to NaN.
 //!
-//! It converges when the projected gradient $\|P(x - \nabla f) - x\|_\infty \le$ `tol`.
+//! It converges when the projected gradient $\\|P(x - \nabla f) - x\\|_\infty \le$ `tol`.
 
 use crate::solver::linalg::{dot, norm, Ldlt, SymBanded};
 use argmin::core::{
@@ -406,7 +406,7 @@ impl Shifted {
     }
 }
 
-/// Minimize $g^\top p + \tfrac12 p^\top H p$ subject to $\|p\| \le \Delta$ (Moré–Sorensen).
+/// Minimize $g^\top p + \tfrac12 p^\top H p$ subject to $\\|p\\| \le \Delta$ (Moré–Sorensen).
 pub fn trust_region_step(h: &ModelHessian, g: &[f64], delta: f64) -> Vec<f64> {
     let gnorm = norm(g);
     if gnorm == 0.0 {
