@@ -10,14 +10,19 @@ use num_dual::DualNum;
 pub struct Reference {
     /// Initial radius $R_0$ (internally 1: lengths are scaled by $R_0$).
     pub r0: f64,
-    /// Initial braiding angle $\theta_0 \in (0, \pi/2)$ [rad].
+    /// Initial braiding angle $\theta_0 \in (0, \pi/2)$ (rad).
     pub theta0: f64,
+    /// $\sin\theta_0$, kept with the angle (used at every quadrature point).
     pub sin0: f64,
+    /// $\cos\theta_0$.
     pub cos0: f64,
+    /// $\tan\theta_0$.
     pub tan0: f64,
 }
 
 impl Reference {
+    /// The reference geometry of radius `r0` and initial braiding angle `theta0` (rad),
+    /// with its sine, cosine and tangent.
     pub fn new(r0: f64, theta0: f64) -> Self {
         Reference {
             r0,
@@ -38,13 +43,13 @@ impl Reference {
         theta.cos() * (self.r0 / self.cos0)
     }
 
-    /// Argument of the square root in Eq. 16₂: $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$.
+    /// Argument of the square root in Eq. 16₂: $1 - R_0^2\tan^2\theta_0\\,\theta_{,v}^2$.
     pub fn embed_margin<D: DualNum<f64> + Copy>(&self, theta_v: D) -> D {
         let a = self.r0 * self.tan0;
         -(theta_v * theta_v * (a * a)) + 1.0
     }
 
-    /// Axial stretch $z_{,v} = \frac{\sin\theta}{\sin\theta_0}\sqrt{1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2}$
+    /// Axial stretch $z_{,v} = \frac{\sin\theta}{\sin\theta_0}\sqrt{1 - R_0^2\tan^2\theta_0\\,\theta_{,v}^2}$
     /// (Eq. 16₂); `None` where the surface is not embeddable (or $z_{,v} \le 0$).
     pub fn z_v<D: DualNum<f64> + Copy>(&self, theta: D, theta_v: D) -> Option<D> {
         let m = self.embed_margin(theta_v);
