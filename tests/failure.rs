@@ -149,7 +149,7 @@ fn untimed(out: &Path) -> (String, String, String, String) {
     let path: String = path.lines().map(|l| strip(l) + "\n").collect();
     let meta: String = read(&out.join("run.toml"))
         .lines()
-        .filter(|l| !l.starts_with("solve_seconds"))
+        .filter(|l| !l.starts_with("solve_seconds") && !l.starts_with("total_seconds"))
         .map(|l| l.to_string() + "\n")
         .collect();
     (

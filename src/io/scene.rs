@@ -262,7 +262,6 @@ impl Default for SolverSpec {
 /// setting, edit the [`Scene`] (in the file's units) and resolve it again.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Resolved {
-<<<<<<< HEAD
     pub(crate) name: String,
     pub(crate) radius: f64,
     pub(crate) height: f64,
@@ -376,34 +375,6 @@ impl Resolved {
     pub fn max_newton(&self) -> u64 {
         self.max_newton
     }
-=======
-    pub name: String,
-    pub radius: f64,
-    pub height: f64,
-    pub fibers: usize,
-    pub theta0: f64,
-    pub theta_min: f64,
-    pub theta_max: f64,
-    /// B1, B2, B3 (N m²).
-    pub stiffness: [f64; 3],
-    /// Quartic coefficients (N m⁴) when the density is superquadratic.
-    pub quartic: Option<[f64; 3]>,
-    pub phi: PhiMode,
-    pub ends: Ends,
-    pub coefficients: usize,
-    pub quadrature_points: usize,
-    pub control: Control,
-    /// Final displacement (m) or force (N).
-    pub final_load: f64,
-    pub levels: usize,
-    pub probe_v_fraction: f64,
-    /// Profile displacements (m).
-    pub profiles_at: Vec<f64>,
-    pub profile_points: usize,
-    pub gradient_tolerance: f64,
-    pub height_tolerance: f64,
-    pub max_newton: u64,
->>>>>>> docs
 }
 
 fn finite(field: &str, v: f64) -> Result<f64> {
