@@ -88,10 +88,7 @@ fn main() {
         let out = dir.join(case);
         let scene_arg = scene.display().to_string();
         let out_arg = out.display().to_string();
-        let whole = process_seconds(
-            &["run", &scene_arg, "--out", &out_arg, "--force"],
-            REPEATS,
-        );
+        let whole = process_seconds(&["run", &scene_arg, "--out", &out_arg, "--force"], REPEATS);
         let solve = solve_seconds(&scene, REPEATS);
         println!(
             "{:<34} {:>12.2} {:>12.2} {:>7.3}",

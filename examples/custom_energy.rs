@@ -8,9 +8,7 @@
 //!
 //! Run: `cargo run --release --example custom_energy`
 
-use braidmesh::io::scene::Scene;
-use braidmesh::model::energy::{EnergyDensity, Stiffness};
-use braidmesh::run::simulation::Simulation;
+use braidmesh::{EnergyDensity, Scene, Simulation, Stiffness, PAPER_CASE};
 use num_dual::DualNum;
 
 /// W = ½ B₁ Δu₁² + B₂ ε² (cosh(Δu₂/ε) − 1) + ½ B₃ Δu₃² (scaled units: strains × R0).
@@ -30,40 +28,36 @@ impl EnergyDensity for CoshBending {
 }
 
 fn main() -> braidmesh::Result<()> {
-    let scene = Scene::from_toml(
-        include_str!("../paper_cases/paper-darboux-clamped.toml"),
-        "paper case",
-    )?
-    .resolve()?;
+    let scene = Scene::from_toml(PAPER_CASE, "paper case")?.resolve()?;
     let custom = Simulation::with_density(&scene, CoshBending { eps: 0.5 })?;
     let paper = Simulation::new(&scene)?;
     println!("{}", custom.describe());
 
+    // Both paths through the library's pipeline (results in SI units).
+    let p = paper.run();
+    let c = custom.run();
+
     // The derivative check at a compressed, non-uniform state of the paper path.
-    let mid = paper.solve_path(|_| {});
-    let state = &mid.points[mid.points.len() / 2].x;
+    let state = &p.states[p.states.len() / 2].x;
     let report = braidmesh::check::derivatives(custom.problem(), state)?;
     print!("{report}");
     assert!(report.passes(1e-5), "AD and finite differences disagree");
 
-    let a = custom.solve_path(|_| {});
-    if let Some(e) = &a.failure {
+    if let Some(e) = &c.failure {
         eprintln!("custom W stopped: {e}");
     }
     println!(
         "{:>8} {:>12} {:>12}",
         "δ [mm]", "F paper [N]", "F custom [N]"
     );
-    for (p, q) in mid.points.iter().zip(&a.points).step_by(5) {
+    for (a, b) in p.rows.iter().zip(&c.rows).step_by(5) {
         println!(
             "{:>8.2} {:>12.5} {:>12.5}",
-            p.displacement * paper.scales().length * 1e3,
-            p.force * paper.scales().force(),
-            q.force * custom.scales().force()
+            a.displacement_mm, a.force_n, b.force_n
         );
     }
-    match a.failure {
-        Some(e) => Err(e),
+    match c.failure {
+        Some(e) => Err(e.to_error()),
         None => Ok(()),
     }
 }

@@ -7,14 +7,23 @@
 //! column). Relative errors are taken against the largest entry of the same quantity, so
 //! that entries that are zero by structure do not produce spurious huge ratios.
 //!
-//! ```no_run
-//! # use braidmesh::{io::scene::Scene, run::simulation::Simulation};
-//! # let scene = Scene::from_toml("", "").unwrap().resolve().unwrap();
-//! let sim = Simulation::new(&scene).unwrap();
-//! let x = sim.problem.disc.uniform_state(scene.theta0 - 0.1);
-//! let report = braidmesh::check::derivatives(&sim.problem, &x).unwrap();
+//! At a solved, compressed state of the paper case (a short path at a coarse
+//! discretization, so that the check runs in a moment):
+//!
+//! ```
+//! use braidmesh::{Scene, Simulation, PAPER_CASE};
+//!
+//! let mut scene = Scene::from_toml(PAPER_CASE, "paper case")?;
+//! scene.discretization.coefficients = 11;
+//! scene.loading.levels = 5;
+//! scene.loading.final_displacement_mm = Some(20.0);
+//! let sim = Simulation::new(&scene.resolve()?)?;
+//! let result = sim.run();
+//! let x = &result.states.last().unwrap().x;
+//! let report = braidmesh::check::derivatives(sim.problem(), x)?;
 //! println!("{report}");
-//! assert!(report.max_relative_error() < 1e-5);
+//! assert!(report.passes(1e-5));
+//! # Ok::<(), braidmesh::Error>(())
 //! ```
 
 use crate::assembly::BraidProblem;

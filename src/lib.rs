@@ -41,6 +41,8 @@
 //! `plots` (SVG plots of the accuracy study and the examples). A library user who needs
 //! none of them depends with `default-features = false`.
 
+#![warn(missing_docs)]
+
 pub mod apps;
 pub mod assembly;
 pub mod check;
@@ -62,10 +64,14 @@ pub use model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadr
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{
-    run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult,
-    Simulation,
+    run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, Simulation,
 };
 
 /// The built-in paper case (`paper_cases/paper-darboux-clamped.toml`: Darboux hypothesis
 /// φ ≡ 0, clamped ends, 41 levels to δ = 50 mm), which `braidmesh` runs with no command.
 pub const PAPER_CASE: &str = include_str!("../paper_cases/paper-darboux-clamped.toml");
+
+/// The README's examples, compiled and run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -7,8 +7,6 @@ use braidmesh::{cli, PAPER_CASE};
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
-
-
 #[derive(Parser)]
 #[command(
     name = "braidmesh",
@@ -113,11 +111,8 @@ fn main() {
         Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
             .and_then(|s| s.resolve())
             .and_then(|r| {
-                let dir = out.unwrap_or_else(|| {
-                    Path::new("results")
-                        .join(r.name())
-                        .join("study-accuracy")
-                });
+                let dir = out
+                    .unwrap_or_else(|| Path::new("results").join(r.name()).join("study-accuracy"));
                 cli::study_accuracy_command(&r, &dir, Default::default()).map(|_| ())
             }),
     };

@@ -218,7 +218,10 @@ fn eight_fibers_with_phi_free_scale_with_the_fiber_count() {
     let (a, b) = (run_ok(&s8), run_ok(&s144));
     assert_good(&s8, &a, 1e-7);
     for (p, q) in a.points.iter().zip(&b.points) {
-        let (f8, f144) = (p.force * s8.scales().force(), q.force * s144.scales().force());
+        let (f8, f144) = (
+            p.force * s8.scales().force(),
+            q.force * s144.scales().force(),
+        );
         assert!((f8 * 144.0 / 8.0 - f144).abs() <= 1e-12 * f144.abs().max(1e-9));
         assert_eq!(p.newton_iterations, q.newton_iterations);
     }
@@ -234,7 +237,10 @@ fn fibers_a_million_times_stiffer_or_softer_scale_forces_exactly() {
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
         for (p, q) in out.points.iter().zip(&ref_out.points) {
-            let (f, f0) = (p.force * s.scales().force(), q.force * base.scales().force());
+            let (f, f0) = (
+                p.force * s.scales().force(),
+                q.force * base.scales().force(),
+            );
             assert!(
                 (f / factor - f0).abs() <= 1e-10 * f0.abs().max(1e-9),
                 "×{factor}, level {}: {f} vs {f0}",

@@ -44,14 +44,25 @@ use std::sync::Mutex;
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DesignSpec {
+    /// Design name (also the name of every evaluated scene).
     pub name: String,
+    /// Base scene file, relative to the design file.
     pub base: String,
+    /// Dotted keys removed from the base scene so that their defaults apply (e.g.
+    /// `mesh.theta_min_deg`, whose default 90° − θ0 follows a varied braid angle); default
+    /// none.
     #[serde(default)]
     pub unset: Vec<String>,
+    /// `[target]`: the plateau sought.
     pub target: Target,
+    /// `[vary]`: the dotted scene keys allowed to change, each `{ min, max }` with an
+    /// optional `start` (default: the base value, else the midpoint); at least one.
     pub vary: toml::Table,
+    /// `[search]`: budget and stopping tolerance (defaulted, see [`Search`]).
     #[serde(default)]
     pub search: Search,
+    /// `[metrics]`: the plateau threshold `plateau_fraction` (default 0.1,
+    /// [`crate::run::metrics::DEFAULT_FRACTION`]).
     #[serde(default)]
     pub metrics: MetricsSpec,
 }
@@ -60,7 +71,9 @@ pub struct DesignSpec {
 #[derive(Clone, Copy, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Target {
+    /// Target mean plateau force F⋆ (N), > 0.
     pub plateau_force_n: f64,
+    /// Target plateau width w⋆ in mm, > 0.
     pub plateau_width_mm: f64,
 }
 
@@ -68,8 +81,10 @@ pub struct Target {
 #[derive(Clone, Copy, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Search {
+    /// Largest number of designs evaluated (default 150).
     #[serde(default = "default_evals")]
     pub max_evaluations: u64,
+    /// The search stops once the misfit J is below this (default 1e-4).
     #[serde(default = "default_tol")]
     pub tolerance: f64,
 }
@@ -91,26 +106,40 @@ impl Default for Search {
 /// A parameter allowed to change.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parameter {
+    /// The dotted scene key (e.g. `mesh.braid_angle_deg`); integer keys are rounded.
     pub key: String,
+    /// Lower bound, in the scene file's units.
     pub min: f64,
+    /// Upper bound, in the scene file's units.
     pub max: f64,
+    /// Starting value, between `min` and `max`: `start` if given, else the base scene's
+    /// value, else the midpoint.
     pub start: f64,
 }
 
 /// One evaluated design.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
+    /// Parameter values, in the order of [`Design::parameters`] (scene file units).
     pub values: Vec<f64>,
+    /// Misfit J (0 = target met), including the penalties: 10 + (k_min/k0)² without a
+    /// plateau, +10 if the path failed, 1e3 for an invalid scene, and (in the search's log)
+    /// +10 × the squared distance outside the scaled box.
     pub misfit: f64,
+    /// Plateau metrics of the path (`None` if the scene was invalid).
     pub metrics: Option<PlateauMetrics>,
+    /// Why the path stopped early or the scene was invalid; empty otherwise.
     pub message: String,
 }
 
 /// A loaded design problem.
 #[derive(Debug)]
 pub struct Design {
+    /// The parsed design file.
     pub spec: DesignSpec,
+    /// The base scene as a TOML table, with the `unset` keys removed.
     pub base: toml::Table,
+    /// The parameters allowed to change, in the order of `[vary]`.
     pub parameters: Vec<Parameter>,
     /// Every evaluation, in order.
     pub log: Mutex<Vec<Evaluation>>,

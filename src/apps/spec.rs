@@ -30,6 +30,8 @@ pub fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricsSpec {
+    /// Plateau threshold: tangent stiffness below this fraction of the initial one, in
+    /// (0, 1) (default 0.1).
     #[serde(default = "default_fraction")]
     pub plateau_fraction: f64,
 }

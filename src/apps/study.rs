@@ -37,8 +37,14 @@ pub struct Setting {
 /// The grid of a study: which n, q and tolerances, and the default point.
 #[derive(Clone, Debug)]
 pub struct Design {
+    /// B-spline coefficients per field n of the n × tolerance grid (default 11, 21, 43,
+    /// 85, 171, 341); the largest is the reference's.
     pub ns: Vec<usize>,
+    /// Gauss points per span q of the q sweeps (default 2, 3, 4, 5); the largest is the
+    /// reference's.
     pub qs: Vec<usize>,
+    /// Gradient tolerances of the grid, scaled units (default 1e-4, 1e-6, 1e-8, 1e-10); the
+    /// smallest is the reference's and that of the q sweeps.
     pub tols: Vec<f64>,
     /// q of the n × tolerance grid.
     pub grid_q: usize,
@@ -47,6 +53,7 @@ pub struct Design {
     /// Timing: repeat a run until this much time was spent (at most `max_repeats`), take the
     /// fastest.
     pub min_timing_seconds: f64,
+    /// Largest number of repeats of one run for timing (default 40; at least one run).
     pub max_repeats: usize,
 }
 
@@ -117,14 +124,21 @@ impl Design {
 /// The SI results of one run, per level.
 #[derive(Clone, Debug)]
 pub struct SettingRun {
+    /// The setting run.
     pub setting: Setting,
+    /// Whether this is the scene's own setting.
     pub is_scene_default: bool,
     /// Per level: force (N), energy (J), locked length (mm).
     pub force: Vec<f64>,
+    /// Energy per level (J).
     pub energy: Vec<f64>,
+    /// Locked length per level, in mm.
     pub locked: Vec<f64>,
+    /// Wall time of the whole path (s), fastest of the repeats.
     pub seconds: f64,
+    /// Newton iterations of the whole path.
     pub newton: u64,
+    /// Why the path stopped early, if it did (then the per-level vectors are shorter).
     pub failure: Option<String>,
 }
 
@@ -245,7 +259,8 @@ pub fn newton_step_seconds(
     let sim = Simulation::new(&r)?;
     let loads = sim.loads();
     let k = loads.len() / 2;
-    let out = crate::path::continuation::follow(sim.problem(), &loads[..=k], sim.settings(), |_| {});
+    let out =
+        crate::path::continuation::follow(sim.problem(), &loads[..=k], sim.settings(), |_| {});
     let Some(pt) = out.points.get(k) else {
         return Ok(None);
     };
@@ -314,9 +329,14 @@ pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
 /// The whole study: runs, errors, the exponent of time per Newton step.
 #[derive(Clone, Debug)]
 pub struct Study {
+    /// Name of the scene studied.
     pub scene: String,
+    /// The grid of settings.
     pub design: Design,
+    /// The runs, the reference (finest) first.
     pub runs: Vec<SettingRun>,
+    /// Errors of each run against the reference, same order as `runs` (zero for the
+    /// reference itself).
     pub errors: Vec<Errors>,
     /// (n, seconds) of one Newton step (assembly, trust-region step, trial value) at the
     /// grid's q, measured on its own (fastest of many repeats).

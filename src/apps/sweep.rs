@@ -35,14 +35,19 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
+    /// Sweep name; point `i` is the scene named `{name}-{i}`.
     pub name: String,
     /// Base scene file, relative to the sweep file.
     pub base: String,
+    /// `[grid]`: one axis per dotted scene key, either an array of values or
+    /// `{ from, to, steps }` (inclusive, equally spaced); at least one axis.
     pub grid: toml::Table,
     /// Dotted keys removed from the base scene so that their defaults apply at every point
     /// (e.g. `mesh.theta_min_deg`, whose default 90° − θ0 follows a swept braid angle).
     #[serde(default)]
     pub unset: Vec<String>,
+    /// `[metrics]`: the plateau threshold `plateau_fraction`, in (0, 1) (default 0.1,
+    /// [`crate::run::metrics::DEFAULT_FRACTION`]).
     #[serde(default)]
     pub metrics: MetricsSpec,
 }
@@ -50,16 +55,23 @@ pub struct SweepSpec {
 /// One axis of the grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Axis {
+    /// The dotted scene key the axis sets (e.g. `mesh.braid_angle_deg`).
     pub key: String,
+    /// The values it takes, in order, in the scene file's units (never empty).
     pub values: Vec<toml::Value>,
 }
 
 /// A loaded sweep: its spec text, base scene table and axes.
 #[derive(Clone, Debug)]
 pub struct Sweep {
+    /// The parsed sweep file.
     pub spec: SweepSpec,
+    /// The sweep file's text (copied to `sweep.toml` in the output folder, to detect a
+    /// different sweep on resume).
     pub text: String,
+    /// The base scene as a TOML table, with the `unset` keys removed.
     pub base: toml::Table,
+    /// The grid's axes, in the order of the `[grid]` table (the last varies fastest).
     pub axes: Vec<Axis>,
 }
 
@@ -246,7 +258,9 @@ fn value_str(v: &toml::Value) -> String {
 /// A shard `K/N` (1 ≤ K ≤ N): the points with index ≡ K − 1 (mod N).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// This shard's number K, 1-based (1 ≤ K ≤ N).
     pub k: usize,
+    /// Number of shards N (≥ 1).
     pub n: usize,
 }
 
@@ -289,10 +303,15 @@ impl Shard {
 /// What a sweep run did.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SweepReport {
+    /// The shard's result file (`points.csv`, or `points.shard-K-of-N.csv`).
     pub file: PathBuf,
+    /// Number of grid points in the shard.
     pub total_in_shard: usize,
+    /// Points that already had a complete row (from an earlier run) and were skipped.
     pub already_done: usize,
+    /// Points computed by this run.
     pub computed: usize,
+    /// Whether an incomplete last row of an interrupted run was dropped (its point redone).
     pub dropped_partial_row: bool,
 }
 
@@ -421,7 +440,12 @@ pub fn run(
 /// Progress events of [`run`].
 #[derive(Clone, Copy, Debug)]
 pub enum Progress {
-    Start { todo: u64 },
+    /// Sent once, before any point runs.
+    Start {
+        /// Number of points this run will compute.
+        todo: u64,
+    },
+    /// One point finished (its row written).
     Done,
 }
 

@@ -51,7 +51,11 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, force: bool, reach: bool
         "level", "δ [mm]", "F [N]", "E [mJ]", "θp [°]", "θmin [°]", "lock [mm]", "iter", "ms"
     );
     let options = RunOptions {
-        reach: if reach { Reach::Always } else { Reach::WhenNeeded },
+        reach: if reach {
+            Reach::Always
+        } else {
+            Reach::WhenNeeded
+        },
         ..RunOptions::default()
     };
     let result = sim.run_with(&options, |r: &LevelRow| {
@@ -225,7 +229,11 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
 
 /// `braidmesh study accuracy`: run the study with a progress bar and write
 /// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
-pub fn study_accuracy_command(base: &crate::io::scene::Resolved, out: &Path, design: crate::apps::study::Design) -> Result<Study> {
+pub fn study_accuracy_command(
+    base: &crate::io::scene::Resolved,
+    out: &Path,
+    design: crate::apps::study::Design,
+) -> Result<Study> {
     use indicatif::{ProgressBar, ProgressStyle};
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let total = design
@@ -266,4 +274,3 @@ pub fn study_accuracy_command(base: &crate::io::scene::Resolved, out: &Path, des
     );
     Ok(study)
 }
-

@@ -11,17 +11,29 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
+    /// Scene name, also the default output folder name (required; non-empty, no `/`, `\`
+    /// or leading `.`).
     pub name: String,
+    /// `[mesh]`: geometry of the undeformed tube (required).
     pub mesh: Mesh,
+    /// `[fiber]`: the fiber section or its stiffnesses B1 = B2, B3 (required).
     pub fiber: Fiber,
+    /// `[model]`: frame hypothesis, end conditions and energy density (all defaulted, see
+    /// [`Model`]).
     #[serde(default)]
     pub model: Model,
+    /// `[discretization]`: B-spline coefficients and quadrature (all defaulted, see
+    /// [`DiscretizationSpec`]).
     #[serde(default)]
     pub discretization: DiscretizationSpec,
+    /// `[loading]`: load control, final load and number of levels (all defaulted, see
+    /// [`Loading`]).
     #[serde(default)]
     pub loading: Loading,
+    /// `[output]`: θ probe position and profiles (all defaulted, see [`Output`]).
     #[serde(default)]
     pub output: Output,
+    /// `[solver]`: tolerances and iteration limits (all defaulted, see [`SolverSpec`]).
     #[serde(default)]
     pub solver: SolverSpec,
 }
@@ -51,10 +63,14 @@ pub struct Mesh {
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Fiber {
+    /// Fiber diameter d in mm (section form, with `young_modulus_gpa` and
+    /// `poisson_ratio`): B1 = B2 = E π d⁴ / 64 and B3 = B1 / (1 + ν). No default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub diameter_mm: Option<f64>,
+    /// Young's modulus E of the fiber in GPa (section form). No default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub young_modulus_gpa: Option<f64>,
+    /// Poisson ratio ν of the fiber, in (−1, 0.5) (section form). No default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub poisson_ratio: Option<f64>,
     /// B1 = B2 (N m²).
@@ -69,14 +85,19 @@ pub struct Fiber {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Model {
+    /// Whether the misalignment φ is a field ([`PhiMode`]); default `"zero"` (φ ≡ 0, the
+    /// paper's Darboux hypothesis).
     #[serde(default = "default_phi")]
     pub phi: PhiMode,
+    /// End conditions at v = 0 and v = H0 ([`Ends`]); default `"clamped"`.
     #[serde(default = "default_ends")]
     pub ends: Ends,
     /// The energy density W: `"quadratic"` (the paper's) or `"superquadratic"` (then
     /// `[model.superquadratic]`).
     #[serde(default = "default_energy")]
     pub energy: EnergyChoice,
+    /// `[model.superquadratic]`: the quartic coefficients; required with
+    /// `energy = "superquadratic"` and not allowed otherwise. No default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub superquadratic: Option<SuperquadraticSpec>,
 }
@@ -160,6 +181,7 @@ pub enum Control {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Loading {
+    /// What the path prescribes ([`Control`]); default `"displacement"`.
     #[serde(default = "default_control")]
     pub control: Control,
     /// Final shortening in mm (negative: extension); default 50 under displacement control.
@@ -532,31 +554,30 @@ impl Scene {
                 [b, b, t]
             }
         };
-        let quartic = match (self.model.energy, &self.model.superquadratic) {
-            (EnergyChoice::Quadratic, None) => None,
-            (EnergyChoice::Quadratic, Some(_)) => {
-                return Err(Error::field(
+        let quartic =
+            match (self.model.energy, &self.model.superquadratic) {
+                (EnergyChoice::Quadratic, None) => None,
+                (EnergyChoice::Quadratic, Some(_)) => return Err(Error::field(
                     "model.superquadratic",
                     "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
-                ))
-            }
-            (EnergyChoice::Superquadratic, Some(s)) => {
-                for (i, c) in s.quartic_nm4.iter().enumerate() {
-                    let name = format!("model.superquadratic.quartic_nm4[{i}]");
-                    finite(&name, *c)?;
-                    if *c < 0.0 {
-                        return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                )),
+                (EnergyChoice::Superquadratic, Some(s)) => {
+                    for (i, c) in s.quartic_nm4.iter().enumerate() {
+                        let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                        finite(&name, *c)?;
+                        if *c < 0.0 {
+                            return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                        }
                     }
+                    Some(s.quartic_nm4)
                 }
-                Some(s.quartic_nm4)
-            }
-            (EnergyChoice::Superquadratic, None) => {
-                return Err(Error::field(
-                    "model.superquadratic",
-                    "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
-                ))
-            }
-        };
+                (EnergyChoice::Superquadratic, None) => {
+                    return Err(Error::field(
+                        "model.superquadratic",
+                        "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+                    ))
+                }
+            };
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         if d.coefficients < min_n || d.coefficients > 100_000 {

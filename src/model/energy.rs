@@ -7,6 +7,38 @@
 //! Units: inside the solver lengths are scaled by $R_0$ and energies per length by
 //! $B_\mathrm{ref}/R_0^2$ (see [`crate::units::Scales`]); the stiffnesses handed to a
 //! density are therefore dimensionless ($b_i = B_i/B_\mathrm{ref}$).
+//!
+//! A density of one's own, written once over dual numbers and run through the whole
+//! pipeline:
+//!
+//! ```
+//! use braidmesh::{EnergyDensity, Scene, Simulation, Stiffness, PAPER_CASE};
+//! use num_dual::DualNum;
+//!
+//! /// The paper's W plus a quartic stiffening of the bending about d2 (scaled units).
+//! struct Stiffer {
+//!     c2: f64,
+//! }
+//! impl EnergyDensity for Stiffer {
+//!     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+//!         let quadratic = (du[0] * du[0] * k.b[0] + du[1] * du[1] * k.b[1] + du[2] * du[2] * k.b[2]) * 0.5;
+//!         quadratic + du[1].powi(4) * (0.25 * self.c2)
+//!     }
+//!     fn name(&self) -> String {
+//!         format!("stiffer (c2 = {})", self.c2)
+//!     }
+//! }
+//!
+//! let mut scene = Scene::from_toml(PAPER_CASE, "paper case")?;
+//! scene.loading.levels = 6;
+//! scene.loading.final_displacement_mm = Some(20.0);
+//! let resolved = scene.resolve()?;
+//! let custom = Simulation::with_density(&resolved, Stiffer { c2: 10.0 })?.run();
+//! let paper = Simulation::new(&resolved)?.run();
+//! let (f, f0) = (custom.rows.last().unwrap().force_n, paper.rows.last().unwrap().force_n);
+//! assert!(custom.failure.is_none() && f > f0);
+//! # Ok::<(), braidmesh::Error>(())
+//! ```
 
 use num_dual::DualNum;
 

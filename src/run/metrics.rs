@@ -25,19 +25,33 @@ pub const DEFAULT_FRACTION: f64 = 0.1;
 /// Plateau metrics of one path (SI: N, mm, N/mm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlateauMetrics {
+    /// Plateau threshold φ: the plateau is where k < φ k0 (default 0.1, [`DEFAULT_FRACTION`]).
     pub fraction: f64,
+    /// Initial stiffness k0 = dF/dδ at the first level (N/mm).
     pub initial_stiffness_n_per_mm: f64,
+    /// Plateau start: δ where k first falls below φ k0, in mm (`None`: no plateau).
     pub plateau_start_mm: Option<f64>,
+    /// Plateau end: δ where k rises back to φ k0, in mm (the last level's δ if the plateau
+    /// is open; `None`: no plateau).
     pub plateau_end_mm: Option<f64>,
+    /// Plateau width, end − start, in mm (`None`: no plateau).
     pub plateau_width_mm: Option<f64>,
     /// True if the plateau lasts to the last level (its end is not seen).
     pub plateau_open: bool,
+    /// Mean force over the plateau, ∫F dδ / width (N) (`None`: no plateau of positive width).
     pub plateau_mean_force_n: Option<f64>,
+    /// Max F / min F over the plateau, 1 = perfectly flat (`None`: no plateau of positive
+    /// width).
     pub plateau_flatness: Option<f64>,
+    /// Smallest finite tangent stiffness k over the levels (N/mm).
     pub min_stiffness_n_per_mm: f64,
+    /// Lock onset: the first δ at which θ reaches θmin, in mm (`None`: no locking).
     pub lock_onset_mm: Option<f64>,
+    /// Displacement δ at the last level, in mm.
     pub final_displacement_mm: f64,
+    /// Force F at the last level (N).
     pub final_force_n: f64,
+    /// Number of levels of the path (solved levels only).
     pub levels: usize,
 }
 
@@ -49,19 +63,30 @@ pub const METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,pl
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[allow(missing_docs)] // the fields are those of PlateauMetrics
 pub struct MetricColumns {
+    /// [`PlateauMetrics::initial_stiffness_n_per_mm`] (N/mm).
     #[serde(rename = "initial_stiffness_N_per_mm")]
     pub initial_stiffness_n_per_mm: Option<f64>,
+    /// [`PlateauMetrics::plateau_start_mm`], in mm.
     pub plateau_start_mm: Option<f64>,
+    /// [`PlateauMetrics::plateau_end_mm`], in mm.
     pub plateau_end_mm: Option<f64>,
+    /// [`PlateauMetrics::plateau_width_mm`], in mm.
     pub plateau_width_mm: Option<f64>,
+    /// [`PlateauMetrics::plateau_open`].
     pub plateau_open: Option<bool>,
+    /// [`PlateauMetrics::plateau_mean_force_n`] (N).
     #[serde(rename = "plateau_mean_force_N")]
     pub plateau_mean_force_n: Option<f64>,
+    /// [`PlateauMetrics::plateau_flatness`].
     pub plateau_flatness: Option<f64>,
+    /// [`PlateauMetrics::min_stiffness_n_per_mm`] (N/mm).
     #[serde(rename = "min_stiffness_N_per_mm")]
     pub min_stiffness_n_per_mm: Option<f64>,
+    /// [`PlateauMetrics::lock_onset_mm`], in mm.
     pub lock_onset_mm: Option<f64>,
+    /// [`PlateauMetrics::final_displacement_mm`], in mm.
     pub final_displacement_mm: Option<f64>,
+    /// [`PlateauMetrics::final_force_n`] (N).
     #[serde(rename = "final_force_N")]
     pub final_force_n: Option<f64>,
 }

@@ -12,9 +12,7 @@ pub mod report;
 pub mod result;
 pub mod simulation;
 
-pub use result::{
-    FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult,
-};
+pub use result::{FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 pub use simulation::Simulation;
 
 use crate::error::Result;

@@ -114,7 +114,6 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
-
     /// The scaled loads of the scene's path.
     pub fn loads(&self) -> Vec<Load> {
         let s = &self.scene;
@@ -152,9 +151,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             rows.push(row);
         });
         let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
-        let metrics = options.plateau_fraction.and_then(|f| {
-            PlateauMetrics::from_path(&rows, self.scene.theta_min.to_degrees(), f)
-        });
+        let metrics = options
+            .plateau_fraction
+            .and_then(|f| PlateauMetrics::from_path(&rows, self.scene.theta_min.to_degrees(), f));
         let profiles = if options.profiles {
             let targets: Vec<f64> = self
                 .scene
@@ -169,12 +168,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     Profile {
                         level: pt.level,
                         displacement_mm: pt.displacement * self.scales.length * 1e3,
-                        points: profile(
-                            &self.problem,
-                            &self.scales,
-                            pt,
-                            self.scene.profile_points,
-                        ),
+                        points: profile(&self.problem, &self.scales, pt, self.scene.profile_points),
                     }
                 })
                 .collect()
