@@ -148,7 +148,7 @@ pub struct Errors {
     /// Largest relative force error over the levels before locking (reference locked
     /// length 0; the unloaded level, F = 0, is skipped).
     pub force_free: f64,
-    /// Largest relative force error over the locked levels.
+    /// Largest relative force error over the locked levels (unloaded level skipped).
     pub force_locked: f64,
     /// Largest relative energy error (unloaded level skipped).
     pub energy: f64,
@@ -218,7 +218,10 @@ pub fn errors(run: &SettingRun, reference: &SettingRun) -> Errors {
     let levels = run.force.len().min(reference.force.len());
     for k in 0..levels {
         let fr = reference.force[k];
-        if fr.abs() > 1e-9 * fscale {
+        // The unloaded level (k = 0) carries no force by physics; its reported multiplier
+        // is 0 or a round-off value depending on whether every θ coefficient sits exactly
+        // on θmax, which would make its relative error meaningless (1 for every run).
+        if k > 0 && fr.abs() > 1e-9 * fscale {
             let rel = (run.force[k] - fr).abs() / fr.abs();
             if reference.locked[k] > 0.0 {
                 e.force_locked = e.force_locked.max(rel);

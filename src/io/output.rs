@@ -150,14 +150,15 @@ fn finish(w: csv::Writer<Vec<u8>>) -> Result<String> {
 /// CSV text of `rows` under the header `columns` (comma-separated names; written even
 /// when there are no rows), one serde-serialized row per line.
 pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
-    let names: Vec<&str> = columns.split(',').collect();
-    let mut out = csv_header(&names)?;
-    out.push('\n');
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::with_capacity(64 * (rows.len() + 1)));
+    w.write_record(columns.split(',')).map_err(csv_error)?;
     for r in rows {
-        out.push_str(&csv_row(r)?);
-        out.push('\n');
+        w.serialize(r).map_err(csv_error)?;
     }
-    Ok(out)
+    let bytes = w.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(csv_error)
 }
 
 /// TOML text of a value.

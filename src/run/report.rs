@@ -252,7 +252,8 @@ pub struct ProfilePoint {
 pub const PROFILE_COLUMNS: &str = "displacement_mm,v_mm,theta_deg,phi_deg,r_mm,z_mm";
 
 /// θ, φ, r and z at `points` equally spaced v (`points` ≥ 2); $z(v) = \int_0^v z_{,v}$
-/// by 8-point Gauss rules.
+/// by 4-point Gauss rules between neighbouring points (exact to round-off for the smooth
+/// $z_{,v}$ over intervals of H0/200).
 pub fn profile<W: EnergyDensity>(
     p: &BraidProblem<W>,
     sc: &Scales,
@@ -261,7 +262,7 @@ pub fn profile<W: EnergyDensity>(
 ) -> Vec<ProfilePoint> {
     let points = points.max(2);
     let h0 = p.disc.basis.length();
-    let (gx, gw) = gauss_legendre(8);
+    let (gx, gw) = gauss_legendre(4);
     let mm = sc.length * 1e3;
     let mut z = 0.0;
     let mut out = Vec::with_capacity(points);
