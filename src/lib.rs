@@ -28,7 +28,7 @@
 //! - [`solver`]: bound-constrained trust-region Newton (an argmin `Solver`) and the
 //!   augmented Lagrangian; it knows nothing of braids.
 //! - [`path`]: continuation, exact sensitivities, locking, reachable range, snap-through.
-//! - [`run`]: the one pipeline from a resolved scene to SI results ([`RunResult`]).
+//! - [`run`](mod@run): the one pipeline from a resolved scene to SI results ([`RunResult`]).
 //! - [`io`]: scene files, error messages, the one writer of result files.
 //! - [`apps`]: sweeps, the plateau design search, the accuracy study.
 //! - `cli` (feature `cli`): what the command line prints.

@@ -1,4 +1,4 @@
-//! Applications built on the one pipeline ([`crate::run`]): parameter [`sweep`]s, the plateau [`design`] search, and the accuracy [`study`].
+//! Applications built on the one pipeline ([`crate::run`](mod@crate::run)): parameter [`sweep`]s, the plateau [`design`] search, and the accuracy [`study`].
 
 pub mod design;
 pub mod spec;

@@ -1,6 +1,6 @@
 //! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
 //! `design` and `study accuracy` print, their progress bars, and where their results go.
-//! The computing is done by [`crate::run`] and [`crate::apps`]; the files are written by
+//! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
 //! [`crate::io::output`]. `src/main.rs` only parses the arguments and calls these.
 
 use crate::apps::design::{log_csv, Design, DesignSummary};
