@@ -4,8 +4,8 @@
 //! At each Gauss point the integrand is a function of the five local inputs
 //! $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$ (three with φ ≡ 0). num-dual
 //! differentiates it to second order; the local gradient and Hessian are then chained
-//! through the B-spline basis, $\partial(\cdot)/\partial c_k = \sum_a g_a N_k^{(a)}$, and
-//! summed into the banded global matrix.
+//! through the B-spline basis, $\partial(\cdot)/\partial c_k = \sum_a g_a N_k^{(a)}$
+//! ([`crate::discretization::chain`]), and summed into the banded global matrix.
 //!
 //! Scaled energy: $\tilde E = \frac{1}{\sin\theta_0}\int_0^{H_0} W(u - u_0)\,dv$ (Eq. 29 without
 //! the load term), height $h = \int_0^{H_0} z_{,v}\,dv$.
@@ -15,10 +15,9 @@ use crate::model::energy::{quadratic_parts, EnergyDensity, Stiffness};
 use crate::model::geometry::Reference;
 use crate::model::strains::Local;
 use crate::solver::linalg::SymBanded;
-use crate::solver::problem::{ConstrainedProblem, Derivatives};
+use crate::solver::problem::{ConstrainedProblem, Derivatives, Parts};
 use nalgebra::{Const, SMatrix, SVector, U1};
 use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
-use std::sync::Mutex;
 
 /// The discretized mechanics of one braided mesh in scaled units.
 #[derive(Clone, Debug)]
@@ -32,64 +31,6 @@ pub struct BraidProblem<W> {
     pub theta_bounds: (f64, f64),
     lower: Vec<f64>,
     upper: Vec<f64>,
-    cache: AssemblyCache,
-}
-
-/// The energy and height parts of an assembly at one point `x`, kept apart so that the
-/// Hessian of $E - \nu h$ for any ν is one banded update away.
-#[derive(Clone, Debug)]
-struct Parts {
-    x: Vec<f64>,
-    e: f64,
-    h: f64,
-    grad_e: Vec<f64>,
-    grad_h: Vec<f64>,
-    hess_e: SymBanded,
-    hess_h: SymBanded,
-}
-
-impl Parts {
-    fn combine(&self, nu: f64) -> Derivatives {
-        let mut hess = self.hess_e.clone();
-        hess.add_scaled(-nu, &self.hess_h);
-        Derivatives {
-            f: self.e,
-            c: self.h,
-            grad_f: self.grad_e.clone(),
-            grad_c: self.grad_h.clone(),
-            hess,
-        }
-    }
-}
-
-/// A point and its energy and height (`None`: not embeddable).
-type EvalMemo = (Vec<f64>, Option<(f64, f64)>);
-
-#[derive(Debug, Default)]
-struct CacheData {
-    /// Last point whose energy and height were evaluated, and the result.
-    eval: Option<EvalMemo>,
-    /// Last point assembled.
-    parts: Option<Parts>,
-}
-
-/// Memo of the last evaluation and the last assembly: the solvers ask for the value and
-/// then the derivatives at the same point, and for the derivatives at the same point with
-/// several multipliers (one per augmented-Lagrangian outer iteration). Cloning a problem
-/// gives an empty cache.
-#[derive(Debug, Default)]
-struct AssemblyCache(Mutex<CacheData>);
-
-impl Clone for AssemblyCache {
-    fn clone(&self) -> Self {
-        AssemblyCache::default()
-    }
-}
-
-impl AssemblyCache {
-    fn lock(&self) -> std::sync::MutexGuard<'_, CacheData> {
-        self.0.lock().unwrap_or_else(|e| e.into_inner())
-    }
 }
 
 /// A three-input second-order dual number embedded in five inputs (the first three).
@@ -152,14 +93,14 @@ impl<W: EnergyDensity> BraidProblem<W> {
             theta_bounds,
             lower,
             upper,
-            cache: AssemblyCache::default(),
         }
     }
 
-    /// Forget the memo of the last evaluation and assembly (for benchmarks).
-    pub fn clear_cache(&self) {
-        *self.cache.lock() = CacheData::default();
-    }
+    /// Does nothing: the problem keeps no memo (memoization is owned by
+    /// [`crate::solver::Memo`], which the path layer wraps around it; clear that one with
+    /// [`crate::solver::Memo::clear`]). Kept so that timing code written against the
+    /// former memo still compiles.
+    pub fn clear_cache(&self) {}
 
     /// Whether φ is a field of the problem.
     pub fn has_phi(&self) -> bool {
@@ -329,7 +270,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
     }
 
     /// Energy and height with their gradients and banded Hessians, separately.
-    fn assemble_parts(&self, x: &[f64]) -> Option<Parts> {
+    pub fn assemble_parts(&self, x: &[f64]) -> Option<Parts> {
         let n = self.disc.ndof;
         let mut grad_e = vec![0.0; n];
         let mut grad_h = vec![0.0; n];
@@ -337,75 +278,37 @@ impl<W: EnergyDensity> BraidProblem<W> {
         let mut hess_h = SymBanded::zeros(n, self.disc.bandwidth);
         let mut e = 0.0;
         let mut hgt = 0.0;
-        let nin = if self.has_phi() { 5 } else { 3 };
+        let phi = self.has_phi();
         for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
             let ((ve, ge, he), (vh, gh, hh)) = self.local_hessians(&f)?;
-            e += q.weight * ve;
-            hgt += q.weight * vh;
-            // Chain through the basis: the local inputs are θ^(a) = Σ_k d[a][k] c_k (a = 0, 1, 2;
-            // slots 0..4) and φ, φ_v = Σ_k d[0|1][k] p_k (slots 4..8).
-            let dofs = self.disc.local_dofs(&q.basis);
-            let d = &q.basis.d;
             let w = q.weight;
-            let nslots = if nin == 5 { 8 } else { 4 };
-            // t[a][slot] = Σ_b he[a][b] ∂(input b)/∂(slot)
-            let mut t = [[0.0f64; 8]; 5];
-            for a in 0..nin {
-                for k in 0..4 {
-                    t[a][k] = he[a][0] * d[0][k] + he[a][1] * d[1][k] + he[a][2] * d[2][k];
-                    if nin == 5 {
-                        t[a][4 + k] = he[a][3] * d[0][k] + he[a][4] * d[1][k];
-                    }
-                }
+            e += w * ve;
+            hgt += w * vh;
+            // Chain through the basis (discretization::chain).
+            let chain = self.disc.chain(q);
+            if phi {
+                chain.add_gradient::<5>(w, &ge, &mut grad_e);
+                chain.add_hessian::<5>(w, &he, &mut hess_e);
+            } else {
+                chain.add_gradient::<3>(w, &ge, &mut grad_e);
+                chain.add_hessian::<3>(w, &he, &mut hess_e);
             }
-            for al in 0..nslots {
-                let Some(i) = dofs[al] else { continue };
-                let k = al % 4;
-                let theta_slot = al < 4;
-                let ga = if theta_slot {
-                    ge[0] * d[0][k] + ge[1] * d[1][k] + ge[2] * d[2][k]
-                } else {
-                    ge[3] * d[0][k] + ge[4] * d[1][k]
-                };
-                grad_e[i] += w * ga;
-                // th[a] = Σ_b hh[a][b] ∂(input b)/∂(slot) for the height (θ, θ_v only)
-                let mut th = [0.0; 2];
-                if theta_slot {
-                    grad_h[i] += w * (gh[0] * d[0][k] + gh[1] * d[1][k]);
-                    for a in 0..2 {
-                        th[a] = hh[a][0] * d[0][k] + hh[a][1] * d[1][k];
-                    }
-                }
-                for be in 0..=al {
-                    let Some(j) = dofs[be] else { continue };
-                    // two local slots of one unknown (periodic with few coefficients)
-                    let twice = if i == j && al != be { 2.0 } else { 1.0 };
-                    let sv = if theta_slot {
-                        d[0][k] * t[0][be] + d[1][k] * t[1][be] + d[2][k] * t[2][be]
-                    } else {
-                        d[0][k] * t[3][be] + d[1][k] * t[4][be]
-                    };
-                    if sv != 0.0 {
-                        hess_e.add(i, j, twice * w * sv);
-                    }
-                    if theta_slot {
-                        let kb = be % 4;
-                        let sh = d[0][kb] * th[0] + d[1][kb] * th[1];
-                        if sh != 0.0 {
-                            hess_h.add(i, j, twice * w * sh);
-                        }
-                    }
-                }
-            }
+            let gh5 = [gh[0], gh[1], 0.0, 0.0, 0.0];
+            let mut hh5 = [[0.0; 5]; 5];
+            hh5[0][0] = hh[0][0];
+            hh5[0][1] = hh[0][1];
+            hh5[1][0] = hh[1][0];
+            hh5[1][1] = hh[1][1];
+            chain.add_gradient::<2>(w, &gh5, &mut grad_h);
+            chain.add_hessian::<2>(w, &hh5, &mut hess_h);
         }
         Some(Parts {
-            x: x.to_vec(),
-            e,
-            h: hgt,
-            grad_e,
-            grad_h,
-            hess_e,
-            hess_h,
+            f: e,
+            c: hgt,
+            grad_f: grad_e,
+            grad_c: grad_h,
+            hess_f: hess_e,
+            hess_c: hess_h,
         })
     }
 }
@@ -455,6 +358,8 @@ pub fn to_local(f: &Fields) -> Local<f64> {
     }
 }
 
+/// The braid problem as the solver sees it: $f = \tilde E$, $c = h$, bounds on θ. It
+/// keeps no memo; wrap it in [`crate::solver::Memo`] for repeated solves.
 impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
     fn dim(&self) -> usize {
         self.disc.ndof
@@ -463,25 +368,9 @@ impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
         (&self.lower, &self.upper)
     }
     fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
-        let mut c = self.cache.lock();
-        if let Some(p) = c.parts.as_ref().filter(|p| p.x == x) {
-            return Some((p.e, p.h));
-        }
-        if let Some((_, v)) = c.eval.as_ref().filter(|(y, _)| y == x) {
-            return *v;
-        }
-        let v = self.energy_and_height(x);
-        c.eval = Some((x.to_vec(), v));
-        v
+        self.energy_and_height(x)
     }
-    fn derivatives(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
-        let mut c = self.cache.lock();
-        if let Some(p) = c.parts.as_ref().filter(|p| p.x == x) {
-            return Some(p.combine(nu));
-        }
-        let p = self.assemble_parts(x)?;
-        let d = p.combine(nu);
-        c.parts = Some(p);
-        Some(d)
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.assemble_parts(x)
     }
 }

@@ -11,29 +11,111 @@ use crate::assembly::BraidProblem;
 use crate::error::Error;
 use crate::model::energy::EnergyDensity;
 use crate::solver::{
-    solve_constrained, solve_fixed_multiplier, ConstrainedProblem, Settings, Solution,
+    active_set, solve_constrained_observed, solve_fixed_multiplier_observed, ConstrainedProblem,
+    Memo, Settings, Solution, Status, TrObservers,
 };
 use std::time::Instant;
+
+/// What continuation asks of a problem beyond the solver's [`ConstrainedProblem`]: the
+/// constraint $c$ is the height, the multiplier of $c = h_\star$ the negative force.
+pub trait PathProblem: ConstrainedProblem {
+    /// The unloaded reference state the path starts from.
+    fn start_state(&self) -> Vec<f64>;
+    /// The reference height $H_0$ (displacement $\delta = H_0 - h$).
+    fn reference_height(&self) -> f64;
+    /// Whether a predicted point may start a solve (by default: it is in the domain of
+    /// [`ConstrainedProblem::eval`]).
+    fn admissible(&self, x: &[f64]) -> bool {
+        self.eval(x).is_some()
+    }
+    /// The multiplier to report for a solved state of displacement control (by default
+    /// `lambda` itself; a problem whose fully locked states admit an interval of
+    /// multipliers reports one of them, see [`crate::path::locking`]).
+    fn reported_multiplier(&self, _x: &[f64], lambda: f64) -> f64 {
+        lambda
+    }
+}
+
+impl<W: EnergyDensity> PathProblem for BraidProblem<W> {
+    fn start_state(&self) -> Vec<f64> {
+        self.disc.uniform_state(self.reference.theta0)
+    }
+    fn reference_height(&self) -> f64 {
+        self.disc.basis.length()
+    }
+    fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
+        crate::path::locking::reported_multiplier(self, x, lambda)
+    }
+}
+
+impl<P: PathProblem + ?Sized> PathProblem for &P {
+    fn start_state(&self) -> Vec<f64> {
+        (**self).start_state()
+    }
+    fn reference_height(&self) -> f64 {
+        (**self).reference_height()
+    }
+    fn admissible(&self, x: &[f64]) -> bool {
+        (**self).admissible(x)
+    }
+    fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
+        (**self).reported_multiplier(x, lambda)
+    }
+}
+
+/// A memoized problem follows a path like the problem it wraps. Admissibility is the
+/// default (the memoized [`ConstrainedProblem::eval`]), so that the solve started from an
+/// admissible prediction finds its value in the memo.
+impl<P: PathProblem> PathProblem for Memo<P> {
+    fn start_state(&self) -> Vec<f64> {
+        self.inner().start_state()
+    }
+    fn reference_height(&self) -> f64 {
+        self.inner().reference_height()
+    }
+    fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
+        self.inner().reported_multiplier(x, lambda)
+    }
+}
+
+/// A solver status worded for a load path: the constraint is the height.
+pub(crate) fn describe(status: &Status) -> String {
+    match status {
+        Status::ConstraintNotMet { violation, .. } => {
+            format!("height constraint violated by {violation:.3e} after all multiplier updates")
+        }
+        Status::InfeasibleStart => "starting point outside the admissible set".into(),
+        other => other.to_string(),
+    }
+}
 
 /// One solved level, in scaled units.
 #[derive(Clone, Debug)]
 pub struct PathPoint {
+    /// Index of the level among the prescribed loads.
     pub level: usize,
     /// Shortening δ = H0 − h (scaled by R0).
     pub displacement: f64,
     /// Compressive force (scaled by N_f B_ref / R0²).
     pub force: f64,
+    /// The unknowns of the equilibrium.
     pub x: Vec<f64>,
+    /// Scaled energy.
     pub energy: f64,
+    /// Scaled height h.
     pub height: f64,
+    /// Newton iterations spent on the level (hidden sub-steps included).
     pub newton_iterations: u64,
+    /// Wall time of the level [s].
     pub seconds: f64,
 }
 
 /// The levels solved, and the failure that stopped the path, if any.
 #[derive(Debug)]
 pub struct PathOutcome {
+    /// The levels solved, in order.
     pub points: Vec<PathPoint>,
+    /// Why the path stopped early, if it did.
     pub failure: Option<Error>,
 }
 
@@ -54,24 +136,11 @@ impl Load {
     }
 }
 
-/// Number of unknowns at a bound (to tell whether the active set changed).
-fn active_count(lo: &[f64], hi: &[f64], x: &[f64]) -> usize {
-    x.iter()
-        .zip(lo.iter().zip(hi))
-        .filter(|(x, (l, h))| **x <= **l || **x >= **h)
-        .count()
-}
-
 /// Polynomial predictor through the last points, projected on the bounds: quadratic
 /// through the last three when they share the same number of active bounds (a smooth
 /// stretch of the path), else the secant through the last two; falls back to the last
 /// point if the prediction is not admissible.
-fn predict<W: EnergyDensity>(
-    p: &BraidProblem<W>,
-    pts: &[PathPoint],
-    loads: &[f64],
-    next: f64,
-) -> (Vec<f64>, f64) {
+fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -> (Vec<f64>, f64) {
     let n = pts.len();
     let last = &pts[n - 1];
     if n < 2 {
@@ -80,7 +149,7 @@ fn predict<W: EnergyDensity>(
     let (lo, hi) = p.bounds();
     let k = if n >= 3
         && (0..3)
-            .map(|j| active_count(lo, hi, &pts[n - 1 - j].x))
+            .map(|j| active_set::count(&pts[n - 1 - j].x, lo, hi))
             .collect::<Vec<_>>()
             .windows(2)
             .all(|w| w[0] == w[1])
@@ -118,18 +187,19 @@ fn predict<W: EnergyDensity>(
         .zip(&w)
         .map(|(pt, wa)| wa * pt.force)
         .sum::<f64>();
-    if p.eval(&x).is_some() {
+    if p.admissible(&x) {
         (x, lambda)
     } else {
         (last.x.clone(), -last.force)
     }
 }
 
-/// Follow a path of prescribed loads from the stress-free reference state.
+/// Follow a path of prescribed loads from the stress-free reference state
+/// ([`PathProblem::start_state`]).
 ///
 /// `on_level` is called after each solved level (for progress output).
-pub fn follow<W: EnergyDensity>(
-    p: &BraidProblem<W>,
+pub fn follow<P: PathProblem>(
+    p: &P,
     loads: &[Load],
     settings: &Settings,
     on_level: impl FnMut(&PathPoint),
@@ -140,21 +210,46 @@ pub fn follow<W: EnergyDensity>(
 /// [`follow`] with a check of each solved level before it is accepted: `check` sees the
 /// levels accepted so far and the new one, and may stop the path with an error (e.g. a
 /// snap-through under force control). A level with a non-finite result always stops it.
-pub fn follow_checked<W: EnergyDensity>(
-    p: &BraidProblem<W>,
+pub fn follow_checked<P: PathProblem>(
+    p: &P,
     loads: &[Load],
     settings: &Settings,
+    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    follow_observed(p, loads, settings, &TrObservers::new(), check, on_level)
+}
+
+/// [`follow_checked`] with `observers` attached to every trust-region solve (e.g.
+/// [`crate::solver::StderrTrace`] for a per-iteration trace).
+///
+/// The problem is wrapped in a [`Memo`] for the whole path.
+pub fn follow_observed<P: PathProblem>(
+    p: &P,
+    loads: &[Load],
+    settings: &Settings,
+    observers: &TrObservers,
     mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
-    let h0 = p.disc.basis.length();
+    let p = &Memo::new(p);
+    let h0 = p.reference_height();
     let mut pts: Vec<PathPoint> = Vec::with_capacity(loads.len());
     // Every equilibrium found, including hidden sub-steps: the predictor's history.
     let mut hist: Vec<PathPoint> = Vec::new();
     let mut hist_loads: Vec<f64> = Vec::new();
     for (level, load) in loads.iter().enumerate() {
         let start = Instant::now();
-        let sol = match solve_level(p, &mut hist, &mut hist_loads, *load, settings, MAX_HALVINGS) {
+        let solved = solve_level(
+            p,
+            &mut hist,
+            &mut hist_loads,
+            *load,
+            settings,
+            observers,
+            MAX_HALVINGS,
+        );
+        let sol = match solved {
             Ok(s) => s,
             Err(e) => {
                 return PathOutcome {
@@ -162,7 +257,8 @@ pub fn follow_checked<W: EnergyDensity>(
                     failure: Some(Error::NotConverged {
                         level,
                         reason: format!(
-                            "{e} (also with the load step halved {MAX_HALVINGS} times)"
+                            "{} (also with the load step halved {MAX_HALVINGS} times)",
+                            describe(&e)
                         ),
                     }),
                 }
@@ -173,9 +269,7 @@ pub fn follow_checked<W: EnergyDensity>(
             displacement: h0 - sol.c,
             force: match load {
                 // A fully locked state holds under a range of forces: report the least.
-                Load::Displacement(_) => {
-                    0.0 - crate::path::locking::reported_multiplier(p, &sol.x, sol.lambda)
-                }
+                Load::Displacement(_) => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
                 Load::Force(_) => -sol.lambda,
             },
             energy: sol.f,
@@ -219,23 +313,26 @@ pub const MAX_HALVINGS: u32 = 6;
 /// Solve one load from the history's last equilibrium (or the reference state); if the
 /// solve fails, reach the load through a hidden intermediate load first (step halving).
 /// Hidden sub-steps join the history (for the predictor) but are not reported as levels.
-fn solve_level<W: EnergyDensity>(
-    p: &BraidProblem<W>,
+fn solve_level<P: PathProblem>(
+    p: &P,
     hist: &mut Vec<PathPoint>,
     hist_loads: &mut Vec<f64>,
     load: Load,
     settings: &Settings,
+    observers: &TrObservers,
     halvings: u32,
-) -> Result<Solution, crate::solver::Failure> {
-    let h0 = p.disc.basis.length();
+) -> Result<Solution, Status> {
+    let h0 = p.reference_height();
     let (x0, lambda0) = if hist.is_empty() {
-        (p.disc.uniform_state(p.reference.theta0), 0.0)
+        (p.start_state(), 0.0)
     } else {
         predict(p, hist, hist_loads, load.value())
     };
     let sol = match load {
-        Load::Displacement(d) => solve_constrained(p, &x0, lambda0, h0 - d, settings),
-        Load::Force(f) => solve_fixed_multiplier(p, &x0, -f, settings),
+        Load::Displacement(d) => {
+            solve_constrained_observed(p, &x0, lambda0, h0 - d, settings, observers)
+        }
+        Load::Force(f) => solve_fixed_multiplier_observed(p, &x0, -f, settings, observers),
     };
     let err = match sol {
         Ok(s) => return Ok(s),
@@ -250,7 +347,7 @@ fn solve_level<W: EnergyDensity>(
         Load::Displacement(_) => Load::Displacement(mid_value),
         Load::Force(_) => Load::Force(mid_value),
     };
-    let m = solve_level(p, hist, hist_loads, mid, settings, halvings - 1)?;
+    let m = solve_level(p, hist, hist_loads, mid, settings, observers, halvings - 1)?;
     hist.push(PathPoint {
         level: usize::MAX,
         displacement: h0 - m.c,
@@ -262,7 +359,7 @@ fn solve_level<W: EnergyDensity>(
         seconds: 0.0,
     });
     hist_loads.push(mid_value);
-    let mut s = solve_level(p, hist, hist_loads, load, settings, halvings - 1)?;
+    let mut s = solve_level(p, hist, hist_loads, load, settings, observers, halvings - 1)?;
     s.newton_iterations += m.newton_iterations;
     Ok(s)
 }

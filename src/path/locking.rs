@@ -10,6 +10,7 @@
 
 use crate::assembly::BraidProblem;
 use crate::model::energy::EnergyDensity;
+use crate::solver::active_set::{self, Side};
 use crate::solver::ConstrainedProblem;
 
 /// The KKT interval [λlo, λhi] of a state whose θ unknowns are all at a bound, or `None`
@@ -17,18 +18,8 @@ use crate::solver::ConstrainedProblem;
 pub fn locked_multipliers<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Option<(f64, f64)> {
     let is_theta = p.disc.is_theta_dof();
     let (lo, hi) = p.bounds();
-    let at = |i: usize| -> Option<bool> {
-        // Within 1e-8 rad of a bound counts as at it: a free unknown there has a zero
-        // residual, so its condition only reproduces λ itself.
-        let tol = 1e-8;
-        if x[i] <= lo[i] + tol {
-            Some(true)
-        } else if x[i] >= hi[i] - tol {
-            Some(false)
-        } else {
-            None
-        }
-    };
+    // On a bound by the rule of `solver::active_set`.
+    let at = |i: usize| active_set::side(x[i], lo[i], hi[i]).map(|s| s == Side::Lower);
     let mut lower_side = Vec::new();
     for i in 0..x.len() {
         if is_theta[i] {

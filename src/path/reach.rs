@@ -16,6 +16,7 @@
 //! is marked as not attained on that side (the true extreme lies slightly beyond it).
 
 use crate::assembly::BraidProblem;
+use crate::discretization::chain::LocalChain;
 use crate::model::energy::EnergyDensity;
 use crate::solver::linalg::SymBanded;
 use crate::solver::trust_region::{
@@ -152,22 +153,18 @@ impl<W: EnergyDensity> BoundedObjective for HeightObjective<'_, W> {
                 gl[1] += mu * 2.0 * a2 * tv / m;
                 hl[1][1] += mu * (2.0 * a2 / m + 4.0 * a2 * a2 * tv * tv / (m * m));
             }
-            let d = &q.basis.d;
+            // Chain through the basis, on the θ unknowns' positions.
             let ks = self.local(&q.basis);
-            for a in 0..4 {
-                let Some(i) = ks[a] else { continue };
-                g[i] += w * (gl[0] * d[0][a] + gl[1] * d[1][a]);
-                for b in 0..=a {
-                    let Some(j) = ks[b] else { continue };
-                    let s = d[0][a] * (hl[0][0] * d[0][b] + hl[0][1] * d[1][b])
-                        + d[1][a] * (hl[1][0] * d[0][b] + hl[1][1] * d[1][b]);
-                    if i == j && a != b {
-                        h.add(i, j, 2.0 * w * s);
-                    } else {
-                        h.add(i, j, w * s);
-                    }
-                }
-            }
+            let dofs = [ks[0], ks[1], ks[2], ks[3], None, None, None, None];
+            let chain = LocalChain::new(&q.basis, dofs);
+            let gl5 = [gl[0], gl[1], 0.0, 0.0, 0.0];
+            let mut hl5 = [[0.0; 5]; 5];
+            hl5[0][0] = hl[0][0];
+            hl5[0][1] = hl[0][1];
+            hl5[1][0] = hl[1][0];
+            hl5[1][1] = hl[1][1];
+            chain.add_gradient::<2>(w, &gl5, &mut g);
+            chain.add_hessian::<2>(w, &hl5, &mut h);
         }
         Some(Model {
             f,
@@ -263,7 +260,8 @@ fn descend<W: EnergyDensity>(
     for mu in BARRIERS {
         let mut o = HeightObjective::new(p, sign);
         o.barrier = mu;
-        let solver = ProjectedTrustRegion::new(tol, 0.1);
+        let mut solver = ProjectedTrustRegion::new(tol, 0.1);
+        solver.report = false;
         let Ok(res) = Executor::new(o, solver)
             .configure(|s: TrState| s.param(y.clone()).max_iters(MAX_ITERS))
             .run()

@@ -11,7 +11,7 @@
 //! $$\begin{bmatrix} H_L & a\\ a^\top & 0\end{bmatrix}
 //!   \begin{bmatrix} x' \\ -\lambda'\end{bmatrix} = \begin{bmatrix} 0 \\ -1\end{bmatrix},
 //! \qquad H_L = \nabla^2E - \lambda\nabla^2h,\ a = \nabla h,$$
-//! solved by banded LDLᵀ solves with $H_L$, $y = H_L^{-1}a$: $\lambda' = -1/(a^\top y)$,
+//! solved by banded LDLᵀ solves with $H_L$ ([`crate::solver::kkt`]), $y = H_L^{-1}a$: $\lambda' = -1/(a^\top y)$,
 //! $x' = \lambda' y$, so $dF/d\delta = -\lambda' = 1/(a^\top H_L^{-1} a)$. Where $H_L$
 //! itself is singular but the bordered matrix is not (with φ free the stiffness changes
 //! sign, and there $a^\top H_L^{-1}a$ passes through ±∞), the bordered matrix is factored
@@ -32,24 +32,18 @@
 //! $\varepsilon_1\varepsilon_3$ part $D^2 z_{,v}[l', e_a]$.
 //!
 //! The derivatives are one-sided in the direction of increasing compression: a θ
-//! coefficient sitting on a bound with a vanishing multiplier is free unless the tangent
+//! coefficient sitting on a bound (by the rule of [`crate::solver::active_set`]) is frozen
+//! when its multiplier exceeds [`DEGENERATE_MULTIPLIER`]; one with a vanishing multiplier is free unless the tangent
 //! would push it through the bound, in which case it is frozen too (lock onset).
 
 use crate::assembly::BraidProblem;
-use crate::discretization::QuadPoint;
 use crate::error::{Error, Result};
 use crate::model::energy::EnergyDensity;
 use crate::model::strains::Local;
-use crate::solver::linalg::{dot, Ldlt, SymBanded};
+use crate::solver::active_set::{self, DEGENERATE_MULTIPLIER};
+use crate::solver::kkt::Bordered;
 use crate::solver::problem::ConstrainedProblem;
-use nalgebra::{DMatrix, DVector, Dyn, LU};
 use num_dual::{DualNum, HyperHyperDual64};
-
-/// Multiplier (scaled gradient of the Lagrangian) above which a bound counts as active.
-pub const ACTIVE_MULTIPLIER_TOL: f64 = 1e-7;
-
-/// Distance to a bound [rad] within which a θ coefficient counts as sitting on it.
-pub const ON_BOUND_TOL: f64 = 1e-10;
 
 /// First- and second-order sensitivity of one equilibrium (scaled units: lengths by R0,
 /// energies by N_f B_ref/R0, forces by N_f B_ref/R0²).
@@ -86,44 +80,6 @@ impl Tangent {
 /// Hyper-hyper-dual number $re + e_1\varepsilon_1 + e_2\varepsilon_2 + e_3\varepsilon_3$.
 fn hhd(re: f64, e1: f64, e2: f64, e3: f64) -> HyperHyperDual64 {
     HyperHyperDual64::new(re, e1, e2, e3, 0.0, 0.0, 0.0, 0.0)
-}
-
-/// Jacobian of the five local inputs with respect to the eight local coefficient slots
-/// (θ slots 0–3: θ, θ_v, θ_vv; φ slots 4–7: φ, φ_v), as in the assembly.
-fn local_jacobian(q: &QuadPoint) -> [[f64; 8]; 5] {
-    let d = &q.basis.d;
-    let mut jac = [[0.0f64; 8]; 5];
-    for k in 0..4 {
-        for a in 0..3 {
-            jac[a][k] = d[a][k];
-        }
-        jac[3][4 + k] = d[0][k];
-        jac[4][4 + k] = d[1][k];
-    }
-    jac
-}
-
-/// Local inputs $l'$ of a direction `dir` in the unknowns (fixed coefficients contribute 0).
-fn local_direction(dofs: &[Option<usize>; 8], jac: &[[f64; 8]; 5], dir: &[f64]) -> [f64; 5] {
-    let mut l = [0.0; 5];
-    for (slot, d) in dofs.iter().enumerate() {
-        if let Some(i) = *d {
-            for (a, la) in l.iter_mut().enumerate() {
-                *la += jac[a][slot] * dir[i];
-            }
-        }
-    }
-    l
-}
-
-/// `out += w Jᵀ g`: a local gradient in the inputs chained to the unknowns.
-fn scatter(dofs: &[Option<usize>; 8], jac: &[[f64; 8]; 5], w: f64, g: &[f64; 5], out: &mut [f64]) {
-    for (slot, d) in dofs.iter().enumerate() {
-        if let Some(i) = *d {
-            let s: f64 = (0..5).map(|a| g[a] * jac[a][slot]).sum();
-            out[i] += w * s;
-        }
-    }
 }
 
 /// The quadratic energy parts $\tfrac12 b_i\Delta u_i^2/\sin\theta_0$ (bend 1, bend 2,
@@ -172,82 +128,6 @@ fn singular(what: &str) -> Error {
     ))
 }
 
-/// Solver of the bordered KKT system on the kept unknowns,
-/// $\begin{bmatrix}K & a\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\ \mu\end{bmatrix}
-/// = \begin{bmatrix}b\\ s\end{bmatrix}$, $K = H_L$ restricted.
-enum Bordered {
-    /// Two banded LDLᵀ solves: $y = K^{-1}a$, then $u = K^{-1}b - \mu y$ with
-    /// $\mu = (a^\top K^{-1}b - s)/(a^\top y)$.
-    Banded {
-        factor: Ldlt,
-        a: Vec<f64>,
-        y: Vec<f64>,
-        aty: f64,
-    },
-    /// Dense LU with partial pivoting of the whole bordered matrix. Used when $K$ itself
-    /// is singular (e.g. where the stiffness changes sign, φ free: $a^\top K^{-1}a$ passes
-    /// through ±∞) while the bordered system is not.
-    Dense(LU<f64, Dyn, Dyn>),
-}
-
-impl Bordered {
-    fn new(k: &SymBanded, a: Vec<f64>) -> Result<Self> {
-        if let Some(factor) = k.ldlt() {
-            let y = factor.solve(&a);
-            let aty = dot(&a, &y);
-            if aty != 0.0 && aty.is_finite() && y.iter().all(|v| v.is_finite()) {
-                return Ok(Bordered::Banded { factor, a, y, aty });
-            }
-        }
-        Self::dense(k, &a)
-    }
-
-    fn dense(k: &SymBanded, a: &[f64]) -> Result<Self> {
-        let m = a.len();
-        let mut d = DMatrix::<f64>::zeros(m + 1, m + 1);
-        for i in 0..m {
-            for j in 0..m {
-                d[(i, j)] = k.get(i, j);
-            }
-            d[(i, m)] = a[i];
-            d[(m, i)] = a[i];
-        }
-        let lu = d.lu();
-        if !lu.is_invertible() {
-            return Err(singular("the bordered KKT system"));
-        }
-        Ok(Bordered::Dense(lu))
-    }
-
-    /// $(u, \mu)$ for the right-hand side $(b, s)$.
-    fn solve(&self, b: &[f64], s: f64) -> Result<(Vec<f64>, f64)> {
-        let (u, mu) = match self {
-            Bordered::Banded { factor, a, y, aty } => {
-                let kb = factor.solve(b);
-                let mu = (dot(a, &kb) - s) / aty;
-                let u: Vec<f64> = kb.iter().zip(y).map(|(kb, y)| kb - mu * y).collect();
-                (u, mu)
-            }
-            Bordered::Dense(lu) => {
-                let m = b.len();
-                let mut r = DVector::<f64>::zeros(m + 1);
-                for (ri, bi) in r.iter_mut().zip(b) {
-                    *ri = *bi;
-                }
-                r[m] = s;
-                let sol = lu
-                    .solve(&r)
-                    .ok_or_else(|| singular("the bordered KKT system"))?;
-                (sol.rows(0, m).iter().copied().collect(), sol[m])
-            }
-        };
-        if !(mu.is_finite() && u.iter().all(|v| v.is_finite())) {
-            return Err(singular("the bordered KKT system"));
-        }
-        Ok((u, mu))
-    }
-}
-
 /// First-order part: frozen set, the bordered system, $x'$, $\lambda'$.
 struct FirstOrder {
     frozen: Vec<bool>,
@@ -270,10 +150,9 @@ fn first_order<W: EnergyDensity>(
     let mut on_upper = vec![false; n];
     for i in 0..n {
         let g = der.grad_f[i] - lambda * der.grad_c[i];
-        on_lower[i] = x[i] - lo[i] <= ON_BOUND_TOL;
-        on_upper[i] = hi[i] - x[i] <= ON_BOUND_TOL;
-        frozen[i] = (on_lower[i] && g > ACTIVE_MULTIPLIER_TOL)
-            || (on_upper[i] && g < -ACTIVE_MULTIPLIER_TOL);
+        on_lower[i] = active_set::on_lower(x[i], lo[i]);
+        on_upper[i] = active_set::on_upper(x[i], hi[i]);
+        frozen[i] = active_set::held(x[i], lo[i], hi[i], g, DEGENERATE_MULTIPLIER);
     }
     // Freeze degenerate bounds the tangent would cross, until the tangent is feasible.
     loop {
@@ -285,9 +164,11 @@ fn first_order<W: EnergyDensity>(
         }
         let k = der.hess.restrict(&keep);
         let a: Vec<f64> = keep.iter().map(|&i| der.grad_c[i]).collect();
-        let sys = Bordered::new(&k, a)?;
+        let sys = Bordered::new(&k, a).ok_or_else(|| singular("the bordered KKT system"))?;
         // [H_L a; aᵀ 0][x'; −λ'] = [0; −1]
-        let (u, mu) = sys.solve(&vec![0.0; keep.len()], -1.0)?;
+        let (u, mu) = sys
+            .solve(&vec![0.0; keep.len()], -1.0)
+            .ok_or_else(|| singular("the bordered KKT system"))?;
         let dlambda = -mu;
         let mut dx = vec![0.0; n];
         for (j, &i) in keep.iter().enumerate() {
@@ -334,9 +215,8 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
     let mut r = vec![0.0; n];
     let mut xhx = 0.0;
     for (q, f) in p.disc.quad.iter().zip(&fields) {
-        let dofs = p.disc.local_dofs(&q.basis);
-        let jac = local_jacobian(q);
-        let l1 = local_direction(&dofs, &jac, &fo.dx);
+        let chain = p.disc.chain(q);
+        let l1 = chain.direction(&fo.dx);
         let mut local = [0.0; 5];
         for a in 0..nin {
             let mut ea = [0.0; 5];
@@ -350,11 +230,14 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
                 xhx += q.weight * z.eps1eps2;
             }
         }
-        scatter(&dofs, &jac, q.weight, &local, &mut r);
+        chain.add_gradient::<5>(q.weight, &local, &mut r);
     }
     let rk: Vec<f64> = fo.keep.iter().map(|&i| r[i]).collect();
     // [H_L a; aᵀ 0][x''; −λ''] = [r; −x'ᵀ∇²h x']
-    let (z, mu) = fo.sys.solve(&rk, -xhx)?;
+    let (z, mu) = fo
+        .sys
+        .solve(&rk, -xhx)
+        .ok_or_else(|| singular("the bordered KKT system"))?;
     let d2lambda = -mu;
     let mut d2x = vec![0.0; n];
     for (j, &i) in fo.keep.iter().enumerate() {
@@ -364,10 +247,9 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
     let mut parts = [0.0; 3];
     let mut total = 0.0;
     for (q, f) in p.disc.quad.iter().zip(&fields) {
-        let dofs = p.disc.local_dofs(&q.basis);
-        let jac = local_jacobian(q);
-        let l1 = local_direction(&dofs, &jac, &fo.dx);
-        let l2 = local_direction(&dofs, &jac, &d2x);
+        let chain = p.disc.chain(q);
+        let l1 = chain.direction(&fo.dx);
+        let l2 = chain.direction(&d2x);
         let y = dual_inputs(f, &l1, &l2, nin);
         let loc = local_of(&y);
         let e = p.energy_integrand(&loc).ok_or_else(inadmissible)?;
@@ -386,54 +268,4 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         energy_curvature: total,
         part_curvatures: parts,
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn tridiagonal(d: &[f64], off: f64) -> SymBanded {
-        let mut k = SymBanded::zeros(d.len(), 1);
-        for (i, di) in d.iter().enumerate() {
-            k.add(i, i, *di);
-            if i > 0 {
-                k.add(i, i - 1, off);
-            }
-        }
-        k
-    }
-
-    #[test]
-    fn bordered_banded_and_dense_agree() {
-        let k = tridiagonal(&[4.0, -3.0, 5.0, 6.0], 1.0);
-        let a = vec![1.0, 2.0, -1.0, 0.5];
-        let b = [0.3, -1.0, 2.0, 0.7];
-        let banded = Bordered::new(&k, a.clone()).unwrap();
-        assert!(matches!(banded, Bordered::Banded { .. }));
-        let dense = Bordered::dense(&k, &a).unwrap();
-        let (u1, m1) = banded.solve(&b, -1.5).unwrap();
-        let (u2, m2) = dense.solve(&b, -1.5).unwrap();
-        assert!((m1 - m2).abs() < 1e-12);
-        for (x, y) in u1.iter().zip(&u2) {
-            assert!((x - y).abs() < 1e-12);
-        }
-        // residuals of K u + μ a = b and aᵀu = s
-        let ku = k.matvec(&u1);
-        for i in 0..4 {
-            assert!((ku[i] + m1 * a[i] - b[i]).abs() < 1e-12);
-        }
-        assert!((dot(&a, &u1) + 1.5).abs() < 1e-12);
-    }
-
-    #[test]
-    fn bordered_handles_singular_hessian() {
-        // K singular, bordered system regular: falls back to the dense LU.
-        let k = tridiagonal(&[1.0, 0.0, 2.0], 0.0);
-        let a = vec![0.0, 1.0, 0.0];
-        let sys = Bordered::new(&k, a).unwrap();
-        assert!(matches!(sys, Bordered::Dense(_)));
-        let (u, mu) = sys.solve(&[1.0, 2.0, 3.0], 4.0).unwrap();
-        assert!((u[0] - 1.0).abs() < 1e-14 && (u[1] - 4.0).abs() < 1e-14);
-        assert!((u[2] - 1.5).abs() < 1e-14 && (mu - 2.0).abs() < 1e-14);
-    }
 }

@@ -17,60 +17,52 @@
 //!
 //! A failure of 2. (or of its solves) stops the path with [`Error::Snap`] naming the level.
 
-use crate::assembly::BraidProblem;
 use crate::error::Error;
-use crate::model::energy::EnergyDensity;
-use crate::path::continuation::PathPoint;
-use crate::solver::linalg::dot;
-use crate::solver::{solve_constrained, ConstrainedProblem, Settings};
+use crate::path::continuation::{describe, PathPoint, PathProblem};
+use crate::solver::kkt::BandedKkt;
+use crate::solver::{active_set, solve_constrained, ConstrainedProblem, Memo, Settings};
 use crate::units::Scales;
 
 /// Tangent compliance $d\delta/dF = \nabla h^\top K^{-1} \nabla h$ at an equilibrium `x`
 /// with multiplier `lambda` (= −F), on the unknowns not held by an active bound, and the
-/// number of negative eigenvalues of $K$ there. `None` if $K$ is singular or the point is
-/// outside the domain.
-pub fn compliance<W: EnergyDensity>(
-    p: &BraidProblem<W>,
-    x: &[f64],
-    lambda: f64,
-) -> Option<(f64, usize)> {
-    let d = p.assemble(x, lambda)?;
+/// number of negative eigenvalues of $K$ there ([`crate::solver::kkt::BandedKkt`]; the
+/// held bounds by [`crate::solver::active_set::held`] with threshold 0). `None` if $K$ is
+/// singular or the point is outside the domain.
+pub fn compliance<P: ConstrainedProblem>(p: &P, x: &[f64], lambda: f64) -> Option<(f64, usize)> {
+    let d = p.derivatives(x, lambda)?;
     let (lo, hi) = p.bounds();
-    let free: Vec<usize> = (0..x.len())
-        .filter(|&i| {
-            let g = d.grad_f[i] - lambda * d.grad_c[i];
-            let span = 1e-10 * (1.0 + x[i].abs());
-            let at_lo = x[i] <= lo[i] + span && g >= 0.0;
-            let at_hi = x[i] >= hi[i] - span && g <= 0.0;
-            !(at_lo || at_hi)
-        })
+    let g: Vec<f64> = (0..x.len())
+        .map(|i| d.grad_f[i] - lambda * d.grad_c[i])
         .collect();
+    let free = active_set::not_held(x, lo, hi, &g, 0.0);
     if free.is_empty() {
         return Some((0.0, 0));
     }
     let k = d.hess.restrict(&free);
     let gh: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
-    let f = k.ldlt()?;
-    let c = dot(&gh, &f.solve(&gh));
-    c.is_finite().then_some((c, f.negative))
+    let kkt = BandedKkt::new(&k, gh)?;
+    let c = kkt.compliance();
+    c.is_finite().then_some((c, kkt.negative_eigenvalues()))
 }
 
 /// Samples of the displacement-controlled path between two suspicious levels.
 const SAMPLES: usize = 8;
 
 /// Per-path state of the snap check (see the module docs).
-pub struct SnapCheck<'a, W> {
-    problem: &'a BraidProblem<W>,
+pub struct SnapCheck<'a, P> {
+    problem: Memo<&'a P>,
     settings: Settings,
     scales: Scales,
     /// Compliance at each accepted level.
     compliances: Vec<Option<f64>>,
 }
 
-impl<'a, W: EnergyDensity> SnapCheck<'a, W> {
-    pub fn new(problem: &'a BraidProblem<W>, settings: &Settings, scales: &Scales) -> Self {
+impl<'a, P: PathProblem> SnapCheck<'a, P> {
+    /// A check for one force-controlled path of `problem` (`scales` word the messages in
+    /// mm and N).
+    pub fn new(problem: &'a P, settings: &Settings, scales: &Scales) -> Self {
         SnapCheck {
-            problem,
+            problem: Memo::new(problem),
             settings: *settings,
             scales: *scales,
             compliances: Vec::new(),
@@ -78,7 +70,7 @@ impl<'a, W: EnergyDensity> SnapCheck<'a, W> {
     }
 
     fn compliance_of(&self, pt: &PathPoint) -> Option<f64> {
-        compliance(self.problem, &pt.x, -pt.force)
+        compliance(&self.problem, &pt.x, -pt.force)
             .filter(|(_, neg)| *neg == 0)
             .map(|(c, _)| c)
     }
@@ -91,8 +83,8 @@ impl<'a, W: EnergyDensity> SnapCheck<'a, W> {
             return None;
         };
         let c0 = self.compliances.last().copied().flatten();
-        let p = self.problem;
-        let h0 = p.disc.basis.length();
+        let p = &self.problem;
+        let h0 = p.reference_height();
         let df = new.force - prev.force;
         let dd = new.displacement - prev.displacement;
         let mm = self.scales.length * 1e3;
@@ -119,7 +111,8 @@ impl<'a, W: EnergyDensity> SnapCheck<'a, W> {
                             "the displacement jumped by {:.4} mm, more than the tangent compliance explains, \
                              and the displacement-controlled path between could not be followed at δ = {:.4} mm ({e})",
                             dd * mm,
-                            dj * mm
+                            dj * mm,
+                            e = describe(&e)
                         ));
                         break;
                     }

@@ -1,4 +1,4 @@
-//! The height constraint by an augmented Lagrangian, and the fixed-load variant.
+//! One equality constraint by an augmented Lagrangian, and the fixed-multiplier variant.
 //!
 //! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
 //! $$L_A(x) = f(x) - \lambda\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
@@ -12,8 +12,11 @@
 //! plus the dense rank-one $\mu\nabla c\nabla c^\top$, kept separate so that all
 //! factorizations stay banded.
 
+use super::active_set;
+use super::kkt::BandedKkt;
 use super::problem::ConstrainedProblem;
 use super::trust_region::{BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState};
+use argmin::core::observers::{ObserverMode, Observers};
 use argmin::core::{Executor, State, TerminationReason};
 
 /// Settings of the constrained solve.
@@ -46,50 +49,141 @@ impl Default for Settings {
     }
 }
 
-/// A converged constrained solve.
+/// A converged solve.
 #[derive(Clone, Debug)]
 pub struct Solution {
+    /// The minimizer.
     pub x: Vec<f64>,
     /// Multiplier λ of the constraint ($\nabla f = \lambda \nabla c$ on the free set).
     pub lambda: f64,
+    /// $f(x)$.
     pub f: f64,
+    /// $c(x)$.
     pub c: f64,
+    /// Newton (trust-region) iterations of all inner solves.
     pub newton_iterations: u64,
+    /// Outer (multiplier) iterations (1 for a fixed multiplier).
     pub outer_iterations: usize,
+    /// Projected gradient of the (augmented) Lagrangian at the end of the last inner solve.
     pub projected_gradient: f64,
+    /// $|c(x) - c_\star|$ (0 for a fixed multiplier, which has no constraint).
+    pub constraint_violation: f64,
 }
 
-/// Why a solve failed.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Failure {
-    /// The starting point is outside the problem's domain.
-    InfeasibleStart,
-    /// The inner Newton solve stopped without converging.
-    Inner(String),
-    /// The constraint could not be met to tolerance.
-    Constraint { violation: f64 },
-}
-
-impl std::fmt::Display for Failure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Failure::InfeasibleStart => write!(f, "starting point outside the admissible set"),
-            Failure::Inner(s) => write!(f, "Newton iterations stopped: {s}"),
-            Failure::Constraint { violation } => {
-                write!(
-                    f,
-                    "height constraint violated by {violation:.3e} after all multiplier updates"
-                )
-            }
+impl Solution {
+    /// The [`Status::Converged`] of this solution.
+    pub fn status(&self) -> Status {
+        Status::Converged {
+            projected_gradient: self.projected_gradient,
+            constraint_violation: self.constraint_violation,
         }
     }
 }
 
+/// How a solve ended. The solvers return [`Solution`] on convergence and the other
+/// variants as errors.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Converged to the tolerances.
+    Converged {
+        /// Projected gradient (∞-norm) at the solution.
+        projected_gradient: f64,
+        /// Constraint violation $|c - c_\star|$.
+        constraint_violation: f64,
+    },
+    /// The inner Newton solve reached its iteration limit.
+    IterationLimit {
+        /// Newton iterations of the inner solve.
+        iterations: u64,
+        /// Projected gradient at the last accepted point.
+        projected_gradient: f64,
+    },
+    /// The trust region shrank below round-off without convergence.
+    TrustRegionCollapsed {
+        /// Projected gradient at the last accepted point.
+        projected_gradient: f64,
+    },
+    /// A value, gradient or the result was not finite.
+    NonFinite,
+    /// The starting point is outside the problem's domain.
+    InfeasibleStart,
+    /// The constraint could not be met to tolerance after all multiplier updates.
+    ConstraintNotMet {
+        /// $c - c_\star$ at the last point.
+        violation: f64,
+        /// Projected gradient of the last inner solve.
+        projected_gradient: f64,
+    },
+    /// The inner solve stopped for another reason (the text says which).
+    Aborted(String),
+}
+
+impl Status {
+    /// Whether this is [`Status::Converged`].
+    pub fn is_converged(&self) -> bool {
+        matches!(self, Status::Converged { .. })
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged {
+                projected_gradient,
+                constraint_violation,
+            } => write!(
+                f,
+                "converged (projected gradient {projected_gradient:.3e}, constraint violation {constraint_violation:.3e})"
+            ),
+            Status::IterationLimit {
+                iterations,
+                projected_gradient,
+            } => write!(
+                f,
+                "Newton iterations stopped: {iterations} iterations without convergence (projected gradient {projected_gradient:.3e})"
+            ),
+            Status::TrustRegionCollapsed { projected_gradient } => write!(
+                f,
+                "Newton iterations stopped: trust region collapsed (projected gradient {projected_gradient:.3e})"
+            ),
+            Status::NonFinite => write!(f, "the solver met a non-finite value"),
+            Status::InfeasibleStart => write!(f, "starting point outside the domain"),
+            Status::ConstraintNotMet { violation, .. } => write!(
+                f,
+                "equality constraint violated by {violation:.3e} after all multiplier updates"
+            ),
+            Status::Aborted(s) => write!(f, "Newton iterations stopped: {s}"),
+        }
+    }
+}
+
+/// Observers of the inner trust-region iterations (argmin's container; empty: none).
+pub type TrObservers = Observers<TrState>;
+
+/// A converged bound-constrained minimization ([`minimize_bounded`]).
+#[derive(Clone, Debug)]
+pub struct Minimum {
+    /// The minimizer.
+    pub x: Vec<f64>,
+    /// The objective there.
+    pub f: f64,
+    /// Newton iterations.
+    pub iterations: u64,
+    /// Projected gradient there.
+    pub projected_gradient: f64,
+    /// Trust-region radius at the end (to warm-start the next solve).
+    pub radius: f64,
+}
+
 /// $L_A$ (or $f - \lambda c$ when μ = 0) as a [`BoundedObjective`].
 pub struct Augmented<'a, P> {
+    /// The constrained problem.
     pub problem: &'a P,
+    /// Multiplier estimate λ.
     pub lambda: f64,
+    /// Penalty μ (0: the plain Lagrangian $f - \lambda c$).
     pub mu: f64,
+    /// Constraint target $c_\star$.
     pub target: f64,
 }
 
@@ -129,26 +223,31 @@ impl<P: ConstrainedProblem> BoundedObjective for Augmented<'_, P> {
     }
 }
 
-/// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin).
-/// Returns the point, its value, Newton iterations and the final projected gradient.
+/// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin),
+/// reporting every iteration to `observers`.
 pub fn minimize_bounded<O: BoundedObjective>(
     objective: O,
     x0: Vec<f64>,
     tol: f64,
     radius: f64,
     max_iters: u64,
-) -> Result<(Vec<f64>, f64, u64, f64, f64), Failure> {
-    let solver = ProjectedTrustRegion::new(tol, radius);
-    let res = Executor::new(objective, solver)
-        .configure(|s: TrState| s.param(x0).max_iters(max_iters))
-        .run()
-        .map_err(|e| {
-            if e.to_string().contains("outside the domain") {
-                Failure::InfeasibleStart
-            } else {
-                Failure::Inner(e.to_string())
-            }
-        })?;
+    observers: &TrObservers,
+) -> Result<Minimum, Status> {
+    let mut solver = ProjectedTrustRegion::new(tol, radius);
+    solver.report = !observers.is_empty();
+    let mut exec =
+        Executor::new(objective, solver).configure(|s: TrState| s.param(x0).max_iters(max_iters));
+    if !observers.is_empty() {
+        exec = exec.add_observer(observers.clone(), ObserverMode::Always);
+    }
+    let res = exec.run().map_err(|e| {
+        let e = e.to_string();
+        if e.contains("initial point outside the domain") {
+            Status::InfeasibleStart
+        } else {
+            Status::Aborted(e)
+        }
+    })?;
     let pg = res.solver.projected_gradient();
     let r = res.solver.radius;
     let state = res.state;
@@ -156,38 +255,69 @@ pub fn minimize_bounded<O: BoundedObjective>(
     match state.get_termination_reason() {
         Some(TerminationReason::SolverConverged) => {}
         Some(TerminationReason::MaxItersReached) => {
-            return Err(Failure::Inner(format!(
-                "{iters} iterations without convergence (projected gradient {pg:.3e})"
-            )))
+            return Err(Status::IterationLimit {
+                iterations: iters,
+                projected_gradient: pg,
+            })
+        }
+        Some(_) if res.solver.collapsed() => {
+            return Err(Status::TrustRegionCollapsed {
+                projected_gradient: pg,
+            })
         }
         Some(other) => {
-            return Err(Failure::Inner(format!(
+            return Err(Status::Aborted(format!(
                 "{} (projected gradient {pg:.3e})",
                 other.text()
             )))
         }
-        None => return Err(Failure::Inner("no termination reason".into())),
+        None => return Err(Status::Aborted("no termination reason".into())),
     }
     let f = state.get_cost();
-    let x = state.get_param().cloned().ok_or(Failure::InfeasibleStart)?;
-    Ok((x, f, iters, pg, r))
+    let x = state.get_param().cloned().ok_or(Status::InfeasibleStart)?;
+    if !(f.is_finite() && pg.is_finite()) {
+        return Err(Status::NonFinite);
+    }
+    Ok(Minimum {
+        x,
+        f,
+        iterations: iters,
+        projected_gradient: pg,
+        radius: r,
+    })
 }
 
 /// Solve $\min f$ s.t. $c = c_\star$ and bounds, from `x0` and multiplier guess `lambda0`.
+///
+/// The problem is evaluated as given: wrap a costly one in [`crate::solver::Memo`].
 pub fn solve_constrained<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda0: f64,
     target: f64,
     s: &Settings,
-) -> Result<Solution, Failure> {
+) -> Result<Solution, Status> {
+    solve_constrained_observed(problem, x0, lambda0, target, s, &TrObservers::new())
+}
+
+/// [`solve_constrained`] with `observers` attached to every inner trust-region solve
+/// (e.g. [`crate::solver::StderrTrace`]).
+pub fn solve_constrained_observed<P: ConstrainedProblem>(
+    problem: &P,
+    x0: &[f64],
+    lambda0: f64,
+    target: f64,
+    s: &Settings,
+    observers: &TrObservers,
+) -> Result<Solution, Status> {
     let mut x = x0.to_vec();
-    problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+    problem.eval(&x).ok_or(Status::InfeasibleStart)?;
     let mut lambda = lambda0;
     let mut mu = s.penalty;
     let mut newton = 0;
     let mut radius = s.radius;
     let mut prev_violation = f64::INFINITY;
+    let mut pg = f64::INFINITY;
     for outer in 1..=s.max_outer {
         let obj = Augmented {
             problem,
@@ -195,12 +325,16 @@ pub fn solve_constrained<P: ConstrainedProblem>(
             mu,
             target,
         };
-        let (xn, _, it, pg, r) = minimize_bounded(obj, x, s.gradient_tol, radius, s.max_newton)?;
-        x = xn;
-        newton += it;
-        radius = r.max(1e-6);
-        let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+        let m = minimize_bounded(obj, x, s.gradient_tol, radius, s.max_newton, observers)?;
+        x = m.x;
+        newton += m.iterations;
+        pg = m.projected_gradient;
+        radius = m.radius.max(1e-6);
+        let (f, c) = problem.eval(&x).ok_or(Status::NonFinite)?;
         let viol = c - target;
+        if !viol.is_finite() {
+            return Err(Status::NonFinite);
+        }
         if viol.abs() <= s.constraint_tol {
             // The multiplier of the KKT conditions at x, then one Newton step of the KKT
             // system (see `polish`).
@@ -215,6 +349,7 @@ pub fn solve_constrained<P: ConstrainedProblem>(
                 newton_iterations: newton,
                 outer_iterations: outer,
                 projected_gradient: pg,
+                constraint_violation: (c - target).abs(),
             });
         }
         // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
@@ -227,8 +362,9 @@ pub fn solve_constrained<P: ConstrainedProblem>(
         prev_violation = viol.abs();
     }
     let c = problem.eval(&x).map(|v| v.1).unwrap_or(f64::NAN);
-    Err(Failure::Constraint {
+    Err(Status::ConstraintNotMet {
         violation: c - target,
+        projected_gradient: pg,
     })
 }
 
@@ -240,35 +376,26 @@ pub fn solve_constrained<P: ConstrainedProblem>(
 /// The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = s/(1 + \mu s)$, $s = a^\top K^{-1}a$,
 /// so this update zeroes the linearized violation; the classical $\lambda - \mu r$ is its
 /// limit $\mu \gg \kappa$. Costs one banded factorization (the Hessian at `x` is the one the
-/// inner solve ended with, memoized by [`crate::assembly::BraidProblem`]). `None` if $K$ is
+/// inner solve ended with, memoized by a [`crate::solver::Memo`]). `None` if $K$ is
 /// singular or the gain is not positive.
 fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
-    let gain = mu + 1.0 / constraint_direction(problem, x, nu)?.s;
+    let (_, kkt, _) = free_kkt(problem, x, nu)?;
+    let gain = mu + 1.0 / kkt.compliance();
     (gain.is_finite() && gain > 0.0).then_some(gain)
 }
 
-/// The bordered KKT system at `x` on the free variables (strictly inside their bounds):
-/// $K = \nabla^2 f - \nu\nabla^2 c$, $a = \nabla c$, $z = K^{-1}a$, $s = a^\top z$, and for the
-/// gradient of the Lagrangian $g = \nabla f - \nu\nabla c$, $w = K^{-1}g$.
-struct Bordered {
-    free: Vec<usize>,
-    z: Vec<f64>,
-    s: f64,
-    w: Vec<f64>,
-    aw: f64,
-}
-
-/// [`Bordered`] at `x`; `None` if there is no free variable or $K$ is singular.
-fn constraint_direction<P: ConstrainedProblem>(
+/// The banded KKT system at `x` on the variables on no bound ([`active_set::free`]):
+/// $K = \nabla^2 f - \nu\nabla^2 c$, $a = \nabla c$, and the gradient of the Lagrangian
+/// $g = \nabla f - \nu\nabla c$ there. `None` if there is no free variable, $K$ is singular
+/// or $a^\top K^{-1}a$ is zero or not finite.
+fn free_kkt<P: ConstrainedProblem>(
     problem: &P,
     x: &[f64],
     nu: f64,
-) -> Option<Bordered> {
+) -> Option<(Vec<usize>, BandedKkt, Vec<f64>)> {
     let d = problem.derivatives(x, nu)?;
     let (lo, hi) = problem.bounds();
-    let free: Vec<usize> = (0..x.len())
-        .filter(|&i| x[i] > lo[i] && x[i] < hi[i])
-        .collect();
+    let free = active_set::free(x, lo, hi);
     if free.is_empty() {
         return None;
     }
@@ -282,20 +409,18 @@ fn constraint_direction<P: ConstrainedProblem>(
         .iter()
         .map(|&i| d.grad_f[i] - nu * d.grad_c[i])
         .collect();
-    let factor = k.ldlt()?;
-    let z = factor.solve(&a);
-    let w = factor.solve(&g);
-    let s: f64 = a.iter().zip(&z).map(|(p, q)| p * q).sum();
-    let aw: f64 = a.iter().zip(&w).map(|(p, q)| p * q).sum();
-    (s.is_finite() && s != 0.0 && aw.is_finite()).then_some(Bordered { free, z, s, w, aw })
+    let kkt = BandedKkt::new(&k, a)?;
+    let s = kkt.compliance();
+    (s.is_finite() && s != 0.0).then_some((free, kkt, g))
 }
 
 /// One Newton step of the KKT system at a converged inner solution, with the active set
-/// fixed: $K\,dx - d\nu\,a = -g$, $a^\top dx = -r$ (notation of [`Bordered`], $r = c - c_\star$),
-/// i.e. $d\nu = (a^\top w - r)/s$, $dx = d\nu\,z - w$. The outer loop stops at
+/// fixed: $K\,dx - d\nu\,a = -g$, $a^\top dx = -r$ (notation of [`free_kkt`],
+/// $r = c - c_\star$), solved as the bordered system of [`BandedKkt::solve`] with
+/// $(u, \mu) = (dx, -d\nu)$. The outer loop stops at
 /// $|r| \le$ `constraint_tol` and the inner one at a projected gradient $\le$ `gradient_tol`;
-/// this step removes both residuals to second order, so the returned height, energy and
-/// force are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the
+/// this step removes both residuals to second order, so the returned constraint value,
+/// objective and multiplier are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the
 /// memoized Hessian), two solves and one evaluation. Returns `(x, λ, f, c)`, or `None` if
 /// the step is not small (|dx|∞ > 1e-3) or does not keep the violation within `tol`.
 fn polish<P: ConstrainedProblem>(
@@ -306,15 +431,16 @@ fn polish<P: ConstrainedProblem>(
     r: f64,
     tol: f64,
 ) -> Option<(Vec<f64>, f64, f64, f64)> {
-    let b = constraint_direction(problem, x, nu)?;
+    let (free, kkt, g) = free_kkt(problem, x, nu)?;
+    let neg_g: Vec<f64> = g.iter().map(|v| -v).collect();
+    let (dx, minus_dnu) = kkt.solve(&neg_g, -r)?;
+    let dnu = -minus_dnu;
     let (lo, hi) = problem.bounds();
-    let dnu = (b.aw - r) / b.s;
     let mut y = x.to_vec();
     let mut big = 0.0f64;
-    for (k, &i) in b.free.iter().enumerate() {
-        let dx = dnu * b.z[k] - b.w[k];
-        big = big.max(dx.abs());
-        y[i] = (x[i] + dx).clamp(lo[i], hi[i]);
+    for (k, &i) in free.iter().enumerate() {
+        big = big.max(dx[k].abs());
+        y[i] = (x[i] + dx[k]).clamp(lo[i], hi[i]);
     }
     if big.is_nan() || big > 1e-3 {
         return None;
@@ -329,24 +455,42 @@ pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
     x0: &[f64],
     lambda: f64,
     s: &Settings,
-) -> Result<Solution, Failure> {
-    problem.eval(x0).ok_or(Failure::InfeasibleStart)?;
+) -> Result<Solution, Status> {
+    solve_fixed_multiplier_observed(problem, x0, lambda, s, &TrObservers::new())
+}
+
+/// [`solve_fixed_multiplier`] with `observers` attached to the trust-region solve.
+pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
+    problem: &P,
+    x0: &[f64],
+    lambda: f64,
+    s: &Settings,
+    observers: &TrObservers,
+) -> Result<Solution, Status> {
+    problem.eval(x0).ok_or(Status::InfeasibleStart)?;
     let obj = Augmented {
         problem,
         lambda,
         mu: 0.0,
         target: 0.0,
     };
-    let (x, _, it, pg, _) =
-        minimize_bounded(obj, x0.to_vec(), s.gradient_tol, s.radius, s.max_newton)?;
-    let (f, c) = problem.eval(&x).ok_or(Failure::InfeasibleStart)?;
+    let m = minimize_bounded(
+        obj,
+        x0.to_vec(),
+        s.gradient_tol,
+        s.radius,
+        s.max_newton,
+        observers,
+    )?;
+    let (f, c) = problem.eval(&m.x).ok_or(Status::NonFinite)?;
     Ok(Solution {
-        x,
+        x: m.x,
         lambda,
         f,
         c,
-        newton_iterations: it,
+        newton_iterations: m.iterations,
         outer_iterations: 1,
-        projected_gradient: pg,
+        projected_gradient: m.projected_gradient,
+        constraint_violation: 0.0,
     })
 }

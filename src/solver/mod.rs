@@ -1,11 +1,26 @@
 //! Generic solvers: they minimize a [`problem::ConstrainedProblem`] and know nothing of braids.
+//!
+//! - [`trust_region`]: projected trust-region Newton on a box, as an argmin solver, with
+//!   per-iteration key-value pairs for argmin's observers ([`StderrTrace`] prints them);
+//! - [`augmented_lagrangian`]: one equality constraint, structured results ([`Solution`],
+//!   [`Status`]);
+//! - [`memo`]: memoization of the last evaluation and assembly of any problem ([`Memo`]);
+//! - [`kkt`]: the bordered KKT solve with its dense fallback;
+//! - [`active_set`]: the one rule for "is this unknown at a bound";
+//! - [`linalg`]: symmetric banded matrices and LDLᵀ.
 
+pub mod active_set;
 pub mod augmented_lagrangian;
+pub mod kkt;
 pub mod linalg;
+pub mod memo;
 pub mod problem;
 pub mod trust_region;
 
 pub use augmented_lagrangian::{
-    solve_constrained, solve_fixed_multiplier, Failure, Settings, Solution,
+    minimize_bounded, solve_constrained, solve_constrained_observed, solve_fixed_multiplier,
+    solve_fixed_multiplier_observed, Minimum, Settings, Solution, Status, TrObservers,
 };
-pub use problem::{ConstrainedProblem, Derivatives};
+pub use memo::Memo;
+pub use problem::{ConstrainedProblem, Derivatives, Parts};
+pub use trust_region::StderrTrace;

@@ -1,16 +1,23 @@
 //! A projected trust-region Newton method for bound-constrained minimization, as an
 //! argmin [`Solver`].
 //!
-//! Each iteration (i) fixes the ε-active set (variables at a bound whose gradient points
-//! out of the box), (ii) solves the trust-region subproblem on the free variables exactly
+//! Each iteration (i) fixes the active set (variables on a bound whose gradient points
+//! out of the box, by the rule of [`crate::solver::active_set`]), (ii) solves the trust-region subproblem on the free variables exactly
 //! with the Moré–Sorensen iteration on LDLᵀ factorizations of the banded Hessian (plus a
 //! rank-one term by Sherman–Morrison), (iii) projects the trial point onto the box, and
 //! (iv) accepts or rejects it on the ratio of actual to predicted decrease. A trial point
 //! outside the objective's domain counts as a rejection; it is never evaluated to NaN.
 //!
 //! It converges when the projected gradient $\|P(x - \nabla f) - x\|_\infty \le$ `tol`.
+//!
+//! Each iteration reports to argmin's observers the key-value pairs `f` (value before the
+//! step), `pg` (projected gradient there), `free` (number of free variables), `radius`
+//! (trust-region radius of the step), `step` ($\|s\|$), `pred` (predicted decrease),
+//! `rho` (actual / predicted decrease) and `accept`; [`StderrTrace`] prints them.
 
+use crate::solver::active_set;
 use crate::solver::linalg::{dot, norm, Ldlt, SymBanded};
+use argmin::core::observers::Observe;
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
@@ -18,7 +25,9 @@ use argmin::core::{
 /// Model Hessian: a banded matrix plus an optional rank-one term $\mu a a^\top$, $\mu \ge 0$.
 #[derive(Clone, Debug)]
 pub struct ModelHessian {
+    /// The banded part.
     pub base: SymBanded,
+    /// The rank-one term $(\mu, a)$, if any.
     pub rank1: Option<(f64, Vec<f64>)>,
 }
 
@@ -57,14 +66,19 @@ impl ModelHessian {
 /// Value, gradient and Hessian of an objective at a point.
 #[derive(Clone, Debug)]
 pub struct Model {
+    /// Value.
     pub f: f64,
+    /// Gradient.
     pub g: Vec<f64>,
+    /// Hessian.
     pub h: ModelHessian,
 }
 
 /// A smooth objective on a box: what [`ProjectedTrustRegion`] minimizes.
 pub trait BoundedObjective {
+    /// Number of variables.
     fn dim(&self) -> usize;
+    /// Lower and upper bounds (±∞ where unbounded).
     fn bounds(&self) -> (&[f64], &[f64]);
     /// Objective value; `None` outside the domain.
     fn value(&self, x: &[f64]) -> Option<f64>;
@@ -92,15 +106,18 @@ pub struct ProjectedTrustRegion {
     pub tol: f64,
     /// Trust-region radius (kept between runs to warm-start).
     pub radius: f64,
+    /// Largest trust-region radius.
     pub max_radius: f64,
     current: Option<Model>,
     pg: f64,
     collapsed: bool,
-    /// Print one line per iteration to stderr (set by the `BRAIDMESH_TRACE` variable).
-    pub trace: bool,
+    /// Whether `next_iter` returns its key-value pairs (see the module docs); the
+    /// drivers of [`crate::solver::augmented_lagrangian`] turn it off when nothing observes.
+    pub report: bool,
 }
 
 impl ProjectedTrustRegion {
+    /// A solver with projected-gradient tolerance `tol` and initial radius `radius`.
     pub fn new(tol: f64, radius: f64) -> Self {
         ProjectedTrustRegion {
             tol,
@@ -109,8 +126,12 @@ impl ProjectedTrustRegion {
             current: None,
             pg: f64::INFINITY,
             collapsed: false,
-            trace: std::env::var_os("BRAIDMESH_TRACE").is_some(),
+            report: true,
         }
+    }
+    /// Whether the last iteration shrank the radius below round-off.
+    pub fn collapsed(&self) -> bool {
+        self.collapsed
     }
     /// Projected-gradient norm at the last accepted point.
     pub fn projected_gradient(&self) -> f64 {
@@ -160,16 +181,8 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
             let (l, h) = o.bounds();
             Ok((l.to_vec(), h.to_vec()))
         })?;
-        let n = x.len();
-        // ε-active set (Bertsekas): at a bound with the gradient pointing outward.
-        let eps = self.pg.min(1e-8);
-        let free: Vec<usize> = (0..n)
-            .filter(|&i| {
-                let at_lo = x[i] - lo[i] <= eps && m.g[i] > 0.0;
-                let at_hi = hi[i] - x[i] <= eps && m.g[i] < 0.0;
-                !(at_lo || at_hi)
-            })
-            .collect();
+        // Active set: on a bound with the gradient pointing outward.
+        let free = active_set::not_held(&x, &lo, &hi, &m.g, 0.0);
         let nfree = free.len();
         let s = bounded_step(&m, &x, &lo, &hi, free, self.radius);
         let trial: Vec<f64> = x.iter().zip(&s).map(|(a, b)| a + b).collect();
@@ -192,12 +205,18 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
                 }
             }
         };
-        if self.trace {
-            eprintln!(
-                "tr: f {:.12e} pg {:.3e} free {} radius {:.3e} |s| {:.3e} pred {:.3e} rho {:.3e} accept {}",
-                m.f, self.pg, nfree, self.radius, snorm, pred, rho, accept
-            );
-        }
+        let kv = self.report.then(|| {
+            argmin::kv!(
+                "f" => m.f;
+                "pg" => self.pg;
+                "free" => nfree as u64;
+                "radius" => self.radius;
+                "step" => snorm;
+                "pred" => pred;
+                "rho" => rho;
+                "accept" => accept;
+            )
+        });
         if rho < 0.25 {
             self.radius = 0.25 * snorm.max(1e-3 * self.radius).min(self.radius);
         } else if rho > 0.75 && snorm >= 0.8 * self.radius {
@@ -213,11 +232,11 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
             self.pg = projected_gradient_norm(&trial, &mt.g, &lo, &hi);
             let f = mt.f;
             self.current = Some(mt);
-            Ok((state.param(trial).cost(f), None))
+            Ok((state.param(trial).cost(f), kv))
         } else {
             let f = m.f;
             self.current = Some(m);
-            Ok((state.param(x).cost(f), None))
+            Ok((state.param(x).cost(f), kv))
         }
     }
 
@@ -231,6 +250,34 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
         } else {
             TerminationStatus::NotTerminated
         }
+    }
+}
+
+/// An observer that prints one line per trust-region iteration to stderr:
+/// `tr: f … pg … free … radius … |s| … pred … rho … accept …` (see the module docs).
+///
+/// Attach it with [`crate::solver::solve_constrained_observed`] or argmin's
+/// `Executor::add_observer`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StderrTrace;
+
+impl<I> Observe<I> for StderrTrace {
+    fn observe_iter(&mut self, _state: &I, kv: &KV) -> Result<(), Error> {
+        let f = |k: &str| kv.get(k).and_then(|v| v.get_float()).unwrap_or(f64::NAN);
+        let free = kv.get("free").and_then(|v| v.get_uint()).unwrap_or(0);
+        let accept = kv.get("accept").and_then(|v| v.get_bool()).unwrap_or(false);
+        eprintln!(
+            "tr: f {:.12e} pg {:.3e} free {} radius {:.3e} |s| {:.3e} pred {:.3e} rho {:.3e} accept {}",
+            f("f"),
+            f("pg"),
+            free,
+            f("radius"),
+            f("step"),
+            f("pred"),
+            f("rho"),
+            accept
+        );
+        Ok(())
     }
 }
 
@@ -311,7 +358,7 @@ fn bounded_step(
         // no other variable is clipped the step is s = −t g̃ (g̃: g without them) and the
         // model change is −t g̃ᵀg̃ + ½ t² g̃ᵀHg̃, so the halving needs no product with H.
         let stuck: Vec<bool> = (0..n)
-            .map(|i| (x[i] == lo[i] && m.g[i] > 0.0) || (x[i] == hi[i] && m.g[i] < 0.0))
+            .map(|i| active_set::held(x[i], lo[i], hi[i], m.g[i], 0.0))
             .collect();
         let gt: Vec<f64> = (0..n)
             .map(|i| if stuck[i] { 0.0 } else { m.g[i] })
