@@ -10,7 +10,7 @@ use braidmesh::path::continuation::PathPoint;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::solver::augmented_lagrangian::Augmented;
 use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
-use braidmesh::solver::{solve_constrained, ConstrainedProblem};
+use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 
@@ -96,7 +96,7 @@ fn newton_step(bencher: Bencher, phi_free: bool) {
     };
     let (lo, hi) = p.bounds();
     bencher.bench(|| {
-        p.clear_cache(); // the problem memoizes the last assembly
+        // `p` keeps no memo (the path wraps it in a `solver::Memo`): every model assembles.
         let m = obj.model(black_box(&x0)).unwrap();
         let s = trust_region_step(&m.h, &m.g, c.sim.settings.radius);
         let trial: Vec<f64> = x0
@@ -117,15 +117,18 @@ fn predicted(c: &Case, k: usize) -> (Vec<f64>, f64, f64) {
     (x, lambda, c.path[k].displacement)
 }
 
-/// One whole level (δ = 25 mm) from the secant predictor.
+/// One whole level (δ = 25 mm) from the secant predictor, memoized as the path does
+/// (a fresh `Memo` per solve).
 #[divan::bench(args = [false, true])]
 fn one_level(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p = &c.sim.problem;
     let h0 = p.disc.basis.length();
     let (x0, lambda0, d) = predicted(c, LEVEL);
-    bencher
-        .bench(|| solve_constrained(p, black_box(&x0), lambda0, h0 - d, &c.sim.settings).unwrap());
+    bencher.bench(|| {
+        let m = Memo::new(p);
+        solve_constrained(&m, black_box(&x0), lambda0, h0 - d, &c.sim.settings).unwrap()
+    });
 }
 
 /// The whole 41-level paper path (0 to 50 mm), default accuracy (n = 43, q = 3).

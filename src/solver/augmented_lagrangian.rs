@@ -494,3 +494,123 @@ pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
         constraint_violation: 0.0,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::linalg::SymBanded;
+    use crate::solver::problem::Parts;
+    use argmin::core::observers::Observe;
+    use argmin::core::KV;
+    use std::sync::{Arc, Mutex};
+
+    /// f = ½ Σ (x_i − i)², c = Σ x_i, bounds [0, 10]: a problem with no braid in it.
+    struct Quadratic {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    }
+
+    impl Quadratic {
+        fn new(n: usize) -> Self {
+            Quadratic {
+                lo: vec![0.0; n],
+                hi: vec![10.0; n],
+            }
+        }
+    }
+
+    impl ConstrainedProblem for Quadratic {
+        fn dim(&self) -> usize {
+            self.lo.len()
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+            let f = x
+                .iter()
+                .enumerate()
+                .map(|(i, v)| 0.5 * (v - i as f64).powi(2))
+                .sum();
+            Some((f, x.iter().sum()))
+        }
+        fn parts(&self, x: &[f64]) -> Option<Parts> {
+            let n = x.len();
+            let (f, c) = self.eval(x)?;
+            let mut hess_f = SymBanded::zeros(n, 1);
+            hess_f.add_diagonal(1.0);
+            Some(Parts {
+                f,
+                c,
+                grad_f: x.iter().enumerate().map(|(i, v)| v - i as f64).collect(),
+                grad_c: vec![1.0; n],
+                hess_f,
+                hess_c: SymBanded::zeros(n, 1),
+            })
+        }
+    }
+
+    /// Records the keys of every iteration's key-value pairs.
+    #[derive(Clone, Default)]
+    struct Keys(Arc<Mutex<Vec<Vec<String>>>>);
+
+    impl<I> Observe<I> for Keys {
+        fn observe_iter(&mut self, _state: &I, kv: &KV) -> Result<(), argmin::core::Error> {
+            let mut k: Vec<String> = kv.keys().into_iter().map(|(k, _)| k).collect();
+            k.sort();
+            self.0.lock().unwrap().push(k);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn converges_with_multiplier_and_reports_to_observers() {
+        let p = Quadratic::new(4);
+        // min ½Σ(x_i − i)² s.t. Σx = 2 over [0, 10]⁴.
+        let keys = Keys::default();
+        let mut obs = TrObservers::new();
+        obs.push(keys.clone(), ObserverMode::Always);
+        let s = solve_constrained_observed(&p, &[1.0; 4], 0.0, 2.0, &Settings::default(), &obs)
+            .unwrap();
+        // KKT: ∇f − λ∇c = 0 on the free unknowns, ≥ 0 on those held at 0.
+        assert!((s.c - 2.0).abs() < 1e-9 && s.constraint_violation < 1e-9);
+        assert!(s.status().is_converged());
+        for (i, &xi) in s.x.iter().enumerate() {
+            let g = xi - i as f64 - s.lambda; // ∇f − λ∇c
+            assert!(xi == 0.0 && g >= -1e-8 || g.abs() < 1e-8, "{i}: {xi} {g}");
+        }
+        let seen = keys.0.lock().unwrap();
+        assert!(!seen.is_empty());
+        for k in seen.iter() {
+            assert_eq!(
+                k,
+                &["accept", "f", "free", "pg", "pred", "radius", "rho", "step"]
+            );
+        }
+    }
+
+    #[test]
+    fn failures_are_statuses_with_generic_messages() {
+        let p = Quadratic::new(3);
+        let s = Settings {
+            max_newton: 1,
+            ..Settings::default()
+        };
+        let e = solve_fixed_multiplier(&p, &[5.0; 3], 0.3, &s).unwrap_err();
+        assert!(
+            matches!(e, Status::IterationLimit { iterations: 1, .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("iterations without convergence"));
+        // an unreachable target: Σx ≤ 30
+        let e = solve_constrained(&p, &[1.0; 3], 0.0, 40.0, &Settings::default()).unwrap_err();
+        let Status::ConstraintNotMet { violation, .. } = e else {
+            panic!("{e:?}")
+        };
+        assert!(violation < 0.0);
+        assert!(e.to_string().starts_with("equality constraint violated by"));
+        assert!(!e.to_string().contains("height"));
+        let e = solve_constrained(&p, &[-1.0; 3], 0.0, 1.0, &Settings::default());
+        assert!(e.is_ok(), "bounds are not the domain: {e:?}");
+    }
+}
