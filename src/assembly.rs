@@ -22,12 +22,17 @@ use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
 /// The discretized mechanics of one braided mesh in scaled units.
 #[derive(Clone, Debug)]
 pub struct BraidProblem<W> {
+    /// Reference geometry (R0, θ0, H0, …).
     pub reference: Reference,
+    /// Rod stiffnesses (scaled).
     pub stiffness: Stiffness,
+    /// Rod strains of the reference state.
     pub u0: [f64; 3],
+    /// Energy density W.
     pub density: W,
+    /// Discretization of θ and φ.
     pub disc: Discretization,
-    /// Bounds on θ [rad].
+    /// Bounds on θ (rad).
     pub theta_bounds: (f64, f64),
     lower: Vec<f64>,
     upper: Vec<f64>,

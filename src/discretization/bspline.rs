@@ -11,7 +11,9 @@ pub const DEGREE: usize = 3;
 /// values `d[0]`, first derivatives `d[1]` and second derivatives `d[2]`.
 #[derive(Clone, Copy, Debug)]
 pub struct LocalBasis {
+    /// Coefficient index of each of the four functions.
     pub index: [usize; 4],
+    /// `d[a][k]`: the a-th derivative (a = 0, 1, 2) of function k.
     pub d: [[f64; 4]; 3],
 }
 

@@ -24,6 +24,7 @@ pub enum Ends {
 }
 
 impl Ends {
+    /// The scene-file spelling.
     pub fn as_str(&self) -> &'static str {
         match self {
             Ends::Clamped => "clamped",
@@ -74,23 +75,32 @@ impl FieldMap {
 /// One quadrature point: position, weight, and the local basis there.
 #[derive(Clone, Copy, Debug)]
 pub struct QuadPoint {
+    /// Height coordinate v.
     pub v: f64,
+    /// Quadrature weight.
     pub weight: f64,
+    /// The four basis functions non-zero at v.
     pub basis: LocalBasis,
 }
 
 /// The discretized fields and the quadrature rule.
 #[derive(Clone, Debug)]
 pub struct Discretization {
+    /// The B-spline basis (shared by θ and φ).
     pub basis: Basis,
+    /// End conditions.
     pub ends: Ends,
+    /// Coefficients of θ.
     pub theta: FieldMap,
+    /// Coefficients of φ (`None`: φ ≡ 0).
     pub phi: Option<FieldMap>,
     /// Number of unknowns.
     pub ndof: usize,
     /// Half-bandwidth of the Hessian in the unknowns' ordering.
     pub bandwidth: usize,
+    /// Quadrature points, in order of v.
     pub quad: Vec<QuadPoint>,
+    /// Gauss points per knot span.
     pub points_per_span: usize,
 }
 

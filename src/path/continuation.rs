@@ -106,7 +106,7 @@ pub struct PathPoint {
     pub height: f64,
     /// Newton iterations spent on the level (hidden sub-steps included).
     pub newton_iterations: u64,
-    /// Wall time of the level [s].
+    /// Wall time of the level, in seconds.
     pub seconds: f64,
 }
 

@@ -23,9 +23,11 @@ impl SymBanded {
             data: vec![0.0; n * (bw + 1)],
         }
     }
+    /// Size n.
     pub fn dim(&self) -> usize {
         self.n
     }
+    /// Half-bandwidth.
     pub fn bandwidth(&self) -> usize {
         self.bw
     }
