@@ -370,3 +370,82 @@ pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
         .map(|k| last * k as f64 / (levels.max(2) - 1) as f64)
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::linalg::SymBanded;
+    use crate::solver::Parts;
+
+    /// Two independent springs: f = ½k Σ(x_i − ½)², "height" c = Σ x_i, H0 = 1.
+    struct Springs {
+        k: f64,
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    }
+
+    impl ConstrainedProblem for Springs {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+            let f = x.iter().map(|v| 0.5 * self.k * (v - 0.5).powi(2)).sum();
+            Some((f, x.iter().sum()))
+        }
+        fn parts(&self, x: &[f64]) -> Option<Parts> {
+            let (f, c) = self.eval(x)?;
+            let mut hess_f = SymBanded::zeros(2, 1);
+            hess_f.add_diagonal(self.k);
+            Some(Parts {
+                f,
+                c,
+                grad_f: x.iter().map(|v| self.k * (v - 0.5)).collect(),
+                grad_c: vec![1.0; 2],
+                hess_f,
+                hess_c: SymBanded::zeros(2, 1),
+            })
+        }
+    }
+
+    impl PathProblem for Springs {
+        fn start_state(&self) -> Vec<f64> {
+            vec![0.5; 2]
+        }
+        fn reference_height(&self) -> f64 {
+            1.0
+        }
+    }
+
+    #[test]
+    fn continuation_follows_any_path_problem() {
+        let p = Springs {
+            k: 3.0,
+            lo: vec![0.0; 2],
+            hi: vec![1.0; 2],
+        };
+        let loads: Vec<Load> = ramp(0.4, 5).into_iter().map(Load::Displacement).collect();
+        let out = follow(&p, &loads, &Settings::default(), |_| {});
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        assert_eq!(out.points.len(), 5);
+        for pt in &out.points {
+            let d = 0.1 * pt.level as f64;
+            assert!((pt.displacement - d).abs() < 1e-9);
+            assert!((pt.force - 0.5 * p.k * d).abs() < 1e-8, "{pt:?}");
+        }
+        // force control reaches the same states
+        let forces: Vec<Load> = out.points.iter().map(|pt| Load::Force(pt.force)).collect();
+        let back = follow(&p, &forces, &Settings::default(), |_| {});
+        for (a, b) in out.points.iter().zip(&back.points) {
+            assert!((a.displacement - b.displacement).abs() < 1e-8);
+        }
+        // a target beyond the bounds fails with the height wording
+        let far = [Load::Displacement(1.5)];
+        let e = follow(&p, &far, &Settings::default(), |_| {})
+            .failure
+            .unwrap();
+        assert!(e.to_string().contains("height constraint violated"), "{e}");
+    }
+}

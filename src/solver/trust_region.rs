@@ -513,3 +513,25 @@ pub fn trust_region_step(h: &ModelHessian, g: &[f64], delta: f64) -> Vec<f64> {
         None => g.iter().map(|x| -x * delta / gnorm).collect(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stderr_trace_reads_the_key_value_pairs() {
+        let kv = argmin::kv!(
+            "f" => 1.0;
+            "pg" => 1e-3;
+            "free" => 4u64;
+            "radius" => 0.5;
+            "step" => 0.25;
+            "pred" => 1e-2;
+            "rho" => 0.9;
+            "accept" => true;
+        );
+        let state = TrState::new();
+        assert!(StderrTrace.observe_iter(&state, &kv).is_ok());
+        assert!(StderrTrace.observe_iter(&state, &KV::new()).is_ok());
+    }
+}
