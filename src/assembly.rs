@@ -72,14 +72,39 @@ fn extract<const N: usize>(w: Dual2SVec64<N>) -> (f64, [f64; 5], [[f64; 5]; 5]) 
 pub type Fields = [f64; 5];
 
 impl<W: EnergyDensity> BraidProblem<W> {
-    /// Assemble a problem; `theta_bounds` are applied to every θ coefficient.
+    /// Assemble a problem; `theta_bounds` = (θmin, θmax) in rad are applied to every θ
+    /// coefficient. Errors name the bound that is not admissible: the bounds must satisfy
+    /// $0 < \theta_\mathrm{min} \le \theta_0 \le \theta_\mathrm{max} < \pi/2$, so that the
+    /// reference state is feasible.
     pub fn new(
         reference: Reference,
         stiffness: Stiffness,
         density: W,
         disc: Discretization,
         theta_bounds: (f64, f64),
-    ) -> Self {
+    ) -> crate::Result<Self> {
+        let (tmin, tmax) = theta_bounds;
+        let t0 = reference.theta0;
+        if !(tmin.is_finite() && tmin > 0.0 && tmin <= t0) {
+            return Err(crate::Error::field(
+                "mesh.theta_min_deg",
+                format!(
+                    "must be in (0, braid_angle_deg = {}] degrees, got {}",
+                    t0.to_degrees(),
+                    tmin.to_degrees()
+                ),
+            ));
+        }
+        if !(tmax.is_finite() && tmax >= t0 && tmax < std::f64::consts::FRAC_PI_2) {
+            return Err(crate::Error::field(
+                "mesh.theta_max_deg",
+                format!(
+                    "must be in [braid_angle_deg = {}, 90) degrees, got {}",
+                    t0.to_degrees(),
+                    tmax.to_degrees()
+                ),
+            ));
+        }
         let is_theta = disc.is_theta_dof();
         let lower = is_theta
             .iter()
@@ -89,7 +114,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
             .iter()
             .map(|&t| if t { theta_bounds.1 } else { f64::INFINITY })
             .collect();
-        BraidProblem {
+        Ok(BraidProblem {
             u0: reference.reference_strains(),
             reference,
             stiffness,
@@ -98,14 +123,8 @@ impl<W: EnergyDensity> BraidProblem<W> {
             theta_bounds,
             lower,
             upper,
-        }
+        })
     }
-
-    /// Does nothing: the problem keeps no memo (memoization is owned by
-    /// [`crate::solver::Memo`], which the path layer wraps around it; clear that one with
-    /// [`crate::solver::Memo::clear`]). Kept so that timing code written against the
-    /// former memo still compiles.
-    pub fn clear_cache(&self) {}
 
     /// Whether φ is a field of the problem.
     pub fn has_phi(&self) -> bool {

@@ -2,8 +2,9 @@
 //! library ([`braidmesh::cli`]).
 
 use braidmesh::apps::sweep::Shard;
+use braidmesh::cli::{self, RunFlags};
 use braidmesh::io::scene::Scene;
-use braidmesh::{cli, PAPER_CASE};
+use braidmesh::PAPER_CASE;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
@@ -34,6 +35,9 @@ enum Command {
         /// and record it in run.toml.
         #[arg(long)]
         reach: bool,
+        /// Print one line per trust-region (Newton) iteration to stderr.
+        #[arg(long)]
+        trace: bool,
     },
     /// Search mesh parameters whose plateau meets a target force and width (Nelder–Mead).
     Design {
@@ -91,14 +95,22 @@ fn main() {
         None => {
             println!("braidmesh: no command given, running the built-in paper case (see `braidmesh --help`)");
             Scene::from_toml(PAPER_CASE, "built-in paper case")
-                .and_then(|s| cli::run_command(&s, None, false, false))
+                .and_then(|s| cli::run_command(&s, None, RunFlags::default()))
         }
         Some(Command::Run {
             scene,
             out,
             force,
             reach,
-        }) => Scene::from_file(&scene).and_then(|s| cli::run_command(&s, out, force, reach)),
+            trace,
+        }) => Scene::from_file(&scene).and_then(|s| {
+            let flags = RunFlags {
+                force,
+                reach,
+                trace,
+            };
+            cli::run_command(&s, out, flags)
+        }),
         Some(Command::Sweep {
             sweep,
             out,

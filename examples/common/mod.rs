@@ -88,7 +88,7 @@ impl Run {
         pr.disc
             .theta_coefficients(&self.points[i].x)
             .iter()
-            .any(|&t| t <= pr.theta_bounds.0 + 1e-10)
+            .any(|&t| braidmesh::solver::active_set::on_lower(t, pr.theta_bounds.0))
     }
     /// Lock onset: the first level with a θ coefficient on θmin, if any.
     pub fn lock_onset(&self) -> Option<usize> {

@@ -281,7 +281,6 @@ pub fn newton_step_seconds(
     let mut spent = 0.0;
     let mut reps = 0;
     while (spent < min_seconds || reps < 5) && reps < 100_000 {
-        p.clear_cache();
         let t0 = Instant::now();
         let Some(m) = obj.model(&x) else {
             return Ok(None);

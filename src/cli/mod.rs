@@ -23,11 +23,26 @@ fn tidy(x: f64) -> f64 {
     }
 }
 
+/// The switches of `braidmesh run`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunFlags {
+    /// Overwrite a non-empty `--out` folder.
+    pub force: bool,
+    /// Compute the reachable range even when no level needs it (`--reach`).
+    pub reach: bool,
+    /// One line per trust-region iteration on stderr (`--trace`).
+    pub trace: bool,
+}
+
 /// `braidmesh run`: solve a scene's path, print one line per level, write the result
-/// folder (`out`, default `results/<scene name>/`). `reach` asks for the reachable range
-/// even when no level needs it. Returns the failure of a path that stopped early as the
+/// folder (`out`, default `results/<scene name>/`); see [`RunFlags`]. Returns the failure of a path that stopped early as the
 /// error (after writing the levels solved).
-pub fn run_command(scene: &Scene, out: Option<PathBuf>, force: bool, reach: bool) -> Result<()> {
+pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Result<()> {
+    let RunFlags {
+        force,
+        reach,
+        trace,
+    } = flags;
     let resolved = scene.resolve()?;
     let (dir, policy) = match out {
         Some(d) => (
@@ -56,6 +71,7 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, force: bool, reach: bool
         } else {
             Reach::WhenNeeded
         },
+        trace,
         ..RunOptions::default()
     };
     let result = sim.run_with(&options, |r: &LevelRow| {
@@ -222,7 +238,14 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
     )?;
     println!("the path of the best design:");
     let scene = design.scene(&best.values)?;
-    run_command(&scene, Some(dir.clone()), true, false)?;
+    run_command(
+        &scene,
+        Some(dir.clone()),
+        RunFlags {
+            force: true,
+            ..RunFlags::default()
+        },
+    )?;
     println!("design, evaluation log and best path in {}", dir.display());
     Ok(())
 }

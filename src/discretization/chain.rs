@@ -5,7 +5,7 @@
 //! $\theta^{(a)} = \sum_k N_k^{(a)} c_k$ and $\varphi^{(a)} = \sum_k N_k^{(a)} p_k$ over the
 //! four basis functions non-zero there (eight local coefficient *slots*: θ slots 0–3, φ
 //! slots 4–7), each mapped to an unknown or fixed by an end condition. A local gradient
-//! $g_a = \partial w/\partial l_a$ becomes $\partial w/\partial x_i = \sum_a g_a\,\partial l_a/\partial x_i$,
+//! $g_a = \partial w/\partial l_a$ becomes $\partial w/\partial x_i = \sum_a g_a\\,\partial l_a/\partial x_i$,
 //! a local Hessian $J^\top H J$, and a direction $\dot x$ in the unknowns the local
 //! direction $J\dot x$.
 //!

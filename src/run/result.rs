@@ -29,6 +29,9 @@ pub struct RunOptions {
     pub plateau_fraction: Option<f64>,
     /// When to compute the reachable range.
     pub reach: Reach,
+    /// Print one line per trust-region iteration to stderr
+    /// ([`crate::solver::StderrTrace`]; default false).
+    pub trace: bool,
 }
 
 impl Default for RunOptions {
@@ -37,6 +40,7 @@ impl Default for RunOptions {
             profiles: true,
             plateau_fraction: Some(super::metrics::DEFAULT_FRACTION),
             reach: Reach::WhenNeeded,
+            trace: false,
         }
     }
 }

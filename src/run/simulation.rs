@@ -10,10 +10,11 @@ use crate::io::scene::{Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::continuation::{follow, follow_checked, ramp, Load, PathOutcome, PathPoint};
+use crate::path::continuation::{follow_observed, ramp, Load, PathOutcome, PathPoint};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
+use crate::solver::{StderrTrace, TrObservers};
 use crate::units::Scales;
 use std::sync::OnceLock;
 use std::time::Instant;
@@ -96,7 +97,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             density,
             disc,
             (scene.theta_min, scene.theta_max),
-        );
+        )?;
         let k0 = initial_stiffness(&reference, b, 1.0, h0);
         let settings = Settings {
             gradient_tol: scene.gradient_tolerance,
@@ -145,7 +146,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let t0 = Instant::now();
         let mut rows: Vec<LevelRow> = Vec::with_capacity(self.scene.levels);
         let probe = self.scene.probe_v_fraction;
-        let outcome = self.solve_path(|pt| {
+        let mut observers = TrObservers::new();
+        if options.trace {
+            observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
+        }
+        let outcome = self.solve_path_observed(&observers, |pt| {
             let row = level_row(&self.problem, &self.scales, probe, pt);
             on_level(&row);
             rows.push(row);
@@ -201,6 +206,16 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
     /// control each level is checked for a snap-through ([`crate::path::snap`]).
     pub fn solve_path(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
+        self.solve_path_observed(&TrObservers::new(), on_level)
+    }
+
+    /// [`Simulation::solve_path`] with argmin observers attached to every trust-region
+    /// solve (e.g. [`StderrTrace`], one line per Newton iteration).
+    pub fn solve_path_observed(
+        &self,
+        observers: &TrObservers,
+        on_level: impl FnMut(&PathPoint),
+    ) -> PathOutcome {
         let loads = self.loads();
         match self.scene.control {
             Control::Displacement => {
@@ -223,7 +238,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 let range = if inside { &certain } else { self.reachable() };
                 let stop = self.first_unreachable(&loads, range);
                 let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
-                let mut out = follow(&self.problem, &loads[..end], &self.settings, on_level);
+                let mut out = follow_observed(
+                    &self.problem,
+                    &loads[..end],
+                    &self.settings,
+                    observers,
+                    |_, _| None,
+                    on_level,
+                );
                 if let Some(crate::Error::NotConverged { level, reason }) = &mut out.failure {
                     if let Some(Load::Displacement(d)) = loads.get(*level) {
                         let range = self.reachable();
@@ -247,10 +269,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             }
             Control::Force => {
                 let mut snap = SnapCheck::new(&self.problem, &self.settings, &self.scales);
-                follow_checked(
+                follow_observed(
                     &self.problem,
                     &loads,
                     &self.settings,
+                    observers,
                     |acc, new| snap.check(acc, new),
                     on_level,
                 )

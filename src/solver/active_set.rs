@@ -1,7 +1,7 @@
 //! The one rule for "is this unknown at a bound", used by every solver and path module.
 //!
 //! Unknown $i$ is **on its lower bound** when
-//! $$x_i - l_i \le \tau\,(1 + |l_i|)$$
+//! $$x_i - l_i \le \tau\\,(1 + |l_i|)$$
 //! with $\tau =$ [`BOUND_TOL`] $= 10^{-10}$ (the one tolerance of the crate for this
 //! question), and on its upper bound likewise with $u_i - x_i$ (an infinite bound is never reached).
 //! The solvers project onto the box exactly, so an unknown at a bound normally sits on it

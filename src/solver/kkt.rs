@@ -2,8 +2,8 @@
 //!
 //! On the unknowns not held by a bound, with $K$ the Hessian of the Lagrangian and $a$ the
 //! constraint gradient,
-//! $$\begin{bmatrix}K & a\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\ \mu\end{bmatrix}
-//! = \begin{bmatrix}b\\ s\end{bmatrix}.$$
+//! $$\begin{bmatrix}K & a\\\\ a^\top & 0\end{bmatrix}\begin{bmatrix}u\\\\ \mu\end{bmatrix}
+//! = \begin{bmatrix}b\\\\ s\end{bmatrix}.$$
 //! Where $K$ is regular it is solved with two banded LDLᵀ solves ([`BandedKkt`]):
 //! $y = K^{-1}a$, $\mu = (a^\top K^{-1}b - s)/(a^\top y)$, $u = K^{-1}b - \mu y$; the
 //! scalar $a^\top K^{-1}a$ is the compliance along the constraint (its inverse the

@@ -12,7 +12,7 @@
 //!
 //! Each iteration reports to argmin's observers the key-value pairs `f` (value before the
 //! step), `pg` (projected gradient there), `free` (number of free variables), `radius`
-//! (trust-region radius of the step), `step` ($\|s\|$), `pred` (predicted decrease),
+//! (trust-region radius of the step), `step` ($\\|s\\|$), `pred` (predicted decrease),
 //! `rho` (actual / predicted decrease) and `accept`; [`StderrTrace`] prints them.
 
 use crate::solver::active_set;
