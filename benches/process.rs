@@ -8,8 +8,11 @@
 //! 2. `braidmesh sweep sweeps/bench-1000.toml --jobs 1` per point, against the sum of the
 //!    points' `solve_path` times on one thread.
 //!
-//! Each timing is the median of repeats (the sweep: one run each); the table gives the
-//! ratio whole / solve, the figure the issue asks to keep at most 1.3.
+//! Each timing is the median of repeats (the sweep: one run each). Two baselines are
+//! given for `run`: the warm path solve in this process (as `cargo bench --bench paper`
+//! measures it), and the solve time that the measured process itself recorded in its
+//! `run.toml` (`solve_seconds`: the same solves, cold, inside the whole run). The ratios
+//! whole / solve are the figures issue 9 asks to keep at most 1.3.
 
 use braidmesh::apps::sweep::Sweep;
 use braidmesh::{Scene, Simulation};
@@ -38,8 +41,10 @@ fn scratch() -> PathBuf {
     d
 }
 
-/// Median wall time of `braidmesh ARGS` (stdout discarded), in s.
-fn process_seconds(args: &[&str], repeats: usize) -> f64 {
+/// Median wall time of `braidmesh ARGS` (stdout discarded), in s, and the median of the
+/// `solve_seconds` recorded in `run_toml` after each repeat (if given).
+fn process_seconds(args: &[&str], repeats: usize, run_toml: Option<&Path>) -> (f64, f64) {
+    let mut solves = Vec::new();
     let times = (0..repeats)
         .map(|_| {
             let t0 = Instant::now();
@@ -54,10 +59,22 @@ fn process_seconds(args: &[&str], repeats: usize) -> f64 {
                 "braidmesh {args:?} failed: {}",
                 String::from_utf8_lossy(&out.stderr)
             );
+            if let Some(f) = run_toml {
+                let meta: toml::Table = std::fs::read_to_string(f)
+                    .expect("run.toml")
+                    .parse()
+                    .expect("run.toml parses");
+                solves.push(meta["solve_seconds"].as_float().expect("solve_seconds"));
+            }
             t
         })
         .collect();
-    median(times)
+    let solve = if solves.is_empty() {
+        f64::NAN
+    } else {
+        median(solves)
+    };
+    (median(times), solve)
 }
 
 /// Median time of the path solve alone of a scene file, in s.
@@ -80,8 +97,8 @@ fn main() {
     let dir = scratch();
     println!("whole process against the path solve alone (medians of {REPEATS})");
     println!(
-        "{:<34} {:>12} {:>12} {:>7}",
-        "case", "whole [ms]", "solve [ms]", "ratio"
+        "{:<38} {:>11} {:>11} {:>7} {:>14} {:>7}",
+        "case", "whole [ms]", "solve [ms]", "ratio", "in-run [ms]", "ratio"
     );
     for case in ["paper-darboux-clamped", "paper-phifree-clamped"] {
         let scene = root().join("paper_cases").join(format!("{case}.toml"));
@@ -117,14 +134,15 @@ fn main() {
     }
     let out = dir.join("sweep");
     let (file_arg, out_arg) = (file.display().to_string(), out.display().to_string());
-    let whole = process_seconds(
+    let (whole, _) = process_seconds(
         &[
             "sweep", &file_arg, "--out", &out_arg, "--force", "--jobs", "1",
         ],
         1,
+        None,
     );
     println!(
-        "{:<34} {:>12.2} {:>12.2} {:>7.3}",
+        "{:<38} {:>11.2} {:>11.2} {:>7.3}",
         format!("braidmesh sweep bench-1000 (/point)"),
         whole * 1e3 / n as f64,
         solve * 1e3 / n as f64,

@@ -108,6 +108,11 @@ pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
     if NUMERIC_CSV.contains(&name) {
         ensure_finite_csv(name, contents)?;
     }
+    write_unchecked(dir, name, contents)
+}
+
+/// [`write_atomic`] for contents already checked.
+fn write_unchecked(dir: &Path, name: &str, contents: &str) -> Result<()> {
     let tmp = dir.join(format!(".{name}.tmp"));
     let dst = dir.join(name);
     std::fs::write(&tmp, contents).map_err(|e| Error::io(&tmp, e))?;
@@ -245,11 +250,11 @@ pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
     let metrics = result.metrics.as_ref().map(json_text).transpose()?;
     let meta = toml_text(&RunMeta::of(result))?;
     clear_run_files(dir)?;
-    write_atomic(dir, "scene.toml", &scene_text)?;
-    write_atomic(dir, "path.csv", &path)?;
-    write_atomic(dir, "profiles.csv", &profiles)?;
+    write_unchecked(dir, "scene.toml", &scene_text)?;
+    write_unchecked(dir, "path.csv", &path)?;
+    write_unchecked(dir, "profiles.csv", &profiles)?;
     if let Some(m) = metrics {
-        write_atomic(dir, "metrics.json", &m)?;
+        write_unchecked(dir, "metrics.json", &m)?;
     }
-    write_atomic(dir, "run.toml", &meta)
+    write_unchecked(dir, "run.toml", &meta)
 }
