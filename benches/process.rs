@@ -105,14 +105,20 @@ fn main() {
         let out = dir.join(case);
         let scene_arg = scene.display().to_string();
         let out_arg = out.display().to_string();
-        let whole = process_seconds(&["run", &scene_arg, "--out", &out_arg, "--force"], REPEATS);
+        let (whole, in_run) = process_seconds(
+            &["run", &scene_arg, "--out", &out_arg, "--force"],
+            REPEATS,
+            Some(&out.join("run.toml")),
+        );
         let solve = solve_seconds(&scene, REPEATS);
         println!(
-            "{:<34} {:>12.2} {:>12.2} {:>7.3}",
+            "{:<38} {:>11.2} {:>11.2} {:>7.3} {:>14.2} {:>7.3}",
             format!("braidmesh run {case}"),
             whole * 1e3,
             solve * 1e3,
-            whole / solve
+            whole / solve,
+            in_run * 1e3,
+            whole / in_run
         );
     }
     // The sweep: whole process per point against the points' solves, one thread each.
