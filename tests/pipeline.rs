@@ -158,8 +158,9 @@ fn inverted_bounds_are_an_error() {
         Quadratic,
         disc,
         (80f64.to_radians(), t0),
-    )
-    .err()
-    .expect("θmin > θ0 is refused");
+    );
+    let Err(e) = e else {
+        panic!("θmin > θ0 must be refused")
+    };
     assert!(e.to_string().contains("mesh.theta_min_deg"), "{e}");
 }
