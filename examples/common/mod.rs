@@ -8,7 +8,7 @@
 
 use braidmesh::path::continuation::PathPoint;
 use braidmesh::path::sensitivity::{tangent, Tangent};
-use braidmesh::run::report::profile;
+use braidmesh::run::report::{nearest_index, profile};
 use braidmesh::{LevelRow, ProfilePoint, RunOptions, Scene, Simulation};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -72,13 +72,7 @@ impl Run {
     }
     /// Index of the level nearest to δ = `mm`.
     pub fn nearest(&self, mm: f64) -> usize {
-        let mut best = 0;
-        for (i, r) in self.reports.iter().enumerate() {
-            if (r.displacement_mm - mm).abs() < (self.reports[best].displacement_mm - mm).abs() {
-                best = i;
-            }
-        }
-        best
+        nearest_index(self.reports.iter().map(|r| r.displacement_mm), mm).unwrap_or(0)
     }
     /// Whether some θ coefficient of level `i` sits on the lower bound θmin (the bound
     /// is active: by the convex-hull property θ(v) ≥ θmin everywhere, with equality

@@ -119,15 +119,21 @@ fn write_unchecked(dir: &Path, name: &str, contents: &str) -> Result<()> {
     std::fs::rename(&tmp, &dst).map_err(|e| Error::io(&dst, e))
 }
 
+/// A CSV writer into memory that writes no header of its own (headers are written as
+/// records, so that a table without rows still has one).
+fn csv_writer(capacity: usize) -> csv::Writer<Vec<u8>> {
+    csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::with_capacity(capacity))
+}
+
 fn csv_error(e: impl std::fmt::Display) -> Error {
     Error::Inadmissible(format!("CSV serialization: {e}"))
 }
 
 /// The CSV record of the given fields (quoted where needed), without a line end.
 pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(Vec::new());
+    let mut w = csv_writer(0);
     w.write_record(fields.iter().map(|f| f.as_ref()))
         .map_err(csv_error)?;
     finish(w)
@@ -136,9 +142,7 @@ pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
 /// One serde-serialized CSV row (fields in declaration order; nested structs and
 /// sequences are flattened into the row), without a line end.
 pub fn csv_row<T: Serialize>(row: &T) -> Result<String> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(Vec::new());
+    let mut w = csv_writer(0);
     w.serialize(row).map_err(csv_error)?;
     finish(w)
 }
@@ -155,9 +159,7 @@ fn finish(w: csv::Writer<Vec<u8>>) -> Result<String> {
 /// CSV text of `rows` under the header `columns` (comma-separated names; written even
 /// when there are no rows), one serde-serialized row per line.
 pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
-    let mut w = csv::WriterBuilder::new()
-        .has_headers(false)
-        .from_writer(Vec::with_capacity(64 * (rows.len() + 1)));
+    let mut w = csv_writer(64 * (rows.len() + 1));
     w.write_record(columns.split(',')).map_err(csv_error)?;
     for r in rows {
         w.serialize(r).map_err(csv_error)?;

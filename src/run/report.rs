@@ -8,7 +8,7 @@
 //! $\theta - \theta_\mathrm{min} - \epsilon$ on the monotone pieces), so a row costs
 //! O(spans) evaluations, not a sampling.
 
-use crate::assembly::BraidProblem;
+use crate::assembly::{BraidProblem, FieldEvaluator};
 use crate::discretization::quadrature::gauss_legendre;
 use crate::model::energy::EnergyDensity;
 use crate::path::continuation::PathPoint;
@@ -171,10 +171,14 @@ pub struct FieldExtremes {
 
 /// Min θ, max |φ| and the locked length of state `x`, span by span (see the module docs).
 pub fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> FieldExtremes {
+    extremes_of(p, &p.evaluator(x))
+}
+
+/// [`field_extremes`] of the state whose fields `ev` evaluates.
+fn extremes_of<W: EnergyDensity>(p: &BraidProblem<W>, ev: &FieldEvaluator<'_>) -> FieldExtremes {
     let basis = &p.disc.basis;
     let spans = basis.spans();
     let h = basis.span_width();
-    let ev = p.evaluator(x);
     let knots: Vec<[f64; 5]> = (0..=spans).map(|s| ev.at(s as f64 * h)).collect();
     let thr = p.theta_bounds.0 + LOCK_TOL;
     let mut out = FieldExtremes {
@@ -208,8 +212,9 @@ pub fn level_row<W: EnergyDensity>(
 ) -> LevelRow {
     let h0 = p.disc.basis.length();
     let parts = p.energy_parts(&pt.x).unwrap_or([f64::NAN; 3]);
-    let ext = field_extremes(p, &pt.x);
-    let probe = p.evaluator(&pt.x).at(probe_v_fraction * h0)[0];
+    let ev = p.evaluator(&pt.x);
+    let ext = extremes_of(p, &ev);
+    let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
     LevelRow {
         level: pt.level,
@@ -290,17 +295,22 @@ pub fn profile<W: EnergyDensity>(
     out
 }
 
+/// Index of the value nearest to `target` (the first of equally near ones), `None` for no
+/// values.
+pub fn nearest_index(values: impl IntoIterator<Item = f64>, target: f64) -> Option<usize> {
+    values
+        .into_iter()
+        .enumerate()
+        .min_by(|a, b| (a.1 - target).abs().total_cmp(&(b.1 - target).abs()))
+        .map(|(i, _)| i)
+}
+
 /// Indices of the levels nearest to each requested displacement (scaled, like
 /// [`PathPoint::displacement`]); deduplicated, in order.
 pub fn nearest_levels(points: &[PathPoint], targets: &[f64]) -> Vec<usize> {
     let mut out: Vec<usize> = Vec::new();
-    for t in targets {
-        if let Some((i, _)) = points
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (i, (p.displacement - t).abs()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-        {
+    for &t in targets {
+        if let Some(i) = nearest_index(points.iter().map(|p| p.displacement), t) {
             if !out.contains(&i) {
                 out.push(i);
             }

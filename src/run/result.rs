@@ -2,7 +2,7 @@
 //! compute beyond the path itself.
 
 use super::metrics::PlateauMetrics;
-use super::report::{LevelRow, ProfilePoint};
+use super::report::{nearest_index, LevelRow, ProfilePoint, PATH_COLUMNS};
 use crate::error::Error;
 use crate::path::continuation::PathPoint;
 use serde::Serialize;
@@ -199,32 +199,21 @@ impl RunResult {
     }
     /// The row of the level nearest to a shortening of `mm` millimetres.
     pub fn nearest(&self, mm: f64) -> Option<&LevelRow> {
-        self.rows.iter().min_by(|a, b| {
-            (a.displacement_mm - mm)
-                .abs()
-                .total_cmp(&(b.displacement_mm - mm).abs())
-        })
+        nearest_index(self.rows.iter().map(|r| r.displacement_mm), mm).map(|i| &self.rows[i])
     }
-    /// One column of `path.csv` by its name (e.g. `"force_N"`), or `None` for an unknown name.
+    /// One column of `path.csv` by its name (e.g. `"force_N"`), or `None` for an unknown
+    /// name. The names are those of [`PATH_COLUMNS`] (the serde names of [`LevelRow`]);
+    /// a value `path.csv` could not hold (NaN) comes back as NaN.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let pick: fn(&LevelRow) -> f64 = match name {
-            "level" => |r| r.level as f64,
-            "displacement_mm" => |r| r.displacement_mm,
-            "height_mm" => |r| r.height_mm,
-            "force_N" => |r| r.force_n,
-            "energy_J" => |r| r.energy_j,
-            "energy_bend1_J" => |r| r.energy_bend1_j,
-            "energy_bend2_J" => |r| r.energy_bend2_j,
-            "energy_twist_J" => |r| r.energy_twist_j,
-            "theta_probe_deg" => |r| r.theta_probe_deg,
-            "min_theta_deg" => |r| r.min_theta_deg,
-            "max_abs_phi_deg" => |r| r.max_abs_phi_deg,
-            "locked_length_mm" => |r| r.locked_length_mm,
-            "iterations" => |r| r.iterations as f64,
-            "solve_ms" => |r| r.solve_ms,
-            "stiffness_N_per_mm" => |r| r.stiffness_n_per_mm,
-            _ => return None,
-        };
-        Some(self.rows.iter().map(pick).collect())
+        if !PATH_COLUMNS.split(',').any(|c| c == name) {
+            return None;
+        }
+        self.rows
+            .iter()
+            .map(|r| {
+                let v = serde_json::to_value(r).ok()?;
+                Some(v.get(name)?.as_f64().unwrap_or(f64::NAN))
+            })
+            .collect()
     }
 }
