@@ -41,7 +41,7 @@ fn main() -> braidmesh::Result<()> {
     let state = &p.states[p.states.len() / 2].x;
     let report = braidmesh::check::derivatives(custom.problem(), state)?;
     print!("{report}");
-    assert!(report.passes(1e-5), "AD and finite differences disagree");
+    assert!(report.passed(), "AD and finite differences disagree");
 
     if let Some(e) = &c.failure {
         eprintln!("custom W stopped: {e}");

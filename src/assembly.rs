@@ -11,7 +11,7 @@
 //! the load term), height $h = \int_0^{H_0} z_{,v}\\,dv$.
 
 use crate::discretization::Discretization;
-use crate::model::energy::{quadratic_parts, EnergyDensity, Stiffness};
+use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::geometry::Reference;
 use crate::model::strains::Local;
 use crate::solver::linalg::SymBanded;
@@ -182,15 +182,17 @@ impl<W: EnergyDensity> BraidProblem<W> {
         Some((e, h))
     }
 
-    /// Scaled quadratic energy parts (bend 1, bend 2, twist) $\frac{1}{\sin\theta_0}\int \tfrac12 b_i\Delta u_i^2$.
-    pub fn energy_parts(&self, x: &[f64]) -> Option<[f64; 3]> {
-        let mut parts = [0.0; 3];
+    /// Scaled energy parts of the density, $\frac{1}{\sin\theta_0}\int W_j\\,dv$ for the
+    /// parts $W_j$ of [`EnergyDensity::parts`] (by default bend 1, bend 2, twist), in the
+    /// order of [`EnergyDensity::part_names`]; they sum to the energy.
+    pub fn energy_parts(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let mut parts = vec![0.0; self.density.part_names().len()];
         for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
             let u = self.reference.strains(&to_local(&f))?;
             let du = [u[0] - self.u0[0], u[1] - self.u0[1], u[2] - self.u0[2]];
-            let p = quadratic_parts(du, &self.stiffness);
-            for i in 0..3 {
-                parts[i] += q.weight * p[i] / self.reference.sin0;
+            let p = self.density.parts(du, &self.stiffness);
+            for (acc, pi) in parts.iter_mut().zip(p) {
+                *acc += q.weight * pi / self.reference.sin0;
             }
         }
         Some(parts)

@@ -75,6 +75,10 @@ pub enum Error {
     /// A state outside the admissible set (e.g. not embeddable) was supplied.
     #[error("inadmissible state: {0}")]
     Inadmissible(String),
+    /// `braidmesh check`: an exact derivative disagrees with finite differences beyond
+    /// its allowance, or the density breaks its contract ([`crate::check`]).
+    #[error("{0}")]
+    CheckFailed(String),
 }
 
 /// Result alias of the crate.

@@ -71,6 +71,14 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Check the energy density and the assembled derivatives against finite differences:
+    /// W(0) = 0, ∇W(0) = 0, Hessian at 0 positive definite, derivatives of W up to the third,
+    /// and E, h with their gradients and Hessians at the reference, a random and solved
+    /// states of the scene. Exits with 1 when a check fails.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
     /// Studies of the numerics.
     #[command(subcommand)]
     Study(StudyCommand),
@@ -120,6 +128,9 @@ fn main() {
             force,
         }) => cli::sweep_command(&sweep, out, shard, jobs, merge, force),
         Some(Command::Design { design, out, force }) => cli::design_command(&design, out, force),
+        Some(Command::Check { scene }) => {
+            Scene::from_file(&scene).and_then(|s| cli::check_command(&s))
+        }
         Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
             .and_then(|s| s.resolve())
             .and_then(|r| {

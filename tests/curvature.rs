@@ -38,7 +38,7 @@ fn tangents(sim: &Simulation, pts: &[PathPoint]) -> Vec<Tangent> {
         .collect()
 }
 
-fn parts(sim: &Simulation, p: &PathPoint) -> [f64; 3] {
+fn parts(sim: &Simulation, p: &PathPoint) -> Vec<f64> {
     sim.problem().energy_parts(&p.x).expect("embeddable")
 }
 
@@ -67,7 +67,7 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
     };
     let fd_k = d1(&|i| pts[i].force);
     let fd_krate = d1(&|i| t[i].stiffness);
-    let p: Vec<[f64; 3]> = pts.iter().map(|q| parts(sim, q)).collect();
+    let p: Vec<Vec<f64>> = pts.iter().map(|q| parts(sim, q)).collect();
     let fd_parts: Vec<f64> = (0..3).map(|j| d2(&|i| p[i][j])).collect();
     let fd_total = d2(&|i| pts[i].energy);
     let scale = c

@@ -66,7 +66,7 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
                     let x = random_state(s.problem(), &mut rng);
                     let r = braidmesh::check::derivatives(s.problem(), &x).unwrap();
                     assert!(
-                        r.passes(1e-5),
+                        r.passed() && r.passes(1e-5),
                         "{ends} ends, φ {phi}, W {}:\n{r}",
                         s.problem().density.name()
                     );
@@ -86,10 +86,7 @@ fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     assert_eq!(r.quantities.len(), 4);
     for q in &r.quantities {
         assert!(!q.worst.is_empty() && q.worst.len() <= braidmesh::check::KEEP_WORST);
-        assert!(q
-            .worst
-            .windows(2)
-            .all(|w| w[0].relative_error >= w[1].relative_error));
+        assert!(q.worst.windows(2).all(|w| w[0].ratio >= w[1].ratio));
     }
     assert!(r.to_string().contains("Hess E"));
     // A jump of 1 rad between neighbouring coefficients is far beyond |θ_v| < 1/tan θ0.

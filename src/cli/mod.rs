@@ -108,8 +108,36 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         dir.display()
     );
     match result.failure {
-        Some(f) => Err(f.to_error()),
+        Some(f) => {
+            if matches!(f.kind, crate::run::FailureKind::NotConverged) {
+                eprintln!(
+                    "hint: `braidmesh check SCENE` compares the energy density's exact derivatives \
+                     with finite differences (a wrong derivative makes the solver fail like this)"
+                );
+            }
+            Err(f.to_error())
+        }
         None => Ok(()),
+    }
+}
+
+/// `braidmesh check`: the density's contract and derivatives and the assembled problem's
+/// derivatives at the reference, a random and solved states of the scene
+/// ([`crate::check::simulation`]); prints the report and returns an error when a check
+/// fails.
+pub fn check_command(scene: &Scene) -> Result<()> {
+    let resolved = scene.resolve()?;
+    let sim = Simulation::new(&resolved)?;
+    println!("scene `{}`: {}", resolved.name(), sim.describe());
+    let report = crate::check::simulation(&sim);
+    print!("{report}");
+    if report.passed() {
+        Ok(())
+    } else {
+        Err(Error::CheckFailed(format!(
+            "the derivative check of scene `{}` failed (report above)",
+            resolved.name()
+        )))
     }
 }
 

@@ -8,7 +8,8 @@
 
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
-use crate::run::report::{LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
+use crate::model::energy::DEFAULT_PARTS;
+use crate::run::report::{path_columns, LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
 use crate::run::{ReachableRange, RunResult};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -237,6 +238,36 @@ impl RunMeta {
     }
 }
 
+/// The text of `path.csv`: one row per level under [`PATH_COLUMNS`] for a density with
+/// the default energy parts, else with the three part columns replaced by
+/// `energy_<name>_J` for each of the density's parts
+/// ([`crate::run::report::path_columns`]).
+pub fn path_csv(result: &RunResult) -> Result<String> {
+    let default: Vec<String> = DEFAULT_PARTS.iter().map(|s| s.to_string()).collect();
+    if result.part_names == default {
+        return csv_text::<LevelRow>(PATH_COLUMNS, &result.rows);
+    }
+    let columns = path_columns(&result.part_names);
+    let first = PATH_COLUMNS
+        .split(',')
+        .position(|c| c == "energy_bend1_J")
+        .unwrap_or(0);
+    let mut w = csv_writer(64 * (result.rows.len() + 1));
+    w.write_record(&columns).map_err(csv_error)?;
+    for r in &result.rows {
+        // The serde row (numbers only, no quoting), with the parts spliced in.
+        let line = csv_row(r)?;
+        let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
+        fields.splice(
+            first..first + 3,
+            r.energy_parts.iter().map(|v| format!("{v:e}")),
+        );
+        w.write_record(&fields).map_err(csv_error)?;
+    }
+    let bytes = w.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(csv_error)
+}
+
 /// Write the result folder of a run into `dir` (which [`prepare_dir`] made ready):
 /// `scene.toml` (the scene with every default written out), `path.csv`, `profiles.csv`,
 /// `metrics.json` (when the run has metrics) and `run.toml`, each atomically, after
@@ -244,7 +275,7 @@ impl RunMeta {
 /// non-finite value is an error and nothing is replaced.
 pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
     let scene_text = toml_text(&scene.with_defaults()?)?;
-    let path = csv_text::<LevelRow>(PATH_COLUMNS, &result.rows)?;
+    let path = path_csv(result)?;
     ensure_finite_csv("path.csv", &path)?;
     let points: Vec<&ProfilePoint> = result.profiles.iter().flat_map(|p| &p.points).collect();
     let profiles = csv_text(PROFILE_COLUMNS, &points)?;

@@ -50,6 +50,10 @@ pub struct Stiffness {
     pub b: [f64; 3],
 }
 
+/// The names of the default energy parts (bending about $d_1$, about $d_2$, twist): the
+/// `path.csv` columns `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`.
+pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
+
 /// A strain-energy density of an inextensible Kirchhoff rod.
 pub trait EnergyDensity: Send + Sync {
     /// $W(\Delta u)$ in scaled units; must vanish with zero gradient at $\Delta u = 0$.
@@ -57,6 +61,28 @@ pub trait EnergyDensity: Send + Sync {
 
     /// Short name for logs and metadata.
     fn name(&self) -> String;
+
+    /// Names of the energy parts, in the order of [`EnergyDensity::parts`]; `path.csv`
+    /// writes part `name` as the column `energy_<name>_J`. Default [`DEFAULT_PARTS`].
+    fn part_names(&self) -> Vec<String> {
+        DEFAULT_PARTS.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// The energy parts at $\Delta u$, one per [`EnergyDensity::part_names`]; they must
+    /// sum to $W(\Delta u)$ (`braidmesh check` tests it).
+    ///
+    /// Default: W along each strain alone, $W(\Delta u_1, 0, 0)$, $W(0, \Delta u_2, 0)$,
+    /// $W(0, 0, \Delta u_3)$: the bend 1, bend 2 and twist parts of a W that is a sum of one
+    /// function of each strain (the quadratic, superquadratic and cosh densities). A W
+    /// that couples the strains overrides it, e.g. with a coupling part.
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        let z = D::zero();
+        vec![
+            self.density([du[0], z, z], k),
+            self.density([z, du[1], z], k),
+            self.density([z, z, du[2]], k),
+        ]
+    }
 }
 
 /// The paper's quadratic density
@@ -71,10 +97,13 @@ impl EnergyDensity for Quadratic {
     fn name(&self) -> String {
         "quadratic".into()
     }
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        (0..3).map(|i| du[i] * du[i] * (0.5 * k.b[i])).collect()
+    }
 }
 
-/// The three quadratic parts $\tfrac12 B_i \Delta u_i^2$ (bend 1, bend 2, twist), used to
-/// report energy parts for any density.
+/// The three quadratic parts $\tfrac12 B_i \Delta u_i^2$ (bend 1, bend 2, twist), the
+/// parts of [`Quadratic`].
 pub fn quadratic_parts(du: [f64; 3], k: &Stiffness) -> [f64; 3] {
     [
         0.5 * k.b[0] * du[0] * du[0],
@@ -130,6 +159,18 @@ impl EnergyDensity for Builtin {
         match self {
             Builtin::Quadratic(w) => w.name(),
             Builtin::Superquadratic(w) => w.name(),
+        }
+    }
+    fn part_names(&self) -> Vec<String> {
+        match self {
+            Builtin::Quadratic(w) => w.part_names(),
+            Builtin::Superquadratic(w) => w.part_names(),
+        }
+    }
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        match self {
+            Builtin::Quadratic(w) => w.parts(du, k),
+            Builtin::Superquadratic(w) => w.parts(du, k),
         }
     }
 }

@@ -61,19 +61,30 @@ pub struct Tangent {
     pub stiffness_rate: f64,
     /// $d^2E/d\delta^2 = x'^\top\nabla^2E\\,x' + \nabla E^\top x''$ (equals `stiffness`).
     pub energy_curvature: f64,
-    /// $d^2E_i/d\delta^2$ of the quadratic parts (bend 1, bend 2, twist), as in
-    /// [`BraidProblem::energy_parts`].
-    pub part_curvatures: [f64; 3],
+    /// $d^2E_i/d\delta^2$ of the density's energy parts (by default bend 1, bend 2,
+    /// twist), as in [`BraidProblem::energy_parts`]; they sum to `energy_curvature`.
+    pub part_curvatures: Vec<f64>,
+    /// The names of the parts ([`EnergyDensity::part_names`]).
+    pub part_names: Vec<String>,
 }
 
 impl Tangent {
-    /// Curvature of the whole bending energy (bend 1 + bend 2).
-    pub fn bending_curvature(&self) -> f64 {
-        self.part_curvatures[0] + self.part_curvatures[1]
+    /// The curvature of the parts whose names start with `prefix`, summed.
+    pub fn curvature_of(&self, prefix: &str) -> f64 {
+        self.part_names
+            .iter()
+            .zip(&self.part_curvatures)
+            .filter(|(n, _)| n.starts_with(prefix))
+            .map(|(_, c)| c)
+            .sum()
     }
-    /// Curvature of the torsional energy.
+    /// Curvature of the whole bending energy (the parts named `bend…`: bend 1 + bend 2).
+    pub fn bending_curvature(&self) -> f64 {
+        self.curvature_of("bend")
+    }
+    /// Curvature of the torsional energy (the parts named `twist…`).
     pub fn twist_curvature(&self) -> f64 {
-        self.part_curvatures[2]
+        self.curvature_of("twist")
     }
 }
 
@@ -82,20 +93,22 @@ fn hhd(re: f64, e1: f64, e2: f64, e3: f64) -> HyperHyperDual64 {
     HyperHyperDual64::new(re, e1, e2, e3, 0.0, 0.0, 0.0, 0.0)
 }
 
-/// The quadratic energy parts $\tfrac12 b_i\Delta u_i^2/\sin\theta_0$ (bend 1, bend 2,
-/// twist) at a point, generic over dual numbers (cf. [`crate::model::energy::quadratic_parts`]).
+/// The density's energy parts $W_j/\sin\theta_0$ ([`EnergyDensity::parts`]) at a point,
+/// generic over dual numbers.
 pub fn part_integrands<W: EnergyDensity, D: DualNum<f64> + Copy>(
     p: &BraidProblem<W>,
     x: &Local<D>,
-) -> Option<[D; 3]> {
+) -> Option<Vec<D>> {
     let u = p.reference.strains(x)?;
     let s = p.reference.sin0;
-    let mut out = [D::zero(); 3];
-    for i in 0..3 {
-        let du = u[i] - p.u0[i];
-        out[i] = du * du * (0.5 * p.stiffness.b[i] / s);
-    }
-    Some(out)
+    let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
+    Some(
+        p.density
+            .parts(du, &p.stiffness)
+            .into_iter()
+            .map(|w| w / s)
+            .collect(),
+    )
 }
 
 fn local_of<D: Copy>(y: &[D; 5]) -> Local<D> {
@@ -244,7 +257,8 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         d2x[i] = z[j];
     }
     // d²E_i/dδ² = D²E_i[x', x'] + DE_i[x''] for the parts and the total.
-    let mut parts = [0.0; 3];
+    let part_names = p.density.part_names();
+    let mut parts = vec![0.0; part_names.len()];
     let mut total = 0.0;
     for (q, f) in p.disc.quad.iter().zip(&fields) {
         let chain = p.disc.chain(q);
@@ -255,8 +269,8 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         let e = p.energy_integrand(&loc).ok_or_else(inadmissible)?;
         total += q.weight * (e.eps1eps2 + e.eps3);
         let pi = part_integrands(p, &loc).ok_or_else(inadmissible)?;
-        for i in 0..3 {
-            parts[i] += q.weight * (pi[i].eps1eps2 + pi[i].eps3);
+        for (acc, w) in parts.iter_mut().zip(pi) {
+            *acc += q.weight * (w.eps1eps2 + w.eps3);
         }
     }
     Ok(Tangent {
@@ -267,5 +281,6 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         stiffness_rate: -d2lambda,
         energy_curvature: total,
         part_curvatures: parts,
+        part_names,
     })
 }

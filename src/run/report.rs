@@ -10,7 +10,7 @@
 
 use crate::assembly::{BraidProblem, FieldEvaluator};
 use crate::discretization::quadrature::gauss_legendre;
-use crate::model::energy::EnergyDensity;
+use crate::model::energy::{EnergyDensity, DEFAULT_PARTS};
 use crate::path::continuation::PathPoint;
 use crate::units::Scales;
 use serde::{Deserialize, Serialize};
@@ -34,13 +34,16 @@ pub struct LevelRow {
     /// Elastic energy of all fibers, in J.
     #[serde(rename = "energy_J")]
     pub energy_j: f64,
-    /// Quadratic part ½B₁Δu₁² of the energy (bending about d₁), in J.
+    /// Energy part `bend1` of the density (for the quadratic W ½B₁Δu₁², bending about
+    /// d₁), in J; 0 when the density has no part of that name (see `energy_parts`).
     #[serde(rename = "energy_bend1_J")]
     pub energy_bend1_j: f64,
-    /// Quadratic part ½B₂Δu₂² of the energy (bending about d₂), in J.
+    /// Energy part `bend2` (for the quadratic W ½B₂Δu₂², bending about d₂), in J; 0 when
+    /// the density has no part of that name.
     #[serde(rename = "energy_bend2_J")]
     pub energy_bend2_j: f64,
-    /// Quadratic part ½B₃Δu₃² of the energy (twist), in J.
+    /// Energy part `twist` (for the quadratic W ½B₃Δu₃²), in J; 0 when the density has
+    /// no part of that name.
     #[serde(rename = "energy_twist_J")]
     pub energy_twist_j: f64,
     /// θ at the probe height `output.probe_v_fraction` · H0, in degrees.
@@ -59,10 +62,36 @@ pub struct LevelRow {
     /// tangent is not unique).
     #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
+    /// Every energy part of the density, in J, in the order of
+    /// [`crate::EnergyDensity::part_names`] (`RunResult::part_names`); they sum to
+    /// `energy_j`. `path.csv` writes them as `energy_<name>_J` in place of the three
+    /// columns above.
+    #[serde(skip)]
+    pub energy_parts: Vec<f64>,
 }
 
 /// Column names of `path.csv`, in order (the serde names of [`LevelRow`]).
 pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm";
+
+/// The `path.csv` header for a density with energy parts `names`: [`PATH_COLUMNS`] with
+/// the three default part columns replaced by `energy_<name>_J` for each name (the same
+/// header for the default names).
+pub fn path_columns(names: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for c in PATH_COLUMNS.split(',') {
+        if c == "energy_bend1_J" {
+            out.extend(names.iter().map(|n| part_column(n)));
+        } else if c != "energy_bend2_J" && c != "energy_twist_J" {
+            out.push(c.to_string());
+        }
+    }
+    out
+}
+
+/// The `path.csv` column of energy part `name`: `energy_<name>_J`.
+pub fn part_column(name: &str) -> String {
+    format!("energy_{name}_J")
+}
 
 /// A cubic $a + bt + ct^2 + dt^3$ on $t \in [0, 1]$.
 #[derive(Clone, Copy, Debug)]
@@ -211,7 +240,19 @@ pub fn level_row<W: EnergyDensity>(
     pt: &PathPoint,
 ) -> LevelRow {
     let h0 = p.disc.basis.length();
-    let parts = p.energy_parts(&pt.x).unwrap_or([f64::NAN; 3]);
+    let names = p.density.part_names();
+    let parts: Vec<f64> = p
+        .energy_parts(&pt.x)
+        .unwrap_or_else(|| vec![f64::NAN; names.len()])
+        .into_iter()
+        .map(|e| e * sc.energy())
+        .collect();
+    let part = |name: &str| {
+        names
+            .iter()
+            .position(|n| n == name)
+            .map_or(0.0, |i| parts[i])
+    };
     let ev = p.evaluator(&pt.x);
     let ext = extremes_of(p, &ev);
     let probe = ev.at(probe_v_fraction * h0)[0];
@@ -222,9 +263,9 @@ pub fn level_row<W: EnergyDensity>(
         height_mm: pt.height * mm,
         force_n: pt.force * sc.force(),
         energy_j: pt.energy * sc.energy(),
-        energy_bend1_j: parts[0] * sc.energy(),
-        energy_bend2_j: parts[1] * sc.energy(),
-        energy_twist_j: parts[2] * sc.energy(),
+        energy_bend1_j: part(DEFAULT_PARTS[0]),
+        energy_bend2_j: part(DEFAULT_PARTS[1]),
+        energy_twist_j: part(DEFAULT_PARTS[2]),
         theta_probe_deg: probe.to_degrees(),
         min_theta_deg: ext.min_theta.to_degrees(),
         max_abs_phi_deg: ext.max_abs_phi.to_degrees(),
@@ -233,6 +274,7 @@ pub fn level_row<W: EnergyDensity>(
         solve_ms: pt.seconds * 1e3,
         stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
             .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
+        energy_parts: parts,
     }
 }
 

@@ -190,6 +190,9 @@ pub struct RunResult {
     pub total_seconds: f64,
     /// The solved states in the solver's scaled units, one per row.
     pub states: Vec<PathPoint>,
+    /// The names of the density's energy parts ([`crate::EnergyDensity::part_names`]),
+    /// the order of [`LevelRow::energy_parts`].
+    pub part_names: Vec<String>,
 }
 
 impl RunResult {
@@ -205,6 +208,13 @@ impl RunResult {
     /// name. The names are those of [`PATH_COLUMNS`] (the serde names of [`LevelRow`]);
     /// a value `path.csv` could not hold (NaN) comes back as NaN.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        if let Some(k) = self
+            .part_names
+            .iter()
+            .position(|n| crate::run::report::part_column(n) == name)
+        {
+            return Some(self.rows.iter().map(|r| r.energy_parts[k]).collect());
+        }
         if !PATH_COLUMNS.split(',').any(|c| c == name) {
             return None;
         }

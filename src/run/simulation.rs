@@ -196,6 +196,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             solve_seconds,
             total_seconds: t0.elapsed().as_secs_f64(),
             states: outcome.points,
+            part_names: self.problem.density.part_names(),
         }
     }
 
