@@ -215,3 +215,123 @@ fn the_density_check_passes_the_builtin_densities_at_large_strains() {
         assert_eq!(r.contract.len(), 5);
     }
 }
+
+/// A density that couples bending about d1 with twist and names its own parts.
+struct Coupled;
+impl EnergyDensity for Coupled {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        quadratic(du, k) + du[0] * du[2] * (0.2 * k.b[2])
+    }
+    fn name(&self) -> String {
+        "coupled".into()
+    }
+    fn part_names(&self) -> Vec<String> {
+        ["bend1", "bend2", "twist", "coupling"]
+            .map(String::from)
+            .to_vec()
+    }
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        let mut p = Quadratic.parts(du, k);
+        p.push(du[0] * du[2] * (0.2 * k.b[2]));
+        p
+    }
+}
+
+#[test]
+fn energy_parts_sum_to_the_energy_and_name_the_columns() {
+    let s = scene(PHIFREE, "clamped", 11, 4, 15.0);
+    let sum_ok = |r: &braidmesh::RunResult| {
+        assert!(r.failure.is_none());
+        for row in &r.rows[1..] {
+            let sum: f64 = row.energy_parts.iter().sum();
+            assert!(
+                (sum - row.energy_j).abs() <= 1e-12 * row.energy_j,
+                "{sum} vs {}",
+                row.energy_j
+            );
+        }
+    };
+    let quartic = Superquadratic { c: [0.7, 0.4, 1.3] };
+    for w in [
+        Builtin::Quadratic(Quadratic),
+        Builtin::Superquadratic(quartic),
+    ] {
+        let r = Simulation::with_density(&s, w).unwrap().run();
+        sum_ok(&r);
+        assert_eq!(r.part_names, ["bend1", "bend2", "twist"]);
+        let last = r.rows.last().unwrap();
+        assert_eq!(
+            [
+                last.energy_bend1_j,
+                last.energy_bend2_j,
+                last.energy_twist_j
+            ],
+            last.energy_parts[..]
+        );
+        let csv = braidmesh::io::output::path_csv(&r).unwrap();
+        assert!(csv.starts_with(braidmesh::run::report::PATH_COLUMNS));
+    }
+    // The quadratic density's parts are ½Bᵢ Δuᵢ², the superquadratic's larger.
+    let c = Simulation::with_density(&s, Coupled).unwrap().run();
+    sum_ok(&c);
+    assert!(c.rows.last().unwrap().energy_parts[3] != 0.0);
+    let csv = braidmesh::io::output::path_csv(&c).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[4..9],
+        [
+            "energy_J",
+            "energy_bend1_J",
+            "energy_bend2_J",
+            "energy_twist_J",
+            "energy_coupling_J"
+        ]
+    );
+    let coupling = c.column("energy_coupling_J").unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[8], *coupling.last().unwrap());
+    assert_eq!(last.len(), header.len());
+    // The sensitivity's part curvatures use the same parts and sum to the total.
+    let sim = Simulation::with_density(&s, Coupled).unwrap();
+    let pt = c.states.last().unwrap();
+    let t = braidmesh::path::sensitivity::tangent(sim.problem(), &pt.x, -pt.force).unwrap();
+    assert_eq!(t.part_names.len(), 4);
+    let sum: f64 = t.part_curvatures.iter().sum();
+    assert!((sum - t.energy_curvature).abs() <= 1e-9 * t.energy_curvature.abs());
+    // And the coupled density passes its check (the parts sum to W).
+    assert!(check_with(Coupled).passed());
+}
+
+#[test]
+fn check_command_exits_zero_on_the_paper_case_and_reports() {
+    let d = std::env::temp_dir().join(format!("braidmesh-check-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("scene.toml");
+    std::fs::write(
+        &p,
+        DARBOUX
+            .replace("coefficients = 43", "coefficients = 11")
+            .replace("levels = 41", "levels = 4")
+            .replace(
+                "final_displacement_mm = 50.0",
+                "final_displacement_mm = 15.0",
+            ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_braidmesh"))
+        .arg("check")
+        .arg(&p)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("density check of W = quadratic") && text.contains("Hess E"));
+    assert!(text.contains("derivative check passed"), "{text}");
+    let _ = std::fs::remove_dir_all(&d);
+}
