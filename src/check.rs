@@ -20,14 +20,12 @@
 //! $|w_q W_q|$ over the quadrature points; for a Hessian row, the same sum of the terms of
 //! that gradient entry). The check sweeps the step over [`STEP_FACTORS`] × `step`; at each
 //! step it allows
-//! $$\text{allowance} = c_\text{noise}\\,\epsilon (M/s + M') + |\mathrm{FD}_s - \mathrm{FD}_{4s}|
-//!   + r\\,\max(|\mathrm{AD}|, |\mathrm{FD}_s|),$$
+//! $$\text{allowance} = c_\text{noise}\\,\epsilon (M/s + M') + |\mathrm{FD}_s - \mathrm{FD}_{4s}| + r\\,\max(|\mathrm{AD}|, |\mathrm{FD}_s|)$$
 //! (round-off, with $M'$ the growth of the terms per unit step, so that the terms at the
 //! neighbours $x \pm s e_j$ count; a bound of the truncation error from the step four
-//! times larger; and the
-//! relative tolerance $r$ of [`Tolerance`]) and an entry passes when $|\mathrm{AD} -
-//! \mathrm{FD}_s| \le$ allowance at one step of the sweep. Its ratio
-//! $|\mathrm{AD} - \mathrm{FD}_s|/\text{allowance}$ at the best step is what the report
+//! times larger; and the relative tolerance $r$ of [`Tolerance`]). An entry passes when
+//! $|\mathrm{AD} - \mathrm{FD}_s|$ is within the allowance at one step of the sweep. Its
+//! ratio $|\mathrm{AD} - \mathrm{FD}_s|/\text{allowance}$ at the best step is what the report
 //! ranks by; a ratio above 1 is a failure. An entry whose exact value is a round-off zero
 //! (AD = −2e-16 against FD = 8e-12 from differences of values of size 1) is therefore
 //! not an alarm, while a dropped derivative, a different `f64` path or a wrong third
@@ -347,7 +345,10 @@ fn judge(
         });
     }
     let entries = all.len();
-    let failures = all.iter().filter(|e| !(e.ratio <= 1.0)).count();
+    let failures = all
+        .iter()
+        .filter(|e| e.ratio.is_nan() || e.ratio > 1.0)
+        .count();
     all.sort_by(|a, b| b.ratio.total_cmp(&a.ratio));
     all.truncate(KEEP_WORST);
     QuantityCheck {

@@ -242,8 +242,8 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
     let s = scene(PHIFREE, "clamped", 11, 4, 15.0);
     let sum_ok = |r: &braidmesh::RunResult| {
         assert!(r.failure.is_none());
-        for row in &r.rows[1..] {
-            let sum: f64 = row.energy_parts.iter().sum();
+        for (row, parts) in r.rows.iter().zip(&r.part_energies).skip(1) {
+            let sum: f64 = parts.iter().sum();
             assert!(
                 (sum - row.energy_j).abs() <= 1e-12 * row.energy_j,
                 "{sum} vs {}",
@@ -266,7 +266,7 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
                 last.energy_bend2_j,
                 last.energy_twist_j
             ],
-            last.energy_parts[..]
+            r.part_energies.last().unwrap()[..]
         );
         let csv = braidmesh::io::output::path_csv(&r).unwrap();
         assert!(csv.starts_with(braidmesh::run::report::PATH_COLUMNS));
@@ -274,7 +274,7 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
     // The quadratic density's parts are ½Bᵢ Δuᵢ², the superquadratic's larger.
     let c = Simulation::with_density(&s, Coupled).unwrap().run();
     sum_ok(&c);
-    assert!(c.rows.last().unwrap().energy_parts[3] != 0.0);
+    assert!(c.part_energies.last().unwrap()[3] != 0.0);
     let csv = braidmesh::io::output::path_csv(&c).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert_eq!(

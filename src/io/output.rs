@@ -254,14 +254,11 @@ pub fn path_csv(result: &RunResult) -> Result<String> {
         .unwrap_or(0);
     let mut w = csv_writer(64 * (result.rows.len() + 1));
     w.write_record(&columns).map_err(csv_error)?;
-    for r in &result.rows {
+    for (r, parts) in result.rows.iter().zip(&result.part_energies) {
         // The serde row (numbers only, no quoting), with the parts spliced in.
         let line = csv_row(r)?;
         let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
-        fields.splice(
-            first..first + 3,
-            r.energy_parts.iter().map(|v| format!("{v:e}")),
-        );
+        fields.splice(first..first + 3, parts.iter().map(|v| format!("{v:e}")));
         w.write_record(&fields).map_err(csv_error)?;
     }
     let bytes = w.into_inner().map_err(csv_error)?;

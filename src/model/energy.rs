@@ -55,6 +55,20 @@ pub struct Stiffness {
 pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 
 /// A strain-energy density of an inextensible Kirchhoff rod.
+///
+/// **Send + Sync**: a [`crate::Simulation`] owns its density, and sweeps and the design
+/// search solve scenes on several threads at once (rayon, feature `parallel`), each reading
+/// the density; a density is a pure function of its parameters, so this costs nothing.
+///
+/// **Not a trait object**: [`EnergyDensity::density`] is generic over the number type (it
+/// runs on `f64`, second-order duals for the Hessians, hyper-hyper-duals for the third
+/// derivatives), and a generic method has no single entry in a vtable, so
+/// `dyn EnergyDensity` does not exist. To choose a density at run time, use an enum that
+/// forwards to its variants, as [`Builtin`] does, and `Simulation<YourEnum>`.
+///
+/// `braidmesh check` tests the contract: $W(0) = 0$, $\nabla W(0) = 0$, a positive definite
+/// Hessian at 0, [`EnergyDensity::parts`] summing to W, and exact derivatives up to the
+/// third ([`crate::check::density`]).
 pub trait EnergyDensity: Send + Sync {
     /// $W(\Delta u)$ in scaled units; must vanish with zero gradient at $\Delta u = 0$.
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D;

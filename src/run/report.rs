@@ -62,12 +62,6 @@ pub struct LevelRow {
     /// tangent is not unique).
     #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
-    /// Every energy part of the density, in J, in the order of
-    /// [`crate::EnergyDensity::part_names`] (`RunResult::part_names`); they sum to
-    /// `energy_j`. `path.csv` writes them as `energy_<name>_J` in place of the three
-    /// columns above.
-    #[serde(skip)]
-    pub energy_parts: Vec<f64>,
 }
 
 /// Column names of `path.csv`, in order (the serde names of [`LevelRow`]).
@@ -239,6 +233,18 @@ pub fn level_row<W: EnergyDensity>(
     probe_v_fraction: f64,
     pt: &PathPoint,
 ) -> LevelRow {
+    level_row_and_parts(p, sc, probe_v_fraction, pt).0
+}
+
+/// [`level_row`] and every energy part of the density in J, in the order of
+/// [`EnergyDensity::part_names`] (they sum to `energy_j`; see
+/// [`crate::RunResult::part_energies`]).
+pub fn level_row_and_parts<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    sc: &Scales,
+    probe_v_fraction: f64,
+    pt: &PathPoint,
+) -> (LevelRow, Vec<f64>) {
     let h0 = p.disc.basis.length();
     let names = p.density.part_names();
     let parts: Vec<f64> = p
@@ -257,7 +263,7 @@ pub fn level_row<W: EnergyDensity>(
     let ext = extremes_of(p, &ev);
     let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
-    LevelRow {
+    let row = LevelRow {
         level: pt.level,
         displacement_mm: pt.displacement * mm,
         height_mm: pt.height * mm,
@@ -274,8 +280,8 @@ pub fn level_row<W: EnergyDensity>(
         solve_ms: pt.seconds * 1e3,
         stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
             .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
-        energy_parts: parts,
-    }
+    };
+    (row, parts)
 }
 
 /// One row of `profiles.csv`: the fields at one height coordinate of one level.

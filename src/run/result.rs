@@ -190,9 +190,12 @@ pub struct RunResult {
     pub total_seconds: f64,
     /// The solved states in the solver's scaled units, one per row.
     pub states: Vec<PathPoint>,
-    /// The names of the density's energy parts ([`crate::EnergyDensity::part_names`]),
-    /// the order of [`LevelRow::energy_parts`].
+    /// The names of the density's energy parts ([`crate::EnergyDensity::part_names`]).
     pub part_names: Vec<String>,
+    /// Every energy part of each row, in J, in the order of `part_names`; they sum to
+    /// the row's `energy_j`. `path.csv` writes them as `energy_<name>_J` (for the
+    /// default names the three `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`).
+    pub part_energies: Vec<Vec<f64>>,
 }
 
 impl RunResult {
@@ -213,7 +216,7 @@ impl RunResult {
             .iter()
             .position(|n| crate::run::report::part_column(n) == name)
         {
-            return Some(self.rows.iter().map(|r| r.energy_parts[k]).collect());
+            return Some(self.part_energies.iter().map(|r| r[k]).collect());
         }
         if !PATH_COLUMNS.split(',').any(|c| c == name) {
             return None;

@@ -1,7 +1,7 @@
 //! From a resolved scene to a scaled [`BraidProblem`] and back to SI results.
 
 use super::metrics::PlateauMetrics;
-use super::report::{level_row, nearest_levels, profile, LevelRow};
+use super::report::{level_row_and_parts, nearest_levels, profile, LevelRow};
 use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
@@ -150,10 +150,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         if options.trace {
             observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
         }
+        let mut part_energies = Vec::with_capacity(self.scene.levels);
         let outcome = self.solve_path_observed(&observers, |pt| {
-            let row = level_row(&self.problem, &self.scales, probe, pt);
+            let (row, parts) = level_row_and_parts(&self.problem, &self.scales, probe, pt);
             on_level(&row);
             rows.push(row);
+            part_energies.push(parts);
         });
         let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
         let metrics = options
@@ -197,6 +199,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             total_seconds: t0.elapsed().as_secs_f64(),
             states: outcome.points,
             part_names: self.problem.density.part_names(),
+            part_energies,
         }
     }
 
