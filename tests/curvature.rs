@@ -42,17 +42,47 @@ fn parts(sim: &Simulation, p: &PathPoint) -> [f64; 3] {
     sim.problem().energy_parts(&p.x).expect("embeddable")
 }
 
-/// Compare exact derivatives at the middle of the stencil with 4th-order differences.
-fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
+/// Exact and finite-difference values of one quantity: `fd` with step h, `fd_half` with
+/// step h/2 (both 4th order). Their difference is the measured error of `fd` (≈ 15/16 of
+/// it, plus round-off of the solved levels), so each quantity is judged against its own
+/// size and its own difference error, not against its neighbours.
+fn agree(what: &str, exact: f64, fd: f64, fd_half: f64, rel: f64) {
+    let fd_error = (fd - fd_half).abs();
+    let tol = rel * exact.abs() + 2.0 * fd_error;
+    println!(
+        "  {what}: exact {exact:.10e}, fd {fd:.10e}, |exact − fd| = {:.2e}, fd error {fd_error:.2e}, tol {tol:.2e}",
+        (exact - fd).abs()
+    );
+    assert!(
+        (exact - fd).abs() <= tol,
+        "{what}: exact {exact} vs fd {fd} (fd error {fd_error:.2e})"
+    );
+}
+
+/// First (4th-order central) and second (4th-order 5-point) differences on a 5-point stencil.
+fn d1(f: &[f64], h: f64) -> f64 {
+    (f[0] - 8.0 * f[1] + 8.0 * f[3] - f[4]) / (12.0 * h)
+}
+fn d2(f: &[f64], h: f64) -> f64 {
+    (-f[0] + 16.0 * f[1] - 30.0 * f[2] + 16.0 * f[3] - f[4]) / (12.0 * h * h)
+}
+
+/// Compare exact derivatives at the middle of the stencil with 4th-order differences of
+/// steps h and h/2; `rel` is the relative agreement asked on top of the difference error.
+fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, rel: f64) {
     let r0_mm = sim.scales().length * 1e3;
     let (d0, h) = (d0_mm / r0_mm, h_mm / r0_mm);
-    let pts = stencil(sim, d0, h);
-    for (k, p) in pts.iter().enumerate() {
-        let want = d0 + (k as f64 - 2.0) * h;
-        assert!((p.displacement - want).abs() < 1e-8, "level off target");
+    let full = stencil(sim, d0, h);
+    let half = stencil(sim, d0, h / 2.0);
+    for (pts, step) in [(&full, h), (&half, h / 2.0)] {
+        for (k, p) in pts.iter().enumerate() {
+            let want = d0 + (k as f64 - 2.0) * step;
+            assert!((p.displacement - want).abs() < 1e-8, "level off target");
+        }
     }
-    let t = tangents(sim, &pts);
-    for tk in &t {
+    let t = tangents(sim, &full);
+    let th = tangents(sim, &half);
+    for tk in t.iter().chain(&th) {
         assert_eq!(
             tk.frozen, t[2].frozen,
             "active set changes inside the stencil"
@@ -60,52 +90,53 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, tol: f64) {
     }
     let c = &t[2];
     let frozen = c.frozen.iter().filter(|&&f| f).count();
-    // First derivative by central differences of 4th order; second by 4th-order 5-point.
-    let d1 = |f: &dyn Fn(usize) -> f64| (f(0) - 8.0 * f(1) + 8.0 * f(3) - f(4)) / (12.0 * h);
-    let d2 = |f: &dyn Fn(usize) -> f64| {
-        (-f(0) + 16.0 * f(1) - 30.0 * f(2) + 16.0 * f(3) - f(4)) / (12.0 * h * h)
-    };
-    let fd_k = d1(&|i| pts[i].force);
-    let fd_krate = d1(&|i| t[i].stiffness);
-    let p: Vec<[f64; 3]> = pts.iter().map(|q| parts(sim, q)).collect();
-    let fd_parts: Vec<f64> = (0..3).map(|j| d2(&|i| p[i][j])).collect();
-    let fd_total = d2(&|i| pts[i].energy);
-    let scale = c
-        .part_curvatures
-        .iter()
-        .fold(c.stiffness.abs(), |m, v| m.max(v.abs()));
     println!(
-        "{} δ = {d0_mm} mm ({frozen} frozen): k = {:.8e} (fd {:.8e}), E'' = {:.8e} (fd {:.8e}), \
-         parts {:?} (fd {:?}), k' = {:.6e} (fd {:.6e})",
+        "{} δ = {d0_mm} mm ({frozen} frozen): k = {:.8e}, E'' = {:.8e}, parts {:?}, k' = {:.6e}",
         sim.scene().name(),
         c.stiffness,
-        fd_k,
         c.energy_curvature,
-        fd_total,
         c.part_curvatures,
-        fd_parts,
         c.stiffness_rate,
-        fd_krate
     );
-    assert!(
-        (c.energy_curvature - c.stiffness).abs() <= 1e-8 * scale,
-        "d²E/dδ² ≠ dF/dδ"
+    let col = |pts: &[PathPoint], f: &dyn Fn(&PathPoint) -> f64| -> Vec<f64> {
+        pts.iter().map(f).collect()
+    };
+    let (fa, fb) = (col(&full, &|p| p.force), col(&half, &|p| p.force));
+    agree("stiffness", c.stiffness, d1(&fa, h), d1(&fb, h / 2.0), rel);
+    let (ea, eb) = (col(&full, &|p| p.energy), col(&half, &|p| p.energy));
+    agree(
+        "energy curvature",
+        c.energy_curvature,
+        d2(&ea, h),
+        d2(&eb, h / 2.0),
+        rel,
     );
-    assert!((c.stiffness - fd_k).abs() <= tol * scale, "stiffness");
-    assert!(
-        (c.energy_curvature - fd_total).abs() <= tol * scale,
-        "total"
-    );
-    for (j, (exact, fd)) in c.part_curvatures.iter().zip(&fd_parts).enumerate() {
-        assert!(
-            (exact - fd).abs() <= tol * scale,
-            "part {j}: {exact} vs {fd}"
+    for j in 0..3 {
+        let pa = col(&full, &|p| parts(sim, p)[j]);
+        let pb = col(&half, &|p| parts(sim, p)[j]);
+        agree(
+            &format!("part {j} curvature"),
+            c.part_curvatures[j],
+            d2(&pa, h),
+            d2(&pb, h / 2.0),
+            rel,
         );
     }
-    let rate_scale = c.stiffness_rate.abs().max(scale / d0.max(1.0));
+    let ka: Vec<f64> = t.iter().map(|x| x.stiffness).collect();
+    let kb: Vec<f64> = th.iter().map(|x| x.stiffness).collect();
+    agree(
+        "stiffness rate",
+        c.stiffness_rate,
+        d1(&ka, h),
+        d1(&kb, h / 2.0),
+        rel,
+    );
+    // d²E/dδ² = dF/dδ: two exact computations, to round-off of their own size
     assert!(
-        (c.stiffness_rate - fd_krate).abs() <= 10.0 * tol * rate_scale,
-        "stiffness rate"
+        (c.energy_curvature - c.stiffness).abs() <= 1e-8 * c.stiffness.abs().max(1e-300) + 1e-14,
+        "d²E/dδ² = {} ≠ dF/dδ = {}",
+        c.energy_curvature,
+        c.stiffness
     );
 }
 

@@ -2,8 +2,11 @@
 
 use braidmesh::apps::design::Design;
 
+/// The search, not the metrics: the target is the metrics of a design evaluated by the
+/// same code (θ0 = 70°, d = 0.3 mm), and the search from elsewhere must find a design that
+/// meets it.
 #[test]
-fn design_search_meets_a_reachable_target() {
+fn design_search_recovers_a_target_it_evaluated_itself() {
     let d = std::env::temp_dir().join(format!("braidmesh-design-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")

@@ -4,7 +4,7 @@
 mod hc_common;
 use braidmesh::io::scene::Scene;
 use braidmesh::model::helix::uniform_force;
-use braidmesh::path::continuation::PathOutcome;
+use braidmesh::path::continuation::{follow, Load, PathOutcome};
 use braidmesh::run::simulation::Simulation;
 use braidmesh::Error;
 use hc_common::*;
@@ -178,8 +178,10 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
     }
 }
 
+/// Path independence, not accuracy: the state at 50 mm is the same minimum whether it is
+/// reached in 2 steps or in 40.
 #[test]
-fn paper_path_in_three_levels_gives_the_41_level_answer() {
+fn the_final_state_does_not_depend_on_the_number_of_levels() {
     for base in [PAPER, PHIFREE] {
         let fine = sim(base);
         let coarse = sim(&set(base, "loading.levels", "3"));
@@ -191,8 +193,11 @@ fn paper_path_in_three_levels_gives_the_41_level_answer() {
     }
 }
 
+/// n = 341 against the finer n = 683 run of `tests/data/paper_reference.csv` (see
+/// `tests/si_values.rs` for the command that wrote it), at δ = 5, 10, …, 50 mm: before
+/// locking to 2e-7, in the locked regime to 2e-3 (what n = 341 achieves there).
 #[test]
-fn three_hundred_forty_one_coefficients() {
+fn three_hundred_forty_one_coefficients_against_a_finer_run() {
     let s = sim(&with(
         PAPER,
         &[
@@ -203,15 +208,33 @@ fn three_hundred_forty_one_coefficients() {
     assert_eq!(s.problem().disc.ndof, 337);
     let out = run_ok(&s);
     assert_good(&s, &out, 1e-7);
-    let f341 = last_force_n(&s, &out);
-    let base = sim(&set(PAPER, "loading.levels", "11"));
-    let f43 = last_force_n(&base, &run_ok(&base));
-    assert!((f341 - f43).abs() < 0.02 * f43, "{f341} vs {f43}");
-    eprintln!("F(50 mm): n = 341 {f341:.5} N, n = 43 {f43:.5} N");
+    let fine: Vec<(f64, f64, f64)> = include_str!("data/paper_reference.csv")
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("darboux,683,"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').skip(3).map(|x| x.parse().unwrap()).collect();
+            (v[0], v[1], v[4])
+        })
+        .collect();
+    assert_eq!(fine.len(), 41);
+    for pt in out.points.iter().skip(1) {
+        let (d, f, min_theta) = fine[4 * pt.level];
+        let got = pt.force * s.scales().force();
+        assert!((pt.displacement * 4.0 - d).abs() < 1e-9);
+        let tol = if min_theta > 19.5 { 2e-7 } else { 2e-3 };
+        assert!(
+            (got - f).abs() <= tol * f,
+            "δ = {d} mm: n = 341 {got} N, n = 683 {f} N (rel. {:.1e})",
+            (got - f) / f
+        );
+    }
 }
 
+/// The scaling is exact: forces are scaled by Nf B1/R0², so 8 fibers solve the identical
+/// scaled problem (same iterations) and F scales with Nf to round-off. Not a physics check.
 #[test]
-fn eight_fibers_with_phi_free_scale_with_the_fiber_count() {
+fn the_fiber_count_scaling_is_exact_for_8_fibers_with_phi_free() {
     let toml = set(PHIFREE, "loading.levels", "21");
     let s8 = sim(&set(&toml, "mesh.fibers", "8"));
     let s144 = sim(&toml);
@@ -227,8 +250,10 @@ fn eight_fibers_with_phi_free_scale_with_the_fiber_count() {
     }
 }
 
+/// The scaling is exact: the scaled problem does not depend on E, so the same iterations
+/// give F ∝ E to round-off. Not a physics check.
 #[test]
-fn fibers_a_million_times_stiffer_or_softer_scale_forces_exactly() {
+fn the_stiffness_scaling_is_exact_for_fibers_a_million_times_stiffer_or_softer() {
     let toml = set(PHIFREE, "loading.levels", "21");
     let base = sim(&toml);
     let ref_out = run_ok(&base);
@@ -312,6 +337,11 @@ fn extension_to_the_tallest_shape_and_past_it() {
         let r = s0.reachable();
         let h0 = s0.problem().disc.basis.length();
         assert!(r.max_attained && r.max > h0, "{r:?}");
+        if ends == "free" {
+            // the uniform helix at θmax: H0 sinθmax / sinθ0, reached exactly
+            let tallest = h0 * 85f64.to_radians().sin() / 71f64.to_radians().sin();
+            assert!((r.max - tallest).abs() <= 1e-12 * h0, "{} vs {tallest}", r.max);
+        }
         let dmin = -(r.max - h0) * 4.0; // mm, negative
         let s = sim(&with(
             &toml,
@@ -365,12 +395,34 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
         )
     };
     let s = sim(&force(PHIFREE));
+    // The independent value: the limit load is the peak of the displacement-controlled
+    // φ-free path (F(δ) rises to a maximum near 24 mm, then falls), found here on 0.05 mm
+    // steps; the snap is at the first force level above it (levels of 1.5/25 = 0.06 N).
+    let peak = {
+        let r0 = s.scales().length * 1e3;
+        let mut loads: Vec<Load> = (0..16).map(|k| Load::Displacement(1.25 * k as f64 / r0)).collect();
+        loads.extend((0..=200).map(|k| Load::Displacement((20.0 + 0.05 * k as f64) / r0)));
+        let path = follow(s.problem(), &loads, s.settings(), |_| {});
+        assert!(path.failure.is_none());
+        let f: Vec<f64> = path.points.iter().map(|p| p.force * s.scales().force()).collect();
+        let i = (1..f.len() - 1).max_by(|&a, &b| f[a].total_cmp(&f[b])).unwrap();
+        // parabola through the three levels around the largest force
+        let (a, b, c) = (f[i - 1], f[i], f[i + 1]);
+        b + (a - c).powi(2) / (8.0 * (2.0 * b - a - c))
+    };
+    let step = 1.5 / 25.0;
+    let expect = (peak / step).ceil() as usize;
+    assert!(
+        (peak / step - (peak / step).round()).abs() > 0.05,
+        "peak {peak} N too close to a force level to predict the snap level"
+    );
     let out = s.solve_path(|_| {});
     match &out.failure {
         Some(e @ Error::Snap { level, .. }) => {
-            assert_eq!(*level, 15, "{e}");
-            assert!(e.to_string().contains("level 15"), "{e}");
-            assert_eq!(out.points.len(), 15);
+            eprintln!("φ-free peak force {peak:.6} N: snap expected at level {expect}");
+            assert_eq!(*level, expect, "{e}");
+            assert!(e.to_string().contains(&format!("level {expect}")), "{e}");
+            assert_eq!(out.points.len(), expect);
             eprintln!("{e}");
         }
         other => panic!("expected a snap-through, got {other:?}"),

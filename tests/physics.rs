@@ -5,6 +5,7 @@ mod common;
 use braidmesh::discretization::{Ends, PhiMode};
 use braidmesh::model::helix::{initial_stiffness, uniform_energy, uniform_force};
 use braidmesh::path::continuation::{follow, Load};
+use braidmesh::path::sensitivity::tangent;
 use braidmesh::solver::solve_constrained;
 use common::*;
 
@@ -69,14 +70,42 @@ fn periodic_ends_reproduce_the_closed_form_force() {
     }
 }
 
+/// At δ = 0 every θ coefficient sits on θmax = θ0, so the level-0 force is 0 by
+/// construction and not checked here. What is checked: the unloaded level is the
+/// stress-free reference, and small compressions δ = 1e-3 R0 and 2e-3 R0 give
+/// F = k0 δ + k0' δ²/2 to second order, with k0 and k0' the exact tangent stiffness and its
+/// rate at the reference (`path::sensitivity`).
 #[test]
-fn zero_load_gives_zero_force_and_the_reference_state() {
-    let sim = paper_sim(Ends::Clamped, PhiMode::Free, 43, 2, 10.0);
-    let out = sim.solve_path(|_| {});
-    let p0 = &out.points[0];
-    assert!(p0.force.abs() < 1e-10, "F(0) = {}", p0.force);
-    assert!(p0.energy.abs() < 1e-15);
-    assert_eq!(p0.newton_iterations, 0);
+fn small_loads_follow_the_exact_initial_stiffness() {
+    for phi in [PhiMode::Zero, PhiMode::Free] {
+        let sim = paper_sim(Ends::Clamped, phi, 43, 2, 10.0);
+        let out = sim.solve_path(|_| {});
+        let p0 = &out.points[0];
+        assert!(p0.energy.abs() < 1e-15);
+        assert_eq!(p0.newton_iterations, 0);
+        let p = sim.problem();
+        let t0 = tangent(p, &p0.x, 0.0).expect("tangent at the reference");
+        let (k0, k1) = (t0.stiffness, t0.stiffness_rate);
+        for d in [1e-3, 2e-3] {
+            let small = follow(
+                p,
+                &[Load::Displacement(0.0), Load::Displacement(d)],
+                sim.settings(),
+                |_| {},
+            );
+            let f = small.points[1].force;
+            let d = small.points[1].displacement;
+            let taylor = k0 * d + 0.5 * k1 * d * d;
+            eprintln!("{phi:?} δ = {d}: F = {f:.12e}, k0 δ + k0' δ²/2 = {taylor:.12e}, k0 δ = {:.12e}", k0 * d);
+            // the quadratic term matters (it is checked) and the remainder is O(δ³)
+            assert!((f - k0 * d).abs() > 1e-4 * f, "{phi:?}: no curvature at δ = {d}");
+            assert!(
+                (f - taylor).abs() <= 1e-5 * f,
+                "{phi:?} δ = {d}: F = {f} vs {taylor}"
+            );
+        }
+        assert!(k0 > 0.0);
+    }
 }
 
 #[test]

@@ -99,8 +99,11 @@ fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     assert!(braidmesh::check::derivatives(s.problem(), &x[1..]).is_err());
 }
 
+/// By design, not verification: with C = 0 the quartic terms add +0 to every value and
+/// derivative, so the path is bitwise the quadratic one. The quartic term and the unit of
+/// `quartic_nm4` are verified against the helix closed form in `tests/si_values.rs`.
 #[test]
-fn superquadratic_with_zero_quartic_reproduces_the_quadratic_paper_path() {
+fn superquadratic_with_zero_quartic_is_bitwise_the_quadratic_path() {
     for phi in ["zero", "free"] {
         let toml = set(PAPER, "model.phi", &format!("\"{phi}\""));
         let q = sim(&toml);

@@ -954,15 +954,36 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("braidmesh-study-{}", std::process::id()));
         let study = Study::run(&base, design, |_, _, _| {}).unwrap();
         study.write(&dir).unwrap();
-        assert!(study.errors[0].force() == 0.0);
         assert!(study.runs.iter().all(|r| r.failure.is_none()));
-        // finer runs are closer to the reference than the coarsest
+        // the reference is the finest setting
+        let s0 = study.runs[0].setting;
+        assert_eq!((s0.n, s0.q, s0.tol), (21, 3, 1e-8));
+        // the error of the coarsest run, recomputed here from the two runs' forces: the
+        // largest relative difference over the loaded levels (none locks by 10 mm)
         let coarse = study
             .runs
             .iter()
-            .position(|r| r.setting.n == 11 && r.setting.tol == 1e-8)
+            .position(|r| r.setting.n == 11 && r.setting.q == 3 && r.setting.tol == 1e-8)
             .unwrap();
-        assert!(study.errors[coarse].force() > 0.0);
+        let (c, r) = (&study.runs[coarse], &study.runs[0]);
+        assert_eq!(c.force.len(), 5);
+        assert!(r.locked.iter().all(|&l| l == 0.0));
+        let want = (1..5)
+            .map(|k| ((c.force[k] - r.force[k]) / r.force[k]).abs())
+            .fold(0.0, f64::max);
+        let got = study.errors[coarse];
+        assert!(want > 1e-9, "n = 11 differs from n = 21: {want}");
+        assert!(
+            (got.force_free - want).abs() <= 1e-12 * want && got.force_locked == 0.0,
+            "{got:?} vs {want}"
+        );
+        // n = 11 is further from the reference than n = 21 at q = 2
+        let finer = study
+            .runs
+            .iter()
+            .position(|r| r.setting.n == 21 && r.setting.q == 2 && r.setting.tol == 1e-8)
+            .unwrap();
+        assert!(study.errors[finer].force() < got.force(), "{:?}", study.errors[finer]);
         #[cfg(feature = "plots")]
         for f in ["accuracy.md", "accuracy.csv", "accuracy.svg"] {
             assert!(dir.join(f).exists(), "{f} missing");

@@ -1,0 +1,188 @@
+//! Fuzzing the whole pipeline: random scenes (in and around the valid ranges) are parsed,
+//! resolved, built and run for a few levels. Every step either succeeds or gives one-line
+//! error naming a scene field or a level; a run gives finite SI rows that meet the
+//! prescribed loads. Failures proptest finds are kept in
+//! `tests/fuzz_pipeline.proptest-regressions` (replayed first on every run) and, once
+//! understood, as named cases in `replay_pipeline_cases`.
+
+use braidmesh::{Control, RunOptions, Scene, Simulation};
+use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+
+/// A scene text from the drawn parameters (each may be out of range).
+#[allow(clippy::too_many_arguments)]
+fn scene_text(
+    angles: (f64, f64, f64),
+    size: (f64, f64, i64),
+    model: (&str, &str, Option<[f64; 3]>),
+    disc: (i64, i64),
+    load: (bool, f64, i64),
+) -> String {
+    let (t0, tmin, tmax) = angles;
+    let (r0, h0, fibers) = size;
+    let (phi, ends, quartic) = model;
+    let (n, q) = disc;
+    let (force, final_load, levels) = load;
+    let energy = match quartic {
+        Some(c) => format!(
+            "energy = \"superquadratic\"\n[model.superquadratic]\nquartic_nm4 = [{:?}, {:?}, {:?}]",
+            c[0], c[1], c[2]
+        ),
+        None => String::new(),
+    };
+    let loading = if force {
+        format!("control = \"force\"\nfinal_force_n = {final_load:?}")
+    } else {
+        format!("final_displacement_mm = {final_load:?}")
+    };
+    format!(
+        "name = \"fuzz\"\n[mesh]\nradius_mm = {r0:?}\nheight_mm = {h0:?}\nfibers = {fibers}\n\
+         braid_angle_deg = {t0:?}\ntheta_min_deg = {tmin:?}\ntheta_max_deg = {tmax:?}\n\
+         [fiber]\ndiameter_mm = 0.275\nyoung_modulus_gpa = 4.0\npoisson_ratio = 0.43\n\
+         [model]\nphi = \"{phi}\"\nends = \"{ends}\"\n{energy}\n\
+         [discretization]\ncoefficients = {n}\nquadrature_points = {q}\n\
+         [loading]\n{loading}\nlevels = {levels}\n\
+         [output]\nprofiles_at_mm = [0.0]\nprofile_points = 5\n"
+    )
+}
+
+/// One-line error that names a scene field (`scene field `…``) or the scene.
+fn assert_field_error(e: &braidmesh::Error, text: &str) {
+    let m = e.to_string();
+    assert!(!m.contains('\n'), "multi-line error: {m}\n{text}");
+    assert!(
+        m.starts_with("scene field `") || m.starts_with("scene "),
+        "error names no field: {m}\n{text}"
+    );
+}
+
+/// Parse, resolve, build and run; panics (the property fails) on any broken promise.
+fn pipeline(text: &str) {
+    let scene = match Scene::from_toml(text, "fuzz") {
+        Ok(s) => s,
+        Err(e) => return assert_field_error(&e, text),
+    };
+    let resolved = match scene.resolve() {
+        Ok(r) => r,
+        Err(e) => return assert_field_error(&e, text),
+    };
+    let sim = match Simulation::new(&resolved) {
+        Ok(s) => s,
+        Err(e) => return assert_field_error(&e, text),
+    };
+    let r = sim.run_with(
+        &RunOptions {
+            profiles: true,
+            ..RunOptions::default()
+        },
+        |_| {},
+    );
+    let levels = resolved.levels();
+    match &r.failure {
+        Some(f) => {
+            assert_eq!(r.rows.len(), f.level, "solved levels are kept\n{text}");
+            assert!(
+                !f.message.contains('\n') && f.message.contains(&format!("level {}", f.level)),
+                "{}\n{text}",
+                f.message
+            );
+        }
+        None => assert_eq!(r.rows.len(), levels, "{text}"),
+    }
+    let h0 = resolved.height() * 1e3;
+    let load = resolved.final_load();
+    for row in &r.rows {
+        for (name, v) in [
+            ("displacement_mm", row.displacement_mm),
+            ("height_mm", row.height_mm),
+            ("force_N", row.force_n),
+            ("energy_J", row.energy_j),
+            ("theta_probe_deg", row.theta_probe_deg),
+            ("min_theta_deg", row.min_theta_deg),
+        ] {
+            assert!(v.is_finite(), "level {}: {name} = {v}\n{text}", row.level);
+        }
+        assert!(row.energy_j >= -1e-12 * row.energy_j.abs().max(1e-12), "{text}");
+        // the prescribed load of the level is met
+        let t = row.level as f64 / (levels - 1) as f64;
+        match resolved.control() {
+            Control::Displacement => {
+                let want = t * load * resolved.radius() * 1e3;
+                assert!(
+                    (row.displacement_mm - want).abs() <= 1e-6 * h0,
+                    "level {}: δ = {} mm, prescribed {want} mm\n{text}",
+                    row.level,
+                    row.displacement_mm
+                );
+            }
+            Control::Force => {}
+        }
+        assert!(
+            (row.height_mm - (h0 - row.displacement_mm)).abs() <= 1e-9 * h0,
+            "{text}"
+        );
+    }
+}
+
+fn ends() -> impl Strategy<Value = &'static str> {
+    prop_oneof![
+        Just("clamped"),
+        Just("pinned"),
+        Just("free"),
+        Just("periodic")
+    ]
+}
+
+fn scenes() -> impl Strategy<Value = String> {
+    (
+        (1.0f64..89.9, -5.0f64..1.2, -0.2f64..1.2),
+        (prop_oneof![0.5f64..20.0, -1.0f64..0.5], 1.0f64..200.0, -2i64..300),
+        (
+            prop_oneof![Just("zero"), Just("free")],
+            ends(),
+            proptest::option::of(proptest::array::uniform3(0.0f64..1e-8)),
+        ),
+        (3i64..24, 0i64..6),
+        (any::<bool>(), -0.6f64..1.1, 1i64..4),
+    )
+        .prop_map(|(a, s, m, d, l)| {
+            let (t0, fmin, fmax) = a;
+            // θmin and θmax as fractions of the valid ranges (0, θ0) and [θ0, 90), a little
+            // outside them too
+            let tmin = t0 * fmin.clamp(-0.05, 1.05);
+            let tmax = t0 + (90.0 - t0) * fmax.clamp(-0.05, 1.05);
+            let (r0, hr, fibers) = s;
+            let h0 = hr * r0.abs().max(0.1);
+            // a final load as a fraction of the height (displacement) or in N (force)
+            let (force, frac, levels) = l;
+            let final_load = if force { 2.0 * frac } else { frac * h0 };
+            scene_text(
+                (t0, tmin, tmax),
+                (r0, h0, fibers),
+                m,
+                d,
+                (force, final_load, levels + 1),
+            )
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        failure_persistence: Some(Box::new(FileFailurePersistence::SourceParallel("proptest-regressions"))),
+        ..ProptestConfig::default()
+    })]
+    #[test]
+    fn fuzz_random_scenes_through_the_pipeline(text in scenes()) {
+        pipeline(&text);
+    }
+}
+
+/// Cases kept from fuzzing: each once broke (or came close to breaking) a promise above.
+#[test]
+fn replay_pipeline_cases() {
+    let cases: &[String] = &[];
+    for c in cases {
+        pipeline(c);
+    }
+}
