@@ -195,7 +195,8 @@ fn the_final_state_does_not_depend_on_the_number_of_levels() {
 
 /// n = 341 against the finer n = 683 run of `tests/data/paper_reference.csv` (see
 /// `tests/si_values.rs` for the command that wrote it), at δ = 5, 10, …, 50 mm: before
-/// locking to 2e-7, in the locked regime to 2e-3 (what n = 341 achieves there).
+/// locking to 1e-8, in the locked regime to 2e-4 (n = 341 is within 2.1e-9 and 5.6e-5
+/// there: `write_reference` prints it).
 #[test]
 fn three_hundred_forty_one_coefficients_against_a_finer_run() {
     let s = sim(&with(
@@ -222,7 +223,7 @@ fn three_hundred_forty_one_coefficients_against_a_finer_run() {
         let (d, f, min_theta) = fine[4 * pt.level];
         let got = pt.force * s.scales().force();
         assert!((pt.displacement * 4.0 - d).abs() < 1e-9);
-        let tol = if min_theta > 19.5 { 2e-7 } else { 2e-3 };
+        let tol = if min_theta > 19.5 { 1e-8 } else { 2e-4 };
         assert!(
             (got - f).abs() <= tol * f,
             "δ = {d} mm: n = 341 {got} N, n = 683 {f} N (rel. {:.1e})",

@@ -97,7 +97,7 @@ struct Si {
 }
 
 fn paper_si() -> Si {
-    let (d, e, nu) = (0.275e-3, 4.0e9, 0.43);
+    let (d, e, nu): (f64, f64, f64) = (0.275e-3, 4.0e9, 0.43);
     let b1 = e * std::f64::consts::PI * d.powi(4) / 64.0;
     Si {
         r0: 4.0e-3,
@@ -288,10 +288,18 @@ const THETA_MIN_DEG: f64 = 19.0;
 const LOCK_TOL_DEG: f64 = 1e-3 * 180.0 / std::f64::consts::PI;
 
 /// Before locking (the reference's min θ more than 0.5° above θmin at the level) n = 43 is
-/// within `FREE_TOL` of the converged force, which a 1e-4 scale error fails; after, within
-/// `LOCKED_TOL` (the lock front sits between coefficients: docs/accuracy.md).
+/// within 1.2e-5 of the converged force (`write_reference` prints it), so `FREE_TOL` = 2e-5,
+/// which a 1e-4 scale error fails. After, the lock front sits between coefficients
+/// (docs/accuracy.md) and n = 43 is within 4.5e-3 (φ ≡ 0) and 1.1e-2 (φ free) of the
+/// converged force: `locked_tol`.
 const FREE_TOL: f64 = 2e-5;
-const LOCKED_TOL: f64 = 8e-3;
+fn locked_tol(case: &str) -> f64 {
+    if case == "darboux" {
+        6e-3
+    } else {
+        1.5e-2
+    }
+}
 
 fn is_free(r: &RefRow) -> bool {
     r.min_theta_deg > THETA_MIN_DEG + 0.5
@@ -310,7 +318,7 @@ fn check_paper_rows(case: &str, rows: &[LevelRow], what: &str) {
             r.level,
             r.displacement_mm
         );
-        let tol = if is_free(f) { FREE_TOL } else { LOCKED_TOL };
+        let tol = if is_free(f) { FREE_TOL } else { locked_tol(case) };
         free += usize::from(is_free(f));
         // the reference is converged well below the tolerance it is used with
         assert!(
