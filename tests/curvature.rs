@@ -143,18 +143,18 @@ fn check(sim: &Simulation, d0_mm: f64, h_mm: f64, rel: f64) {
 #[test]
 fn darboux_curvatures_match_finite_differences() {
     let sim = sim_of("paper-darboux-clamped.toml", |s| s);
-    check(&sim, 10.0, 0.05, 1e-4); // softening
-    check(&sim, 25.0, 0.05, 1e-4); // plateau
-    check(&sim, 47.3, 0.05, 1e-4); // locked core, between two coefficient locks
+    check(&sim, 10.0, 0.05, 1e-6); // softening
+    check(&sim, 25.0, 0.05, 1e-6); // plateau
+    check(&sim, 47.3, 0.05, 1e-6); // locked core, between two coefficient locks
 }
 
 #[test]
 fn phi_free_curvatures_match_finite_differences() {
     let sim = sim_of("paper-phifree-clamped.toml", |s| s);
-    check(&sim, 10.0, 0.05, 1e-4);
-    check(&sim, 25.0, 0.05, 1e-4);
+    check(&sim, 10.0, 0.05, 1e-6);
+    check(&sim, 25.0, 0.05, 1e-6);
     // where dF/dδ changes sign (≈ 24.0 mm): H_L is nearly singular there
-    check(&sim, 24.0, 0.05, 1e-4);
+    check(&sim, 24.0, 0.05, 1e-6);
 }
 
 #[test]

@@ -107,7 +107,7 @@ fn pipeline(text: &str) {
         let t = row.level as f64 / (levels - 1) as f64;
         match resolved.control() {
             Control::Displacement => {
-                let want = t * load * resolved.radius() * 1e3;
+                let want = t * load * 1e3;
                 assert!(
                     (row.displacement_mm - want).abs() <= 1e-6 * h0,
                     "level {}: δ = {} mm, prescribed {want} mm\n{text}",
@@ -133,24 +133,40 @@ fn ends() -> impl Strategy<Value = &'static str> {
     ]
 }
 
+/// Mostly valid values (9 in 10), sometimes out of range.
+fn mostly(valid: std::ops::Range<f64>, any: std::ops::Range<f64>) -> impl Strategy<Value = f64> {
+    prop_oneof![9 => valid, 1 => any]
+}
+
 fn scenes() -> impl Strategy<Value = String> {
     (
-        (1.0f64..89.9, -5.0f64..1.2, -0.2f64..1.2),
-        (prop_oneof![0.5f64..20.0, -1.0f64..0.5], 1.0f64..200.0, -2i64..300),
+        (
+            mostly(20.0..88.0, 1.0..89.99),
+            mostly(0.05..0.95, -0.1..1.1),
+            mostly(0.0..0.9, -0.1..1.1),
+        ),
+        (
+            mostly(0.5..20.0, -1.0..0.5),
+            mostly(1.0..60.0, 0.01..500.0),
+            prop_oneof![9 => (1i64..150).prop_map(|k| 2 * k), 1 => -2i64..300],
+        ),
         (
             prop_oneof![Just("zero"), Just("free")],
             ends(),
             proptest::option::of(proptest::array::uniform3(0.0f64..1e-8)),
         ),
-        (3i64..24, 0i64..6),
-        (any::<bool>(), -0.6f64..1.1, 1i64..4),
+        (
+            prop_oneof![9 => 5i64..24, 1 => -1i64..40],
+            prop_oneof![9 => 1i64..5, 1 => 0i64..20],
+        ),
+        (any::<bool>(), mostly(-0.1..0.7, -0.6..1.1), 1i64..4),
     )
         .prop_map(|(a, s, m, d, l)| {
             let (t0, fmin, fmax) = a;
             // θmin and θmax as fractions of the valid ranges (0, θ0) and [θ0, 90), a little
             // outside them too
-            let tmin = t0 * fmin.clamp(-0.05, 1.05);
-            let tmax = t0 + (90.0 - t0) * fmax.clamp(-0.05, 1.05);
+            let tmin = t0 * fmin;
+            let tmax = t0 + (90.0 - t0) * fmax;
             let (r0, hr, fibers) = s;
             let h0 = hr * r0.abs().max(0.1);
             // a final load as a fraction of the height (displacement) or in N (force)
@@ -169,7 +185,7 @@ fn scenes() -> impl Strategy<Value = String> {
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 64,
-        failure_persistence: Some(Box::new(FileFailurePersistence::SourceParallel("proptest-regressions"))),
+        failure_persistence: Some(Box::new(FileFailurePersistence::Direct("tests/fuzz_pipeline.proptest-regressions"))),
         ..ProptestConfig::default()
     })]
     #[test]

@@ -406,7 +406,8 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
         let path = follow(s.problem(), &loads, s.settings(), |_| {});
         assert!(path.failure.is_none());
         let f: Vec<f64> = path.points.iter().map(|p| p.force * s.scales().force()).collect();
-        let i = (1..f.len() - 1).max_by(|&a, &b| f[a].total_cmp(&f[b])).unwrap();
+        // the first local maximum (the force rises again once the core locks, ≈ 29 mm)
+        let i = (17..f.len() - 1).find(|&i| f[i] >= f[i - 1] && f[i] >= f[i + 1]).expect("a peak");
         // parabola through the three levels around the largest force
         let (a, b, c) = (f[i - 1], f[i], f[i + 1]);
         b + (a - c).powi(2) / (8.0 * (2.0 * b - a - c))
