@@ -600,18 +600,36 @@ fn writers_refuse_non_finite_values() {
 
 // ---- fuzzing the scene reader: no panic on any input ----
 
-/// Parse, resolve and build the problem; must never panic.
+/// One line that names a scene field or the scene.
+fn assert_one_line_field_error(e: &braidmesh::Error) {
+    let m = e.to_string();
+    assert!(!m.contains('\n'), "multi-line error: {m}");
+    assert!(
+        m.starts_with("scene field `") || m.starts_with("scene "),
+        "error names no field: {m}"
+    );
+}
+
+/// Parse, resolve and build the problem; must never panic, and every error is one line
+/// naming a field. (Running the solver on fuzzed scenes is `tests/fuzz_pipeline.rs`.)
+/// Scenes of more than 2000 coefficients are resolved but not built, to keep the fuzz fast.
 fn read_anything(text: &str) {
-    if let Ok(scene) = Scene::from_toml(text, "fuzz") {
-        let _ = scene.to_toml();
-        let _ = scene.with_defaults();
-        if let Ok(r) = scene.resolve() {
-            if r.coefficients() <= 2000 {
-                let _ = Simulation::new(&r);
+    match Scene::from_toml(text, "fuzz") {
+        Ok(scene) => {
+            let _ = scene.to_toml();
+            let _ = scene.with_defaults();
+            match scene.resolve() {
+                Ok(r) => {
+                    if r.coefficients() <= 2000 {
+                        if let Err(e) = Simulation::new(&r) {
+                            assert_one_line_field_error(&e);
+                        }
+                    }
+                }
+                Err(e) => assert_one_line_field_error(&e),
             }
         }
-    } else if let Err(e) = Scene::from_toml(text, "fuzz") {
-        assert!(!e.to_string().contains('\n'), "multi-line error: {e}");
+        Err(e) => assert_one_line_field_error(&e),
     }
 }
 
@@ -685,7 +703,7 @@ fn mutated_paper() -> impl Strategy<Value = String> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 400, failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Direct("tests/bad_input.proptest-regressions"))), ..ProptestConfig::default() })]
     #[test]
     fn fuzz_mutated_paper_scene(text in mutated_paper()) {
         read_anything(&text);

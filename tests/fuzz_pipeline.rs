@@ -102,7 +102,10 @@ fn pipeline(text: &str) {
         ] {
             assert!(v.is_finite(), "level {}: {name} = {v}\n{text}", row.level);
         }
-        assert!(row.energy_j >= -1e-12 * row.energy_j.abs().max(1e-12), "{text}");
+        assert!(
+            row.energy_j >= -1e-12 * row.energy_j.abs().max(1e-12),
+            "{text}"
+        );
         // the prescribed load of the level is met
         let t = row.level as f64 / (levels - 1) as f64;
         match resolved.control() {
@@ -184,7 +187,8 @@ fn scenes() -> impl Strategy<Value = String> {
 
 proptest! {
     #![proptest_config(ProptestConfig {
-        cases: 64,
+        // more with BRAIDMESH_FUZZ_CASES=N (docs/testing.md)
+        cases: std::env::var("BRAIDMESH_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64),
         failure_persistence: Some(Box::new(FileFailurePersistence::Direct("tests/fuzz_pipeline.proptest-regressions"))),
         ..ProptestConfig::default()
     })]
@@ -194,11 +198,65 @@ proptest! {
     }
 }
 
-/// Cases kept from fuzzing: each once broke (or came close to breaking) a promise above.
+/// Replay corpus: scenes that break a promise once found are added here by name (the
+/// regressions file replays the raw proptest seeds). So far 1500 fuzz cases found none
+/// (docs/testing.md), so the corpus holds boundary scenes chosen by hand: θ0 near 90°,
+/// the fewest fibers and coefficients, a snap under force control, an extension with
+/// θmax = θ0 (unreachable at level 1), a quartic W with periodic ends, one Gauss point.
 #[test]
 fn replay_pipeline_cases() {
-    let cases: &[String] = &[];
-    for c in cases {
+    let cases = [
+        scene_text(
+            (89.9, 10.0, 89.9),
+            (4.0, 95.0, 144),
+            ("zero", "clamped", None),
+            (12, 3),
+            (false, 10.0, 3),
+        ),
+        scene_text(
+            (71.0, 19.0, 71.0),
+            (4.0, 95.0, 2),
+            ("free", "clamped", None),
+            (5, 3),
+            (false, 20.0, 3),
+        ),
+        scene_text(
+            (71.0, 19.0, 71.0),
+            (4.0, 95.0, 144),
+            ("free", "clamped", None),
+            (21, 3),
+            (true, 1.5, 6),
+        ),
+        scene_text(
+            (71.0, 19.0, 71.0),
+            (4.0, 95.0, 144),
+            ("zero", "clamped", None),
+            (21, 3),
+            (false, -5.0, 3),
+        ),
+        scene_text(
+            (60.0, 20.0, 70.0),
+            (2.0, 30.0, 24),
+            ("free", "periodic", Some([1e-9, 2e-9, 3e-9])),
+            (8, 2),
+            (false, 5.0, 4),
+        ),
+        scene_text(
+            (45.0, 30.0, 45.0),
+            (4.0, 20.0, 36),
+            ("zero", "pinned", None),
+            (4, 1),
+            (false, 2.0, 3),
+        ),
+    ];
+    let mut ran = 0;
+    for c in &cases {
         pipeline(c);
+        ran += usize::from(
+            Scene::from_toml(c, "replay")
+                .and_then(|s| s.resolve())
+                .is_ok(),
+        );
     }
+    assert_eq!(ran, cases.len(), "every replay scene is valid and runs");
 }

@@ -341,7 +341,11 @@ fn extension_to_the_tallest_shape_and_past_it() {
         if ends == "free" {
             // the uniform helix at θmax: H0 sinθmax / sinθ0, reached exactly
             let tallest = h0 * 85f64.to_radians().sin() / 71f64.to_radians().sin();
-            assert!((r.max - tallest).abs() <= 1e-12 * h0, "{} vs {tallest}", r.max);
+            assert!(
+                (r.max - tallest).abs() <= 1e-12 * h0,
+                "{} vs {tallest}",
+                r.max
+            );
         }
         let dmin = -(r.max - h0) * 4.0; // mm, negative
         let s = sim(&with(
@@ -401,13 +405,21 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
     // steps; the snap is at the first force level above it (levels of 1.5/25 = 0.06 N).
     let peak = {
         let r0 = s.scales().length * 1e3;
-        let mut loads: Vec<Load> = (0..16).map(|k| Load::Displacement(1.25 * k as f64 / r0)).collect();
+        let mut loads: Vec<Load> = (0..16)
+            .map(|k| Load::Displacement(1.25 * k as f64 / r0))
+            .collect();
         loads.extend((0..=200).map(|k| Load::Displacement((20.0 + 0.05 * k as f64) / r0)));
         let path = follow(s.problem(), &loads, s.settings(), |_| {});
         assert!(path.failure.is_none());
-        let f: Vec<f64> = path.points.iter().map(|p| p.force * s.scales().force()).collect();
+        let f: Vec<f64> = path
+            .points
+            .iter()
+            .map(|p| p.force * s.scales().force())
+            .collect();
         // the first local maximum (the force rises again once the core locks, ≈ 29 mm)
-        let i = (17..f.len() - 1).find(|&i| f[i] >= f[i - 1] && f[i] >= f[i + 1]).expect("a peak");
+        let i = (17..f.len() - 1)
+            .find(|&i| f[i] >= f[i - 1] && f[i] >= f[i + 1])
+            .expect("a peak");
         // parabola through the three levels around the largest force
         let (a, b, c) = (f[i - 1], f[i], f[i + 1]);
         b + (a - c).powi(2) / (8.0 * (2.0 * b - a - c))

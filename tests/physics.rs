@@ -96,9 +96,15 @@ fn small_loads_follow_the_exact_initial_stiffness() {
             let f = small.points[1].force;
             let d = small.points[1].displacement;
             let taylor = k0 * d + 0.5 * k1 * d * d;
-            eprintln!("{phi:?} δ = {d}: F = {f:.12e}, k0 δ + k0' δ²/2 = {taylor:.12e}, k0 δ = {:.12e}", k0 * d);
+            eprintln!(
+                "{phi:?} δ = {d}: F = {f:.12e}, k0 δ + k0' δ²/2 = {taylor:.12e}, k0 δ = {:.12e}",
+                k0 * d
+            );
             // the quadratic term matters (it is checked) and the remainder is O(δ³)
-            assert!((f - k0 * d).abs() > 1e-4 * f, "{phi:?}: no curvature at δ = {d}");
+            assert!(
+                (f - k0 * d).abs() > 1e-4 * f,
+                "{phi:?}: no curvature at δ = {d}"
+            );
             assert!(
                 (f - taylor).abs() <= 1e-5 * f,
                 "{phi:?} δ = {d}: F = {f} vs {taylor}"

@@ -81,7 +81,10 @@ fn write_reference() {
             }
         }
     }
-    let path = format!("{}/tests/data/paper_reference.csv", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/tests/data/paper_reference.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
     std::fs::write(&path, out).unwrap();
 }
 
@@ -153,14 +156,21 @@ fn check_helix_rows(rows: &[LevelRow], c: [f64; 3], what: &str) {
             r.force_n
         );
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs() + 1e-18;
-        assert!(close(r.energy_j, e), "{what}: E = {} J vs {e} J", r.energy_j);
+        assert!(
+            close(r.energy_j, e),
+            "{what}: E = {} J vs {e} J",
+            r.energy_j
+        );
         assert!(
             close(r.energy_bend2_j, parts[0]) && close(r.energy_twist_j, parts[1]),
             "{what}: parts {} {} J vs {parts:?}",
             r.energy_bend2_j,
             r.energy_twist_j
         );
-        assert!(r.energy_bend1_j.abs() <= 1e-12 * e.abs() + 1e-18, "{what}: bend 1");
+        assert!(
+            r.energy_bend1_j.abs() <= 1e-12 * e.abs() + 1e-18,
+            "{what}: bend 1"
+        );
     }
 }
 
@@ -169,7 +179,10 @@ fn periodic_text(quartic: Option<[f64; 3]>) -> String {
         .replace("ends = \"clamped\"", "ends = \"periodic\"")
         .replace("coefficients = 43", "coefficients = 12")
         .replace("levels = 41", "levels = 9")
-        .replace("final_displacement_mm = 50.0", "final_displacement_mm = 40.0");
+        .replace(
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 40.0",
+        );
     if let Some(c) = quartic {
         t = t.replace(
             "[discretization]",
@@ -178,7 +191,10 @@ fn periodic_text(quartic: Option<[f64; 3]>) -> String {
                 c[0], c[1], c[2]
             ),
         );
-        t = t.replace("ends = \"periodic\"", "ends = \"periodic\"\nenergy = \"superquadratic\"");
+        t = t.replace(
+            "ends = \"periodic\"",
+            "ends = \"periodic\"\nenergy = \"superquadratic\"",
+        );
     }
     t
 }
@@ -199,7 +215,10 @@ fn periodic_helix_force_and_energy_in_si_units_through_the_library() {
             let last = r.rows.last().unwrap();
             let (fq, _, _) = helix_si(&paper_si(), [0.0; 3], last.height_mm * 1e-3);
             let (fc, _, _) = helix_si(&paper_si(), q, last.height_mm * 1e-3);
-            assert!((fc - fq).abs() > 0.1 * fq, "quartic too small to test: {fc} vs {fq}");
+            assert!(
+                (fc - fq).abs() > 0.1 * fq,
+                "quartic too small to test: {fc} vs {fq}"
+            );
         }
     }
 }
@@ -261,17 +280,18 @@ fn reference(case: &str, n: usize) -> Vec<RefRow> {
     for rec in rd.records() {
         let rec = rec.unwrap();
         if &rec[0] == case && rec[1].parse::<usize>().unwrap() == n {
-            let row: RefRow = rec.deserialize(Some(&csv::StringRecord::from(vec![
-                "case",
-                "n",
-                "level",
-                "displacement_mm",
-                "force_N",
-                "stiffness_N_per_mm",
-                "energy_J",
-                "min_theta_deg",
-            ])))
-            .unwrap();
+            let row: RefRow = rec
+                .deserialize(Some(&csv::StringRecord::from(vec![
+                    "case",
+                    "n",
+                    "level",
+                    "displacement_mm",
+                    "force_N",
+                    "stiffness_N_per_mm",
+                    "energy_J",
+                    "min_theta_deg",
+                ])))
+                .unwrap();
             out.push(row);
         }
     }
@@ -318,7 +338,11 @@ fn check_paper_rows(case: &str, rows: &[LevelRow], what: &str) {
             r.level,
             r.displacement_mm
         );
-        let tol = if is_free(f) { FREE_TOL } else { locked_tol(case) };
+        let tol = if is_free(f) {
+            FREE_TOL
+        } else {
+            locked_tol(case)
+        };
         free += usize::from(is_free(f));
         // the reference is converged well below the tolerance it is used with
         assert!(
@@ -361,7 +385,10 @@ fn check_stiffness_column(rows: &[LevelRow], what: &str) {
         let (a, b, c) = (&rows[i - 1], &rows[i], &rows[i + 1]);
         let h = 0.5 * (c.displacement_mm - a.displacement_mm);
         let df = c.force_n - a.force_n;
-        let k: Vec<f64> = rows[i - 2..=i + 2].iter().map(|r| r.stiffness_n_per_mm).collect();
+        let k: Vec<f64> = rows[i - 2..=i + 2]
+            .iter()
+            .map(|r| r.stiffness_n_per_mm)
+            .collect();
         let simpson = h / 3.0 * (k[1] + 4.0 * k[2] + k[3]);
         // Simpson's error −h⁵ k⁗/90, with h⁴ k⁗ from the fourth difference of k
         let correction = -h / 90.0 * (k[0] - 4.0 * k[1] + 6.0 * k[2] - 4.0 * k[3] + k[4]);
@@ -438,7 +465,11 @@ fn check_metrics(get: impl Fn(&str) -> f64, what: &str) {
         ("initial_stiffness_n_per_mm", p.k0, FREE_TOL * p.k0),
         ("plateau_start_mm", p.start, START_TOL_MM),
         ("plateau_end_mm", p.end, END_TOL_MM),
-        ("plateau_width_mm", p.end - p.start, START_TOL_MM + END_TOL_MM),
+        (
+            "plateau_width_mm",
+            p.end - p.start,
+            START_TOL_MM + END_TOL_MM,
+        ),
         ("plateau_mean_force_n", p.mean, MEAN_TOL * p.mean),
         ("lock_onset_mm", p.onset, ONSET_TOL_MM),
     ] {
@@ -495,7 +526,9 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
                 "plateau_mean_force_n" => "plateau_mean_force_n",
                 n => n,
             };
-            metrics[key].as_f64().unwrap_or_else(|| panic!("metrics.json: {key}"))
+            metrics[key]
+                .as_f64()
+                .unwrap_or_else(|| panic!("metrics.json: {key}"))
         },
         "binary",
     );

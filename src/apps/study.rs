@@ -983,7 +983,11 @@ mod tests {
             .iter()
             .position(|r| r.setting.n == 21 && r.setting.q == 2 && r.setting.tol == 1e-8)
             .unwrap();
-        assert!(study.errors[finer].force() < got.force(), "{:?}", study.errors[finer]);
+        assert!(
+            study.errors[finer].force() < got.force(),
+            "{:?}",
+            study.errors[finer]
+        );
         #[cfg(feature = "plots")]
         for f in ["accuracy.md", "accuracy.csv", "accuracy.svg"] {
             assert!(dir.join(f).exists(), "{f} missing");
