@@ -31,10 +31,40 @@ fn expect_unreachable(out: &PathOutcome, level: usize) -> String {
     }
 }
 
+/// The last level's force against the same scene with `cut` times as many knot spans, to
+/// `tol` relative: `tol` is set from what the coarse run achieves (printed).
+fn final_force_against_finer(toml: &str, f: f64, tol: f64, cut: usize, what: &str) {
+    let n = resolve(toml).coefficients();
+    let fine_n = cut * (n - 3) + 3;
+    let fine = sim(&set(
+        toml,
+        "discretization.coefficients",
+        &format!("{fine_n}"),
+    ));
+    let out = run_ok(&fine);
+    let ff = last_force_n(&fine, &out);
+    eprintln!(
+        "{what}: F = {f:.8} N, with {fine_n} coefficients {ff:.8} N (rel. {:.2e})",
+        (f - ff) / ff
+    );
+    assert!(
+        (f - ff).abs() <= tol * ff.abs(),
+        "{what}: F = {f} N, finer run {ff} N"
+    );
+}
+
+/// n = 43 against 4× (θ0 = 85°, 30°) or 2× (short mesh) finer spans: measured 7.3e-5 and
+/// 1.3e-4 (85°, φ ≡ 0 and free), 7.2e-4 and 2.2e-4 (30°), 4.5e-6 and 5.5e-6 (short mesh;
+/// its 4× finer run, 169 coefficients, does not converge at level 0: the projected
+/// gradient of the reference state stalls at 1.3e-9 > 1e-9).
+const TOL_85: f64 = 3e-4;
+const TOL_30: f64 = 1.5e-3;
+const TOL_SHORT: f64 = 2e-5;
+
 #[test]
 fn braid_angle_85_degrees_narrow_embeddability_band() {
     for base in [PAPER, PHIFREE] {
-        let s = sim(&with(
+        let toml = with(
             base,
             &[
                 ("mesh.braid_angle_deg", "85.0"),
@@ -42,13 +72,15 @@ fn braid_angle_85_degrees_narrow_embeddability_band() {
                 ("mesh.theta_min_deg", "5.0"),
                 ("loading.levels", "21"),
             ],
-        ));
+        );
+        let s = sim(&toml);
         assert!(s.problem().reference.max_theta_v() < 0.09);
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
         let f = last_force_n(&s, &out);
         assert!(f > 0.0, "{f}");
         eprintln!("θ0 = 85°, φ {:?}: F(50 mm) = {f:.6} N", s.scene().phi());
+        final_force_against_finer(&toml, f, TOL_85, 4, "θ0 = 85°");
     }
 }
 
@@ -70,10 +102,13 @@ fn braid_angle_30_degrees_needs_an_explicit_theta_min() {
         .unwrap_err();
     assert!(e.to_string().contains("mesh.theta_min_deg"), "{e}");
     for base in [toml.clone(), set(&toml, "model.phi", "\"free\"")] {
-        let s = sim(&set(&base, "mesh.theta_min_deg", "10.0"));
+        let t = set(&base, "mesh.theta_min_deg", "10.0");
+        let s = sim(&t);
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
-        eprintln!("θ0 = 30°: F(30 mm) = {:.6} N", last_force_n(&s, &out));
+        let f = last_force_n(&s, &out);
+        eprintln!("θ0 = 30°: F(30 mm) = {f:.6} N");
+        final_force_against_finer(&t, f, TOL_30, 4, "θ0 = 30°");
     }
 }
 
@@ -306,17 +341,20 @@ fn long_mesh_h0_200_r0_has_a_uniform_helix_middle() {
 #[test]
 fn short_mesh_h0_2_r0() {
     for base in [PAPER, PHIFREE] {
-        let s = sim(&with(
+        let t = with(
             base,
             &[
                 ("mesh.height_mm", "8.0"),
                 ("loading.final_displacement_mm", "2.0"),
                 ("loading.levels", "11"),
             ],
-        ));
+        );
+        let s = sim(&t);
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
-        eprintln!("H0 = 2 R0: F(2 mm) = {:.4} N", last_force_n(&s, &out));
+        let f = last_force_n(&s, &out);
+        eprintln!("H0 = 2 R0: F(2 mm) = {f:.4} N");
+        final_force_against_finer(&t, f, TOL_SHORT, 2, "H0 = 2 R0");
     }
 }
 
