@@ -135,3 +135,29 @@ fn a_different_sweep_is_not_mixed_into_a_folder() {
     let e = run(&s2, &out, Shard::ALL, 1, &quiet).unwrap_err();
     assert!(e.to_string().contains("different sweep"), "{e}");
 }
+
+#[test]
+fn a_sweep_in_memory_equals_its_points_csv() {
+    let (d, s) = setup("memory");
+    let out = d.join("out");
+    run(&s, &out, Shard::ALL, 2, &quiet).unwrap();
+    let mem = braidmesh::apps::sweep::run_in_memory(&s, 2).unwrap();
+    assert_eq!(mem.len(), 6);
+    let text = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let mut file: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    file.sort_by_key(|f| f[0].parse::<usize>().unwrap());
+    for (k, (p, f)) in mem.iter().zip(&file).enumerate() {
+        assert_eq!(p.index, k, "index order");
+        assert_eq!(f[col("mesh.braid_angle_deg")], p.values[0].to_string());
+        assert_eq!(f[col("model.ends")], p.values[1].as_str().unwrap());
+        assert_eq!(f[col("status")], p.status);
+        assert_eq!(f[col("levels_solved")], p.levels_solved.to_string());
+        let force: f64 = f[col("final_force_N")].parse().unwrap();
+        assert_eq!(Some(force), p.metrics.final_force_n, "point {k}: bit for bit");
+        let start: Option<f64> = f[col("plateau_start_mm")].parse().ok();
+        assert_eq!(start, p.metrics.plateau_start_mm, "point {k}");
+    }
+}

@@ -209,28 +209,88 @@ impl Sweep {
 
     /// Run point `index` and return its CSV row (without newline).
     pub fn run_point(&self, index: usize) -> String {
-        let values: Vec<String> = self.point(index).iter().map(value_str).collect();
+        let p = self.point_result(index);
+        let row = PointRow {
+            index,
+            values: p.values.iter().map(value_str).collect(),
+            status: p.status,
+            levels_solved: p.levels_solved,
+            metrics: p.metrics,
+            solve_ms: p.solve_ms,
+            message: p.message.replace('\n', " "),
+        };
+        csv_row(&row).unwrap_or_else(|e| format!("{index},{e}"))
+    }
+
+    /// Run point `index` and return its result in memory (the fields of its `points.csv`
+    /// row, without writing anything).
+    pub fn point_result(&self, index: usize) -> PointResult {
         let start = std::time::Instant::now();
         let (status, levels_solved, metrics, message) = match self.evaluate(index) {
             Ok((m, n, None)) => ("ok", n, m.columns(), String::new()),
             Ok((m, n, Some(e))) => ("failed", n, m.columns(), e),
             Err(e) => ("invalid", 0, MetricColumns::default(), e.to_string()),
         };
-        let row = PointRow {
+        PointResult {
             index,
-            values,
+            values: self.point(index),
             status,
             levels_solved,
             metrics,
             solve_ms: start.elapsed().as_secs_f64() * 1e3,
-            message: message.replace('\n', " "),
-        };
-        csv_row(&row).unwrap_or_else(|e| format!("{index},{e}"))
+            message,
+        }
     }
 
     /// Metrics of point `index`, the levels solved and the failure message, if any.
     pub fn evaluate(&self, index: usize) -> Result<(PlateauMetrics, usize, Option<String>)> {
         plateau_of(&self.scene(index)?, self.spec.metrics.plateau_fraction)
+    }
+}
+
+/// One grid point's result in memory: the fields of its `points.csv` row, with the axis
+/// values as TOML values ([`Sweep::point_result`], [`run_in_memory`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointResult {
+    /// The point's index (row-major, last axis fastest).
+    pub index: usize,
+    /// The axis values, one per axis, in the sweep file's units.
+    pub values: Vec<toml::Value>,
+    /// `"ok"`, `"failed"` (the path stopped early; metrics of the solved levels) or
+    /// `"invalid"` (the point's scene is invalid; no metrics).
+    pub status: &'static str,
+    /// Levels solved.
+    pub levels_solved: usize,
+    /// The plateau metrics (every field `None` for an invalid point).
+    pub metrics: MetricColumns,
+    /// Wall time of the point, in ms.
+    pub solve_ms: f64,
+    /// The failure or error message, empty for `"ok"`.
+    pub message: String,
+}
+
+/// Run every point of a sweep in memory, with `jobs` threads (0 = all cores; one thread
+/// without the `parallel` feature), and return the results in index order. Nothing is
+/// written: no output folder, no resume, no shards (for those, [`run`]).
+pub fn run_in_memory(sweep: &Sweep, jobs: usize) -> Result<Vec<PointResult>> {
+    #[cfg(feature = "parallel")]
+    {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .map_err(|e| Error::field("jobs", e.to_string()))?;
+        Ok(pool.install(|| {
+            use rayon::prelude::*;
+            (0..sweep.len())
+                .into_par_iter()
+                .map(|i| sweep.point_result(i))
+                .collect()
+        }))
+    }
+    #[cfg(not(feature = "parallel"))]
+    {
+        let _ = jobs;
+        Ok((0..sweep.len()).map(|i| sweep.point_result(i)).collect())
     }
 }
 

@@ -1,0 +1,246 @@
+"""The Python bindings against the library's known numbers and against the command line.
+
+The command line is the `braidmesh` binary: $BRAIDMESH_BIN, else target/release/braidmesh
+of this repository, else `cargo run --release --` (`.ci/run` sets $BRAIDMESH_BIN).
+"""
+
+import csv
+import json
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import braidmesh
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = REPO / "paper_cases" / "paper-darboux-clamped.toml"
+PHIFREE = REPO / "paper_cases" / "paper-phifree-clamped.toml"
+
+
+def cli(*args, check=True):
+    """Run the command line in the repository; returns the CompletedProcess."""
+    exe = os.environ.get("BRAIDMESH_BIN")
+    if exe:
+        cmd = [exe]
+    elif (REPO / "target" / "release" / "braidmesh").exists():
+        cmd = [str(REPO / "target" / "release" / "braidmesh")]
+    else:
+        cmd = ["cargo", "run", "--release", "--quiet", "--"]
+    p = subprocess.run(cmd + [str(a) for a in args], cwd=REPO, capture_output=True, text=True)
+    if check and p.returncode != 0:
+        raise AssertionError(f"{cmd + list(args)} failed: {p.stderr}")
+    return p
+
+
+def small_scene(tmp_path, name="small", **replace):
+    """The paper case with fewer levels (and other replacements), as a file."""
+    text = PAPER.read_text().replace("levels = 41", "levels = 11")
+    text = text.replace('name = "paper-darboux-clamped"', f'name = "{name}"')
+    for old, new in replace.items():
+        assert old in text, old
+        text = text.replace(old, new)
+    f = tmp_path / f"{name}.toml"
+    f.write_text(text)
+    return f
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def test_paper_case_force_at_50_mm():
+    r = braidmesh.run(str(PAPER))
+    assert r.complete and r.failure is None and r.failure_message is None
+    assert r.levels_requested == 41 and len(r.path["level"]) == 41
+    assert r.path["level"].dtype == np.int64 and r.path["force_N"].dtype == np.float64
+    assert r.path["displacement_mm"][-1] == pytest.approx(50.0, abs=1e-12)
+    # the paper case's force at 50 mm, as tests/pipeline.rs pins it
+    assert r.path["force_N"][-1] == pytest.approx(4.29668, rel=2e-6)
+    assert r.metrics["final_force_n"] == r.path["force_N"][-1]
+    assert r.metrics["plateau_mean_force_n"] == pytest.approx(1.2467, rel=5e-5)
+    # compression, increasing shortening: height = H0 − δ
+    assert np.all(np.diff(r.path["displacement_mm"]) > 0)
+    assert np.allclose(r.path["height_mm"], 95.0 - r.path["displacement_mm"], atol=1e-6)
+    # profiles at the requested levels: z at the top is the level's height
+    assert [p["level"] for p in r.profiles] == [0, 8, 16, 24, 32, 40]
+    for p in r.profiles:
+        assert all(len(p[k]) == 201 for k in ("v_mm", "theta_deg", "phi_deg", "r_mm", "z_mm"))
+        h = r.path["height_mm"][p["level"]]
+        assert p["z_mm"][-1] == pytest.approx(h, rel=1e-6)
+        assert p["v_mm"][-1] == pytest.approx(95.0, rel=1e-12)
+
+
+def test_results_equal_the_command_lines_files_bit_for_bit(tmp_path):
+    scene = small_scene(tmp_path, "bits")
+    out = tmp_path / "out"
+    cli("run", scene, "--out", out)
+    r = braidmesh.run(scene)  # a pathlib.Path
+    header, rows = read_csv(out / "path.csv")
+    assert header == list(r.path.keys())
+    assert len(rows) == len(r.path["level"]) == 11
+    for k, name in enumerate(header):
+        if name == "solve_ms":  # wall time
+            continue
+        col = r.path[name]
+        for i, row in enumerate(rows):
+            cell = float(row[k]) if col.dtype.kind == "f" else int(row[k])
+            assert cell == col[i], f"{name}[{i}]: file {row[k]}, python {col[i]!r}"
+            if col.dtype.kind == "f":
+                assert np.float64(cell).tobytes() == col[i].tobytes()
+    header, rows = read_csv(out / "profiles.csv")
+    flat = {k: np.concatenate([p[k] for p in r.profiles]) for k in header if k != "displacement_mm"}
+    flat["displacement_mm"] = np.concatenate(
+        [np.full(len(p["v_mm"]), p["displacement_mm"]) for p in r.profiles]
+    )
+    for k, name in enumerate(header):
+        assert np.array_equal(np.array([float(row[k]) for row in rows]), flat[name]), name
+    assert json.loads((out / "metrics.json").read_text()) == r.metrics
+
+
+def test_a_scene_error_is_a_value_error_with_the_cli_message(tmp_path):
+    bad = small_scene(tmp_path, "bad", **{"fibers = 144": "fibers = 143"})
+    p = cli("run", bad, "--out", tmp_path / "out", check=False)
+    assert p.returncode == 1
+    line = p.stderr.strip().splitlines()[-1]
+    assert line.startswith("error: ")
+    with pytest.raises(braidmesh.SceneError) as e:
+        braidmesh.run(str(bad))
+    assert isinstance(e.value, ValueError)
+    assert str(e.value) == line[len("error: "):]
+    assert "mesh.fibers" in str(e.value)
+    # an unknown key, through Scene.from_file: the parse error's message
+    typo = small_scene(tmp_path, "typo", **{"radius_mm": "radius_mmm"})
+    p = cli("run", typo, "--out", tmp_path / "out2", check=False)
+    with pytest.raises(braidmesh.SceneError) as e:
+        braidmesh.Scene.from_file(typo)
+    assert str(e.value) == p.stderr.strip().splitlines()[-1][len("error: "):]
+    assert "radius_mmm" in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(FileNotFoundError):
+        braidmesh.run(str(tmp_path / "missing.toml"))
+    with pytest.raises(braidmesh.SceneError, match="name"):
+        braidmesh.run('name = ""\n[mesh]\n')
+
+
+def test_a_failed_path_is_a_result_not_an_exception(tmp_path):
+    # 92 mm of shortening of a 95 mm tube cannot be reached: the path stops there
+    scene = small_scene(
+        tmp_path, "far", **{"final_displacement_mm = 50.0": "final_displacement_mm = 92.0"}
+    )
+    out = tmp_path / "out"
+    p = cli("run", scene, "--out", out, check=False)
+    assert p.returncode == 1
+    r = braidmesh.run(str(scene))
+    assert not r.complete
+    level, reason = r.failure
+    assert 0 < level < 11 and len(r.path["level"]) == level
+    assert "unreachable" in reason
+    assert r.failure_message in p.stderr
+    assert r.reach is not None and r.reach["max_compression_mm"] < 92.0
+    header, rows = read_csv(out / "path.csv")
+    assert len(rows) == level
+
+
+def test_scene_set_scales_the_force_with_the_bending_stiffness():
+    s = braidmesh.Scene.from_toml(braidmesh.PAPER_CASE.replace("levels = 41", "levels = 6"))
+    assert s.name == "paper-darboux-clamped" and s.get("fiber.diameter_mm") == 0.275
+    r1 = s.run()
+    s2 = s.copy()
+    s2.set("fiber.diameter_mm", 0.3)
+    assert s.get("fiber.diameter_mm") == 0.275 and s2.get("fiber.diameter_mm") == 0.3
+    r2 = s2.run()
+    # B1, B2, B3 ∝ d⁴ and W is quadratic: the same shapes, forces scaled by (0.3/0.275)⁴
+    assert np.allclose(r2.path["force_N"], r1.path["force_N"] * (0.3 / 0.275) ** 4, rtol=1e-9)
+    assert np.array_equal(r2.path["theta_probe_deg"], r1.path["theta_probe_deg"])
+    with pytest.raises(braidmesh.SceneError, match="diameter_mmm"):
+        s2.set("fiber.diameter_mmm", 0.3)
+    assert s2.get("fiber.diameter_mm") == 0.3, "a failed set leaves the scene unchanged"
+    with pytest.raises(braidmesh.SceneError):
+        s2.set("mesh.fibers", "many")
+    s2.set("mesh.theta_min_deg", None)  # back to its default 90° − θ0
+    assert s2.get("mesh.theta_min_deg") is None
+    s2.set("fiber.diameter_mm", -1.0)  # ranges are checked when it runs
+    with pytest.raises(braidmesh.SceneError, match="fiber.diameter_mm"):
+        s2.run()
+
+
+def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
+    base = small_scene(tmp_path, "base", **{"coefficients = 43": "coefficients = 15"})
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(
+        'name = "tiny"\nbase = "base.toml"\n'
+        'unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]\n[grid]\n'
+        '"mesh.braid_angle_deg" = { from = 68.0, to = 74.0, steps = 3 }\n'
+        '"model.ends" = ["clamped", "pinned"]\n'
+    )
+    assert base.exists()
+    out = tmp_path / "out"
+    cli("sweep", spec, "--out", out, "--jobs", "1")
+    t = braidmesh.sweep(spec, jobs=2, as_frame=False)
+    header, rows = read_csv(out / "points.csv")
+    assert list(t.keys()) == header
+    rows.sort(key=lambda row: int(row[0]))
+    assert list(t["index"]) == list(range(6))
+    assert list(t["status"]) == ["ok"] * 6
+    for k, name in enumerate(header):
+        if name == "solve_ms":
+            continue
+        for i, row in enumerate(rows):
+            v = t[name][i]
+            if name in ("model.ends", "status", "message"):
+                assert row[k] == v
+            elif name == "plateau_open":
+                assert (row[k] == "true") == bool(v)
+            elif row[k] == "":
+                assert np.isnan(v), f"{name}[{i}]"
+            else:
+                assert float(row[k]) == v, f"{name}[{i}]: {row[k]} vs {v!r}"
+    # pandas, when installed, gets the same columns
+    if _has_pandas():
+        df = braidmesh.sweep(spec, jobs=1)
+        assert list(df.columns) == header and len(df) == 6
+
+
+def _has_pandas():
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def test_a_bad_sweep_file_is_a_scene_error(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(f'name = "s"\nbase = "{PAPER.as_posix()}"\n[grid]\n"mesh.fibers" = []\n')
+    with pytest.raises(braidmesh.SceneError, match="has no values"):
+        braidmesh.sweep(spec, as_frame=False)
+
+
+def test_solves_release_the_gil():
+    # While a thread runs scenes, this thread keeps running Python code: with the GIL held
+    # through a solve, its longest pause would be a whole solve (≈ 0.1 s here).
+    scene = braidmesh.Scene.from_toml(PHIFREE.read_text().replace("levels = 41", "levels = 161"))
+    one_run = scene.run().total_seconds
+    done = threading.Event()
+
+    def work():
+        for _ in range(3):
+            scene.run()
+        done.set()
+
+    th = threading.Thread(target=work)
+    th.start()
+    last = time.perf_counter()
+    longest_pause, ticks = 0.0, 0
+    while not done.is_set():
+        now = time.perf_counter()
+        longest_pause, last, ticks = max(longest_pause, now - last), now, ticks + 1
+    th.join()
+    assert ticks > 1000
+    assert longest_pause < 0.5 * one_run, (longest_pause, one_run)
