@@ -30,7 +30,8 @@ class Scene:
         """The scene's name (also its output folder name on the command line)."""
     def get(self, key: str) -> Any:
         """The value of a dotted key such as ``"mesh.braid_angle_deg"``, or ``None`` where
-        the scene does not set it."""
+        it has none (an unknown key, or an optional key left to its default such as
+        ``mesh.theta_min_deg``); keys with a fixed default give that default."""
     def set(self, key: str, value: Union[bool, int, float, str, List[Any], None]) -> None:
         """Set a dotted key (``"fiber.diameter_mm"``) in the scene file's units; ``None``
         removes it (its default applies). An unknown key or a wrong type raises

@@ -175,8 +175,9 @@ impl Scene {
         self.inner.name.clone()
     }
 
-    /// The value of a dotted key (e.g. ``"mesh.braid_angle_deg"``), or ``None`` where the
-    /// scene does not set it (a key left to its default).
+    /// The value of a dotted key (e.g. ``"mesh.braid_angle_deg"``), or ``None`` where it
+    /// has none (an unknown key, or an optional key left to its default, such as
+    /// ``mesh.theta_min_deg``). Keys with a fixed default give that default.
     fn get(&self, py: Python<'_>, key: &str) -> PyResult<Py<PyAny>> {
         let t = self.table()?;
         let mut parts = key.split('.').peekable();
@@ -238,7 +239,10 @@ impl Scene {
     }
 
     fn __repr__(&self) -> String {
-        format!("Scene(name={:?}, origin={:?})", self.inner.name, self.origin)
+        format!(
+            "Scene(name={:?}, origin={:?})",
+            self.inner.name, self.origin
+        )
     }
 
     /// Run the scene: the library's whole pipeline (``braidmesh::run``), with the GIL
@@ -411,9 +415,9 @@ fn scene_arg(arg: &Bound<'_, PyAny>) -> PyResult<braidmesh::Scene> {
             return braidmesh::Scene::from_toml(&text, "<string>").map_err(py_err);
         }
     }
-    let path: PathBuf = arg.extract().map_err(|_| {
-        PyTypeError::new_err("scene must be a Scene, a path or a TOML string")
-    })?;
+    let path: PathBuf = arg
+        .extract()
+        .map_err(|_| PyTypeError::new_err("scene must be a Scene, a path or a TOML string"))?;
     braidmesh::Scene::from_file(&path).map_err(py_err)
 }
 
@@ -439,9 +443,7 @@ fn run(py: Python<'_>, scene: &Bound<'_, PyAny>, reach: bool) -> PyResult<RunRes
 #[pyo3(signature = (path, jobs = 0))]
 fn sweep_columns(py: Python<'_>, path: PathBuf, jobs: usize) -> PyResult<Py<PyDict>> {
     let sweep = Sweep::from_file(&path).map_err(py_err)?;
-    let points = py
-        .detach(|| run_in_memory(&sweep, jobs))
-        .map_err(py_err)?;
+    let points = py.detach(|| run_in_memory(&sweep, jobs)).map_err(py_err)?;
     let out = PyDict::new(py);
     let index: Vec<i64> = points.iter().map(|p| p.index as i64).collect();
     out.set_item("index", PyArray1::from_vec(py, index))?;

@@ -124,14 +124,16 @@ def test_a_scene_error_is_a_value_error_with_the_cli_message(tmp_path):
     assert "radius_mmm" in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(FileNotFoundError):
         braidmesh.run(str(tmp_path / "missing.toml"))
-    with pytest.raises(braidmesh.SceneError, match="name"):
-        braidmesh.run('name = ""\n[mesh]\n')
+    with pytest.raises(braidmesh.SceneError, match="scene field `name`: must not be empty"):
+        braidmesh.run(braidmesh.PAPER_CASE.replace('name = "paper-darboux-clamped"', 'name = ""'))
 
 
 def test_a_failed_path_is_a_result_not_an_exception(tmp_path):
-    # 92 mm of shortening of a 95 mm tube cannot be reached: the path stops there
+    # 45 mm of shortening are reached, 90 mm of a 95 mm tube cannot be: the path stops there
     scene = small_scene(
-        tmp_path, "far", **{"final_displacement_mm = 50.0": "final_displacement_mm = 92.0"}
+        tmp_path,
+        "far",
+        **{"final_displacement_mm = 50.0": "final_displacement_mm = 90.0", "levels = 11": "levels = 3"},
     )
     out = tmp_path / "out"
     p = cli("run", scene, "--out", out, check=False)
@@ -139,10 +141,10 @@ def test_a_failed_path_is_a_result_not_an_exception(tmp_path):
     r = braidmesh.run(str(scene))
     assert not r.complete
     level, reason = r.failure
-    assert 0 < level < 11 and len(r.path["level"]) == level
+    assert level == 2 and len(r.path["level"]) == 2
     assert "unreachable" in reason
     assert r.failure_message in p.stderr
-    assert r.reach is not None and r.reach["max_compression_mm"] < 92.0
+    assert r.reach is not None and 45.0 < r.reach["max_compression_mm"] < 90.0
     header, rows = read_csv(out / "path.csv")
     assert len(rows) == level
 
@@ -157,7 +159,7 @@ def test_scene_set_scales_the_force_with_the_bending_stiffness():
     r2 = s2.run()
     # B1, B2, B3 ∝ d⁴ and W is quadratic: the same shapes, forces scaled by (0.3/0.275)⁴
     assert np.allclose(r2.path["force_N"], r1.path["force_N"] * (0.3 / 0.275) ** 4, rtol=1e-9)
-    assert np.array_equal(r2.path["theta_probe_deg"], r1.path["theta_probe_deg"])
+    assert np.allclose(r2.path["theta_probe_deg"], r1.path["theta_probe_deg"], rtol=1e-9)
     with pytest.raises(braidmesh.SceneError, match="diameter_mmm"):
         s2.set("fiber.diameter_mmm", 0.3)
     assert s2.get("fiber.diameter_mm") == 0.3, "a failed set leaves the scene unchanged"

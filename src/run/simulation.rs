@@ -172,7 +172,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     let pt = &outcome.points[i];
                     Profile {
                         level: pt.level,
-                        displacement_mm: pt.displacement * self.scales.length * 1e3,
+                        displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
                         points: profile(&self.problem, &self.scales, pt, self.scene.profile_points),
                     }
                 })
