@@ -33,6 +33,14 @@ pub enum Error {
     /// An output folder holds results that would be overwritten.
     #[error("output folder {0} is not empty; pass --force to overwrite it")]
     OutputExists(PathBuf),
+    /// Another process is writing the output folder (it holds the folder's lock).
+    #[error("another braidmesh process is writing {folder} (it holds {lock}); wait for it to finish or use another --out")]
+    Busy {
+        /// The folder.
+        folder: PathBuf,
+        /// The lock file beside it.
+        lock: PathBuf,
+    },
     /// The prescribed state cannot be reached under the bounds and end conditions.
     #[error("level {level}: {reason}")]
     Unreachable {

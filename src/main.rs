@@ -83,7 +83,7 @@ enum StudyCommand {
     Accuracy {
         /// Scene file (TOML).
         scene: PathBuf,
-        /// Output folder (default: results/<scene name>/study-accuracy/).
+        /// Output folder (default: results/studies/<scene name>/accuracy/).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -123,8 +123,9 @@ fn main() {
         Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
             .and_then(|s| s.resolve())
             .and_then(|r| {
-                let dir = out
-                    .unwrap_or_else(|| Path::new("results").join(r.name()).join("study-accuracy"));
+                let dir = out.unwrap_or_else(|| {
+                    Path::new("results/studies").join(r.name()).join("accuracy")
+                });
                 cli::study_accuracy_command(&r, &dir, Default::default()).map(|_| ())
             }),
     };

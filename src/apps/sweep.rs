@@ -52,6 +52,16 @@ pub struct SweepSpec {
     pub metrics: MetricsSpec,
 }
 
+/// The most points a sweep may have.
+pub const MAX_POINTS: usize = 10_000_000;
+
+/// The most worker threads `--jobs` may ask for.
+pub const MAX_JOBS: usize = 1024;
+
+/// The column of `points.csv` that identifies the computation behind a row: a hash of
+/// the point's resolved scene and of the metric settings ([`Sweep::point_hash`]).
+pub const HASH_COLUMN: &str = "scene_hash";
+
 /// One axis of the grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Axis {
@@ -66,8 +76,8 @@ pub struct Axis {
 pub struct Sweep {
     /// The parsed sweep file.
     pub spec: SweepSpec,
-    /// The sweep file's text (copied to `sweep.toml` in the output folder, to detect a
-    /// different sweep on resume).
+    /// The sweep file's text (copied to `sweep.toml` in the output folder, for the
+    /// record; a resume compares each point's [`Sweep::point_hash`]).
     pub text: String,
     /// The base scene as a TOML table, with the `unset` keys removed.
     pub base: toml::Table,
@@ -145,6 +155,7 @@ impl Sweep {
                 "must be in (0, 1)",
             ));
         }
+        crate::io::scene::check_folder_name("name", &spec.name)?;
         let axes = spec
             .grid
             .iter()
@@ -155,15 +166,46 @@ impl Sweep {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
-        Ok(Sweep {
+        let mut points: usize = 1;
+        for a in &axes {
+            points = points
+                .checked_mul(a.values.len())
+                .filter(|&n| n <= MAX_POINTS)
+                .ok_or_else(|| {
+                    let sizes: Vec<String> =
+                        axes.iter().map(|a| a.values.len().to_string()).collect();
+                    Error::field(
+                        "grid",
+                        format!(
+                            "has {} points, more than the {MAX_POINTS} a sweep allows",
+                            sizes.join(" × ")
+                        ),
+                    )
+                })?;
+        }
+        let sweep = Sweep {
             spec,
             text,
             base,
             axes,
-        })
+        };
+        // A key the scene does not know (a typo) makes every point invalid: refuse the
+        // sweep, naming the key, before any point runs.
+        for (k, a) in sweep.axes.iter().enumerate() {
+            let mut t = sweep.base.clone();
+            set_key(&mut t, &a.key, a.values[0].clone())?;
+            t.insert("name".into(), toml::Value::String(sweep.spec.name.clone()));
+            let text = toml::to_string(&t).map_err(|e| Error::field("grid", e.to_string()))?;
+            if let Err(e @ Error::SceneParse { .. }) =
+                Scene::from_toml(&text, &format!("the base scene with grid axis {}", k + 1))
+            {
+                return Err(Error::field(format!("grid.\"{}\"", a.key), e.to_string()));
+            }
+        }
+        Ok(sweep)
     }
 
-    /// Number of grid points.
+    /// Number of grid points (at most [`MAX_POINTS`]).
     pub fn len(&self) -> usize {
         self.axes.iter().map(|a| a.values.len()).product()
     }
@@ -203,8 +245,29 @@ impl Sweep {
         cols.extend(self.axes.iter().map(|a| a.key.clone()));
         cols.extend(["status".into(), "levels_solved".into()]);
         cols.extend(METRIC_COLUMNS.split(',').map(String::from));
-        cols.extend(["solve_ms".into(), "message".into()]);
+        cols.extend(["solve_ms".into(), "message".into(), HASH_COLUMN.into()]);
         csv_header(&cols).unwrap_or_default()
+    }
+
+    /// The hash of what point `index` computes: its scene with every default written
+    /// out (or the error that makes it invalid) and the plateau fraction, as 16 hex
+    /// digits (FNV-1a, 64 bits). A resumed sweep keeps a row only if this is unchanged.
+    pub fn point_hash(&self, index: usize) -> String {
+        let scene = self
+            .scene(index)
+            .and_then(|s| s.with_defaults())
+            .map(|s| s.to_toml())
+            .unwrap_or_else(|e| format!("invalid: {e}"));
+        let text = format!(
+            "{scene}\n[metrics]\nplateau_fraction = {:e}\n",
+            self.spec.metrics.plateau_fraction
+        );
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in text.bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("{h:016x}")
     }
 
     /// Run point `index` and return its CSV row (without newline).
@@ -224,6 +287,7 @@ impl Sweep {
             metrics,
             solve_ms: start.elapsed().as_secs_f64() * 1e3,
             message: message.replace('\n', " "),
+            scene_hash: self.point_hash(index),
         };
         csv_row(&row).unwrap_or_else(|e| format!("{index},{e}"))
     }
@@ -245,6 +309,7 @@ struct PointRow<'a> {
     metrics: MetricColumns,
     solve_ms: f64,
     message: String,
+    scene_hash: String,
 }
 
 /// A grid value as written in its CSV column (strings without TOML quotes).
@@ -313,15 +378,30 @@ pub struct SweepReport {
     pub computed: usize,
     /// Whether an incomplete last row of an interrupted run was dropped (its point redone).
     pub dropped_partial_row: bool,
+    /// Rows of the shard file with status `ok` (after this run).
+    pub ok: usize,
+    /// Rows with status `failed`: the path stopped early (metrics of the levels solved).
+    pub failed: usize,
+    /// Rows with status `invalid`: the point's scene is invalid (no metrics).
+    pub invalid: usize,
 }
 
-/// Indices of the complete rows of a result file, and whether a partial last row was found.
-fn finished(path: &Path, header: &str) -> Result<(BTreeSet<usize>, bool, u64)> {
+/// The rows of a result file.
+#[derive(Debug, Default)]
+struct Rows {
+    /// Index, status and scene hash of each complete row.
+    rows: Vec<(usize, String, String)>,
+    /// Whether an incomplete last row was found.
+    partial: bool,
+    /// Length of the file's complete lines, in bytes.
+    keep: u64,
+}
+
+/// The complete rows of a result file (written under `header`).
+fn read_rows(path: &Path, header: &str) -> Result<Rows> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Ok((BTreeSet::new(), false, 0))
-        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Rows::default()),
         Err(e) => return Err(Error::io(path, e)),
     };
     let complete = match text.rfind('\n') {
@@ -329,28 +409,84 @@ fn finished(path: &Path, header: &str) -> Result<(BTreeSet<usize>, bool, u64)> {
         None => "",
     };
     let partial = complete.len() < text.len();
-    let mut lines = complete.lines();
-    match lines.next() {
+    match complete.lines().next() {
         Some(h) if h == header => {}
-        None => return Ok((BTreeSet::new(), partial, 0)),
-        Some(_) => {
+        None => {
+            return Ok(Rows {
+                partial,
+                ..Rows::default()
+            })
+        }
+        Some(h) => {
+            let hint = if h.split(',').any(|c| c == HASH_COLUMN) {
+                "header differs: another grid"
+            } else {
+                "written by an earlier braidmesh, without the scene_hash column"
+            };
             return Err(Error::field(
                 "sweep",
                 format!(
-                    "{} was written by a different sweep (header differs)",
+                    "{} was written by a different sweep ({hint}); start over with --force or use another --out",
                     path.display()
                 ),
-            ))
+            ));
         }
     }
-    let done = lines
-        .filter_map(|l| l.split(',').next().and_then(|i| i.parse().ok()))
-        .collect();
-    Ok((done, partial, complete.len() as u64))
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(complete.as_bytes());
+    let ncols = header.split(',').count();
+    let status_col = ncols - (METRIC_COLUMNS.split(',').count() + 5);
+    let mut rows = Vec::new();
+    for rec in reader.records() {
+        let rec = rec.map_err(|e| Error::field("sweep", format!("{}: {e}", path.display())))?;
+        let index = rec.get(0).and_then(|i| i.parse::<usize>().ok());
+        let (Some(index), Some(hash)) = (index, rec.get(ncols - 1)) else {
+            continue;
+        };
+        let status = rec.get(status_col).unwrap_or("").to_string();
+        rows.push((index, status, hash.to_string()));
+    }
+    Ok(Rows {
+        rows,
+        partial,
+        keep: complete.len() as u64,
+    })
 }
 
-/// Run (or resume) shard `shard` of a sweep into `dir`, with `jobs` threads (0 = all cores).
-/// `progress` is told the number of points to do, then each finished point.
+/// The rows of `rows` whose point now computes something else (another scene or metric
+/// settings): an error listing them, or `Ok`.
+fn check_hashes(sweep: &Sweep, file: &Path, rows: &[(usize, String, String)]) -> Result<()> {
+    let stale: Vec<usize> = rows
+        .iter()
+        .filter(|(i, _, h)| *i >= sweep.len() || sweep.point_hash(*i) != *h)
+        .map(|(i, _, _)| *i)
+        .collect();
+    if stale.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = stale.iter().take(10).map(|i| i.to_string()).collect();
+    Err(Error::field(
+        "sweep",
+        format!(
+            "{} of the {} rows of {} were computed for a different scene or metric settings than the sweep gives now \
+             (points {}{}): the base scene or the sweep changed; start over with --force or use another --out",
+            stale.len(),
+            rows.len(),
+            file.display(),
+            list.join(", "),
+            if stale.len() > 10 { ", …" } else { "" }
+        ),
+    ))
+}
+
+/// Run (or resume) shard `shard` of a sweep into `dir`, with `jobs` threads (0 = all
+/// cores, at most [`MAX_JOBS`]). `progress` is told the number of points to do, then
+/// each finished point.
+///
+/// A resumed sweep keeps a row only if its point's [`Sweep::point_hash`] is unchanged,
+/// and refuses (naming the points) otherwise. The shard file is locked against a second
+/// writer (`.points….csv.lock`).
 pub fn run(
     sweep: &Sweep,
     dir: &Path,
@@ -358,34 +494,31 @@ pub fn run(
     jobs: usize,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SweepReport> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let spec_copy = dir.join("sweep.toml");
-    match std::fs::read_to_string(&spec_copy) {
-        Ok(old) if old != sweep.text => {
-            return Err(Error::field(
-                "sweep",
-                format!(
-                    "{} holds results of a different sweep file; use another --out",
-                    dir.display()
-                ),
-            ))
-        }
-        Ok(_) => {}
-        Err(_) => crate::io::output::write_atomic(dir, "sweep.toml", &sweep.text)?,
+    if jobs > MAX_JOBS {
+        return Err(Error::field(
+            "--jobs",
+            format!("must be at most {MAX_JOBS} worker threads (0 = all cores), got {jobs}"),
+        ));
     }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let file = dir.join(shard.file_name());
+    let _lock =
+        crate::io::run_folder::lock(&dir.join(format!(".{}.lock", shard.file_name())), &file)?;
+    crate::io::run_folder::write_file(dir, "sweep.toml", &sweep.text)?;
     let header = sweep.header();
-    let (done, partial, keep) = finished(&file, &header)?;
+    let old = read_rows(&file, &header)?;
+    check_hashes(sweep, &file, &old.rows)?;
+    let done: BTreeSet<usize> = old.rows.iter().map(|r| r.0).collect();
     let mut f = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&file)
         .map_err(|e| Error::io(&file, e))?;
-    if partial {
+    if old.partial {
         // The last row of an interrupted run is incomplete: drop it (the point is redone).
-        f.set_len(keep).map_err(|e| Error::io(&file, e))?;
+        f.set_len(old.keep).map_err(|e| Error::io(&file, e))?;
     }
-    if keep == 0 {
+    if old.keep == 0 {
         writeln!(f, "{header}").map_err(|e| Error::io(&file, e))?;
     }
     let todo: Vec<usize> = (0..sweep.len())
@@ -428,12 +561,18 @@ pub fn run(
     if let Some(e) = write_err.into_inner().unwrap_or_else(|e| e.into_inner()) {
         return Err(e);
     }
+    drop(out);
+    let now = read_rows(&file, &header)?;
+    let count = |s: &str| now.rows.iter().filter(|r| r.1 == s).count();
     Ok(SweepReport {
         file,
         total_in_shard,
         already_done: done.len(),
         computed: todo.len(),
-        dropped_partial_row: partial,
+        dropped_partial_row: old.partial,
+        ok: count("ok"),
+        failed: count("failed"),
+        invalid: count("invalid"),
     })
 }
 
@@ -450,8 +589,15 @@ pub enum Progress {
 }
 
 /// Merge the shard files of `dir` into `points.csv`, sorted by index. Fails, naming the
-/// missing points, if the shards do not cover the grid.
+/// missing points, if the shards do not cover the grid, and refuses an existing
+/// `points.csv` ([`merge_with`] can replace it).
 pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
+    merge_with(sweep, dir, false)
+}
+
+/// [`merge`]; `replace`: replace an existing `points.csv` (`--merge --force`). The shard
+/// files are never removed, and their rows must carry the points' current scene hashes.
+pub fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<PathBuf> {
     let header = sweep.header();
     let mut rows: std::collections::BTreeMap<usize, String> = Default::default();
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
@@ -460,6 +606,7 @@ pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
         if !(name.starts_with("points.shard-") && name.ends_with(".csv")) {
             continue;
         }
+        check_hashes(sweep, &e.path(), &read_rows(&e.path(), &header)?.rows)?;
         let text = std::fs::read_to_string(e.path()).map_err(|er| Error::io(e.path(), er))?;
         let mut lines = text.lines();
         if lines.next() != Some(header.as_str()) {
@@ -493,7 +640,7 @@ pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
         text.push_str(r);
         text.push('\n');
     }
-    if dir.join("points.csv").exists() {
+    if !replace && dir.join("points.csv").exists() {
         return Err(Error::OutputExists(dir.join("points.csv")));
     }
     crate::io::output::write_atomic(dir, "points.csv", &text)?;

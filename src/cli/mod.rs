@@ -7,7 +7,8 @@ use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
-use crate::io::output::{prepare_dir, toml_text, write_atomic, write_run, Overwrite};
+use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
+use crate::io::run_folder::RunFolder;
 use crate::io::scene::Scene;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
@@ -34,9 +35,23 @@ pub struct RunFlags {
     pub trace: bool,
 }
 
+/// Print a line to stdout, ignoring a closed stdout (`| head`): the run goes on and
+/// writes its folder.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+/// Folders under `results/` that belong to other commands: a scene of such a name needs
+/// `--out`.
+pub const RESERVED_FOLDERS: &[&str] = &["sweeps", "designs", "studies"];
+
 /// `braidmesh run`: solve a scene's path, print one line per level, write the result
-/// folder (`out`, default `results/<scene name>/`); see [`RunFlags`]. Returns the failure of a path that stopped early as the
-/// error (after writing the levels solved).
+/// folder (`out`, default `results/<scene name>/`) as a unit ([`RunFolder`]); see
+/// [`RunFlags`]. Returns the failure of a path that stopped early as the error (after
+/// writing the levels solved).
 pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Result<()> {
     let RunFlags {
         force,
@@ -44,26 +59,65 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         trace,
     } = flags;
     let resolved = scene.resolve()?;
-    let (dir, policy) = match out {
-        Some(d) => (
-            d,
-            if force {
-                Overwrite::Force
-            } else {
-                Overwrite::Never
-            },
-        ),
-        None => (
-            Path::new("results").join(resolved.name()),
-            Overwrite::OwnOutput,
-        ),
+    let policy = if force {
+        Overwrite::Force
+    } else if out.is_some() {
+        Overwrite::Never
+    } else {
+        Overwrite::OwnOutput
+    };
+    let dir = match out {
+        Some(d) => d,
+        None => {
+            if RESERVED_FOLDERS.contains(&resolved.name()) {
+                return Err(Error::field(
+                    "name",
+                    format!(
+                        "`{}` is the folder of another command under results/: rename the scene or pass --out",
+                        resolved.name()
+                    ),
+                ));
+            }
+            Path::new("results").join(resolved.name())
+        }
     };
     let sim = Simulation::new(&resolved)?;
-    let replacing = prepare_dir(&dir, policy)?;
-    println!("scene `{}`: {}", resolved.name(), sim.describe());
-    println!(
+    let mut folder = RunFolder::open(&dir, policy)?;
+    if let Some(i) = folder.interrupted() {
+        say!(
+            "an interrupted run into {} had solved {} levels: kept in {}",
+            dir.display(),
+            i.levels_solved,
+            i.folder.display()
+        );
+    }
+    let mut meta = RunMeta {
+        braidmesh_version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: resolved.name().to_string(),
+        status: "running".into(),
+        levels_requested: resolved.levels(),
+        levels_solved: 0,
+        newton_iterations: 0,
+        solve_seconds: 0.0,
+        total_seconds: 0.0,
+        problem: sim.describe(),
+        failure: None,
+        failure_level: None,
+        reach: None,
+    };
+    folder.begin(scene, meta.clone())?;
+    say!("scene `{}`: {}", resolved.name(), sim.describe());
+    say!(
         "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",
-        "level", "δ [mm]", "F [N]", "E [mJ]", "θp [°]", "θmin [°]", "lock [mm]", "iter", "ms"
+        "level",
+        "δ [mm]",
+        "F [N]",
+        "E [mJ]",
+        "θp [°]",
+        "θmin [°]",
+        "lock [mm]",
+        "iter",
+        "ms"
     );
     let options = RunOptions {
         reach: if reach {
@@ -74,8 +128,9 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         trace,
         ..RunOptions::default()
     };
-    let result = sim.run_with(&options, |r: &LevelRow| {
-        println!(
+    let mut result = sim.run_with(&options, |r: &LevelRow| {
+        folder.level(r);
+        say!(
             "{:>5} {:>10.4} {:>11.5} {:>11.5} {:>9.3} {:>9.3} {:>10.3} {:>5} {:>8.3}",
             r.level,
             tidy(r.displacement_mm),
@@ -88,17 +143,65 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
             r.solve_ms
         );
     });
+    let written = folder.levels_written();
+    if let Some(e) = folder.take_error() {
+        if matches!(e, Error::Io { .. }) {
+            say!(
+                "the {written} levels written so far are in {}",
+                folder.working().display()
+            );
+            return Err(e);
+        }
+        // A level that cannot be written (a non-finite value) ends the path there.
+        result.rows.truncate(written);
+        result.metrics = crate::run::metrics::PlateauMetrics::from_path(
+            &result.rows,
+            resolved.theta_min().to_degrees(),
+            crate::run::metrics::DEFAULT_FRACTION,
+        );
+        result.failure = Some(crate::run::RunFailure::from_error(&Error::NotConverged {
+            level: written,
+            reason: format!("its results are not finite: {e}"),
+        }));
+    }
+    for (i, &d) in resolved.profiles_at().iter().enumerate() {
+        let mm = d * 1e3;
+        let (lo, hi) = result
+            .rows
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r.displacement_mm), hi.max(r.displacement_mm))
+            });
+        if lo.is_finite() && (mm < lo - 1e-9 || mm > hi + 1e-9) {
+            let near = if mm < lo { lo } else { hi };
+            say!(
+                "note: output.profiles_at_mm[{i}] = {mm} mm is outside the solved path ({:.4} to {:.4} mm): its profile is the nearest level's, at {:.4} mm",
+                tidy(lo),
+                tidy(hi),
+                tidy(near)
+            );
+        }
+    }
     if let Some(r) = &result.reach {
-        println!("{}", r.describe());
+        say!("{}", r.describe());
     }
     if let Some(m) = &result.metrics {
-        println!("{}", m.summary());
+        say!("{}", m.summary());
     }
-    if replacing {
-        println!("replacing the earlier output in {}", dir.display());
+    if folder.replacing() {
+        say!("replacing the earlier output in {}", dir.display());
     }
-    write_run(&dir, scene, &result)?;
-    println!(
+    meta = RunMeta::of(&result);
+    let work = folder.working().to_path_buf();
+    if let Err(e) = folder.finish(&result, meta) {
+        say!(
+            "{} is unchanged; the {written} levels solved are in {}",
+            dir.display(),
+            work.display()
+        );
+        return Err(e);
+    }
+    say!(
         "{} levels in {:.1} ms ({:.1} ms solving; {} Newton iterations, {:.2} per level); results in {}",
         result.rows.len(),
         result.total_seconds * 1e3,
@@ -124,6 +227,13 @@ pub fn sweep_command(
 ) -> Result<()> {
     let sweep = Sweep::from_file(file)?;
     let dir = out.unwrap_or_else(|| Path::new("results/sweeps").join(&sweep.spec.name));
+    if merge {
+        // With --merge, --force only replaces an existing points.csv: the shard files
+        // are the data and are never removed.
+        let p = crate::apps::sweep::merge_with(&sweep, &dir, force)?;
+        say!("merged {} points into {}", sweep.len(), p.display());
+        return Ok(());
+    }
     if force {
         if let Ok(rd) = std::fs::read_dir(&dir) {
             for e in rd.flatten() {
@@ -133,11 +243,6 @@ pub fn sweep_command(
                 }
             }
         }
-    }
-    if merge {
-        let p = crate::apps::sweep::merge(&sweep, &dir)?;
-        println!("merged {} points into {}", sweep.len(), p.display());
-        return Ok(());
     }
     let shard = shard.unwrap_or(Shard::ALL);
     let axes: Vec<String> = sweep
@@ -179,12 +284,20 @@ pub fn sweep_command(
         t0.elapsed().as_secs_f64() * 1e3 / report.computed.max(1) as f64,
         report.file.display()
     );
+    println!(
+        "{} ok, {} failed (path stopped early), {} invalid (scene rejected) of {} rows",
+        report.ok,
+        report.failed,
+        report.invalid,
+        report.ok + report.failed + report.invalid
+    );
     Ok(())
 }
 
 /// `braidmesh design`: the plateau design search, then the best design's full run.
 pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
     let design = Design::from_file(file)?;
+    crate::io::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(
         &dir,

@@ -399,6 +399,24 @@ impl Resolved {
     }
 }
 
+/// The largest `solver.height_tolerance` a scene may give (relative to H0).
+pub const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
+
+/// Check a name used as a folder name (a scene's, a sweep's or a design's): not empty,
+/// no `/`, backslash, leading `.` or control characters (newlines).
+pub fn check_folder_name(field: &str, name: &str) -> Result<()> {
+    if name.trim().is_empty() {
+        return Err(Error::field(field, "must not be empty"));
+    }
+    if name.contains(['/', '\\']) || name.starts_with('.') || name.chars().any(char::is_control) {
+        return Err(Error::field(
+            field,
+            "is used as a folder name: no '/', '\\', leading '.' or control characters (newlines, tabs)",
+        ));
+    }
+    Ok(())
+}
+
 fn finite(field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
@@ -454,15 +472,7 @@ impl Scene {
     /// Check every field and convert to SI units.
     pub fn resolve(&self) -> Result<Resolved> {
         let m = &self.mesh;
-        if self.name.trim().is_empty() {
-            return Err(Error::field("name", "must not be empty"));
-        }
-        if self.name.contains(['/', '\\']) || self.name.starts_with('.') {
-            return Err(Error::field(
-                "name",
-                "is used as a folder name: no '/', '\\' or leading '.'",
-            ));
-        }
+        check_folder_name("name", &self.name)?;
         let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
         let height = positive("mesh.height_mm", m.height_mm)? * 1e-3;
         if m.fibers < 2 || m.fibers % 2 != 0 {
@@ -537,6 +547,12 @@ impl Scene {
                 if !(nu > -1.0 && nu < 0.5) {
                     return Err(Error::field("fiber.poisson_ratio", format!("must be in (-1, 0.5), got {nu}")));
                 }
+                if !e.is_finite() {
+                    return Err(Error::field(
+                        "fiber.young_modulus_gpa",
+                        format!("{e:e} Pa is outside double precision: use a physical value"),
+                    ));
+                }
                 let b = e * std::f64::consts::PI * d.powi(4) / 64.0;
                 [b, b, b / (1.0 + nu)]
             }
@@ -554,6 +570,36 @@ impl Scene {
                 [b, b, t]
             }
         };
+        // Products of huge or tiny inputs must stay within double precision.
+        let section_field = if section {
+            "fiber.diameter_mm"
+        } else {
+            "fiber.bending_stiffness_nm2"
+        };
+        for (i, b) in stiffness.iter().enumerate() {
+            if !(b.is_normal() && b.is_finite()) {
+                let what = if section {
+                    "with fiber.young_modulus_gpa, E π d⁴/64"
+                } else {
+                    "the stiffness"
+                };
+                return Err(Error::field(
+                    if section || i < 2 { section_field } else { "fiber.torsional_stiffness_nm2" },
+                    format!("{what} = {b:e} N m² is outside double precision (overflow or underflow): use a physical value"),
+                ));
+            }
+        }
+        // The solver's force and energy scales, Nf B1 / R0² and Nf B1 / R0.
+        let force_scale = m.fibers as f64 * stiffness[0] / (radius * radius);
+        if !(force_scale.is_normal() && (stiffness[0] / radius).is_normal()) {
+            return Err(Error::field(
+                "mesh.radius_mm",
+                format!(
+                    "with the fiber stiffness {:e} N m², the force scale Nf B1 / R0² = {force_scale:e} N is outside double precision: use a physical radius",
+                    stiffness[0]
+                ),
+            ));
+        }
         let quartic =
             match (self.model.energy, &self.model.superquadratic) {
                 (EnergyChoice::Quadratic, None) => None,
@@ -663,6 +709,14 @@ impl Scene {
         let s = &self.solver;
         let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
         let htol = positive("solver.height_tolerance", s.height_tolerance)?;
+        if htol > MAX_HEIGHT_TOLERANCE {
+            return Err(Error::field(
+                "solver.height_tolerance",
+                format!(
+                    "must be at most {MAX_HEIGHT_TOLERANCE:e} (relative to H0: a larger one lets each level's height miss its target by more than 0.1 %), got {htol:e}"
+                ),
+            ));
+        }
         if s.max_newton_iterations < 1 {
             return Err(Error::field(
                 "solver.max_newton_iterations",

@@ -264,16 +264,19 @@ pub fn follow_observed<P: PathProblem>(
                 }
             }
         };
+        // The unloaded level is the reference state: its shortening is 0, not the
+        // round-off of the height's quadrature (−1e-13).
+        let unloaded = matches!(load, Load::Displacement(d) | Load::Force(d) if *d == 0.0);
         let pt = PathPoint {
             level,
-            displacement: h0 - sol.c,
+            displacement: if unloaded { 0.0 } else { h0 - sol.c },
             force: match load {
                 // A fully locked state holds under a range of forces: report the least.
                 Load::Displacement(_) => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
                 Load::Force(_) => -sol.lambda,
             },
             energy: sol.f,
-            height: sol.c,
+            height: if unloaded { h0 } else { sol.c },
             x: sol.x,
             newton_iterations: sol.newton_iterations,
             seconds: start.elapsed().as_secs_f64(),

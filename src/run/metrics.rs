@@ -56,7 +56,22 @@ pub struct PlateauMetrics {
 }
 
 /// Column names of the metrics in a sweep CSV (the serde names of [`MetricColumns`]).
-pub const METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
+/// They are the keys of `metrics.json`; files written by earlier builds used `_N` and
+/// `_N_per_mm`, which [`MetricColumns`] still reads ([`OLD_METRIC_COLUMNS`]).
+pub const METRIC_COLUMNS: &str = "initial_stiffness_n_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_n,plateau_flatness,min_stiffness_n_per_mm,lock_onset_mm,final_displacement_mm,final_force_n";
+
+/// The former names of the metric columns of `points.csv` (read as aliases).
+pub const OLD_METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
+
+/// The current name of a `points.csv` column that may carry its former name
+/// (`plateau_mean_force_N` → `plateau_mean_force_n`); other names are returned as given.
+pub fn current_column_name(name: &str) -> &str {
+    OLD_METRIC_COLUMNS
+        .split(',')
+        .zip(METRIC_COLUMNS.split(','))
+        .find(|(old, _)| *old == name)
+        .map_or(name, |(_, new)| new)
+}
 
 /// The metrics as the columns of a sweep's `points.csv`; `None` fields are empty (every
 /// field is `None` for a point without metrics).
@@ -64,7 +79,7 @@ pub const METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,pl
 #[allow(missing_docs)] // the fields are those of PlateauMetrics
 pub struct MetricColumns {
     /// [`PlateauMetrics::initial_stiffness_n_per_mm`] (N/mm).
-    #[serde(rename = "initial_stiffness_N_per_mm")]
+    #[serde(alias = "initial_stiffness_N_per_mm")]
     pub initial_stiffness_n_per_mm: Option<f64>,
     /// [`PlateauMetrics::plateau_start_mm`], in mm.
     pub plateau_start_mm: Option<f64>,
@@ -75,19 +90,19 @@ pub struct MetricColumns {
     /// [`PlateauMetrics::plateau_open`].
     pub plateau_open: Option<bool>,
     /// [`PlateauMetrics::plateau_mean_force_n`] (N).
-    #[serde(rename = "plateau_mean_force_N")]
+    #[serde(alias = "plateau_mean_force_N")]
     pub plateau_mean_force_n: Option<f64>,
     /// [`PlateauMetrics::plateau_flatness`].
     pub plateau_flatness: Option<f64>,
     /// [`PlateauMetrics::min_stiffness_n_per_mm`] (N/mm).
-    #[serde(rename = "min_stiffness_N_per_mm")]
+    #[serde(alias = "min_stiffness_N_per_mm")]
     pub min_stiffness_n_per_mm: Option<f64>,
     /// [`PlateauMetrics::lock_onset_mm`], in mm.
     pub lock_onset_mm: Option<f64>,
     /// [`PlateauMetrics::final_displacement_mm`], in mm.
     pub final_displacement_mm: Option<f64>,
     /// [`PlateauMetrics::final_force_n`] (N).
-    #[serde(rename = "final_force_N")]
+    #[serde(alias = "final_force_N")]
     pub final_force_n: Option<f64>,
 }
 
