@@ -98,11 +98,11 @@ fn read_cells(path: &Path) -> Res<Vec<Cell>> {
     let col = |n: &str| {
         header
             .iter()
-            .position(|c| *c == n)
+            .position(|c| braidmesh::run::metrics::current_column_name(c) == n)
             .ok_or(format!("no column {n}"))
     };
     let (ia, id) = (col("mesh.braid_angle_deg")?, col("fiber.diameter_mm")?);
-    let (iforce, iwidth) = (col("plateau_mean_force_N")?, col("plateau_width_mm")?);
+    let (iforce, iwidth) = (col("plateau_mean_force_n")?, col("plateau_width_mm")?);
     let mut out = Vec::new();
     for l in lines {
         let f: Vec<&str> = l.split(',').collect();

@@ -469,8 +469,8 @@ fn check_hashes(sweep: &Sweep, file: &Path, rows: &[(usize, String, String)]) ->
     Err(Error::field(
         "sweep",
         format!(
-            "{} of the {} rows of {} were computed for a different scene or metric settings than the sweep gives now \
-             (points {}{}): the base scene or the sweep changed; start over with --force or use another --out",
+            "{} of the {} rows of {} were computed by a different sweep or base scene: their points' scenes or metric \
+             settings have changed since (points {}{}); start over with --force or use another --out",
             stale.len(),
             rows.len(),
             file.display(),

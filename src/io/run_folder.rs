@@ -247,8 +247,8 @@ impl RunFolder {
         &self.work
     }
 
-    /// Start the run: write `scene.toml`, the header of `path.csv` and a `run.toml` with
-    /// `status = "running"` into the working folder. `meta` describes the run (its
+    /// Start the run: write `scene.toml`, a `run.toml` with `status = "running"` and the
+    /// header of `path.csv` into the working folder. `meta` describes the run (its
     /// `levels_solved` and timings are updated as levels arrive).
     pub fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
         write_file(
@@ -256,14 +256,14 @@ impl RunFolder {
             "scene.toml",
             &toml_text(&scene.with_defaults()?)?,
         )?;
+        meta.status = "running".into();
+        meta.levels_solved = 0;
+        write_file(&self.work, "run.toml", &toml_text(&meta)?)?;
         let p = self.work.join("path.csv");
         injected("path.csv").map_err(|e| Error::io(&p, e))?;
         let mut f = File::create(&p).map_err(|e| Error::io(&p, e))?;
         writeln!(f, "{PATH_COLUMNS}").map_err(|e| Error::io(&p, e))?;
         self.path_csv = Some(f);
-        meta.status = "running".into();
-        meta.levels_solved = 0;
-        write_file(&self.work, "run.toml", &toml_text(&meta)?)?;
         self.meta = Some(meta);
         Ok(())
     }

@@ -48,6 +48,9 @@ pub fn compliance<P: ConstrainedProblem>(p: &P, x: &[f64], lambda: f64) -> Optio
 /// Samples of the displacement-controlled path between two suspicious levels.
 const SAMPLES: usize = 8;
 
+/// How often the step to a sample that does not converge directly is halved.
+const MAX_SAMPLE_HALVINGS: u32 = 5;
+
 /// Per-path state of the snap check (see the module docs).
 pub struct SnapCheck<'a, P> {
     problem: Memo<&'a P>,
@@ -103,9 +106,34 @@ impl<'a, P: PathProblem> SnapCheck<'a, P> {
             let mut x = prev.x.clone();
             let mut lambda = -prev.force;
             let mut last_f = prev.force;
+            let mut d_at = prev.displacement;
             for j in 1..SAMPLES {
                 let dj = prev.displacement + dd * j as f64 / SAMPLES as f64;
-                match solve_constrained(p, &x, lambda, h0 - dj, &self.settings) {
+                // A sample too far from the last one for a direct solve is approached in
+                // halved steps (a failed solve there is no evidence of a limit point).
+                let mut solved = solve_constrained(p, &x, lambda, h0 - dj, &self.settings);
+                let mut halvings = 0;
+                while solved.is_err() && halvings < MAX_SAMPLE_HALVINGS {
+                    halvings += 1;
+                    let parts = 1usize << halvings;
+                    let (mut xs, mut ls) = (x.clone(), lambda);
+                    for i in 1..=parts {
+                        let di = d_at + (dj - d_at) * i as f64 / parts as f64;
+                        match solve_constrained(p, &xs, ls, h0 - di, &self.settings) {
+                            Ok(sol) if i == parts => {
+                                solved = Ok(sol);
+                                break;
+                            }
+                            Ok(sol) => {
+                                xs = sol.x;
+                                ls = sol.lambda;
+                            }
+                            Err(_) => break,
+                        }
+                    }
+                }
+                d_at = dj;
+                match solved {
                     Err(e) => {
                         reason = Some(format!(
                             "the displacement jumped by {:.4} mm, more than the tangent compliance explains, \

@@ -274,11 +274,41 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     &loads,
                     &self.settings,
                     observers,
-                    |acc, new| snap.check(acc, new),
+                    |acc, new| snap.check(acc, new).or_else(|| self.rigid(new)),
                     on_level,
                 )
             }
         }
+    }
+
+    /// Under force control: `Some` error if the tangent stiffness of a solved level is
+    /// undefined, which happens where every θ coefficient is held on a bound (under
+    /// tension at θ = θmax the mesh cannot extend: the stiffness is unbounded).
+    fn rigid(&self, pt: &PathPoint) -> Option<crate::Error> {
+        let k = crate::path::sensitivity::tangent_stiffness(&self.problem, &pt.x, -pt.force);
+        if k.as_ref().is_ok_and(|k| k.is_finite()) {
+            return None;
+        }
+        let f = pt.force * self.scales.force();
+        let s = &self.scene;
+        let reason = if f < 0.0 {
+            format!(
+                "unreachable: under a tension of {:.6} N the mesh is held at θ = θmax = {:.3}° and cannot extend further \
+                 (its tangent stiffness is unbounded there); raise mesh.theta_max_deg above the braid angle {:.3}° to allow extension",
+                -f,
+                s.theta_max.to_degrees(),
+                s.theta0.to_degrees()
+            )
+        } else {
+            format!(
+                "unreachable: at F = {f:.6} N every θ coefficient is held on a bound and the tangent stiffness is undefined ({})",
+                k.err().map_or("not finite".into(), |e| e.to_string())
+            )
+        };
+        Some(crate::Error::Unreachable {
+            level: pt.level,
+            reason,
+        })
     }
 
     /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
