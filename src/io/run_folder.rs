@@ -177,7 +177,7 @@ impl RunFolder {
     pub fn open(dir: &Path, policy: Overwrite) -> Result<RunFolder> {
         let (target, name) = normalized(dir)?;
         let parent = target.parent().unwrap_or(Path::new("/")).to_path_buf();
-        std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+        std::fs::create_dir_all(&parent).map_err(|e| Error::io(dir, e))?;
         let lock_file = lock(&beside(&target, &name, "lock"), dir)?;
         let old = beside(&target, &name, "old");
         if !target.exists() && old.is_dir() {
