@@ -222,7 +222,7 @@ bad!(
 bad!(
     coefficients_clamped_4,
     [("discretization.coefficients", "4")],
-    ["discretization.coefficients", "5..=100000", "clamped"]
+    ["discretization.coefficients", "5..=1000", "clamped"]
 );
 bad!(
     coefficients_pinned_3,
@@ -230,7 +230,7 @@ bad!(
         ("discretization.coefficients", "3"),
         ("model.ends", "\"pinned\"")
     ],
-    ["discretization.coefficients", "4..=100000", "pinned"]
+    ["discretization.coefficients", "4..=1000", "pinned"]
 );
 bad!(
     coefficients_periodic_2,
@@ -238,12 +238,12 @@ bad!(
         ("discretization.coefficients", "2"),
         ("model.ends", "\"periodic\"")
     ],
-    ["discretization.coefficients", "4..=100000"]
+    ["discretization.coefficients", "4..=400"]
 );
 bad!(
     coefficients_negative,
     [("discretization.coefficients", "-43")],
-    ["discretization.coefficients", "5..=100000"]
+    ["discretization.coefficients", "5..=1000"]
 );
 // quadrature points out of range
 bad!(

@@ -662,3 +662,35 @@ fn random_scenes_never_panic_or_write_nan() {
         }
     }
 }
+
+/// Issue 14, item 14: every n that validation accepts converges at the default
+/// tolerances (the largest, n = 1000, with free ends here; periodic ends up to 400), and
+/// n beyond is refused with the reason.
+#[test]
+fn the_largest_accepted_n_converges_and_beyond_is_refused() {
+    let d = scratch("n");
+    let s = small(3)
+        .replace("coefficients = 11", "coefficients = 1000")
+        .replace("ends = \"clamped\"", "ends = \"free\"");
+    write(&d, "n.toml", &s);
+    let o = bin(&d, &["run", "n.toml", "--out", "n"]);
+    sane(&o);
+    assert!(o.status.success(), "{:?}", text(&o));
+    assert_eq!(path_rows(&d.join("n")).len(), 3);
+    for (ends, n, max) in [("clamped", 1001, "1000"), ("periodic", 401, "400")] {
+        let s = small(3)
+            .replace("coefficients = 11", &format!("coefficients = {n}"))
+            .replace("ends = \"clamped\"", &format!("ends = \"{ends}\""));
+        write(&d, "big.toml", &s);
+        let o = bin(&d, &["run", "big.toml", "--out", "big"]);
+        sane(&o);
+        let (_, err) = text(&o);
+        assert!(!o.status.success());
+        assert!(err.contains("discretization.coefficients"), "{err}");
+        assert!(err.contains(&format!("..={max}")), "{err}");
+        assert!(
+            err.contains("do not converge") || err.contains("no longer"),
+            "{err}"
+        );
+    }
+}

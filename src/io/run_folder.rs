@@ -4,7 +4,7 @@
 //! `.DIR.lock` beside it, released by the system when the process ends, however it ends)
 //! and creates the working folder `.DIR.partial` beside it. The run writes there:
 //! `scene.toml` first, then one `path.csv` row per solved level, flushed at once, with
-//! `run.toml` rewritten after each row (`status = "running"`, `levels_solved`). When the
+//! `run.toml` rewritten as rows arrive (`status = "running"`, `levels_solved`, at most 0.2 s behind). When the
 //! run is done, [`RunFolder::finish`] writes `profiles.csv`, `metrics.json` and the final
 //! `run.toml`, and replaces `DIR` by the working folder in two renames. So:
 //!
@@ -167,6 +167,7 @@ pub struct RunFolder {
     meta: Option<RunMeta>,
     rows: usize,
     error: Option<Error>,
+    progress_at: std::time::Instant,
     _lock: File,
 }
 
@@ -230,6 +231,7 @@ impl RunFolder {
             meta: None,
             rows: 0,
             error: None,
+            progress_at: std::time::Instant::now(),
             _lock: lock_file,
         })
     }
@@ -310,8 +312,13 @@ impl RunFolder {
             m.levels_solved = self.rows;
             m.newton_iterations += row.iterations;
             m.solve_seconds += row.solve_ms * 1e-3;
-            let text = toml_text(m)?;
-            write_file(&self.work, "run.toml", &text)?;
+            // At most every 0.2 s (and for the first level): a path of 10⁶ small levels
+            // is not slowed by its progress record.
+            if self.rows == 1 || self.progress_at.elapsed().as_secs_f64() > 0.2 {
+                let text = toml_text(m)?;
+                write_file(&self.work, "run.toml", &text)?;
+                self.progress_at = std::time::Instant::now();
+            }
         }
         Ok(())
     }

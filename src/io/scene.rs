@@ -399,6 +399,14 @@ impl Resolved {
     }
 }
 
+/// The most B-spline coefficients per field (clamped, pinned and free ends): the paper
+/// case converges at n = 1000 with the default tolerances and fails from n ≈ 1400.
+pub const MAX_COEFFICIENTS: usize = 1000;
+
+/// The most B-spline coefficients per field with periodic ends (whose Hessian is dense in
+/// its corners: a level at n = 400 takes seconds, at n = 1000 minutes).
+pub const MAX_COEFFICIENTS_PERIODIC: usize = 400;
+
 /// The largest `solver.height_tolerance` a scene may give (relative to H0).
 pub const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
 
@@ -626,13 +634,25 @@ impl Scene {
             };
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
-        if d.coefficients < min_n || d.coefficients > 100_000 {
+        let max_n = if self.model.ends == Ends::Periodic {
+            MAX_COEFFICIENTS_PERIODIC
+        } else {
+            MAX_COEFFICIENTS
+        } as i64;
+        if d.coefficients < min_n || d.coefficients > max_n {
             return Err(Error::field(
                 "discretization.coefficients",
                 format!(
-                    "must be in {min_n}..=100000 for {} ends, got {}",
+                    "must be in {min_n}..={max_n} for {} ends, got {} (above {max_n} the Newton solves no longer \
+                     converge reliably, or in reasonable time, at double precision: the bending Hessian's condition \
+                     number grows like n⁴{})",
                     self.model.ends.as_str(),
-                    d.coefficients
+                    d.coefficients,
+                    if max_n == MAX_COEFFICIENTS_PERIODIC as i64 {
+                        ", and the periodic Hessian is not banded"
+                    } else {
+                        ""
+                    }
                 ),
             ));
         }
