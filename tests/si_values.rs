@@ -522,13 +522,9 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
     check_stiffness_column(&rows, "binary");
     check_metrics(
         |name| {
-            let key = match name {
-                "plateau_mean_force_n" => "plateau_mean_force_n",
-                n => n,
-            };
-            metrics[key]
+            metrics[name]
                 .as_f64()
-                .unwrap_or_else(|| panic!("metrics.json: {key}"))
+                .unwrap_or_else(|| panic!("metrics.json: {name}"))
         },
         "binary",
     );
