@@ -155,7 +155,7 @@ fn a_sweep_in_memory_equals_its_points_csv() {
         assert_eq!(f[col("model.ends")], p.values[1].as_str().unwrap());
         assert_eq!(f[col("status")], p.status);
         assert_eq!(f[col("levels_solved")], p.levels_solved.to_string());
-        let force: f64 = f[col("final_force_N")].parse().unwrap();
+        let force: f64 = f[col("final_force_n")].parse().unwrap();
         assert_eq!(
             Some(force),
             p.metrics.final_force_n,
