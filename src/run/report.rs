@@ -35,7 +35,7 @@ pub struct LevelRow {
     #[serde(rename = "energy_J")]
     pub energy_j: f64,
     /// Energy part `bend1` of the density (for the quadratic W ½B₁Δu₁², bending about
-    /// d₁), in J; 0 when the density has no part of that name (see `energy_parts`).
+    /// d₁), in J; 0 when the density has no part of that name (all parts: `RunResult::part_energies`).
     #[serde(rename = "energy_bend1_J")]
     pub energy_bend1_j: f64,
     /// Energy part `bend2` (for the quadratic W ½B₂Δu₂², bending about d₂), in J; 0 when
