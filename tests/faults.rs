@@ -694,3 +694,45 @@ fn the_largest_accepted_n_converges_and_beyond_is_refused() {
         );
     }
 }
+
+/// Issue 14, leftover of item 13: with θmax = θ0 the reachable range has no extension,
+/// and run.toml says exactly 0 (not the rounding of the extreme search).
+#[test]
+fn no_extension_is_written_as_exactly_zero() {
+    let d = scratch("noext");
+    write(&d, "n.toml", &small(2));
+    let o = bin(&d, &["run", "n.toml", "--out", "n", "--reach"]);
+    sane(&o);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let meta: toml::Table = read(&d.join("n/run.toml")).parse().unwrap();
+    let reach = meta["reach"].as_table().expect("[reach] in run.toml");
+    assert_eq!(reach["max_extension_mm"].as_float(), Some(0.0), "{reach:?}");
+    assert!(reach["max_compression_mm"].as_float().unwrap() > 60.0);
+}
+
+/// Issue 14, leftover of item 17: `evaluations.csv` of a design uses the documented
+/// column name `plateau_mean_force_n`.
+#[test]
+fn design_evaluations_use_the_documented_force_column() {
+    let d = scratch("evalcols");
+    write(&d, "base.toml", &small(11));
+    let spec = r#"
+name = "probe"
+base = "base.toml"
+unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
+[target]
+plateau_force_n = 1.0
+plateau_width_mm = 20.0
+[vary]
+"mesh.braid_angle_deg" = { min = 66.0, max = 76.0, start = 70.0 }
+[search]
+max_evaluations = 1
+"#;
+    write(&d, "probe.toml", spec);
+    let o = bin(&d, &["design", "probe.toml", "--out", "p"]);
+    sane(&o);
+    let log = read(&d.join("p/evaluations.csv"));
+    let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+    assert!(header.contains(&"plateau_mean_force_n"), "{header:?}");
+    assert!(!header.contains(&"plateau_mean_force_N"), "{header:?}");
+}

@@ -401,7 +401,7 @@ pub fn log_csv(design: &Design) -> Result<String> {
     cols.extend(
         [
             "misfit",
-            "plateau_mean_force_N",
+            "plateau_mean_force_n",
             "plateau_width_mm",
             "plateau_start_mm",
             "plateau_end_mm",

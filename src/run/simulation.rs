@@ -335,8 +335,10 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             max_height_mm: r.max * mm,
             min_attained: r.min_attained,
             max_attained: r.max_attained,
-            max_compression_mm: (h0 - r.min) * mm,
-            max_extension_mm: (r.max - h0) * mm,
+            // The reference h0 is admissible, so neither is negative; a bound at θ0 gives
+            // exactly 0 (not the rounding of the extreme search, ~1e-14).
+            max_compression_mm: exact_zero(h0 - r.min, h0) * mm,
+            max_extension_mm: exact_zero(r.max - h0, h0) * mm,
         }
     }
 
@@ -412,5 +414,15 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             self.problem.density.name(),
             d.bandwidth
         )
+    }
+}
+
+/// `d` (a distance from the reference height `h0`), 0 when negative or within rounding
+/// (1e-12 h0) of 0.
+fn exact_zero(d: f64, h0: f64) -> f64 {
+    if d <= 1e-12 * h0.abs() {
+        0.0
+    } else {
+        d
     }
 }
