@@ -123,12 +123,12 @@ fn main() -> Res<()> {
 
     // Force-displacement.
     let mut fp = Plot::new(
-        "Axial force vs. displacement (paper Fig. 4), clamped ends",
+        "Axial force vs. displacement (paper Fig. 4)",
         "top-base displacement δ [mm]",
         "compressive force F [N]",
     );
     fp.series.push(Series::new(
-        "φ ≡ 0 (Darboux hypothesis)",
+        "φ ≡ 0 (Darboux), clamped",
         d.force_curve(),
         DARBOUX,
         Kind::Solid,
@@ -136,7 +136,7 @@ fn main() -> Res<()> {
     fp.series
         .push(Series::new("", d41.force_curve(), DARBOUX, Kind::Dots));
     fp.series.push(Series::new(
-        "φ free",
+        "φ free, clamped",
         p.force_curve(),
         PHI_FREE,
         Kind::Solid,
@@ -144,36 +144,36 @@ fn main() -> Res<()> {
     fp.series
         .push(Series::new("", p41.force_curve(), PHI_FREE, Kind::Dots));
     fp.series.push(Series::new(
-        "φ ≡ 0, pinned ends (θ_v free)",
+        "φ ≡ 0, pinned (θ_v free)",
         dp.force_curve(),
         GREY,
         Kind::Dashed,
     ));
     fp.series.push(Series::new(
-        "dots: the paper's 41 levels",
+        "dots: solved levels (41)",
         vec![],
         GREY,
         Kind::Dots,
     ));
     if let Some((a, b, f0, f1)) = sd.plateau {
         fp.bands
-            .push((a, b, format!("plateau φ≡0: {f0:.2}–{f1:.2} N"), DARBOUX));
+            .push((a, b, format!("plateau, φ ≡ 0:\n{f0:.2}–{f1:.2} N"), DARBOUX));
     }
     if let Some((a, _)) = sd.onset {
         fp.vlines
-            .push((a, format!("lock onset φ≡0: {a:.2} mm"), DARBOUX));
+            .push((a, format!("φ ≡ 0 locks: {a:.1} mm"), DARBOUX));
     }
     if let Some((a, _)) = sp.onset {
         fp.vlines
-            .push((a, format!("lock onset φ free: {a:.2} mm"), PHI_FREE));
+            .push((a, format!("φ free locks: {a:.1} mm"), PHI_FREE));
     }
     fp.x_range = Some((0.0, 50.0));
     fp.y_range = Some((0.0, 4.6));
-    fp.save(&dir, "force_displacement")?;
+    wrote(fp.save(&dir, "force_displacement")?);
 
     // Tangent stiffness.
     let mut kpl = Plot::new(
-        "Tangent stiffness dF/dδ (exact sensitivity)",
+        "Tangent stiffness (exact sensitivity)",
         "top-base displacement δ [mm]",
         "dF/dδ [N/mm]",
     );
@@ -185,67 +185,86 @@ fn main() -> Res<()> {
             .collect()
     };
     kpl.series
-        .push(Series::new("φ ≡ 0", curve(&d, &kd), DARBOUX, Kind::Solid));
-    kpl.series
-        .push(Series::new("φ free", curve(&p, &kp), PHI_FREE, Kind::Solid));
+        .push(Series::new("φ ≡ 0, clamped", curve(&d, &kd), DARBOUX, Kind::Solid));
     kpl.series.push(Series::new(
-        "φ ≡ 0, pinned ends",
+        "φ free, clamped",
+        curve(&p, &kp),
+        PHI_FREE,
+        Kind::Solid,
+    ));
+    kpl.series.push(Series::new(
+        "φ ≡ 0, pinned",
         curve(&dp, &kdp),
         GREY,
         Kind::Dashed,
     ));
-    kpl.hlines.push((0.0, String::new(), BLACK_RGB));
+    kpl.hlines.push((0.0, String::new(), INK));
     if let Some((a, _)) = sd.onset {
-        kpl.vlines.push((a, "lock onset φ≡0".into(), DARBOUX));
+        kpl.vlines.push((a, "φ ≡ 0 locks".into(), DARBOUX));
     }
     if let Some((a, _)) = sp.onset {
-        kpl.vlines.push((a, "lock onset φ free".into(), PHI_FREE));
+        kpl.vlines.push((a, "φ free locks".into(), PHI_FREE));
     }
     kpl.x_range = Some((0.0, 50.0));
     kpl.y_range = Some((-0.05, 0.6));
-    kpl.legend = plotters::prelude::SeriesLabelPosition::UpperLeft;
+    kpl.legend = Corner::UpperLeft;
     kpl.vline_labels_top = true;
-    kpl.save(&dir, "stiffness")?;
+    wrote(kpl.save(&dir, "stiffness")?);
 
-    // Meridian profiles at 11 levels (φ ≡ 0), side by side.
+    // Meridian profiles at 11 levels (φ ≡ 0), side by side, to scale: each labelled by
+    // its δ, a gap of GAP mm between neighbours, a scale bar instead of an x axis.
+    const GAP: f64 = 5.0;
     let targets: Vec<f64> = (0..11).map(|k| 5.0 * k as f64).collect();
-    let spacing = 26.0;
     let theta_min = d.sim.problem().theta_bounds.0.to_degrees();
     let mut shapes = Plot::new(
-        "Equilibrium shapes, φ ≡ 0 (paper Fig. 4 insets); red: locked core θ = θmin",
-        "radius r about each axis [mm] (profiles 26 mm apart)",
+        "Equilibrium shapes, φ ≡ 0, clamped (paper Fig. 4 insets)",
+        "",
         "height z [mm]",
     );
+    shapes.hide_x_axis = true;
     let mut srows = Vec::new();
+    let mut off = 0.0;
+    let mut prev_r = 0.0;
     for (j, t) in targets.iter().enumerate() {
         let i = d.nearest(*t);
         let prof = d.profile(i, 301);
-        let off = spacing * j as f64;
-        let c = ramp_color(j as f64 / 10.0);
+        let rmax = prof.iter().map(|q| q.r_mm).fold(0.0, f64::max);
+        if j > 0 {
+            off += prev_r + GAP + rmax;
+        }
+        prev_r = rmax;
+        let c = level_color(j, targets.len());
         for side in [-1.0, 1.0] {
             let pts: Vec<(f64, f64)> = prof.iter().map(|q| (off + side * q.r_mm, q.z_mm)).collect();
             shapes.series.push(Series::new("", pts, c, Kind::Solid));
-            // the locked part, drawn over in red
+            // the locked part, drawn over in vermillion
             let mut run: Vec<(f64, f64)> = Vec::new();
             for q in &prof {
                 if q.theta_deg <= theta_min + 0.06 {
                     run.push((off + side * q.r_mm, q.z_mm));
                 } else if !run.is_empty() {
                     shapes.series.push(
-                        Series::new("", std::mem::take(&mut run), PHI_FREE, Kind::Solid).width(4),
+                        Series::new("", std::mem::take(&mut run), PHI_FREE, Kind::Solid)
+                            .width(LINE_PX + 3),
                     );
                 }
             }
             if !run.is_empty() {
                 shapes
                     .series
-                    .push(Series::new("", run, PHI_FREE, Kind::Solid).width(4));
+                    .push(Series::new("", run, PHI_FREE, Kind::Solid).width(LINE_PX + 3));
             }
         }
+        let label = d.reports[i].displacement_mm.abs();
+        let top = prof.last().map_or(0.0, |q| q.z_mm);
         shapes.notes.push((
-            off - 8.0,
-            100.0,
-            format!("{:.0} mm", d.reports[i].displacement_mm.abs()),
+            off,
+            top + 1.5,
+            if j == 0 {
+                format!("δ = {label:.0} mm")
+            } else {
+                format!("{label:.0} mm")
+            },
         ));
         for q in &prof {
             srows.push(vec![
@@ -257,15 +276,21 @@ fn main() -> Res<()> {
             ]);
         }
     }
-    shapes.x_range = Some((-spacing * 0.6, spacing * 10.6));
-    shapes.y_range = Some((-3.0, 104.0));
-    // roughly equal scales on both axes
-    let px = 5.2;
+    shapes
+        .series
+        .push(Series::new("locked core, θ = θmin", vec![], PHI_FREE, Kind::Solid).width(LINE_PX + 3));
+    let right = off + prev_r + 12.0;
+    shapes.scale_bar = Some((right - 10.0, 3.0, 10.0, "10 mm".into()));
+    shapes.x_range = Some((-10.0, right + 2.0));
+    shapes.y_range = Some((-2.0, 106.0));
+    shapes.legend = Corner::UpperRight;
+    // equal scales on both axes: plotting area ≈ 5 px/mm, plus the label areas
+    let px = 5.0;
     shapes.size = (
-        (px * spacing * 11.2) as u32 + 140,
-        (px * 107.0) as u32 + 160,
+        (px * (right + 12.0)) as u32 + 110,
+        (px * 108.0) as u32 + 90,
     );
-    shapes.save(&dir, "shapes")?;
+    wrote(shapes.save(&dir, "shapes")?);
     write_csv(
         &dir,
         "shapes.csv",
@@ -321,5 +346,3 @@ fn main() -> Res<()> {
     );
     Ok(())
 }
-
-const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);

@@ -17,7 +17,7 @@ fn main() -> Res<()> {
     let h0_mm = d.sim.scene().height() * 1e3;
 
     let mut plot = Plot::new(
-        "Braiding angle θ(v) at increasing compression, φ ≡ 0 (paper Fig. 5a)",
+        "Braiding angle θ(v), φ ≡ 0 (paper Fig. 5a)",
         "reference height coordinate v [mm]",
         "braiding angle θ [°]",
     );
@@ -28,9 +28,9 @@ fn main() -> Res<()> {
         let prof = d.profile(i, 401);
         let pts: Vec<(f64, f64)> = prof.iter().map(|q| (q.v_mm, q.theta_deg)).collect();
         plot.series.push(Series::new(
-            &format!("δ = {:.0} mm", d.reports[i].displacement_mm.abs()),
+            "", // the colour bar tells δ
             pts,
-            ramp_color(k as f64 / 10.0),
+            level_color(k, 11),
             Kind::Solid,
         ));
         for q in &prof {
@@ -43,10 +43,16 @@ fn main() -> Res<()> {
         PHI_FREE,
     ));
     plot.x_range = Some((0.0, h0_mm));
+    plot.hline_labels_below = true;
     plot.y_range = Some((15.0, 75.0));
-    plot.legend_outside = true;
-    plot.size = (1210, 700);
-    plot.save(&dir, "theta_profiles")?;
+    plot.colorbar = Some(ColorBar {
+        label: "displacement δ [mm]".into(),
+        lo: -2.5,
+        hi: 52.5,
+        bands: (0..=10).map(|k| level_color(k, 11)).collect(),
+        ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
+    });
+    wrote(plot.save(&dir, "theta_profiles")?);
     write_csv(
         &dir,
         "theta_profiles.csv",
@@ -64,9 +70,9 @@ fn main() -> Res<()> {
             .collect()
     };
     let mut lp = Plot::new(
-        "Length of the locked core (θ within 0.06° of θmin)",
+        "Locked core (θ within 0.06° of θmin)",
         "top-base displacement δ [mm]",
-        "locked length, reference coordinate v [mm]",
+        "locked length in v [mm]",
     );
     lp.series
         .push(Series::new("φ ≡ 0", curve(&df), DARBOUX, Kind::Solid));
@@ -74,7 +80,7 @@ fn main() -> Res<()> {
         .push(Series::new("φ free", curve(&pf), PHI_FREE, Kind::Solid));
     lp.x_range = Some((0.0, 50.0));
     lp.y_range = Some((0.0, 55.0));
-    lp.save(&dir, "locked_length")?;
+    wrote(lp.save(&dir, "locked_length")?);
     let lrows: Vec<Vec<f64>> = (0..df.reports.len())
         .map(|i| {
             vec![

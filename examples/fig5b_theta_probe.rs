@@ -36,7 +36,7 @@ fn main() -> Res<()> {
     plot.series
         .push(Series::new("", curve(&p41), PHI_FREE, Kind::Dots));
     plot.series.push(Series::new(
-        "dots: the paper's 41 levels",
+        "dots: solved levels (41)",
         vec![],
         GREY,
         Kind::Dots,
@@ -44,9 +44,10 @@ fn main() -> Res<()> {
     let tmin = d.sim.problem().theta_bounds.0.to_degrees();
     plot.hlines.push((tmin, format!("θmin = {tmin:.0}°"), GREY));
     plot.x_range = Some((0.0, 50.0));
+    plot.hline_labels_below = true;
     plot.y_range = Some((15.0, 75.0));
-    plot.legend = plotters::prelude::SeriesLabelPosition::UpperRight;
-    plot.save(&dir, "theta_probe")?;
+    plot.legend = Corner::UpperRight;
+    wrote(plot.save(&dir, "theta_probe")?);
     let rows: Vec<Vec<f64>> = (0..d.reports.len())
         .map(|i| {
             vec![

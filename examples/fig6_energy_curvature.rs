@@ -32,7 +32,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     plot.series.push(Series::new(
         "bending 2 (about d2)",
         col(&|t| t.part_curvatures[1]),
-        RGBA_CYAN,
+        SKY,
         Kind::Dashed,
     ));
     plot.series.push(Series::new(
@@ -45,10 +45,10 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
         Series::new(
             "total = dF/dδ",
             col(&|t| t.energy_curvature),
-            BLACK_RGB,
+            INK,
             Kind::Solid,
         )
-        .width(3),
+        .width(LINE_PX + 1),
     );
     plot.hlines.push((0.0, String::new(), GREY));
     let onset = run.lock_onset().map(|i| dmm[i]);
@@ -58,15 +58,15 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     }
     plot.x_range = Some((0.0, 50.0));
     plot.y_range = Some((-0.05, 0.55));
-    plot.legend_outside = true;
-    plot.size = (1260, 700);
-    plot.save(dir, &format!("energy_curvature_{tag}"))?;
+    plot.legend = Corner::UpperLeft;
+    wrote(plot.save(dir, &format!("energy_curvature_{tag}"))?);
     // Zoom on the plateau, where the bending curvatures turn negative.
     let mut zoom = plot.clone();
     zoom.title = format!("{title}: plateau detail");
     zoom.x_range = Some((5.0, onset.map_or(50.0, |a| (a + 4.0).min(50.0))));
-    zoom.y_range = Some((-0.03, 0.06));
-    zoom.save(dir, &format!("energy_curvature_{tag}_zoom"))?;
+    zoom.y_range = Some((-0.07, 0.06));
+    zoom.legend = Corner::LowerLeft;
+    wrote(zoom.save(dir, &format!("energy_curvature_{tag}_zoom"))?);
     let rows: Vec<Vec<f64>> = (0..t.len())
         .map(|i| {
             vec![
@@ -152,7 +152,3 @@ fn main() -> Res<()> {
     )?;
     Ok(())
 }
-
-const BLACK_RGB: plotters::style::RGBColor = plotters::style::RGBColor(0, 0, 0);
-const PURPLE: plotters::style::RGBColor = plotters::style::RGBColor(120, 40, 160);
-const RGBA_CYAN: plotters::style::RGBColor = plotters::style::RGBColor(0, 170, 220);

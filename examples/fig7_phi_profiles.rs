@@ -28,9 +28,9 @@ fn main() -> Res<()> {
         let pts: Vec<(f64, f64)> = prof.iter().map(|q| (q.v_mm, q.phi_deg)).collect();
         let dmm = p.reports[i].displacement_mm.abs();
         plot.series.push(Series::new(
-            &format!("δ = {dmm:.0} mm"),
+            "", // the colour bar tells δ
             pts,
-            ramp_color(k as f64 / 10.0),
+            level_color(k, 11),
             Kind::Solid,
         ));
         for q in &prof {
@@ -54,9 +54,14 @@ fn main() -> Res<()> {
     plot.hlines.push((0.0, String::new(), GREY));
     plot.vlines.push((h0_mm / 2.0, "H0/2".into(), GREY));
     plot.x_range = Some((0.0, h0_mm));
-    plot.legend_outside = true;
-    plot.size = (1210, 700);
-    plot.save(&dir, "phi_profiles")?;
+    plot.colorbar = Some(ColorBar {
+        label: "displacement δ [mm]".into(),
+        lo: -2.5,
+        hi: 52.5,
+        bands: (0..=10).map(|k| level_color(k, 11)).collect(),
+        ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
+    });
+    wrote(plot.save(&dir, "phi_profiles")?);
     write_csv(
         &dir,
         "phi_profiles.csv",

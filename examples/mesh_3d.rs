@@ -6,8 +6,10 @@
 //! N_f/2 fibers of each hand, evenly spaced in u0.
 //!
 //! Writes one legacy-VTK polyline file per level (open in ParaView; cell scalar
-//! `chirality` = +1 right-handed, −1 left-handed), the (v, r, z) tables used, and an
-//! orthographic rendering of all levels side by side (SVG and PNG).
+//! `chirality` = +1 right-handed, −1 left-handed), the (v, r, z) tables used, and a
+//! picture of all levels side by side (SVG, PNG, PDF): an oblique view from 20° above
+//! that keeps heights true, drawn back to front in depth layers with both families
+//! alternating inside each layer, faded with depth.
 //!
 //! `cargo run --release --example mesh_3d` → `results/mesh_3d/`.
 
@@ -15,7 +17,6 @@ mod common;
 
 use braidmesh::run::report::ProfilePoint;
 use common::*;
-use plotters::style::RGBColor;
 use std::fmt::Write as _;
 
 /// Samples along each fiber.
@@ -93,13 +94,54 @@ fn vtk(fibers: &[(Vec<[f64; 3]>, i32)], title: &str) -> String {
     s
 }
 
-const RIGHT: RGBColor = RGBColor(0, 90, 181);
-const LEFT: RGBColor = RGBColor(220, 50, 32);
-const RIGHT_BACK: RGBColor = RGBColor(180, 200, 225);
-const LEFT_BACK: RGBColor = RGBColor(240, 190, 180);
+/// Depth layers, drawn back to front.
+const LAYERS: usize = 4;
+/// Samples per piece of fibre. Inside a depth layer the pieces are drawn in two passes,
+/// alternating along each fibre and from fibre to fibre, so that each family lies on top
+/// in half of the patches (a woven look) and neither hides the other.
+const PIECE: usize = 8;
+
+/// `c` faded towards white: `f` = 1 full colour, 0 white.
+fn fade(c: RGBColor, f: f64) -> RGBColor {
+    let m = |a: u8| (255.0 - f * (255.0 - a as f64)).round() as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
+}
+
+/// Oblique view from the elevation `ELEVATION` with true heights: screen x = y,
+/// screen y = z − x sin(elevation) (x points to the viewer). Appends the pieces of fibre
+/// `k` of its hand to the depth layers (`2 LAYERS` lists: layer, pass), coloured by hand
+/// and faded with depth.
+fn project(pts: &[[f64; 3]], hand: i32, k: usize, off: f64, layers: &mut [Vec<Series>]) {
+    let se = ELEVATION.sin();
+    let layer = |p: &[f64; 3]| {
+        let depth = p[0] / p[0].hypot(p[1]).max(1e-12); // −1 back … +1 front
+        (((depth + 1.0) / 2.0 * LAYERS as f64) as usize).min(LAYERS - 1)
+    };
+    let base = if hand > 0 { DARBOUX } else { PHI_FREE };
+    let mut flush = |run: Vec<(f64, f64)>, l: usize, piece: usize| {
+        if run.len() >= 2 {
+            let f = 0.3 + 0.7 * (l as f64 + 0.5) / LAYERS as f64;
+            let pass = (piece + k) % 2;
+            layers[2 * l + pass].push(Series::new("", run, fade(base, f), Kind::Solid).width(1));
+        }
+    };
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut cur = (layer(&pts[0]), 0);
+    for (j, p) in pts.iter().enumerate() {
+        let q = (off + p[1], p[2] - se * p[0]);
+        let now = (layer(p), j / PIECE);
+        if now != cur {
+            let last = run.last().copied();
+            flush(std::mem::take(&mut run), cur.0, cur.1);
+            run.extend(last);
+            cur = now;
+        }
+        run.push(q);
+    }
+    flush(run, cur.0, cur.1);
+}
 
 fn main() -> Res<()> {
-    init_fonts()?;
     let dir = out_dir("mesh_3d")?;
     let same = |s: String| s;
     let run = run_case("paper-darboux-clamped.toml", None, &same)?;
@@ -108,14 +150,13 @@ fn main() -> Res<()> {
     let nf = run.sim.scene().fibers();
     let targets = [0.0, 10.0, 20.0, 30.0, 40.0, 50.0];
     let spacing = 30.0;
-    let (se, ce) = ELEVATION.sin_cos();
-    let mut back: Vec<Series> = Vec::new();
-    let mut front: Vec<Series> = Vec::new();
+    let mut layers: Vec<Vec<Series>> = vec![Vec::new(); 2 * LAYERS];
     let mut plot = Plot::new(
-        "Fiber centerlines, φ ≡ 0, clamped ends (orthographic view, 20° elevation)",
-        "horizontal [mm] (meshes 30 mm apart)",
-        "vertical [mm]",
+        "Fibre centrelines, φ ≡ 0, clamped ends",
+        "",
+        "height z [mm] (true scale)",
     );
+    plot.hide_x_axis = true;
     for (j, t) in targets.iter().enumerate() {
         let i = run.nearest(*t);
         let dmm = run.reports[i].displacement_mm.abs();
@@ -146,71 +187,47 @@ fn main() -> Res<()> {
             "v_mm,r_mm,z_mm,theta_deg",
             &rows,
         )?;
-        // Orthographic projection: viewer at +x, elevated; front half is x > 0.
         let off = spacing * j as f64;
-        for (pts, hand) in &fib {
-            let mut run_pts: Vec<(f64, f64)> = Vec::new();
-            let mut run_front: Option<bool> = None;
-            let flush = |pts: Vec<(f64, f64)>,
-                         is_front: bool,
-                         back: &mut Vec<Series>,
-                         front: &mut Vec<Series>| {
-                if pts.len() < 2 {
-                    return;
-                }
-                let c = match (*hand > 0, is_front) {
-                    (true, true) => RIGHT,
-                    (false, true) => LEFT,
-                    (true, false) => RIGHT_BACK,
-                    (false, false) => LEFT_BACK,
-                };
-                let s = Series::new("", pts, c, Kind::Solid).width(1);
-                if is_front {
-                    front.push(s)
-                } else {
-                    back.push(s)
-                }
-            };
-            for p in pts {
-                let is_front = p[0] >= 0.0;
-                let q = (off + p[1], p[2] * ce - p[0] * se);
-                if run_front.is_some_and(|f| f != is_front) {
-                    let last = *run_pts.last().unwrap_or(&q);
-                    flush(
-                        std::mem::take(&mut run_pts),
-                        run_front.unwrap_or(true),
-                        &mut back,
-                        &mut front,
-                    );
-                    run_pts.push(last);
-                }
-                run_front = Some(is_front);
-                run_pts.push(q);
+        let half = fib.len() / 2;
+        for k in 0..half {
+            for (pts, hand) in [&fib[k], &fib[half + k]] {
+                project(pts, *hand, k, off, &mut layers);
             }
-            flush(run_pts, run_front.unwrap_or(true), &mut back, &mut front);
         }
-        plot.notes
-            .push((off - 7.0, 104.0, format!("δ = {dmm:.0} mm")));
+        plot.notes.push((
+            off,
+            103.0,
+            if j == 0 {
+                format!("δ = {dmm:.0} mm")
+            } else {
+                format!("{dmm:.0} mm")
+            },
+        ));
         println!(
             "  δ = {dmm:5.1} mm: height {:.2} mm, largest radius {:.2} mm",
             prof[prof.len() - 1].z_mm,
             prof.iter().map(|q| q.r_mm).fold(0.0, f64::max)
         );
     }
-    plot.series.extend(back);
-    plot.series.extend(front);
+    for l in layers {
+        plot.series.extend(l);
+    }
     plot.series
-        .push(Series::new("right-handed", vec![], RIGHT, Kind::Solid));
+        .push(Series::new("right-handed", vec![], DARBOUX, Kind::Solid));
     plot.series
-        .push(Series::new("left-handed", vec![], LEFT, Kind::Solid));
-    plot.x_range = Some((-0.6 * spacing, spacing * (targets.len() as f64 - 0.4)));
-    plot.y_range = Some((-8.0, 108.0));
-    plot.legend_outside = true;
+        .push(Series::new("left-handed", vec![], PHI_FREE, Kind::Solid));
+    let right = spacing * (targets.len() as f64 - 0.5);
+    plot.x_range = Some((-0.5 * spacing, right + 12.0));
+    plot.y_range = Some((-6.0, 109.0));
+    plot.scale_bar = Some((right, -3.0, 10.0, "10 mm".into()));
+    plot.legend = Corner::Outside;
+    plot.no_grid = true;
+    // equal scales: 7 px/mm in the plotting area, plus the label and legend areas
     let px = 7.0;
     plot.size = (
-        (px * spacing * targets.len() as f64) as u32 + 390,
-        (px * 116.0) as u32 + 160,
+        (px * (right + 12.0 + 0.5 * spacing)) as u32 + 300,
+        (px * 115.0) as u32 + 90,
     );
-    plot.save(&dir, "fibers")?;
+    wrote(plot.save(&dir, "fibers")?);
     Ok(())
 }

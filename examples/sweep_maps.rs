@@ -2,14 +2,15 @@
 //!
 //! Runs (or resumes) a 13 × 11 sweep of the paper mesh (φ ≡ 0, clamped ends, θmin = 90° − θ0,
 //! θmax = θ0) with `braidmesh::apps::sweep`, then draws the mean plateau force and the plateau
-//! width as heat maps (SVG and PNG) under `results/sweep_maps/`.
+//! width as heat maps (SVG, PNG and PDF) under `results/sweep_maps/`; a grey cell with a
+//! cross has no plateau (the stiffness never falls below 10% of its initial value).
 //!
 //! `cargo run --release --example sweep_maps`
 
 mod common;
 use braidmesh::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
 use common::*;
-use plotters::prelude::*;
+use braidmesh::plot::plotters::prelude::*;
 use std::path::Path;
 
 const SPEC: &str = r#"
@@ -81,13 +82,19 @@ fn main() -> Res<()> {
     heat_map(
         &dir,
         "plateau_force",
-        "Mean plateau force [N]",
+        "Mean plateau force (×: no plateau)",
+        "mean plateau force [N]",
         &cells,
         |c| c.force,
     )?;
-    heat_map(&dir, "plateau_width", "Plateau width [mm]", &cells, |c| {
-        c.width
-    })?;
+    heat_map(
+        &dir,
+        "plateau_width",
+        "Plateau width (×: no plateau)",
+        "plateau width [mm]",
+        &cells,
+        |c| c.width,
+    )?;
     Ok(())
 }
 
@@ -121,109 +128,122 @@ fn heat_map(
     dir: &Path,
     stem: &str,
     title: &str,
+    unit_label: &str,
     cells: &[Cell],
     value: impl Fn(&Cell) -> Option<f64>,
 ) -> Res<()> {
-    let svg = dir.join(format!("{stem}.svg"));
-    let png = dir.join(format!("{stem}.png"));
-    draw(
-        SVGBackend::new(&svg, (900, 640)).into_drawing_area(),
-        title,
-        cells,
-        &value,
-    )?;
-    draw(
-        BitMapBackend::new(&png, (900, 640)).into_drawing_area(),
-        title,
-        cells,
-        &value,
-    )?;
-    println!("  wrote {} and {}", svg.display(), png.display());
+    let target = dir.join(format!("{stem}.svg"));
+    let svg = svg_canvas(&target, (COLUMN_PX, 560), |root| {
+        draw(root, title, unit_label, cells, &value)
+    })?;
+    wrote(write_figure(dir, stem, &svg)?);
     Ok(())
 }
 
-fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, plotters::coord::Shift>,
+fn draw(
+    root: DrawingArea<SVGBackend, plotters::coord::Shift>,
     title: &str,
+    unit_label: &str,
     cells: &[Cell],
     value: &dyn Fn(&Cell) -> Option<f64>,
-) -> Res<()>
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE)?;
-    let (map, bar) = root.split_horizontally(760);
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (map, bar) = root.split_horizontally(COLUMN_PX - COLORBAR_PX);
     let mut angles: Vec<f64> = cells.iter().map(|c| c.angle).collect();
     let mut diams: Vec<f64> = cells.iter().map(|c| c.diameter).collect();
     angles.sort_by(f64::total_cmp);
     angles.dedup();
     diams.sort_by(f64::total_cmp);
     diams.dedup();
+    if angles.is_empty() || diams.is_empty() {
+        return Err("the sweep has no points".into());
+    }
     let da = (angles[angles.len() - 1] - angles[0]) / (angles.len() - 1).max(1) as f64;
     let dd = (diams[diams.len() - 1] - diams[0]) / (diams.len() - 1).max(1) as f64;
     let vals: Vec<f64> = cells.iter().filter_map(value).collect();
     let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let mut chart = ChartBuilder::on(&map)
-        .caption(title, ("sans-serif", 26))
-        .margin(15)
-        .x_label_area_size(55)
-        .y_label_area_size(75)
+        .caption(title, (FAMILY, TITLE_PX))
+        .margin(14)
+        .x_label_area_size(62)
+        .y_label_area_size(82)
         .build_cartesian_2d(
             (angles[0] - 0.5 * da)..(angles[angles.len() - 1] + 0.5 * da),
             (diams[0] - 0.5 * dd)..(diams[diams.len() - 1] + 0.5 * dd),
-        )?;
+        )
+        .map_err(e)?;
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("braid angle θ0 [°]      (grey ×: no plateau, k never below 10% of k0)")
-        .y_desc("fiber diameter [mm]")
-        .label_style(("sans-serif", 18))
-        .axis_desc_style(("sans-serif", 20))
-        .draw()?;
+        .x_desc("braid angle θ0 [°]")
+        .y_desc("fibre diameter d [mm]")
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style((FAMILY, TICK_PX))
+        .axis_desc_style((FAMILY, AXIS_PX))
+        .draw()
+        .map_err(e)?;
     for c in cells {
+        // a hair larger than the cell, so that neighbours overlap and no seam shows
         let rect = [
             (c.angle - 0.5 * da, c.diameter - 0.5 * dd),
-            (c.angle + 0.5 * da, c.diameter + 0.5 * dd),
+            (c.angle + 0.52 * da, c.diameter + 0.52 * dd),
         ];
         match value(c) {
             Some(v) => {
                 let t = if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    rect,
-                    ramp_color(t).filled(),
-                )))?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(rect, ramp(t).filled())))
+                    .map_err(e)?;
             }
             None => {
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    rect,
-                    RGBColor(225, 225, 225).filled(),
-                )))?;
-                chart.draw_series(std::iter::once(Cross::new((c.angle, c.diameter), 5, GREY)))?;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        rect,
+                        RGBColor(225, 225, 225).filled(),
+                    )))
+                    .map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(Cross::new(
+                        (c.angle, c.diameter),
+                        5,
+                        GREY.stroke_width(2),
+                    )))
+                    .map_err(e)?;
             }
         }
     }
-    // Color bar
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(60)
-        .margin_bottom(70)
-        .margin_right(10)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..1.0, lo..hi.max(lo + 1e-12))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .label_style(("sans-serif", 16))
-        .draw()?;
-    let steps = 100;
-    for k in 0..steps {
-        let a = lo + (hi - lo) * k as f64 / steps as f64;
-        let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
-        cb.draw_series(std::iter::once(Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            ramp_color((k as f64 + 0.5) / steps as f64).filled(),
-        )))?;
-    }
-    root.present()?;
+    let (_, py) = chart.plotting_area().get_pixel_range();
+    let hi = hi.max(lo + 1e-12);
+    draw_colorbar(
+        &bar,
+        &ColorBar {
+            label: unit_label.into(),
+            lo,
+            hi,
+            bands: vec![],
+            ticks: nice_ticks(lo, hi, 6),
+        },
+        6,
+        py.start,
+        py.end,
+    )?;
+    root.present().map_err(e)?;
     Ok(())
+}
+
+/// About `n` round tick values inside [lo, hi] (steps 1, 2 or 5 × 10^k).
+fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let raw = (hi - lo) / n.max(1) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
 }

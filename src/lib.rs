@@ -31,6 +31,7 @@
 //! - [`run`](mod@run): the one pipeline from a resolved scene to SI results ([`RunResult`]).
 //! - [`io`]: scene files, error messages, the one writer of result files.
 //! - [`apps`]: sweeps, the plateau design search, the accuracy study.
+//! - `plot` (feature `plots`): the one figure style; SVG, and PNG and PDF rendered from it.
 //! - `cli` (feature `cli`): what the command line prints.
 //!
 //! Internally lengths are scaled by $R_0$ and energies by $N_f B_1/R_0$ ([`units`]), so
@@ -38,7 +39,7 @@
 //!
 //! ## Features
 //! `cli` (default) builds the `braidmesh` binary and turns on `parallel` (rayon sweeps) and
-//! `plots` (SVG plots of the accuracy study and the examples). A library user who needs
+//! `plots` (SVG, PNG and PDF plots of the accuracy study and the examples). A library user who needs
 //! none of them depends with `default-features = false`.
 
 #![warn(missing_docs)]
@@ -53,6 +54,8 @@ pub mod error;
 pub mod io;
 pub mod model;
 pub mod path;
+#[cfg(feature = "plots")]
+pub mod plot;
 pub mod run;
 pub mod solver;
 pub mod units;

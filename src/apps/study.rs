@@ -690,16 +690,27 @@ impl Study {
         )
     }
 
-    /// The log–log plot of force error against wall time, Pareto front marked, as SVG.
+    /// The log–log plot of force error against wall time, Pareto front marked, in the
+    /// style of [`crate::plot`]: the SVG text (`path` names it in errors).
     #[cfg(feature = "plots")]
-    pub fn svg(&self, path: &Path) -> Result<()> {
+    pub fn svg(&self, path: &Path) -> Result<String> {
+        crate::plot::svg_canvas(path, (crate::plot::COLUMN_PX, 600), |root| {
+            self.draw_plot(root)
+        })
+    }
+
+    #[cfg(feature = "plots")]
+    fn draw_plot<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    ) -> std::result::Result<(), String> {
+        use crate::plot::{
+            draw_legend, legend_box, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY,
+            GREY, INK, NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
+        };
         use plotters::prelude::*;
-        let err = |e: &dyn std::fmt::Display| Error::io(path, std::io::Error::other(e.to_string()));
-        // Text metrics come from the bundled DejaVu Sans (plotters' ab_glyph backend needs a
-        // registered font; no system fonts are used).
-        static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| err(&"the bundled font could not be loaded"))?;
+        use plotters::style::text_anchor::{HPos, Pos, VPos};
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         // Errors below round-off are drawn at a floor so that the log axis stays finite.
         const FLOOR: f64 = 1e-13;
         let pts: Vec<(f64, f64, usize)> = self
@@ -711,6 +722,7 @@ impl Study {
             .filter(|(_, (r, e))| r.failure.is_none() && e.force().is_finite())
             .map(|(i, (r, e))| (r.seconds * 1e3, e.force().max(FLOOR), i))
             .collect();
+        root.fill(&WHITE).map_err(e)?;
         if pts.is_empty() {
             return Ok(());
         }
@@ -722,47 +734,39 @@ impl Study {
             emin = emin.min(p.1);
             emax = emax.max(p.1);
         }
-        let root = SVGBackend::new(path, (960, 640)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&e))?;
+        // Room below the data for the legend (lower left).
+        let (t0, t1, e0, e1) = (tmin / 1.5, tmax * 3.0, emin / 1e3, emax * 5.0);
         let mut chart = ChartBuilder::on(&root)
             .caption(
-                format!("{}: force error vs wall time of the whole path", self.scene),
-                ("sans-serif", 22),
+                format!("{}: force error against run time", self.scene),
+                (FAMILY, TITLE_PX),
             )
-            .margin(15)
-            .x_label_area_size(50)
-            .y_label_area_size(80)
-            .build_cartesian_2d(
-                (tmin / 1.5..tmax * 3.0).log_scale(),
-                (emin / 3.0..emax * 3.0).log_scale(),
-            )
-            .map_err(|e| err(&e))?;
+            .margin(14)
+            .margin_right(22)
+            .x_label_area_size(62)
+            .y_label_area_size(82)
+            .build_cartesian_2d((t0..t1).log_scale(), (e0..e1).log_scale())
+            .map_err(e)?;
         chart
             .configure_mesh()
             .x_desc("wall time of the whole path [ms] (one thread)")
-            .y_desc("max relative force error (whole path)")
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .x_label_formatter(&|v| {
-                if *v >= 1.0 {
-                    format!("{v:.0}")
-                } else {
-                    format!("{v:.2}")
-                }
-            })
+            .y_desc("max relative force error")
+            .y_label_formatter(&|v| tick_log(*v))
+            .x_label_formatter(&|v| tick_log(*v))
+            .label_style((FAMILY, TICK_PX))
+            .axis_desc_style((FAMILY, AXIS_PX))
+            .light_line_style(RGBColor(240, 240, 240))
+            .bold_line_style(RGBColor(215, 215, 215))
             .draw()
-            .map_err(|e| err(&e))?;
-        let palette = [
-            RGBColor(31, 119, 180),
-            RGBColor(255, 127, 14),
-            RGBColor(44, 160, 44),
-            RGBColor(148, 103, 189),
-        ];
+            .map_err(e)?;
+        let palette = [BLUE, ORANGE, SKY, VERMILLION];
         let tmin_grid = self
             .design
             .tols
             .iter()
             .cloned()
             .fold(f64::INFINITY, f64::min);
+        let mut entries = Vec::new();
         // n × tol grid at grid_q: one colour per tolerance.
         for (k, tol) in self.design.tols.iter().enumerate() {
             let c = palette[k % palette.len()];
@@ -776,12 +780,14 @@ impl Study {
                 .collect();
             chart
                 .draw_series(series.iter().map(|p| Circle::new(*p, 5, c.filled())))
-                .map_err(|e| err(&e))?
-                .label(format!(
-                    "q = {}, tol = {tol:e} (n = 11…341)",
-                    self.design.grid_q
-                ))
-                .legend(move |(x, y)| Circle::new((x, y), 5, c.filled()));
+                .map_err(e)?;
+            entries.push(Entry {
+                label: format!("q = {}, tol = {tol:.0e}, n = 11…341", self.design.grid_q),
+                color: c,
+                line: None,
+                marker: Marker::Dot,
+                width: 2,
+            });
         }
         let qsweep: Vec<(f64, f64)> = pts
             .iter()
@@ -795,72 +801,56 @@ impl Study {
             .draw_series(
                 qsweep
                     .iter()
-                    .map(|p| TriangleMarker::new(*p, 7, BLACK.filled())),
+                    .map(|p| TriangleMarker::new(*p, 7, INK.filled())),
             )
-            .map_err(|e| err(&e))?
-            .label(format!(
-                "q sweep at n ∈ {:?}, tol = {tmin_grid:e}",
+            .map_err(e)?;
+        entries.push(Entry {
+            label: format!(
+                "q sweep at n ∈ {:?}, tol = {tmin_grid:.0e}",
                 self.design.q_sweep_ns
-            ))
-            .legend(|(x, y)| TriangleMarker::new((x, y), 7, BLACK.filled()));
+            ),
+            color: INK,
+            line: None,
+            marker: Marker::Triangle,
+            width: 2,
+        });
         let pp: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
         let front: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
         chart
-            .draw_series(LineSeries::new(front.clone(), RED.stroke_width(2)))
-            .map_err(|e| err(&e))?
-            .label("Pareto front")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+            .draw_series(LineSeries::new(
+                front.clone(),
+                VERMILLION.stroke_width(crate::plot::THIN_PX),
+            ))
+            .map_err(e)?;
         chart
             .draw_series(
                 front
                     .iter()
-                    .map(|p| Circle::new(*p, 8, RED.stroke_width(2))),
+                    .map(|p| Circle::new(*p, 8, VERMILLION.stroke_width(2))),
             )
-            .map_err(|e| err(&e))?;
-        // Labels: the default run, then the Pareto runs, skipping any that would overlap
-        // an earlier label (in decades of both axes).
-        let mut placed: Vec<(f64, f64)> = Vec::new();
-        let mut order: Vec<&(f64, f64, usize)> = pts.iter().collect();
-        order.sort_by_key(|p| !self.runs[p.2].is_scene_default);
-        for p in order {
-            let s = &self.runs[p.2].setting;
-            let on_front = front.contains(&(p.0, p.1));
-            let is_default = self.runs[p.2].is_scene_default;
-            if is_default {
-                chart
-                    .draw_series(std::iter::once(Cross::new(
-                        (p.0, p.1),
-                        9,
-                        BLACK.stroke_width(2),
-                    )))
-                    .map_err(|e| err(&e))?;
-            }
-            if !(on_front || is_default) {
-                continue;
-            }
-            let at = if is_default {
-                (p.0 * 1.06, p.1 / 2.5) // below its marker
-            } else {
-                (p.0 * 1.06, p.1)
-            };
-            let key = (at.0.log10(), at.1.log10());
-            if placed
-                .iter()
-                .any(|q| (q.0 - key.0).abs() < 0.35 && (q.1 - key.1).abs() < 0.3)
-            {
-                continue;
-            }
-            placed.push(key);
-            let label = format!(
-                "{}n={} q={} tol={:.0e}",
-                if is_default { "default " } else { "" },
-                s.n,
-                s.q,
-                s.tol
-            );
+            .map_err(e)?;
+        entries.push(Entry {
+            label: "Pareto front".into(),
+            color: VERMILLION,
+            line: Some(false),
+            marker: Marker::Ring,
+            width: crate::plot::THIN_PX,
+        });
+        if let Some(p) = pts.iter().find(|p| self.runs[p.2].is_scene_default) {
             chart
-                .draw_series(std::iter::once(Text::new(label, at, ("sans-serif", 12))))
-                .map_err(|e| err(&e))?;
+                .draw_series(std::iter::once(Cross::new(
+                    (p.0, p.1),
+                    9,
+                    INK.stroke_width(2),
+                )))
+                .map_err(e)?;
+            entries.push(Entry {
+                label: "the scene's own setting".into(),
+                color: INK,
+                line: None,
+                marker: Marker::Cross,
+                width: 2,
+            });
         }
         if let Some(floor) = self
             .reference_error()
@@ -868,28 +858,85 @@ impl Study {
             .map(|r| r.4)
             .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))))
         {
-            if floor > emin / 3.0 && floor < emax * 3.0 {
-                let grey = RGBColor(90, 90, 90);
+            if floor > e0 && floor < e1 {
                 chart
                     .draw_series(LineSeries::new(
-                        vec![(tmin / 1.5, floor), (tmax * 3.0, floor)],
-                        grey.stroke_width(2),
+                        vec![(t0, floor), (t1, floor)],
+                        GREY.stroke_width(crate::plot::THIN_PX),
                     ))
-                    .map_err(|e| err(&e))?
-                    .label("estimated error of the reference itself (below: not resolved)")
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2))
-                    });
+                    .map_err(e)?;
+                entries.push(Entry {
+                    label: "error of the reference itself".into(),
+                    color: GREY,
+                    line: Some(false),
+                    marker: Marker::None,
+                    width: crate::plot::THIN_PX,
+                });
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
-        root.present().map_err(|e| err(&e))?;
+        // Labels of the Pareto runs and the default run, in pixels: each goes right, left,
+        // below or above its marker, wherever it overlaps no marker, no other label and
+        // not the legend; a label with no free place is left out (the table has them all).
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        let (lw, lh) = legend_box(&root, &entries, 1);
+        let legend_at = (px.start + 10, py.end - 10);
+        let mut taken: Vec<(i32, i32, i32, i32)> = vec![(
+            legend_at.0,
+            legend_at.1 - lh,
+            legend_at.0 + lw,
+            legend_at.1,
+        )];
+        let marks: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(&(p.0, p.1))).collect();
+        for m in &marks {
+            taken.push((m.0 - 8, m.1 - 8, m.0 + 8, m.1 + 8));
+        }
+        let overlaps = |a: &(i32, i32, i32, i32), b: &(i32, i32, i32, i32)| {
+            a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+        };
+        let font: TextStyle = (FAMILY, NOTE_PX - 3).into();
+        let mut order: Vec<&(f64, f64, usize)> = pts.iter().collect();
+        order.sort_by_key(|p| !self.runs[p.2].is_scene_default);
+        let mut labels = Vec::new();
+        for p in order {
+            let s = &self.runs[p.2].setting;
+            let is_default = self.runs[p.2].is_scene_default;
+            if !(front.contains(&(p.0, p.1)) || is_default) {
+                continue;
+            }
+            let text = format!("n={} q={} tol={:.0e}", s.n, s.q, s.tol);
+            let (w, h) = root
+                .estimate_text_size(&text, &font)
+                .map(|(w, h)| (w as i32, h as i32))
+                .unwrap_or((8 * text.len() as i32, 14));
+            let m = chart.backend_coord(&(p.0, p.1));
+            let candidates = [
+                (m.0 + 11, m.1 - h / 2),
+                (m.0 - 11 - w, m.1 - h / 2),
+                (m.0 - w / 2, m.1 + 11),
+                (m.0 - w / 2, m.1 - 11 - h),
+            ];
+            let fits = |b: &(i32, i32, i32, i32)| {
+                b.0 >= px.start && b.2 <= px.end && b.1 >= py.start && b.3 <= py.end
+            };
+            if let Some(b) = candidates
+                .iter()
+                .map(|c| (c.0, c.1, c.0 + w, c.1 + h))
+                .find(|b| fits(b) && !taken.iter().any(|t| overlaps(t, b)))
+            {
+                taken.push(b);
+                labels.push((text, (b.0, b.1)));
+            }
+        }
+        for (text, at) in labels {
+            root.draw(&Text::new(
+                text,
+                at,
+                font.clone().pos(Pos::new(HPos::Left, VPos::Top)),
+            ))
+            .map_err(e)?;
+        }
+        draw_legend(&root, &entries, Corner::LowerLeft, legend_at, 1)?;
+        root.present().map_err(e)?;
         Ok(())
     }
 }
@@ -906,14 +953,15 @@ fn sci(v: f64) -> String {
 }
 
 impl Study {
-    /// Write `accuracy.md`, `accuracy.csv` and (with the `plots` feature) `accuracy.svg`
-    /// into `out` (created).
+    /// Write `accuracy.md`, `accuracy.csv` and (with the `plots` feature) the plot
+    /// `accuracy.svg`, with `accuracy.png` and `accuracy.pdf` rendered from it, into `out`
+    /// (created).
     pub fn write(&self, out: &Path) -> Result<()> {
         std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
         crate::io::output::write_atomic(out, "accuracy.md", &self.markdown())?;
         crate::io::output::write_atomic(out, "accuracy.csv", &self.csv()?)?;
         #[cfg(feature = "plots")]
-        self.svg(&out.join("accuracy.svg"))?;
+        crate::plot::write_figure(out, "accuracy", &self.svg(&out.join("accuracy.svg"))?)?;
         Ok(())
     }
 }
@@ -964,7 +1012,13 @@ mod tests {
             .unwrap();
         assert!(study.errors[coarse].force() > 0.0);
         #[cfg(feature = "plots")]
-        for f in ["accuracy.md", "accuracy.csv", "accuracy.svg"] {
+        for f in [
+            "accuracy.md",
+            "accuracy.csv",
+            "accuracy.svg",
+            "accuracy.png",
+            "accuracy.pdf",
+        ] {
             assert!(dir.join(f).exists(), "{f} missing");
         }
         let _ = std::fs::remove_dir_all(&dir);
