@@ -184,8 +184,12 @@ fn main() -> Res<()> {
             .map(|(r, k)| (r.displacement_mm, *k))
             .collect()
     };
-    kpl.series
-        .push(Series::new("φ ≡ 0, clamped", curve(&d, &kd), DARBOUX, Kind::Solid));
+    kpl.series.push(Series::new(
+        "φ ≡ 0, clamped",
+        curve(&d, &kd),
+        DARBOUX,
+        Kind::Solid,
+    ));
     kpl.series.push(Series::new(
         "φ free, clamped",
         curve(&p, &kp),
@@ -276,9 +280,9 @@ fn main() -> Res<()> {
             ]);
         }
     }
-    shapes
-        .series
-        .push(Series::new("locked core, θ = θmin", vec![], PHI_FREE, Kind::Solid).width(LINE_PX + 3));
+    shapes.series.push(
+        Series::new("locked core, θ = θmin", vec![], PHI_FREE, Kind::Solid).width(LINE_PX + 3),
+    );
     let right = off + prev_r + 12.0;
     shapes.scale_bar = Some((right - 10.0, 3.0, 10.0, "10 mm".into()));
     shapes.x_range = Some((-10.0, right + 2.0));
@@ -286,10 +290,7 @@ fn main() -> Res<()> {
     shapes.legend = Corner::UpperRight;
     // equal scales on both axes: plotting area ≈ 5 px/mm, plus the label areas
     let px = 5.0;
-    shapes.size = (
-        (px * (right + 12.0)) as u32 + 110,
-        (px * 108.0) as u32 + 90,
-    );
+    shapes.size = ((px * (right + 12.0)) as u32 + 110, (px * 108.0) as u32 + 90);
     wrote(shapes.save(&dir, "shapes")?);
     write_csv(
         &dir,

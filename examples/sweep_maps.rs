@@ -9,8 +9,8 @@
 
 mod common;
 use braidmesh::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
-use common::*;
 use braidmesh::plot::plotters::prelude::*;
+use common::*;
 use std::path::Path;
 
 const SPEC: &str = r#"

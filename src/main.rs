@@ -79,7 +79,7 @@ enum Command {
 #[derive(Subcommand)]
 enum StudyCommand {
     /// Accuracy against cost: sweep n, q and the solver tolerance over the scene's path and
-    /// write accuracy.md, accuracy.csv and accuracy.svg.
+    /// write accuracy.md, accuracy.csv and accuracy.svg (with .png and .pdf).
     Accuracy {
         /// Scene file (TOML).
         scene: PathBuf,

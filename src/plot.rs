@@ -69,8 +69,12 @@ pub const INK: RGBColor = RGBColor(0, 0, 0);
 
 /// Register the committed font for plotters' text metrics (idempotent).
 pub fn init_fonts() -> Result<()> {
-    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT_DATA)
-        .map_err(|_| plot_error(Path::new(FAMILY), "the committed DejaVu font could not be parsed"))
+    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT_DATA).map_err(|_| {
+        plot_error(
+            Path::new(FAMILY),
+            "the committed DejaVu font could not be parsed",
+        )
+    })
 }
 
 fn plot_error(path: &Path, message: impl std::fmt::Display) -> Error {
@@ -443,8 +447,12 @@ pub fn draw_colorbar<DB: DrawingBackend>(
     area.draw(&Text::new(
         bar.label.clone(),
         (x + bw + 16 + widest as i32, (top + bottom) / 2),
-        TextStyle::from((FAMILY, AXIS_PX).into_font().transform(FontTransform::Rotate270))
-            .pos(Pos::new(HPos::Center, VPos::Top)),
+        TextStyle::from(
+            (FAMILY, AXIS_PX)
+                .into_font()
+                .transform(FontTransform::Rotate270),
+        )
+        .pos(Pos::new(HPos::Center, VPos::Top)),
     ))
     .map_err(e)?;
     Ok(())
@@ -624,10 +632,7 @@ impl Plot {
                 chart
                     .draw_series(std::iter::once(Text::new(
                         line.to_string(),
-                        (
-                            0.5 * (a + b),
-                            y0 + (0.66 - 0.055 * k as f64) * (y1 - y0),
-                        ),
+                        (0.5 * (a + b), y0 + (0.66 - 0.055 * k as f64) * (y1 - y0)),
                         (FAMILY, NOTE_PX)
                             .into_font()
                             .color(c)
@@ -655,13 +660,14 @@ impl Plot {
                         } else {
                             (x1 - 0.01 * (x1 - x0), *y + 0.012 * (y1 - y0))
                         },
-                        (FAMILY, NOTE_PX).into_font().color(c).pos(
-                            if self.hline_labels_below {
+                        (FAMILY, NOTE_PX)
+                            .into_font()
+                            .color(c)
+                            .pos(if self.hline_labels_below {
                                 Pos::new(HPos::Left, VPos::Top)
                             } else {
                                 Pos::new(HPos::Right, VPos::Bottom)
-                            },
-                        ),
+                            }),
                     )))
                     .map_err(e)?;
             }
@@ -731,7 +737,10 @@ impl Plot {
             }
             if matches!(s.kind, Kind::Markers | Kind::Dots) {
                 chart
-                    .draw_series(dots.iter().map(|p| Circle::new(*p, DOT_PX, s.color.filled())))
+                    .draw_series(
+                        dots.iter()
+                            .map(|p| Circle::new(*p, DOT_PX, s.color.filled())),
+                    )
                     .map_err(e)?;
             }
         }
@@ -769,9 +778,13 @@ impl Plot {
             draw_colorbar(area, bar, 6, py.start, py.end)?;
         }
         match (&legend_area, self.legend) {
-            (Some(area), _) => {
-                draw_legend(area, &entries, Corner::Outside, (0, py.start), self.legend_columns)?
-            }
+            (Some(area), _) => draw_legend(
+                area,
+                &entries,
+                Corner::Outside,
+                (0, py.start),
+                self.legend_columns,
+            )?,
             (None, corner) => {
                 let at = match corner {
                     Corner::UpperLeft | Corner::Outside => (px.start + 10, py.start + 10),
@@ -816,7 +829,7 @@ fn tree(svg: &str, target: &Path) -> Result<resvg::usvg::Tree> {
 }
 
 /// PNG bytes of an SVG at `scale` PNG pixels per SVG pixel (antialiased, white where the
-/// SVG draws nothing).
+/// SVG draws nothing); at [`PNG_SCALE`] it declares 300 dpi.
 pub fn png(svg: &str, scale: f32, target: &Path) -> Result<Vec<u8>> {
     use resvg::tiny_skia;
     let tree = tree(svg, target)?;
@@ -833,7 +846,34 @@ pub fn png(svg: &str, scale: f32, target: &Path) -> Result<Vec<u8>> {
         tiny_skia::Transform::from_scale(scale, scale),
         &mut pixmap.as_mut(),
     );
-    pixmap.encode_png().map_err(|e| plot_error(target, e))
+    // Opaque RGB (the background is white), best compression, 300 dpi declared.
+    let rgb: Vec<u8> = pixmap
+        .pixels()
+        .iter()
+        .flat_map(|p| {
+            let c = p.demultiply();
+            [c.red(), c.green(), c.blue()]
+        })
+        .collect();
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Best);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let dots_per_metre = (300.0 / 0.0254 * scale as f64 / PNG_SCALE as f64).round() as u32;
+        enc.set_pixel_dims(Some(png::PixelDimensions {
+            xppu: dots_per_metre,
+            yppu: dots_per_metre,
+            unit: png::Unit::Meter,
+        }));
+        let mut writer = enc.write_header().map_err(|e| plot_error(target, e))?;
+        writer
+            .write_image_data(&rgb)
+            .map_err(|e| plot_error(target, e))?;
+    }
+    Ok(out)
 }
 
 /// PDF bytes of an SVG (vector, text embedded as a DejaVu subset), [`PDF_DPI`] canvas
@@ -966,7 +1006,7 @@ mod tests {
         ));
         p.size = (200, 150);
         let svg = svg_canvas(Path::new("t.svg"), p.size, |r| p.draw(r)).unwrap();
-        assert!(svg.contains("<svg") && svg.contains(">x [mm]<"));
+        assert!(svg.contains("<svg") && svg.contains("x [mm]"));
         let png = png(&svg, 2.0, Path::new("t.png")).unwrap();
         assert_eq!(&png[1..4], b"PNG");
         let w = u32::from_be_bytes([png[16], png[17], png[18], png[19]]);

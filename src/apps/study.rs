@@ -705,8 +705,8 @@ impl Study {
         root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
     ) -> std::result::Result<(), String> {
         use crate::plot::{
-            draw_legend, legend_box, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY,
-            GREY, INK, NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
+            draw_legend, legend_box, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY, GREY,
+            INK, NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
         };
         use plotters::prelude::*;
         use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -880,13 +880,12 @@ impl Study {
         let (px, py) = chart.plotting_area().get_pixel_range();
         let (lw, lh) = legend_box(&root, &entries, 1);
         let legend_at = (px.start + 10, py.end - 10);
-        let mut taken: Vec<(i32, i32, i32, i32)> = vec![(
-            legend_at.0,
-            legend_at.1 - lh,
-            legend_at.0 + lw,
-            legend_at.1,
-        )];
-        let marks: Vec<(i32, i32)> = pts.iter().map(|p| chart.backend_coord(&(p.0, p.1))).collect();
+        let mut taken: Vec<(i32, i32, i32, i32)> =
+            vec![(legend_at.0, legend_at.1 - lh, legend_at.0 + lw, legend_at.1)];
+        let marks: Vec<(i32, i32)> = pts
+            .iter()
+            .map(|p| chart.backend_coord(&(p.0, p.1)))
+            .collect();
         for m in &marks {
             taken.push((m.0 - 8, m.1 - 8, m.0 + 8, m.1 + 8));
         }

@@ -251,7 +251,7 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
 }
 
 /// `braidmesh study accuracy`: run the study with a progress bar and write
-/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
+/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` (with `.png` and `.pdf`) into `out`.
 pub fn study_accuracy_command(
     base: &crate::io::scene::Resolved,
     out: &Path,
@@ -291,7 +291,7 @@ pub fn study_accuracy_command(
         );
     }
     println!(
-        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg in {}",
+        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg/.png/.pdf in {}",
         t0.elapsed().as_secs_f64(),
         out.display()
     );
