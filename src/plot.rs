@@ -22,7 +22,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
-/// Canvas width [px] of a one-column figure (8.5 cm); wider figures span two columns.
+/// Canvas width (px) of a one-column figure (8.5 cm); wider figures span two columns.
 pub const COLUMN_PX: u32 = 800;
 /// PNG pixels per canvas pixel: 800 px → 1000 px, 8.5 cm at 300 dpi.
 pub const PNG_SCALE: f32 = 1.25;
@@ -33,21 +33,21 @@ pub const FAMILY: &str = "sans-serif";
 /// The committed DejaVu Sans.
 pub static FONT_DATA: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 
-/// Title size [px].
+/// Title size (px).
 pub const TITLE_PX: u32 = 23;
-/// Axis description size [px].
+/// Axis description size (px).
 pub const AXIS_PX: u32 = 22;
-/// Tick label size [px].
+/// Tick label size (px).
 pub const TICK_PX: u32 = 20;
-/// Legend text size [px].
+/// Legend text size (px).
 pub const LEGEND_PX: u32 = 19;
-/// Note and annotation size [px].
+/// Note and annotation size (px).
 pub const NOTE_PX: u32 = 19;
-/// Width of a data line [px].
+/// Width of a data line (px).
 pub const LINE_PX: u32 = 3;
-/// Width of a reference line (axes, θmin, lock onsets) [px].
+/// Width of a reference line (axes, θmin, lock onsets) (px).
 pub const THIN_PX: u32 = 2;
-/// Radius of a dot marker [px].
+/// Radius of a dot marker (px).
 pub const DOT_PX: u32 = 4;
 
 /// Okabe–Ito blue, darkened (the φ ≡ 0 case; dark in greyscale).
@@ -150,7 +150,7 @@ pub struct Series {
     pub color: RGBColor,
     /// Line or dots.
     pub kind: Kind,
-    /// Line width [px].
+    /// Line width (px).
     pub width: u32,
 }
 
@@ -165,7 +165,7 @@ impl Series {
             width: LINE_PX,
         }
     }
-    /// The same series with line width `w` [px].
+    /// The same series with line width `w` (px).
     pub fn width(mut self, w: u32) -> Self {
         self.width = w;
         self
@@ -198,7 +198,7 @@ pub struct Entry {
     pub line: Option<bool>,
     /// Marker drawn at the middle of the swatch.
     pub marker: Marker,
-    /// Line width [px].
+    /// Line width (px).
     pub width: u32,
 }
 
@@ -239,7 +239,7 @@ pub enum Corner {
 
 const SWATCH: i32 = 34;
 
-/// Width and height [px] of the legend box of `entries` in `columns` columns.
+/// Width and height (px) of the legend box of `entries` in `columns` columns.
 pub fn legend_box<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[Entry],
@@ -249,7 +249,7 @@ pub fn legend_box<DB: DrawingBackend>(
     (w, h)
 }
 
-/// The size [px] of a legend box with `columns` columns, and its column widths.
+/// The size (px) of a legend box with `columns` columns, and its column widths.
 fn legend_size<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[Entry],
@@ -362,7 +362,7 @@ fn marker<DB: DrawingBackend>(
     }
 }
 
-/// Dash and gap [px] of a dashed line of width `w`.
+/// Dash and gap (px) of a dashed line of width `w`.
 pub fn dash(w: u32) -> (u32, u32) {
     (4 * w + 4, 2 * w + 3)
 }
@@ -383,7 +383,7 @@ pub struct ColorBar {
     pub ticks: Vec<f64>,
 }
 
-/// Width [px] that [`draw_colorbar`] needs.
+/// Width (px) that [`draw_colorbar`] needs.
 pub const COLORBAR_PX: u32 = 130;
 
 /// Draw a colour bar whose bar has its left edge at pixel `x` of `area`, from pixel row
@@ -483,7 +483,7 @@ pub struct Plot {
     pub x_range: Option<(f64, f64)>,
     /// Fixed y range (None: the data's, padded).
     pub y_range: Option<(f64, f64)>,
-    /// Canvas size [px]; see [`COLUMN_PX`].
+    /// Canvas size (px); see [`COLUMN_PX`].
     pub size: (u32, u32),
     /// Where the legend sits.
     pub legend: Corner,
