@@ -1,17 +1,18 @@
 """Cost of the Python bindings: `braidmesh.run(path)` against the library call it wraps.
 
-python python/benchmarks/overhead.py [ROUNDS]   (default 41 rounds per case)
+python python/benchmarks/overhead.py [ROUNDS]   (default 101 rounds per case)
 
-For each paper case, each round times (in this order, alternating so that both see the
-same machine load) one `braidmesh.run(path)` from Python (time.perf_counter around the
-call: reading the file, the GIL release, the library run, the numpy arrays and dicts of
-the result) and one call of the library alone inside the extension
-(`_braidmesh._library_run_seconds`: `Scene::from_file` + `braidmesh::run`, timed in Rust,
-no Python object). Prints the median and the fastest of each and their ratios, and the
-median time of a `braidmesh.run` call outside the library's own run (its wall time less
-the `total_seconds` the library measured inside the same call: reading and parsing the
-file, releasing and taking the GIL, converting the result), which the machine's load
-disturbs least.
+For each paper case, each round times one `braidmesh.run(path)` from Python
+(time.perf_counter around the call: reading the file, the GIL release, the library run,
+the numpy arrays and dicts of the result) and then one call of the library alone inside
+the extension (`_braidmesh._library_run_seconds`: `Scene::from_file` + `braidmesh::run`,
+timed in Rust, no Python object), alternating so that both see the same machine load.
+
+Printed: the median and the fastest of each, their ratios, and the wrapper's own cost.
+Both calls report the `total_seconds` the library measured inside them (the path and its
+report); a call's time outside that is its fixed part (file, scene, problem set-up, and
+for `braidmesh.run` the GIL and the conversion). The difference of the two medians of
+that outside time is what the bindings add, and the machine's load disturbs it least.
 """
 import statistics
 import sys
@@ -21,12 +22,13 @@ from pathlib import Path
 import braidmesh
 from braidmesh import _braidmesh
 
-rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 41
+rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 101
 cases = Path(__file__).resolve().parents[2] / "paper_cases"
+med = statistics.median
 print(f"braidmesh {braidmesh.__version__}, {rounds} rounds per case")
 print(
     "| case | library call (median; fastest) | braidmesh.run (median; fastest) "
-    "| ratio of medians | ratio of fastest | outside the library run (median) |"
+    "| ratio of medians | ratio of fastest | added by the bindings (median) |"
 )
 print("|---|---:|---:|---:|---:|---:|")
 for name in ["paper-darboux-clamped", "paper-phifree-clamped"]:
@@ -34,16 +36,19 @@ for name in ["paper-darboux-clamped", "paper-phifree-clamped"]:
     for _ in range(3):  # warm up
         braidmesh.run(path)
         _braidmesh._library_run_seconds(path, 1)
-    py, lib, outside = [], [], []
+    py, py_out, lib, lib_out = [], [], [], []
     for _ in range(rounds):
         t = time.perf_counter()
         r = braidmesh.run(path)
         py.append(time.perf_counter() - t)
-        outside.append(py[-1] - r.total_seconds)
-        lib.append(_braidmesh._library_run_seconds(path, 1)[0])
-    ms = lambda xs: f"{1e3 * statistics.median(xs):.2f}; {1e3 * min(xs):.2f} ms"
+        py_out.append(py[-1] - r.total_seconds)
+        wall, inside = _braidmesh._library_run_seconds(path, 1)[0]
+        lib.append(wall)
+        lib_out.append(wall - inside)
+    ms = lambda xs: f"{1e3 * med(xs):.2f}; {1e3 * min(xs):.2f} ms"
+    added = med(py_out) - med(lib_out)
     print(
-        f"| {name} | {ms(lib)} | {ms(py)} | {statistics.median(py) / statistics.median(lib):.3f} "
-        f"| {min(py) / min(lib):.3f} | {1e3 * statistics.median(outside):.3f} ms "
-        f"({statistics.median(outside) / statistics.median(lib):.1%}) |"
+        f"| {name} | {ms(lib)} | {ms(py)} | {med(py) / med(lib):.3f} | {min(py) / min(lib):.3f} "
+        f"| {1e3 * added:.3f} ms ({added / med(lib):.1%} of the median, "
+        f"{added / min(lib):.1%} of the fastest library call) |"
     )

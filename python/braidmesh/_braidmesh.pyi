@@ -93,6 +93,9 @@ def sweep_columns(path: Union[str, "os.PathLike[str]"], jobs: int = 0) -> Dict[s
     numpy arrays, ``status``, ``message`` and string axes as lists). ``braidmesh.sweep``
     is the public form."""
 
-def _library_run_seconds(path: Union[str, "os.PathLike[str]"], repeats: int) -> List[float]:
-    """The wall time in s of each of ``repeats`` library calls that ``run(path)`` wraps,
-    timed in Rust (for ``python/benchmarks/overhead.py``)."""
+def _library_run_seconds(
+    path: Union[str, "os.PathLike[str]"], repeats: int
+) -> List[Tuple[float, float]]:
+    """For each of ``repeats`` library calls that ``run(path)`` wraps, timed in Rust: its
+    wall time in s and the ``total_seconds`` the library measured inside it (for
+    ``python/benchmarks/overhead.py``)."""

@@ -491,21 +491,26 @@ fn sweep_columns(py: Python<'_>, path: PathBuf, jobs: usize) -> PyResult<Py<PyDi
     Ok(out.unbind())
 }
 
-/// For the overhead benchmark (``python/benchmarks/overhead.py``): the wall time in s of
-/// each of ``repeats`` calls of the library call that ``run(path)`` wraps (read the scene
-/// file, ``braidmesh::run``), timed in Rust, without any Python object.
+/// For the overhead benchmark (``python/benchmarks/overhead.py``): for each of ``repeats``
+/// calls of the library call that ``run(path)`` wraps (read the scene file,
+/// ``braidmesh::run``), timed in Rust without any Python object, its wall time in s and
+/// the ``total_seconds`` the library measured inside it.
 #[pyfunction]
-fn _library_run_seconds(py: Python<'_>, path: PathBuf, repeats: usize) -> PyResult<Vec<f64>> {
+fn _library_run_seconds(
+    py: Python<'_>,
+    path: PathBuf,
+    repeats: usize,
+) -> PyResult<Vec<(f64, f64)>> {
     py.detach(|| {
         (0..repeats)
             .map(|_| {
                 let t = Instant::now();
                 let scene = braidmesh::Scene::from_file(&path)?;
                 let r = braidmesh::run(&scene)?;
-                std::hint::black_box(&r);
-                Ok(t.elapsed().as_secs_f64())
+                let wall = t.elapsed().as_secs_f64();
+                Ok((wall, std::hint::black_box(r).total_seconds))
             })
-            .collect::<braidmesh::Result<Vec<f64>>>()
+            .collect::<braidmesh::Result<Vec<_>>>()
     })
     .map_err(py_err)
 }
