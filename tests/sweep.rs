@@ -156,7 +156,11 @@ fn a_sweep_in_memory_equals_its_points_csv() {
         assert_eq!(f[col("status")], p.status);
         assert_eq!(f[col("levels_solved")], p.levels_solved.to_string());
         let force: f64 = f[col("final_force_N")].parse().unwrap();
-        assert_eq!(Some(force), p.metrics.final_force_n, "point {k}: bit for bit");
+        assert_eq!(
+            Some(force),
+            p.metrics.final_force_n,
+            "point {k}: bit for bit"
+        );
         let start: Option<f64> = f[col("plateau_start_mm")].parse().ok();
         assert_eq!(start, p.metrics.plateau_start_mm, "point {k}");
     }
