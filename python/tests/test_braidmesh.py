@@ -186,12 +186,13 @@ def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
     cli("sweep", spec, "--out", out, "--jobs", "1")
     t = braidmesh.sweep(spec, jobs=2, as_frame=False)
     header, rows = read_csv(out / "points.csv")
-    assert list(t.keys()) == header
+    # the file's columns, less its resume key `scene_hash` (a file-layer column)
+    assert list(t.keys()) == [c for c in header if c != "scene_hash"]
     rows.sort(key=lambda row: int(row[0]))
     assert list(t["index"]) == list(range(6))
     assert list(t["status"]) == ["ok"] * 6
     for k, name in enumerate(header):
-        if name == "solve_ms":
+        if name in ("solve_ms", "scene_hash"):
             continue
         for i, row in enumerate(rows):
             v = t[name][i]
@@ -206,7 +207,7 @@ def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
     # pandas, when installed, gets the same columns
     if _has_pandas():
         df = braidmesh.sweep(spec, jobs=1)
-        assert list(df.columns) == header and len(df) == 6
+        assert list(df.columns) == list(t.keys()) and len(df) == 6
 
 
 def _has_pandas():
