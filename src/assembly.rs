@@ -288,6 +288,93 @@ impl<W: EnergyDensity> BraidProblem<W> {
         ))
     }
 
+    /// The derivatives of the Lagrangian $E - \lambda h$ with respect to the lock fronts
+    /// $(v_a, v_b)$ of a fitted discretization, at fixed coefficients; `None` for a uniform
+    /// discretization or outside the domain.
+    ///
+    /// Each patch is the affine image of a reference patch, so at fixed coefficients a
+    /// patch of width $w$ scales the quadrature weights by $w$, θ_v and φ_v by $1/w$ and
+    /// θ_vv by $1/w^2$; the derivative in $w$ comes from a num-dual number in that scale.
+    /// $v_a$ widens the first patch and narrows the second, $v_b$ the second and third. At
+    /// the minimizer over the coefficients (and the multiplier λ of the height) this is
+    /// the derivative of the reduced energy in the fronts (envelope theorem), zero at the
+    /// fitted fronts.
+    pub fn front_gradient(&self, x: &[f64], lambda: f64) -> Option<[f64; 2]> {
+        use num_dual::Dual64;
+        let [a, b] = self.disc.fronts?;
+        let widths = [a, b - a, self.disc.basis.length() - b];
+        let mut dw = [0.0f64; 3];
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let r = if q.v < a {
+                0
+            } else if q.v < b {
+                1
+            } else {
+                2
+            };
+            let e = Dual64::from_re(1.0).derivative();
+            let l = Local {
+                theta: Dual64::from_re(f[0]),
+                theta_v: Dual64::from_re(f[1]) / e,
+                theta_vv: Dual64::from_re(f[2]) / (e * e),
+                phi: Dual64::from_re(f[3]),
+                phi_v: Dual64::from_re(f[4]) / e,
+            };
+            let w = self.energy_integrand(&l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda;
+            dw[r] += q.weight * (e * w).eps / widths[r];
+        }
+        Some([dw[0] - dw[1], dw[1] - dw[2]])
+    }
+
+    /// The smaller one-sided θ_vv at a point contact of a fitted discretization
+    /// ($v_a = v_b$), `None` otherwise: negative when θ would dip below θmin next to the
+    /// contact point (an interval of contact must open).
+    pub fn contact_curvature(&self, x: &[f64]) -> Option<f64> {
+        let [a, b] = self.disc.fronts?;
+        if a != b {
+            return None;
+        }
+        let ev = self.evaluator(x);
+        let basis = &self.disc.basis;
+        let s = basis.span_of(a);
+        let right = ev.at_in_span(s, a)[2];
+        let left = ev.at_in_span(s.saturating_sub(1), a)[2];
+        Some(left.min(right))
+    }
+
+    /// The derivative of the Lagrangian $E - \lambda h$ in the obstacle θmin at fixed
+    /// unknowns: every θ coefficient fixed to θmin moves with it (exact, through the local
+    /// gradients). Positive when the contact pushes (lowering the obstacle would lower the
+    /// energy), negative when the state would lift off. `None` without fixed θmin
+    /// coefficients or outside the domain.
+    pub fn obstacle_derivative(&self, x: &[f64], lambda: f64) -> Option<f64> {
+        let tmin = self.theta_bounds.0;
+        let contact: Vec<bool> = self
+            .disc
+            .theta
+            .dof
+            .iter()
+            .zip(&self.disc.theta.fixed)
+            .map(|(d, v)| d.is_none() && *v == tmin)
+            .collect();
+        if !contact.iter().any(|c| *c) {
+            return None;
+        }
+        let mut out = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let ((_, ge, _), (_, gh, _)) = self.local_hessians(&f)?;
+            for (k, &idx) in q.basis.index.iter().enumerate() {
+                if contact[idx] {
+                    for a in 0..3 {
+                        let g = ge[a] - if a < 2 { lambda * gh[a] } else { 0.0 };
+                        out += q.weight * g * q.basis.d[a][k];
+                    }
+                }
+            }
+        }
+        Some(out)
+    }
+
     /// Energy, height, their gradients and the banded Hessian of $E - \nu h$.
     pub fn assemble(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
         Some(self.assemble_parts(x)?.combine(nu))
@@ -348,6 +435,16 @@ impl FieldEvaluator<'_> {
     /// Field values at `v`.
     pub fn at(&self, v: f64) -> Fields {
         local_fields(&self.basis.eval(v), &self.theta, self.phi.as_deref())
+    }
+
+    /// Field values at `v` from the polynomial piece of span `s` (one-sided at the ends of
+    /// the span).
+    pub fn at_in_span(&self, s: usize, v: f64) -> Fields {
+        local_fields(
+            &self.basis.eval_in_span(s, v),
+            &self.theta,
+            self.phi.as_deref(),
+        )
     }
 }
 

@@ -18,6 +18,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::scene::Resolved;
+use crate::path::fronts::LockFront;
 use crate::run::{RunOptions, Simulation};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -32,6 +33,8 @@ pub struct Setting {
     pub q: usize,
     /// Gradient tolerance (scaled units); the height tolerance is a tenth of it.
     pub tol: f64,
+    /// The lock-front formulation (`discretization.lock_front`).
+    pub lock_front: LockFront,
 }
 
 /// The grid of a study: which n, q and tolerances, and the default point.
@@ -55,6 +58,9 @@ pub struct Design {
     pub min_timing_seconds: f64,
     /// Largest number of repeats of one run for timing (default 40; at least one run).
     pub max_repeats: usize,
+    /// The lock-front formulations compared, each on the whole grid (default fitted and
+    /// coefficient bounds); the first one's finest run is the reference.
+    pub lock_fronts: Vec<LockFront>,
 }
 
 impl Default for Design {
@@ -67,6 +73,7 @@ impl Default for Design {
             q_sweep_ns: vec![43, 341],
             min_timing_seconds: 1.0,
             max_repeats: 40,
+            lock_fronts: vec![LockFront::Fitted, LockFront::CoefficientBounds],
         }
     }
 }
@@ -77,29 +84,49 @@ impl Design {
         let nmax = *self.ns.iter().max().unwrap_or(&43);
         let qmax = *self.qs.iter().max().unwrap_or(&3);
         let tmin = self.tols.iter().cloned().fold(f64::INFINITY, f64::min);
+        let fronts = if self.lock_fronts.is_empty() {
+            vec![scene_default.lock_front]
+        } else {
+            self.lock_fronts.clone()
+        };
         let mut out = vec![Setting {
             n: nmax,
             q: qmax,
             tol: tmin,
+            lock_front: fronts[0],
         }];
         let mut push = |s: Setting| {
             if !out.contains(&s) {
                 out.push(s);
             }
         };
-        for &n in &self.ns {
-            for &tol in &self.tols {
-                push(Setting {
-                    n,
-                    q: self.grid_q,
-                    tol,
-                });
+        for &lock_front in &fronts {
+            for &n in &self.ns {
+                for &tol in &self.tols {
+                    push(Setting {
+                        n,
+                        q: self.grid_q,
+                        tol,
+                        lock_front,
+                    });
+                }
             }
-        }
-        for &n in &self.q_sweep_ns {
-            for &q in &self.qs {
-                push(Setting { n, q, tol: tmin });
+            for &n in &self.q_sweep_ns {
+                for &q in &self.qs {
+                    push(Setting {
+                        n,
+                        q,
+                        tol: tmin,
+                        lock_front,
+                    });
+                }
             }
+            push(Setting {
+                n: nmax,
+                q: qmax,
+                tol: tmin,
+                lock_front,
+            });
         }
         push(scene_default);
         out
@@ -108,7 +135,11 @@ impl Design {
     /// A one-line statement of the design (written into the outputs).
     pub fn describe(&self) -> String {
         format!(
-            "n × tolerance grid n ∈ {:?}, tol ∈ {:?} at q = {}; q sweep q ∈ {:?} at n ∈ {:?} with tol = {:e}; plus the scene's own setting. Reference: the finest run. Height tolerance = tol/10 (relative to H0). Wall time: fastest of up to {} repeats (stopping once {} s are spent), one thread.",
+            "lock fronts {:?}, each on the n × tolerance grid n ∈ {:?}, tol ∈ {:?} at q = {}; q sweep q ∈ {:?} at n ∈ {:?} with tol = {:e}; plus the scene's own setting. Reference: the finest run of the first formulation. Height tolerance = tol/10 (relative to H0). Wall time: fastest of up to {} repeats (stopping once {} s are spent), one thread.",
+            self.lock_fronts
+                .iter()
+                .map(|l| l.as_str())
+                .collect::<Vec<_>>(),
             self.ns,
             self.tols,
             self.grid_q,
@@ -175,6 +206,7 @@ pub fn run_setting(
     r.quadrature_points = s.q;
     r.gradient_tolerance = s.tol;
     r.height_tolerance = s.tol / 10.0;
+    r.lock_front = s.lock_front;
     let sim = Simulation::new(&r)?;
     let options = RunOptions {
         profiles: false,
@@ -356,6 +388,7 @@ impl Study {
             n: base.coefficients,
             q: base.quadrature_points,
             tol: base.gradient_tolerance,
+            lock_front: base.lock_front,
         };
         let settings = design.settings(scene_default);
         let mut runs = Vec::with_capacity(settings.len());
@@ -440,10 +473,11 @@ impl Study {
         let r0 = &self.runs[0].setting;
         let _ = writeln!(
             s,
-            "Errors are against the reference run n = {}, q = {}, tol = {:e}, at the same {} displacement levels. \
+            "Errors are against the reference run ({}) n = {}, q = {}, tol = {:e}, at the same {} displacement levels. \
              Force errors are the largest relative error over the levels before locking and over the locked levels; \
              energy: largest relative error; locked length: largest absolute error. `*` marks the scene's own \
              setting, `P` the Pareto front (force error over the whole path against time).\n",
+            r0.lock_front.as_str(),
             r0.n,
             r0.q,
             r0.tol,
@@ -465,16 +499,21 @@ impl Study {
         let front = pareto(&pts);
         let _ = writeln!(
             s,
-            "| n | q | tol | force error (before locking) | force error (locked) | energy error | locked length error [mm] | time [ms] | Newton iterations | ms per Newton step | |"
+            "| lock front | n | q | tol | force error (before locking) | force error (locked) | energy error | locked length error [mm] | time [ms] | Newton iterations | ms per Newton step | |"
         );
         let _ = writeln!(
             s,
-            "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"
+            "|:---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"
         );
         let mut order: Vec<usize> = (0..self.runs.len()).collect();
         order.sort_by_key(|&i| {
             let st = &self.runs[i].setting;
-            (st.q, st.n, (-st.tol.log10() * 100.0) as i64)
+            (
+                st.lock_front != self.runs[0].setting.lock_front,
+                st.q,
+                st.n,
+                (-st.tol.log10() * 100.0) as i64,
+            )
         });
         for i in order {
             let r = &self.runs[i];
@@ -492,7 +531,8 @@ impl Study {
             if let Some(f) = &r.failure {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {:e} | failed: {} | | | | {:.2} | {} | | {} |",
+                    "| {} | {} | {} | {:e} | failed: {} | | | | {:.2} | {} | | {} |",
+                    r.setting.lock_front.as_str(),
                     r.setting.n,
                     r.setting.q,
                     r.setting.tol,
@@ -505,7 +545,8 @@ impl Study {
             }
             let _ = writeln!(
                 s,
-                "| {} | {} | {:e} | {} | {} | {} | {} | {:.2} | {} | {:.4} | {} |",
+                "| {} | {} | {} | {:e} | {} | {} | {} | {} | {:.2} | {} | {:.4} | {} |",
+                r.setting.lock_front.as_str(),
                 r.setting.n,
                 r.setting.q,
                 r.setting.tol,
@@ -546,7 +587,8 @@ impl Study {
                         let r = &self.runs[i];
                         let _ = writeln!(
                             s,
-                            "- Force accuracy {target:e} ({what}): cheapest run n = {}, q = {}, tol = {:e}: {:.2} ms, {} Newton iterations (measured error {}).",
+                            "- Force accuracy {target:e} ({what}): cheapest run {} n = {}, q = {}, tol = {:e}: {:.2} ms, {} Newton iterations (measured error {}).",
+                            r.setting.lock_front.as_str(),
                             r.setting.n,
                             r.setting.q,
                             r.setting.tol,
@@ -600,6 +642,15 @@ impl Study {
     /// reference's n, at the finest tolerance): with e ∝ n^(−p),
     /// e(n_ref) ≈ e(n_b)/((n_ref/n_b)^p − 1). Returns (regime, n_a, n_b, p, estimate).
     pub fn reference_error(&self) -> Vec<(&'static str, usize, usize, f64, f64)> {
+        self.observed_order(self.runs[0].setting.lock_front)
+    }
+
+    /// [`Study::reference_error`] from the grid runs of formulation `lock_front`: its
+    /// observed order, and what the error of its own run at the reference's n would be.
+    pub fn observed_order(
+        &self,
+        lock_front: LockFront,
+    ) -> Vec<(&'static str, usize, usize, f64, f64)> {
         let tol = self
             .design
             .tols
@@ -611,7 +662,10 @@ impl Study {
             .iter()
             .zip(&self.errors)
             .filter(|(r, _)| {
-                r.setting.q == self.design.grid_q && r.setting.tol == tol && r.failure.is_none()
+                r.setting.q == self.design.grid_q
+                    && r.setting.tol == tol
+                    && r.setting.lock_front == lock_front
+                    && r.failure.is_none()
             })
             .map(|(r, e)| (r.setting.n, *e))
             .collect();
@@ -639,12 +693,42 @@ impl Study {
     /// The reference-error estimates as Markdown bullets.
     pub fn reference_error_note(&self) -> String {
         let mut out = String::new();
+        let r0 = self.runs[0].setting.lock_front;
         for (name, na, nb, p, e) in self.reference_error() {
             let _ = writeln!(
                 out,
-                "- Observed order of convergence in n of the force ({name}), from n = {na} and {nb}: {p:.1}; the reference's own force error ({name}) is then about {} (smaller errors against it are not resolved).",
+                "- Observed order of convergence in n of the force ({name}, {}), from n = {na} and {nb}: {p:.1}; the reference's own force error ({name}) is then about {} (smaller errors against it are not resolved).",
+                r0.as_str(),
                 sci(e)
             );
+        }
+        for lf in self.design.lock_fronts.iter().filter(|l| **l != r0) {
+            for (name, na, nb, p, _) in self.observed_order(*lf) {
+                let _ = writeln!(
+                    out,
+                    "- Observed order of convergence in n of the force ({name}, {}), from n = {na} and {nb}: {p:.1}.",
+                    lf.as_str()
+                );
+            }
+            // Cross-check: the other formulation's finest run against the reference.
+            if let Some(i) = (1..self.runs.len()).find(|&i| {
+                let st = &self.runs[i].setting;
+                st.lock_front == *lf
+                    && st.n == self.runs[0].setting.n
+                    && st.q == self.runs[0].setting.q
+                    && st.tol == self.runs[0].setting.tol
+                    && self.runs[i].failure.is_none()
+            }) {
+                let e = &self.errors[i];
+                let _ = writeln!(
+                    out,
+                    "- Cross-check: the {} run at the reference's n, q and tol differs from the reference by {} (force, before locking), {} (force, locked) and {} mm (locked length).",
+                    lf.as_str(),
+                    sci(e.force_free),
+                    sci(e.force_locked),
+                    sci(e.locked_mm)
+                );
+            }
         }
         out
     }
@@ -665,6 +749,7 @@ impl Study {
             newton_iterations: u64,
             scene_default: bool,
             failure: &'a str,
+            lock_front: &'static str,
         }
         let rows: Vec<Row> = self
             .runs
@@ -682,10 +767,11 @@ impl Study {
                 newton_iterations: r.newton,
                 scene_default: r.is_scene_default,
                 failure: r.failure.as_deref().unwrap_or(""),
+                lock_front: r.setting.lock_front.as_str(),
             })
             .collect();
         crate::io::output::csv_text(
-            "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure",
+            "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure,lock_front",
             &rows,
         )
     }
@@ -950,6 +1036,7 @@ mod tests {
             q_sweep_ns: vec![21],
             min_timing_seconds: 0.0,
             max_repeats: 1,
+            lock_fronts: vec![LockFront::Fitted, LockFront::CoefficientBounds],
         };
         let dir = std::env::temp_dir().join(format!("braidmesh-study-{}", std::process::id()));
         let study = Study::run(&base, design, |_, _, _| {}).unwrap();

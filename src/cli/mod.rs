@@ -264,6 +264,7 @@ pub fn study_accuracy_command(
             n: base.coefficients(),
             q: base.quadrature_points(),
             tol: base.gradient_tolerance(),
+            lock_front: base.lock_front(),
         })
         .len();
     println!("accuracy study of `{}`: {total} runs", base.name());
@@ -276,7 +277,13 @@ pub fn study_accuracy_command(
     let t0 = Instant::now();
     let study = Study::run(base, design, |i, _, s| {
         bar.set_position(i as u64);
-        bar.set_message(format!("n = {}, q = {}, tol = {:e}", s.n, s.q, s.tol));
+        bar.set_message(format!(
+            "n = {}, q = {}, tol = {:e}, {}",
+            s.n,
+            s.q,
+            s.tol,
+            s.lock_front.as_str()
+        ));
     })?;
     bar.finish_and_clear();
     let md = study.markdown();

@@ -24,6 +24,10 @@ pub struct Basis {
     length: f64,
     periodic: bool,
     knots: Vec<f64>,
+    /// Multi-patch bases: span s covers `[breaks[s], breaks[s + 1]]` and its knot span
+    /// index is `span_knot[s]`. Empty for the uniform bases.
+    breaks: Vec<f64>,
+    span_knot: Vec<usize>,
 }
 
 impl Basis {
@@ -47,6 +51,74 @@ impl Basis {
             length,
             periodic: false,
             knots,
+            breaks: Vec::new(),
+            span_knot: Vec::new(),
+        }
+    }
+
+    /// Open basis made of patches joined end to end: patch r covers
+    /// `[ends[r], ends[r + 1]]` with `spans[r]` uniform spans and has `spans[r] + 3`
+    /// coefficients of its own (knots of multiplicity 4 at the junctions, so the basis is
+    /// discontinuous there; continuity across a junction is imposed on the coefficients).
+    /// Coefficients are numbered patch by patch. `ends` must increase strictly and every
+    /// patch needs at least one span.
+    pub fn patches(ends: &[f64], spans: &[usize]) -> Self {
+        assert!(ends.len() == spans.len() + 1 && !spans.is_empty());
+        let mut knots = Vec::new();
+        let mut breaks = Vec::new();
+        let mut span_knot = Vec::new();
+        for _ in 0..=DEGREE {
+            knots.push(ends[0]);
+        }
+        for (r, &m) in spans.iter().enumerate() {
+            assert!(m >= 1 && ends[r + 1] > ends[r], "degenerate patch");
+            let (a, b) = (ends[r], ends[r + 1]);
+            for j in 0..m {
+                let t = a + (b - a) * j as f64 / m as f64;
+                if j > 0 {
+                    knots.push(t);
+                }
+                span_knot.push(knots.len() - 1);
+                breaks.push(t);
+            }
+            for _ in 0..=DEGREE {
+                knots.push(b);
+            }
+        }
+        breaks.push(*ends.last().unwrap_or(&0.0));
+        let n = knots.len() - DEGREE - 1;
+        Basis {
+            n,
+            length: *ends.last().unwrap_or(&0.0) - ends[0],
+            periodic: false,
+            knots,
+            breaks,
+            span_knot,
+        }
+    }
+
+    /// The Greville abscissa of coefficient `k` (the mean of its three interior knots) of
+    /// an open basis; for a periodic one the centre of its support.
+    pub fn greville(&self, k: usize) -> f64 {
+        if self.periodic {
+            let h = self.span_width();
+            return ((k as f64 + 2.0) * h).rem_euclid(self.length);
+        }
+        (self.knots[k + 1] + self.knots[k + 2] + self.knots[k + 3]) / 3.0
+    }
+
+    /// Whether this is a multi-patch basis ([`Basis::patches`]).
+    pub fn is_patched(&self) -> bool {
+        !self.breaks.is_empty()
+    }
+
+    /// The interval `[start, end]` of span `s`.
+    pub fn span_bounds(&self, s: usize) -> (f64, f64) {
+        if self.is_patched() {
+            (self.breaks[s], self.breaks[s + 1])
+        } else {
+            let h = self.span_width();
+            (s as f64 * h, (s + 1) as f64 * h)
         }
     }
 
@@ -58,6 +130,8 @@ impl Basis {
             length,
             periodic: true,
             knots: Vec::new(),
+            breaks: Vec::new(),
+            span_knot: Vec::new(),
         }
     }
 
@@ -75,13 +149,15 @@ impl Basis {
     }
     /// Number of knot spans.
     pub fn spans(&self) -> usize {
-        if self.periodic {
+        if self.is_patched() {
+            self.breaks.len() - 1
+        } else if self.periodic {
             self.n
         } else {
             self.n - DEGREE
         }
     }
-    /// Width of one span.
+    /// Width of one span (of a uniform basis; the mean width of a multi-patch one).
     pub fn span_width(&self) -> f64 {
         self.length / self.spans() as f64
     }
@@ -92,6 +168,10 @@ impl Basis {
 
     /// Span containing `v` (the last span for v = L).
     pub fn span_of(&self, v: f64) -> usize {
+        if self.is_patched() {
+            let k = self.breaks.partition_point(|b| *b <= v);
+            return k.saturating_sub(1).min(self.spans() - 1);
+        }
         let s = (v / self.span_width()).floor();
         (s.max(0.0) as usize).min(self.spans() - 1)
     }
@@ -101,7 +181,17 @@ impl Basis {
         if self.periodic {
             self.eval_periodic(v)
         } else {
-            self.eval_open(v)
+            self.eval_open(self.span_of(v), v)
+        }
+    }
+
+    /// [`Basis::eval`] with the polynomial piece of span `s` (for `v` at or near the ends
+    /// of the span: the one-sided values at a patch junction).
+    pub fn eval_in_span(&self, s: usize, v: f64) -> LocalBasis {
+        if self.periodic {
+            self.eval_periodic(v)
+        } else {
+            self.eval_open(s.min(self.spans() - 1), v)
         }
     }
 
@@ -133,10 +223,15 @@ impl Basis {
     }
 
     /// Cox–de Boor with derivatives (Piegl & Tiller, The NURBS Book, A2.3).
-    fn eval_open(&self, v: f64) -> LocalBasis {
+    fn eval_open(&self, span: usize, v: f64) -> LocalBasis {
         let p = DEGREE;
         let u = &self.knots;
-        let i = self.span_of(v) + p; // knot span index: u[i] <= v < u[i+1]
+        // knot span index: u[i] <= v < u[i+1]
+        let i = if self.is_patched() {
+            self.span_knot[span]
+        } else {
+            span + p
+        };
         let mut ndu = [[0.0f64; 4]; 4];
         let mut left = [0.0f64; 4];
         let mut right = [0.0f64; 4];
@@ -252,5 +347,45 @@ mod tests {
         assert!((basis.field(&c, 2.0)[0] - 5.0).abs() < 1e-14);
         let h = basis.span_width();
         assert!((basis.field(&c, 0.0)[1] - 3.0 / h * (2.0 - 1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn patches_are_uniform_open_bases_end_to_end() {
+        let b = Basis::patches(&[0.0, 1.0, 1.5, 4.0], &[4, 1, 5]);
+        assert_eq!(b.len(), 7 + 4 + 8);
+        assert_eq!(b.spans(), 10);
+        let c: Vec<f64> = (0..b.len()).map(|i| (i as f64 * 0.9).sin()).collect();
+        for s in 0..b.spans() {
+            let (lo, hi) = b.span_bounds(s);
+            for k in 0..=20 {
+                let v = lo + (hi - lo) * k as f64 / 20.0;
+                let l = b.eval_in_span(s, v);
+                let sum: f64 = l.d[0].iter().sum();
+                assert!((sum - 1.0).abs() < 1e-13);
+                let e = 1e-6 * (hi - lo);
+                if k > 0 && k < 20 {
+                    let f = |x: f64| {
+                        let l = b.eval_in_span(s, x);
+                        let mut o = [0.0; 2];
+                        for j in 0..4 {
+                            o[0] += c[l.index[j]] * l.d[0][j];
+                            o[1] += c[l.index[j]] * l.d[1][j];
+                        }
+                        o
+                    };
+                    let d1 = (f(v + e)[0] - f(v - e)[0]) / (2.0 * e);
+                    let d2 = (f(v + e)[1] - f(v - e)[1]) / (2.0 * e);
+                    let fv = b.field(&c, v);
+                    assert!((d1 - fv[1]).abs() < 1e-6 * (1.0 + d1.abs()));
+                    assert!((d2 - fv[2]).abs() < 1e-4 * (1.0 + d2.abs()));
+                }
+            }
+        }
+        // Each patch interpolates its own end coefficients (knots of multiplicity 4).
+        assert!((b.eval_in_span(3, 1.0).d[0][3] - 1.0).abs() < 1e-14);
+        assert_eq!(b.eval_in_span(3, 1.0).index[3], 6);
+        assert_eq!(b.eval_in_span(4, 1.0).index[0], 7);
+        assert!((b.eval_in_span(4, 1.0).d[0][0] - 1.0).abs() < 1e-14);
+        assert!((b.greville(7) - 1.0).abs() < 1e-14);
     }
 }

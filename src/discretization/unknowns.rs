@@ -5,7 +5,7 @@
 //! (θ₀, φ₀, θ₁, φ₁, …) so that the Hessian is banded. Coefficients fixed by an end
 //! condition are not unknowns. With φ ≡ 0 there is no φ field at all.
 
-use crate::discretization::bspline::{Basis, LocalBasis};
+use crate::discretization::bspline::{Basis, LocalBasis, DEGREE};
 use crate::discretization::quadrature::{gauss_legendre, MAX_POINTS};
 use crate::error::{Error, Result};
 
@@ -102,6 +102,12 @@ pub struct Discretization {
     pub quad: Vec<QuadPoint>,
     /// Gauss–Legendre points per knot span (`discretization.quadrature_points`).
     pub points_per_span: usize,
+    /// The lock fronts $(v_a, v_b)$ of a fitted discretization ([`Discretization::fitted`]),
+    /// `None` for the uniform one.
+    pub fronts: Option<[f64; 2]>,
+    /// Spans of the patches $[0, v_a]$, $[v_a, v_b]$, $[v_b, H_0]$ of a fitted discretization
+    /// (empty for the uniform one).
+    pub patch_spans: Vec<usize>,
 }
 
 impl Discretization {
@@ -165,15 +171,212 @@ impl Discretization {
             dof: pdof,
             fixed: vec![0.0; n],
         });
+        Ok(Self::assemble_table(
+            basis,
+            ends,
+            theta,
+            phi,
+            ndof,
+            q,
+            None,
+            Vec::new(),
+        ))
+    }
+
+    /// The discretization fitted to one interior lock front pair $0 < v_a < v_b < H_0$:
+    /// three patches $[0, v_a]$, $[v_a, v_b]$, $[v_b, H_0]$ of uniform cubic B-splines
+    /// ([`Basis::patches`]) with about the span budget `n − 3` of the uniform basis,
+    /// θ ≡ `theta_min` on $[v_a, v_b]$ and joined there C² (the three coefficients of each
+    /// free patch next to a front are fixed to `theta_min`: θ = θmin, θ_v = θ_vv = 0 at the
+    /// front, θ_vvv may jump as in the obstacle problem), φ joined C⁰ (one shared unknown
+    /// per junction). The end conditions are those of `ends` (not periodic).
+    #[allow(clippy::too_many_arguments)]
+    pub fn fitted(
+        n: usize,
+        q: usize,
+        length: f64,
+        ends: Ends,
+        phi: PhiMode,
+        theta0: f64,
+        theta_min: f64,
+        fronts: [f64; 2],
+    ) -> Result<Self> {
+        let [a, b] = fronts;
+        if !(a > 0.0 && b > a && b < length) {
+            return Err(Error::field(
+                "discretization.lock_front",
+                format!("the fronts {a} .. {b} are not inside (0, {length})"),
+            ));
+        }
+        let spans = Self::fitted_spans(n, length, phi, fronts);
+        Self::fitted_with_spans(q, length, ends, phi, theta0, theta_min, fronts, spans)
+    }
+
+    /// The spans of the three patches of [`Discretization::fitted`]: the span budget
+    /// `n − 3` of the uniform basis shared in proportion to the patch lengths, at least 3
+    /// per free patch; with φ ≡ 0 the locked patch has one span (θ is constant there). For
+    /// a point contact ($v_a = v_b$) the middle count is 0.
+    pub fn fitted_spans(n: usize, length: f64, phi: PhiMode, fronts: [f64; 2]) -> [usize; 3] {
+        let [a, b] = fronts;
+        let budget = n.saturating_sub(DEGREE).max(8);
+        let min_free = 3;
+        let lens = [a, b - a, length - b];
+        if a == b {
+            // Point contact: two patches.
+            let m1 =
+                ((budget as f64 * a / length).round() as usize).clamp(min_free, budget - min_free);
+            return [m1, 0, budget - m1];
+        }
+        if phi == PhiMode::Zero {
+            let free = budget - 1;
+            let m1 = ((free as f64 * lens[0] / (lens[0] + lens[2])).round() as usize)
+                .clamp(min_free, free - min_free);
+            [m1, 1, free - m1]
+        } else {
+            let m1 = ((budget as f64 * lens[0] / length).round() as usize).max(min_free);
+            let m3 = ((budget as f64 * lens[2] / length).round() as usize).max(min_free);
+            let m2 = budget.saturating_sub(m1 + m3).max(1);
+            [m1, m2, m3]
+        }
+    }
+
+    /// [`Discretization::fitted`] with the patch spans given.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fitted_with_spans(
+        q: usize,
+        length: f64,
+        ends: Ends,
+        phi: PhiMode,
+        theta0: f64,
+        theta_min: f64,
+        fronts: [f64; 2],
+        spans: [usize; 3],
+    ) -> Result<Self> {
+        let [a, b] = fronts;
+        if ends == Ends::Periodic {
+            return Err(Error::field(
+                "discretization.lock_front",
+                "\"fitted\" needs open ends, not periodic ones".to_string(),
+            ));
+        }
+        if !(1..=MAX_POINTS).contains(&q) {
+            return Err(Error::field(
+                "discretization.quadrature_points",
+                format!("{q} is outside the supported range 1..={MAX_POINTS}"),
+            ));
+        }
+        // spans[1] == 0: point contact at v_a = v_b.
+        let point = spans[1] == 0;
+        let ordered = if point { b == a } else { b > a };
+        if !(a > 0.0 && ordered && b < length) || spans[0] < 3 || spans[2] < 3 {
+            return Err(Error::field(
+                "discretization.lock_front",
+                format!("the fronts {a} .. {b} or the patch spans {spans:?} are not admissible"),
+            ));
+        }
+        let basis = if point {
+            Basis::patches(&[0.0, a, length], &[spans[0], spans[2]])
+        } else {
+            Basis::patches(&[0.0, a, b, length], &spans)
+        };
+        let nc = basis.len();
+        // First coefficient of the patch after each front, last one before it.
+        let first = if point {
+            [0, spans[0] + 3, spans[0] + 3]
+        } else {
+            [0, spans[0] + 3, spans[0] + spans[1] + 6]
+        };
+        let last = [first[1] - 1, first[2] - 1, nc - 1];
+        let mut theta_fixed = vec![None; nc];
+        match ends {
+            Ends::Clamped => {
+                for k in [0, 1, nc - 2, nc - 1] {
+                    theta_fixed[k] = Some(theta0);
+                }
+            }
+            Ends::Pinned => {
+                theta_fixed[0] = Some(theta0);
+                theta_fixed[nc - 1] = Some(theta0);
+            }
+            Ends::Free | Ends::Periodic => {}
+        }
+        // Interval: θ = θmin, θ_v = θ_vv = 0 at the fronts (three coefficients each side);
+        // point contact: θ = θmin, θ_v = 0 (two each side), θ_vv free on either side.
+        let (lo, hi) = if point {
+            (last[0] - 1, first[2] + 1)
+        } else {
+            (last[0] - 2, first[2] + 2)
+        };
+        for k in lo..=hi {
+            theta_fixed[k] = Some(theta_min);
+        }
+        let phi_end_fixed = matches!(ends, Ends::Clamped | Ends::Pinned);
+        let mut ndof = 0;
+        let mut tdof = vec![None; nc];
+        let mut pdof: Vec<Option<usize>> = vec![None; nc];
+        for k in 0..nc {
+            if theta_fixed[k].is_none() {
+                tdof[k] = Some(ndof);
+                ndof += 1;
+            }
+            if phi == PhiMode::Free {
+                if (k == first[1] || k == first[2]) && k > 0 {
+                    // C⁰ junction: the first coefficient of a patch is the last one of the
+                    // patch before.
+                    pdof[k] = pdof[k - 1];
+                } else if !(phi_end_fixed && (k == 0 || k == nc - 1)) {
+                    pdof[k] = Some(ndof);
+                    ndof += 1;
+                }
+            }
+        }
+        let theta = FieldMap {
+            dof: tdof,
+            fixed: theta_fixed.iter().map(|f| f.unwrap_or(theta0)).collect(),
+        };
+        let phi = (phi == PhiMode::Free).then(|| FieldMap {
+            dof: pdof,
+            fixed: vec![0.0; nc],
+        });
+        Ok(Self::assemble_table(
+            basis,
+            ends,
+            theta,
+            phi,
+            ndof,
+            q,
+            Some(fronts),
+            spans.to_vec(),
+        ))
+    }
+
+    /// The quadrature table and the bandwidth of a discretization.
+    #[allow(clippy::too_many_arguments)]
+    fn assemble_table(
+        basis: Basis,
+        ends: Ends,
+        theta: FieldMap,
+        phi: Option<FieldMap>,
+        ndof: usize,
+        q: usize,
+        fronts: Option<[f64; 2]>,
+        patch_spans: Vec<usize>,
+    ) -> Self {
         let (gx, gw) = gauss_legendre(q);
         let h = basis.span_width();
         let mut quad = Vec::with_capacity(basis.spans() * q);
         for s in 0..basis.spans() {
+            let (lo, hi) = basis.span_bounds(s);
             for (x, w) in gx.iter().zip(&gw) {
-                let v = (s as f64 + 0.5 * (x + 1.0)) * h;
+                // The uniform basis keeps its historical rounding.
+                let (v, weight) = if basis.is_patched() {
+                    (lo + 0.5 * (x + 1.0) * (hi - lo), 0.5 * (hi - lo) * w)
+                } else {
+                    ((s as f64 + 0.5 * (x + 1.0)) * h, 0.5 * h * w)
+                };
                 quad.push(QuadPoint {
                     v,
-                    weight: 0.5 * h * w,
+                    weight,
                     basis: basis.eval(v),
                 });
             }
@@ -187,6 +390,8 @@ impl Discretization {
             bandwidth: 0,
             quad,
             points_per_span: q,
+            fronts,
+            patch_spans,
         };
         d.bandwidth = d
             .quad
@@ -203,7 +408,7 @@ impl Discretization {
             })
             .max()
             .unwrap_or(0);
-        Ok(d)
+        d
     }
 
     /// Number of coefficients per field.

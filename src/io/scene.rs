@@ -5,6 +5,7 @@
 
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
+use crate::path::fronts::LockFront;
 use serde::{Deserialize, Serialize};
 
 /// A scene as written in the TOML file.
@@ -151,6 +152,10 @@ pub struct DiscretizationSpec {
     /// Gauss–Legendre points per knot span (default 3).
     #[serde(default = "default_quadrature")]
     pub quadrature_points: i64,
+    /// How the lock fronts are discretized: `"fitted"` (knots at the fronts, the default)
+    /// or `"coefficient_bounds"` (bounds on the coefficients of uniform knots, the paper's).
+    #[serde(default)]
+    pub lock_front: LockFront,
 }
 fn default_coefficients() -> i64 {
     43
@@ -163,6 +168,7 @@ impl Default for DiscretizationSpec {
         DiscretizationSpec {
             coefficients: default_coefficients(),
             quadrature_points: default_quadrature(),
+            lock_front: LockFront::default(),
         }
     }
 }
@@ -297,6 +303,7 @@ pub struct Resolved {
     pub(crate) ends: Ends,
     pub(crate) coefficients: usize,
     pub(crate) quadrature_points: usize,
+    pub(crate) lock_front: LockFront,
     pub(crate) control: Control,
     pub(crate) final_load: f64,
     pub(crate) levels: usize,
@@ -360,6 +367,10 @@ impl Resolved {
     /// Gauss–Legendre points per knot span.
     pub fn quadrature_points(&self) -> usize {
         self.quadrature_points
+    }
+    /// How the lock fronts are discretized (`discretization.lock_front`).
+    pub fn lock_front(&self) -> LockFront {
+        self.lock_front
     }
     /// What the path prescribes ([`Control`]).
     pub fn control(&self) -> Control {
@@ -683,6 +694,7 @@ impl Scene {
             ends: self.model.ends,
             coefficients: d.coefficients as usize,
             quadrature_points: d.quadrature_points as usize,
+            lock_front: d.lock_front,
             control: l.control,
             final_load,
             levels: l.levels as usize,

@@ -1,9 +1,10 @@
 //! Load paths and what is computed along them: [`continuation`] (sequences of equilibria),
 //! [`sensitivity`] (exact tangent stiffness and energy curvatures), [`locking`] (the force
-//! of a fully locked state), [`reach`] (the reachable height range) and [`snap`]
+//! of a fully locked state), [`fronts`] (lock fronts fitted by knots), [`reach`] (the reachable height range) and [`snap`]
 //! (snap-through detection under force control).
 
 pub mod continuation;
+pub mod fronts;
 pub mod locking;
 pub mod reach;
 pub mod sensitivity;

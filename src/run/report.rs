@@ -178,16 +178,31 @@ pub fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Field
 fn extremes_of<W: EnergyDensity>(p: &BraidProblem<W>, ev: &FieldEvaluator<'_>) -> FieldExtremes {
     let basis = &p.disc.basis;
     let spans = basis.spans();
-    let h = basis.span_width();
-    let knots: Vec<[f64; 5]> = (0..=spans).map(|s| ev.at(s as f64 * h)).collect();
     let thr = p.theta_bounds.0 + LOCK_TOL;
     let mut out = FieldExtremes {
         min_theta: f64::INFINITY,
         max_abs_phi: 0.0,
         locked_length: 0.0,
     };
+    // Uniform knots: the fields at the knots once; multi-patch: each span's own ends.
+    let knots: Vec<[f64; 5]> = if basis.is_patched() {
+        Vec::new()
+    } else {
+        let h = basis.span_width();
+        (0..=spans).map(|s| ev.at(s as f64 * h)).collect()
+    };
     for s in 0..spans {
-        let (a, b) = (&knots[s], &knots[s + 1]);
+        let (lo, hi) = basis.span_bounds(s);
+        let h = if basis.is_patched() {
+            hi - lo
+        } else {
+            basis.span_width()
+        };
+        let (a, b) = if basis.is_patched() {
+            (&ev.at_in_span(s, lo), &ev.at_in_span(s, hi))
+        } else {
+            (&knots[s], &knots[s + 1])
+        };
         let theta = Cubic::hermite(a[0], a[1], b[0], b[1], h);
         let (lo, _) = theta.range();
         out.min_theta = out.min_theta.min(lo);

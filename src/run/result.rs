@@ -190,6 +190,10 @@ pub struct RunResult {
     pub total_seconds: f64,
     /// The solved states in the solver's scaled units, one per row.
     pub states: Vec<PathPoint>,
+    /// Per state: the fitted discretization its `x` belongs to (`lock_front = "fitted"`,
+    /// locked levels), or `None` for the scene's uniform one
+    /// ([`crate::run::Simulation::problem`]).
+    pub fitted: Vec<Option<crate::discretization::Discretization>>,
 }
 
 impl RunResult {

@@ -11,6 +11,7 @@ use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
 use crate::path::continuation::{follow_observed, ramp, Load, PathOutcome, PathPoint};
+use crate::path::fronts::{FrontTracker, LockFront};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
@@ -115,6 +116,15 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
+    /// Whether [`Simulation::run_with`] fits the lock fronts: `lock_front = "fitted"`
+    /// under displacement control with open ends (force control and periodic ends keep
+    /// the coefficient bounds).
+    pub fn fits_lock_fronts(&self) -> bool {
+        self.scene.lock_front == LockFront::Fitted
+            && self.scene.control == Control::Displacement
+            && self.scene.ends != crate::discretization::Ends::Periodic
+    }
+
     /// The scaled loads of the scene's path.
     pub fn loads(&self) -> Vec<Load> {
         let s = &self.scene;
@@ -150,11 +160,41 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         if options.trace {
             observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
         }
-        let outcome = self.solve_path_observed(&observers, |pt| {
-            let row = level_row(&self.problem, &self.scales, probe, pt);
+        // Fitted lock fronts: each locked level of the path is refined on a discretization
+        // whose knots sit at the fronts (crate::path::fronts); its row, profile and state
+        // are those of the fitted problem.
+        let fit = self.fits_lock_fronts();
+        let mut tracker = FrontTracker::new(&self.problem, self.scene.coefficients, &self.settings);
+        let loads = self.loads();
+        let h0 = self.problem.disc.basis.length();
+        let mut fitted = Vec::new();
+        let mut outcome = self.solve_path_observed(&observers, |pt| {
+            let refined = if fit {
+                let target = match loads.get(pt.level) {
+                    Some(Load::Displacement(d)) => h0 - d,
+                    _ => pt.height,
+                };
+                tracker.refine(pt, target)
+            } else {
+                None
+            };
+            let row = match &refined {
+                Some((p, q)) => level_row(p, &self.scales, probe, q),
+                None => level_row(&self.problem, &self.scales, probe, pt),
+            };
             on_level(&row);
             rows.push(row);
+            fitted.push(refined);
         });
+        let mut fitted_discretizations = Vec::with_capacity(fitted.len());
+        for (pt, f) in outcome.points.iter_mut().zip(&fitted) {
+            if let Some((p, q)) = f {
+                *pt = q.clone();
+                fitted_discretizations.push(Some(p.disc.clone()));
+            } else {
+                fitted_discretizations.push(None);
+            }
+        }
         let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
         let metrics = options
             .plateau_fraction
@@ -170,10 +210,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 .into_iter()
                 .map(|i| {
                     let pt = &outcome.points[i];
+                    let n = self.scene.profile_points;
                     Profile {
                         level: pt.level,
                         displacement_mm: pt.displacement * self.scales.length * 1e3,
-                        points: profile(&self.problem, &self.scales, pt, self.scene.profile_points),
+                        points: match fitted.get(i).and_then(|f| f.as_ref()) {
+                            Some((p, _)) => profile(p, &self.scales, pt, n),
+                            None => profile(&self.problem, &self.scales, pt, n),
+                        },
                     }
                 })
                 .collect()
@@ -196,6 +240,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             solve_seconds,
             total_seconds: t0.elapsed().as_secs_f64(),
             states: outcome.points,
+            fitted: fitted_discretizations,
         }
     }
 

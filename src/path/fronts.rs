@@ -1,0 +1,639 @@
+//! Lock fronts fitted by knots: the locked regime solved on a discretization whose patch
+//! junctions are the lock fronts ([`Discretization::fitted`]).
+//!
+//! Where θ reaches θmin it does so with θ_v = 0 and θ_vv = 0: the energy is quadratic in
+//! θ_vv, so the Euler–Lagrange equation of the obstacle problem is of fourth order and its
+//! contact force concentrates at the front, where θ_vvv jumps (measured on a fine run of
+//! the paper case: θ_vvv ≈ −0.064 °/mm³ on the free side against 0 on the locked side,
+//! θ_vv → 0 at the front). Cubic B-splines on uniform knots with bounded coefficients cannot
+//! place that jump between knots, so the front moves from knot to knot
+//! ([`LockFront::CoefficientBounds`], the paper's formulation). [`LockFront::Fitted`] puts
+//! a simple knot (C², θ_vvv free to jump) at each front and makes the front positions
+//! unknowns of the level: for fixed fronts the coefficients and the multiplier come from
+//! the usual constrained solve, and the fronts are moved until the derivative of the
+//! Lagrangian in them ([`BraidProblem::front_gradient`], exact from num-dual) vanishes,
+//! by a quasi-Newton (Broyden) iteration on the two front positions.
+
+use crate::assembly::BraidProblem;
+use crate::discretization::{Discretization, FieldMap};
+use crate::model::energy::EnergyDensity;
+use crate::solver::{
+    solve_constrained_observed, ConstrainedProblem, Settings, Solution, Status, TrObservers,
+};
+use serde::{Deserialize, Serialize};
+
+/// How the lock fronts are discretized (`[discretization] lock_front`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LockFront {
+    /// Knots fitted to the lock fronts (this module).
+    #[default]
+    Fitted,
+    /// Bounds on the B-spline coefficients of uniform knots (the paper's formulation).
+    CoefficientBounds,
+}
+
+impl LockFront {
+    /// The name used in scene files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            LockFront::Fitted => "fitted",
+            LockFront::CoefficientBounds => "coefficient_bounds",
+        }
+    }
+}
+
+/// A borrowed energy density, so that the fitted problems of a path share the scene's
+/// density (which need not be `Clone`).
+#[derive(Debug)]
+pub struct SharedDensity<'a, W>(pub &'a W);
+
+impl<W> Clone for SharedDensity<'_, W> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<W> Copy for SharedDensity<'_, W> {}
+
+impl<W: EnergyDensity> EnergyDensity for SharedDensity<'_, W> {
+    fn density<D: num_dual::DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        k: &crate::model::energy::Stiffness,
+    ) -> D {
+        self.0.density(du, k)
+    }
+    fn name(&self) -> String {
+        self.0.name()
+    }
+}
+
+/// θ counts as at θmin within this (rad) when the locked interval of a state is detected.
+const DETECT_TOL: f64 = 1e-7;
+
+/// The one locked interval $[v_a, v_b]$ of a coefficient-bound state, if there is exactly
+/// one run of consecutive θ coefficients at θmin and it is interior: from the Greville
+/// abscissa of its first coefficient to that of its last (a quarter span either side of a
+/// single one); `None` otherwise (no lock, a lock at an end, or several locked runs).
+pub fn locked_interval<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Option<[f64; 2]> {
+    let tmin = p.theta_bounds.0;
+    let tc = p.disc.theta_coefficients(x);
+    let at_min: Vec<bool> = tc.iter().map(|c| *c <= tmin + DETECT_TOL).collect();
+    let mut runs: Vec<[usize; 2]> = Vec::new();
+    for (k, &m) in at_min.iter().enumerate() {
+        if m {
+            match runs.last_mut() {
+                Some(r) if r[1] + 1 == k => r[1] = k,
+                _ => runs.push([k, k]),
+            }
+        }
+    }
+    let [r] = runs.as_slice() else {
+        return None;
+    };
+    let fixed_end = |k: usize| p.disc.theta.dof[k].is_none();
+    if r[0] == 0 || r[1] + 1 == tc.len() || fixed_end(r[0]) || fixed_end(r[1]) {
+        return None;
+    }
+    let (a, b) = (p.disc.basis.greville(r[0]), p.disc.basis.greville(r[1]));
+    let h = p.disc.basis.span_width();
+    let out = if r[1] > r[0] {
+        [a, b]
+    } else {
+        [a - 0.25 * h, a + 0.25 * h]
+    };
+    (out[0] > 0.0 && out[1] < p.disc.basis.length()).then_some(out)
+}
+
+/// The Greville abscissa of coefficient `k` of a discretization's basis.
+fn greville(d: &Discretization, k: usize) -> f64 {
+    d.basis.greville(k)
+}
+
+/// Unknowns of `to` from the fields of state `x` of `from` (each coefficient takes the
+/// field's value at its Greville abscissa, θ clamped to the bounds).
+pub fn transfer<W: EnergyDensity>(
+    from: &BraidProblem<W>,
+    x: &[f64],
+    to: &Discretization,
+    theta_bounds: (f64, f64),
+) -> Vec<f64> {
+    let ev = from.evaluator(x);
+    let mut out = vec![0.0; to.ndof];
+    let set = |map: &FieldMap, a: usize, out: &mut Vec<f64>| {
+        for (k, d) in map.dof.iter().enumerate() {
+            if let Some(i) = d {
+                out[*i] = ev.at(greville(to, k))[a];
+            }
+        }
+    };
+    set(&to.theta, 0, &mut out);
+    if let Some(phi) = &to.phi {
+        set(phi, 3, &mut out);
+    }
+    for i in to.theta.dof.iter().flatten() {
+        out[*i] = out[*i].clamp(theta_bounds.0, theta_bounds.1);
+    }
+    out
+}
+
+/// A level solved with fitted lock fronts.
+#[derive(Clone, Debug)]
+pub struct FittedLevel<W> {
+    /// The problem on the fitted discretization of the converged fronts.
+    pub problem: BraidProblem<W>,
+    /// Its constrained solution (the force is $-\lambda$).
+    pub solution: Solution,
+    /// Iterations on the fronts (constrained solves).
+    pub front_iterations: usize,
+    /// Newton iterations of all its solves.
+    pub newton_iterations: u64,
+    /// The last quasi-Newton Jacobian of the front gradient in the fronts (a start for
+    /// the next level).
+    pub jacobian: Option<[[f64; 2]; 2]>,
+}
+
+/// Largest number of front iterations per level.
+pub const MAX_FRONT_ITERATIONS: usize = 30;
+
+/// Solve the level of height `target` with fitted lock fronts, starting from fronts
+/// `fronts0` and the state `x0` of problem `from` (multiplier guess `lambda0`). Fails with
+/// the solver's status, or `None` when the locked interval vanishes or leaves the interior.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
+    template: &'a BraidProblem<W>,
+    scene_coefficients: usize,
+    from: &BraidProblem<V>,
+    x0: &[f64],
+    lambda0: f64,
+    fronts0: [f64; 2],
+    target: f64,
+    settings: &Settings,
+    jacobian0: Option<[[f64; 2]; 2]>,
+) -> Result<Option<FittedLevel<SharedDensity<'a, W>>>, Status> {
+    let len = template.disc.basis.length();
+    let theta0 = template.reference.theta0;
+    let bounds = template.theta_bounds;
+    let phi = if template.has_phi() {
+        crate::discretization::PhiMode::Free
+    } else {
+        crate::discretization::PhiMode::Zero
+    };
+    // The patch spans stay those of the first fronts for the whole level, so that the
+    // Lagrangian is a smooth function of the fronts.
+    let spans = Discretization::fitted_spans(scene_coefficients, len, phi, fronts0);
+    let build = |f: [f64; 2]| -> Option<BraidProblem<SharedDensity<'a, W>>> {
+        let disc = Discretization::fitted_with_spans(
+            template.disc.points_per_span,
+            len,
+            template.disc.ends,
+            phi,
+            theta0,
+            bounds.0,
+            f,
+            spans,
+        )
+        .ok()?;
+        BraidProblem::new(
+            template.reference,
+            template.stiffness,
+            SharedDensity(&template.density),
+            disc,
+            bounds,
+        )
+        .ok()
+    };
+    let observers = TrObservers::new();
+    let point = fronts0[0] == fronts0[1];
+    let mut f = fronts0;
+    let Some(mut p) = build(f) else {
+        return Ok(None);
+    };
+    let mut x = if from.disc.patch_spans == p.disc.patch_spans && from.disc.ndof == p.disc.ndof {
+        x0.to_vec()
+    } else {
+        transfer(from, x0, &p.disc, bounds)
+    };
+    let mut lambda = lambda0;
+    let mut newton = 0u64;
+    // Broyden iteration on g(f) = ∂L/∂(v_a, v_b) = 0.
+    let mut jac: Option<[[f64; 2]; 2]> = jacobian0;
+    let mut prev: Option<([f64; 2], [f64; 2])> = None;
+    let h = len / scene_coefficients as f64;
+    for it in 0..MAX_FRONT_ITERATIONS {
+        let sol = solve_constrained_observed(&p, &x, lambda, target, settings, &observers)?;
+        newton += sol.newton_iterations;
+        x = sol.x.clone();
+        lambda = sol.lambda;
+        let Some(g) = p.front_gradient(&x, lambda) else {
+            return Ok(None);
+        };
+        if std::env::var("BM_DEBUG").is_ok() {
+            eprintln!("  it {it} f {f:?} g {g:?} newton {}", sol.newton_iterations);
+        }
+        let step = if point {
+            // One front: the secant on g_c = ∂L/∂v_a + ∂L/∂v_b.
+            let gc = g[0] + g[1];
+            if let Some((fp, gp)) = prev {
+                let (ds, dy) = (f[0] - fp[0], gc - (gp[0] + gp[1]));
+                if ds != 0.0 && dy != 0.0 {
+                    jac = Some([[dy / ds, 0.0], [0.0, dy / ds]]);
+                }
+            }
+            let d = match jac {
+                Some(j) if j[0][0] != 0.0 && j[0][0].is_finite() => -gc / j[0][0],
+                _ => -0.01 * h * gc.signum(),
+            };
+            [d, d]
+        } else {
+            if let Some((fp, gp)) = prev {
+                let s = [f[0] - fp[0], f[1] - fp[1]];
+                let y = [g[0] - gp[0], g[1] - gp[1]];
+                let ss = s[0] * s[0] + s[1] * s[1];
+                if ss > 0.0 {
+                    let j = jac.unwrap_or_else(|| {
+                        // First secant: a diagonal estimate from the joint step.
+                        [
+                            [if s[0] != 0.0 { y[0] / s[0] } else { 1.0 }, 0.0],
+                            [0.0, if s[1] != 0.0 { y[1] / s[1] } else { 1.0 }],
+                        ]
+                    });
+                    let js = [
+                        j[0][0] * s[0] + j[0][1] * s[1],
+                        j[1][0] * s[0] + j[1][1] * s[1],
+                    ];
+                    let r = [(y[0] - js[0]) / ss, (y[1] - js[1]) / ss];
+                    jac = Some([
+                        [j[0][0] + r[0] * s[0], j[0][1] + r[0] * s[1]],
+                        [j[1][0] + r[1] * s[0], j[1][1] + r[1] * s[1]],
+                    ]);
+                }
+            }
+            match jac {
+                Some(j) => {
+                    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                    if det.abs() > 0.0 && det.is_finite() {
+                        [
+                            -(j[1][1] * g[0] - j[0][1] * g[1]) / det,
+                            -(-j[1][0] * g[0] + j[0][0] * g[1]) / det,
+                        ]
+                    } else {
+                        [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()]
+                    }
+                }
+                // A first probe of a hundredth of a span against the gradient.
+                None => [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()],
+            }
+        };
+        let cap = 2.0 * h;
+        let step = [step[0].clamp(-cap, cap), step[1].clamp(-cap, cap)];
+        if it + 1 == MAX_FRONT_ITERATIONS {
+            return Ok(None);
+        }
+        if step[0].abs().max(step[1].abs()) < 1e-9 * len {
+            return Ok(Some(FittedLevel {
+                problem: p,
+                solution: sol,
+                front_iterations: it + 1,
+                newton_iterations: newton,
+                jacobian: jac,
+            }));
+        }
+        prev = Some((f, g));
+        f = [f[0] + step[0], f[1] + step[1]];
+        if !(f[0] > h && f[1] < len - h && (point || f[1] - f[0] > 1e-6 * len)) {
+            return Ok(None);
+        }
+        // Same patch layout: the coefficients carry over (an affine map of each patch).
+        let Some(np) = build(f) else {
+            return Ok(None);
+        };
+        p = np;
+    }
+    Ok(None)
+}
+
+/// Follows the lock fronts along a load path: refines each locked level of a
+/// coefficient-bound path ([`LockFront::CoefficientBounds`]) to fitted fronts, warm-started
+/// from the previous fitted level (fronts extrapolated from the last two).
+#[derive(Debug)]
+pub struct FrontTracker<'a, W> {
+    template: &'a BraidProblem<W>,
+    coefficients: usize,
+    settings: &'a Settings,
+    history: Vec<[f64; 2]>,
+    last: Option<(BraidProblem<SharedDensity<'a, W>>, Vec<f64>, f64)>,
+    jacobian: Option<[[f64; 2]; 2]>,
+}
+
+impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
+    /// A tracker for the path of `template` (the uniform problem of the scene, with
+    /// `coefficients` per field).
+    pub fn new(template: &'a BraidProblem<W>, coefficients: usize, settings: &'a Settings) -> Self {
+        FrontTracker {
+            template,
+            coefficients,
+            settings,
+            history: Vec::new(),
+            last: None,
+            jacobian: None,
+        }
+    }
+
+    /// The fitted problem and level of a solved coefficient-bound level `pt` of height
+    /// `target`, or `None` if the level has no single interior locked interval, or the
+    /// fitted solve did not succeed (the coefficient-bound level then stands).
+    pub fn refine(
+        &mut self,
+        pt: &crate::path::continuation::PathPoint,
+        target: f64,
+    ) -> Option<(
+        BraidProblem<SharedDensity<'a, W>>,
+        crate::path::continuation::PathPoint,
+    )> {
+        let start = std::time::Instant::now();
+        let Some(bound_fronts) = locked_interval(self.template, &pt.x) else {
+            self.reset();
+            return None;
+        };
+        let was_point = matches!(self.history.last(), Some(f) if f[0] == f[1]);
+        // Fronts extrapolated from the last two levels of the same kind, else the
+        // coefficient-bound interval.
+        let fronts0 = match self.history.as_slice() {
+            [.., f1, f2] if f1[0] != f1[1] && f2[0] != f2[1] => {
+                [2.0 * f2[0] - f1[0], 2.0 * f2[1] - f1[1]]
+            }
+            _ => bound_fronts,
+        };
+        let mid = match self.history.last() {
+            Some(f) if was_point => f[0],
+            _ => 0.5 * (fronts0[0] + fronts0[1]),
+        };
+        // An open interval first (or a point contact again if the last level was one);
+        // a collapsed interval becomes a point contact, a point contact whose curvature
+        // turns negative opens an interval.
+        let mut attempts: Vec<[f64; 2]> = if was_point {
+            vec![[mid, mid], fronts0]
+        } else {
+            vec![fronts0, [mid, mid]]
+        };
+        let mut jac = None;
+        let mut result = None;
+        while let Some(f0) = (!attempts.is_empty()).then(|| attempts.remove(0)) {
+            let solved = match &self.last {
+                Some((p, x, _)) => solve_fitted(
+                    self.template,
+                    self.coefficients,
+                    p,
+                    x,
+                    -pt.force,
+                    f0,
+                    target,
+                    self.settings,
+                    jac,
+                ),
+                None => solve_fitted(
+                    self.template,
+                    self.coefficients,
+                    self.template,
+                    &pt.x,
+                    -pt.force,
+                    f0,
+                    target,
+                    self.settings,
+                    jac,
+                ),
+            };
+            if std::env::var("BM_DEBUG").is_ok() {
+                eprintln!(
+                    "level {} fronts0 {:?} bound {:?} -> {:?}",
+                    pt.level,
+                    f0,
+                    bound_fronts,
+                    solved.as_ref().map(|o| o.as_ref().map(|f| (
+                        f.front_iterations,
+                        f.problem.disc.fronts,
+                        f.problem.contact_curvature(&f.solution.x),
+                        f.problem
+                            .obstacle_derivative(&f.solution.x, f.solution.lambda)
+                    )))
+                );
+            }
+            jac = None;
+            if let Ok(Some(fl)) = solved {
+                let point = f0[0] == f0[1];
+                let x = &fl.solution.x;
+                // A free θ coefficient on θmin: the contact is wider than the fit.
+                let (lo, _) = fl.problem.bounds();
+                let bound_active = fl
+                    .problem
+                    .disc
+                    .theta
+                    .dof
+                    .iter()
+                    .flatten()
+                    .any(|i| x[*i] <= lo[*i] + DETECT_TOL);
+                if point
+                    && (bound_active || fl.problem.contact_curvature(x).is_some_and(|k| k < 0.0))
+                {
+                    continue;
+                }
+                if point
+                    && fl
+                        .problem
+                        .obstacle_derivative(x, fl.solution.lambda)
+                        .is_some_and(|r| r < 0.0)
+                {
+                    // The contact pulls: no contact at all. The level stands without the
+                    // lower bound if θ stays above θmin without it.
+                    self.reset();
+                    return self.unlocked(pt, target, start);
+                }
+                result = Some(fl);
+                break;
+            }
+        }
+        let Some(fl) = result else {
+            self.reset();
+            return None;
+        };
+        let fronts = fl.problem.disc.fronts?;
+        self.history.push(fronts);
+        self.jacobian = fl.jacobian;
+        let s = fl.solution;
+        let out = crate::path::continuation::PathPoint {
+            level: pt.level,
+            displacement: self.template.disc.basis.length() - s.c,
+            force: -s.lambda,
+            x: s.x.clone(),
+            energy: s.f,
+            height: s.c,
+            newton_iterations: pt.newton_iterations + fl.newton_iterations,
+            seconds: pt.seconds + start.elapsed().as_secs_f64(),
+        };
+        self.last = Some((fl.problem.clone(), s.x, s.lambda));
+        Some((fl.problem, out))
+    }
+
+    /// The level solved on the uniform discretization without the lower bound on θ, if
+    /// θ stays at or above θmin there (a level the coefficient bounds lock too early).
+    fn unlocked(
+        &self,
+        pt: &crate::path::continuation::PathPoint,
+        target: f64,
+        start: std::time::Instant,
+    ) -> Option<(
+        BraidProblem<SharedDensity<'a, W>>,
+        crate::path::continuation::PathPoint,
+    )> {
+        let t = self.template;
+        let (tmin, tmax) = t.theta_bounds;
+        let free = BraidProblem::new(
+            t.reference,
+            t.stiffness,
+            SharedDensity(&t.density),
+            t.disc.clone(),
+            (0.5 * tmin, tmax),
+        )
+        .ok()?;
+        let s = solve_constrained_observed(
+            &free,
+            &pt.x,
+            -pt.force,
+            target,
+            self.settings,
+            &TrObservers::new(),
+        )
+        .ok()?;
+        let ext = crate::run::report::field_extremes(&free, &s.x);
+        if ext.min_theta < tmin {
+            return None;
+        }
+        // Report it with the scene's bounds (the state is inside them).
+        let p = BraidProblem::new(
+            t.reference,
+            t.stiffness,
+            SharedDensity(&t.density),
+            t.disc.clone(),
+            (tmin, tmax),
+        )
+        .ok()?;
+        let out = crate::path::continuation::PathPoint {
+            level: pt.level,
+            displacement: t.disc.basis.length() - s.c,
+            force: -s.lambda,
+            x: s.x,
+            energy: s.f,
+            height: s.c,
+            newton_iterations: pt.newton_iterations + s.newton_iterations,
+            seconds: pt.seconds + start.elapsed().as_secs_f64(),
+        };
+        Some((p, out))
+    }
+
+    fn reset(&mut self) {
+        self.history.clear();
+        self.last = None;
+        self.jacobian = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretization::{Ends, PhiMode};
+    use crate::model::energy::{Quadratic, Stiffness};
+    use crate::model::geometry::Reference;
+
+    fn fitted_problem(phi: PhiMode, ends: Ends, fronts: [f64; 2]) -> BraidProblem<Quadratic> {
+        let t0 = 71f64.to_radians();
+        let tmin = 19f64.to_radians();
+        let spans = Discretization::fitted_spans(21, 20.0, phi, [7.0, 12.0]);
+        let disc =
+            Discretization::fitted_with_spans(3, 20.0, ends, phi, t0, tmin, fronts, spans).unwrap();
+        BraidProblem::new(
+            Reference::new(1.0, t0),
+            Stiffness { b: [1.0, 0.8, 0.6] },
+            Quadratic,
+            disc,
+            (tmin, t0),
+        )
+        .unwrap()
+    }
+
+    /// A state between the bounds with some φ.
+    fn state(p: &BraidProblem<Quadratic>) -> Vec<f64> {
+        let mut x = vec![0.0; p.disc.ndof];
+        let is_theta = p.disc.is_theta_dof();
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = if is_theta[i] {
+                0.7 + 0.1 * (i as f64 * 0.3).sin()
+            } else {
+                0.05 * (i as f64 * 0.7).cos()
+            };
+        }
+        x
+    }
+
+    #[test]
+    fn fitted_fields_are_locked_between_the_fronts_and_c2_at_them() {
+        for phi in [PhiMode::Zero, PhiMode::Free] {
+            for ends in [Ends::Clamped, Ends::Pinned, Ends::Free] {
+                let p = fitted_problem(phi, ends, [7.0, 12.0]);
+                let x = state(&p);
+                let ev = p.evaluator(&x);
+                let tmin = p.theta_bounds.0;
+                for k in 0..=50 {
+                    let v = 7.0 + 5.0 * k as f64 / 50.0;
+                    let f = ev.at(v);
+                    assert!((f[0] - tmin).abs() < 1e-13 && f[1].abs() < 1e-11 && f[2].abs() < 1e-9);
+                }
+                // One-sided values at the fronts from the free patches.
+                let s_left = p.disc.basis.span_of(7.0 - 1e-9);
+                let s_right = p.disc.basis.span_of(12.0 + 1e-9);
+                for (s, v) in [(s_left, 7.0), (s_right, 12.0)] {
+                    let f = ev.at_in_span(s, v);
+                    assert!((f[0] - tmin).abs() < 1e-12, "{f:?}");
+                    assert!(f[1].abs() < 1e-10 && f[2].abs() < 1e-9, "{f:?}");
+                }
+                if phi == PhiMode::Free {
+                    // φ continuous across the junctions.
+                    for (s, v) in [(s_left, 7.0), (s_right, 12.0)] {
+                        let inner = ev.at_in_span(if v < 10.0 { s + 1 } else { s - 1 }, v);
+                        assert!((ev.at_in_span(s, v)[3] - inner[3]).abs() < 1e-13);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn front_gradient_matches_finite_differences() {
+        for phi in [PhiMode::Zero, PhiMode::Free] {
+            let f0 = [7.0, 12.0];
+            let p = fitted_problem(phi, Ends::Clamped, f0);
+            let x = state(&p);
+            let lambda = 0.37;
+            let g = p.front_gradient(&x, lambda).unwrap();
+            let lag = |f: [f64; 2]| {
+                let q = fitted_problem(phi, Ends::Clamped, f);
+                assert_eq!(q.disc.ndof, p.disc.ndof);
+                let (e, h) = q.energy_and_height(&x).unwrap();
+                e - lambda * h
+            };
+            let eps = 1e-5;
+            for k in 0..2 {
+                let mut fp = f0;
+                let mut fm = f0;
+                fp[k] += eps;
+                fm[k] -= eps;
+                let fd = (lag(fp) - lag(fm)) / (2.0 * eps);
+                assert!(
+                    (fd - g[k]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "{phi:?} front {k}: {fd} vs {}",
+                    g[k]
+                );
+            }
+        }
+    }
+}
