@@ -9,6 +9,10 @@ use crate::discretization::bspline::{Basis, LocalBasis, DEGREE};
 use crate::discretization::quadrature::{gauss_legendre, MAX_POINTS};
 use crate::error::{Error, Result};
 
+/// Weight of the locked patch's length when [`Discretization::fitted_spans`] shares the
+/// spans with φ free (θ is constant there, φ smooth).
+pub const LOCKED_PATCH_WEIGHT: f64 = 0.25;
+
 /// End conditions at v = 0 and v = H0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -233,8 +237,11 @@ impl Discretization {
                 .clamp(min_free, free - min_free);
             [m1, 1, free - m1]
         } else {
-            let m1 = ((budget as f64 * lens[0] / length).round() as usize).max(min_free);
-            let m3 = ((budget as f64 * lens[2] / length).round() as usize).max(min_free);
+            // With θ constant, φ is smooth on the locked patch: its length counts a quarter.
+            let w = LOCKED_PATCH_WEIGHT;
+            let eff = lens[0] + w * lens[1] + lens[2];
+            let m1 = ((budget as f64 * lens[0] / eff).round() as usize).max(min_free);
+            let m3 = ((budget as f64 * lens[2] / eff).round() as usize).max(min_free);
             let m2 = budget.saturating_sub(m1 + m3).max(1);
             [m1, m2, m3]
         }

@@ -228,9 +228,6 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
         let Some(g) = p.front_gradient(&x, lambda) else {
             return Ok(None);
         };
-        if std::env::var("BM_DEBUG").is_ok() {
-            eprintln!("  it {it} f {f:?} g {g:?} newton {}", sol.newton_iterations);
-        }
         let step = if point {
             // One front: the secant on g_c = ∂L/∂v_a + ∂L/∂v_b.
             let gc = g[0] + g[1];
@@ -404,21 +401,6 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
                     jac,
                 ),
             };
-            if std::env::var("BM_DEBUG").is_ok() {
-                eprintln!(
-                    "level {} fronts0 {:?} bound {:?} -> {:?}",
-                    pt.level,
-                    f0,
-                    bound_fronts,
-                    solved.as_ref().map(|o| o.as_ref().map(|f| (
-                        f.front_iterations,
-                        f.problem.disc.fronts,
-                        f.problem.contact_curvature(&f.solution.x),
-                        f.problem
-                            .obstacle_derivative(&f.solution.x, f.solution.lambda)
-                    )))
-                );
-            }
             jac = None;
             if let Ok(Some(fl)) = solved {
                 let point = f0[0] == f0[1];
