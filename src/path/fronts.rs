@@ -528,9 +528,17 @@ mod tests {
     use crate::model::geometry::Reference;
 
     fn fitted_problem(phi: PhiMode, ends: Ends, fronts: [f64; 2]) -> BraidProblem<Quadratic> {
+        fitted_at(phi, ends, fronts, 19f64.to_radians())
+    }
+
+    fn fitted_at(phi: PhiMode, ends: Ends, fronts: [f64; 2], tmin: f64) -> BraidProblem<Quadratic> {
         let t0 = 71f64.to_radians();
-        let tmin = 19f64.to_radians();
-        let spans = Discretization::fitted_spans(21, 20.0, phi, [7.0, 12.0]);
+        let layout = if fronts[0] == fronts[1] {
+            [9.0, 9.0]
+        } else {
+            [7.0, 12.0]
+        };
+        let spans = Discretization::fitted_spans(21, 20.0, phi, layout);
         let disc =
             Discretization::fitted_with_spans(3, 20.0, ends, phi, t0, tmin, fronts, spans).unwrap();
         BraidProblem::new(
@@ -549,7 +557,7 @@ mod tests {
         let is_theta = p.disc.is_theta_dof();
         for (i, v) in x.iter_mut().enumerate() {
             *v = if is_theta[i] {
-                0.7 + 0.1 * (i as f64 * 0.3).sin()
+                p.theta_bounds.0 + 0.03 + 0.01 * (i as f64 * 0.3).sin()
             } else {
                 0.05 * (i as f64 * 0.7).cos()
             };
@@ -593,12 +601,12 @@ mod tests {
     fn front_gradient_matches_finite_differences() {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             let f0 = [7.0, 12.0];
-            let p = fitted_problem(phi, Ends::Clamped, f0);
+            let p = fitted_problem(phi, Ends::Free, f0);
             let x = state(&p);
             let lambda = 0.37;
             let g = p.front_gradient(&x, lambda).unwrap();
             let lag = |f: [f64; 2]| {
-                let q = fitted_problem(phi, Ends::Clamped, f);
+                let q = fitted_problem(phi, Ends::Free, f);
                 assert_eq!(q.disc.ndof, p.disc.ndof);
                 let (e, h) = q.energy_and_height(&x).unwrap();
                 e - lambda * h
@@ -616,6 +624,40 @@ mod tests {
                     g[k]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn point_contact_and_obstacle_derivatives_match_finite_differences() {
+        for phi in [PhiMode::Zero, PhiMode::Free] {
+            let p = fitted_problem(phi, Ends::Free, [9.0, 9.0]);
+            let x = state(&p);
+            let lambda = -0.21;
+            let g = p.front_gradient(&x, lambda).unwrap();
+            let lag = |c: f64, tmin: f64| {
+                let q = fitted_at(phi, Ends::Free, [c, c], tmin);
+                assert_eq!(q.disc.ndof, p.disc.ndof);
+                let (e, h) = q.energy_and_height(&x).unwrap();
+                e - lambda * h
+            };
+            let tmin = p.theta_bounds.0;
+            let eps = 1e-5;
+            let fd = (lag(9.0 + eps, tmin) - lag(9.0 - eps, tmin)) / (2.0 * eps);
+            assert!((fd - (g[0] + g[1])).abs() < 1e-6 * (1.0 + fd.abs()), "{fd} vs {g:?}");
+            let r = p.obstacle_derivative(&x, lambda).unwrap();
+            let fd = (lag(9.0, tmin + eps) - lag(9.0, tmin - eps)) / (2.0 * eps);
+            assert!((fd - r).abs() < 1e-6 * (1.0 + fd.abs()), "{fd} vs {r}");
+            // and on an interval
+            let p = fitted_problem(phi, Ends::Free, [7.0, 12.0]);
+            let x = state(&p);
+            let r = p.obstacle_derivative(&x, lambda).unwrap();
+            let lag = |tmin: f64| {
+                let q = fitted_at(phi, Ends::Free, [7.0, 12.0], tmin);
+                let (e, h) = q.energy_and_height(&x).unwrap();
+                e - lambda * h
+            };
+            let fd = (lag(tmin + eps) - lag(tmin - eps)) / (2.0 * eps);
+            assert!((fd - r).abs() < 1e-6 * (1.0 + fd.abs()), "{fd} vs {r}");
         }
     }
 }
