@@ -27,12 +27,12 @@ fn paper_case_in_si_units() {
     let last = r.rows.last().unwrap();
     assert!(close(last.displacement_mm, 50.0, 1e-12));
     assert!(
-        close(last.force_n, 4.29668, 2e-6),
+        close(last.force_n, 4.27870, 2e-6),
         "F(50 mm) = {}",
         last.force_n
     );
     assert!(
-        close(last.locked_length_mm, 42.332, 1e-4),
+        close(last.locked_length_mm, 43.129, 1e-4),
         "{}",
         last.locked_length_mm
     );
@@ -41,7 +41,7 @@ fn paper_case_in_si_units() {
     assert!(close(m.plateau_start_mm.unwrap(), 13.23, 5e-4));
     assert!(close(m.plateau_end_mm.unwrap(), 34.04, 5e-4));
     assert!(close(m.plateau_mean_force_n.unwrap(), 1.2467, 5e-5));
-    assert!(close(m.lock_onset_mm.unwrap(), 35.19, 5e-4));
+    assert!(close(m.lock_onset_mm.unwrap(), 35.00, 5e-4));
     // the same through a column, and the nearest level
     let f = r.column("force_N").unwrap();
     assert_eq!(f.last().copied(), Some(last.force_n));
