@@ -13,7 +13,7 @@ fn scene(lock_front: &str, ends: &str, phi: &str, n: usize) -> Scene {
             &format!("quadrature_points = 3\nlock_front = \"{lock_front}\""),
         )
         .replace("coefficients = 43", &format!("coefficients = {n}"))
-        .replace("levels = 41", "levels = 11");
+        .replace("levels = 41", "levels = 21");
     Scene::from_toml(&text, "lock front").expect("the scene parses")
 }
 

@@ -683,7 +683,8 @@ impl Study {
         ] {
             let p = (ea / eb).ln() / (b.0 as f64 / a.0 as f64).ln();
             let e = eb / ((nref as f64 / b.0 as f64).powf(p) - 1.0);
-            if p.is_finite() && p > 0.0 && e.is_finite() {
+            // A stalled error (order below 1/2) gives no estimate.
+            if p.is_finite() && p >= 0.5 && e.is_finite() {
                 out.push((name, a.0, b.0, p, e));
             }
         }

@@ -374,6 +374,10 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
         } else {
             vec![fronts0, [mid, mid]]
         };
+        if fronts0 != bound_fronts {
+            // The extrapolation may be off after a long load step.
+            attempts.push(bound_fronts);
+        }
         let mut jac = None;
         let mut result = None;
         while let Some(f0) = (!attempts.is_empty()).then(|| attempts.remove(0)) {
@@ -643,7 +647,10 @@ mod tests {
             let tmin = p.theta_bounds.0;
             let eps = 1e-5;
             let fd = (lag(9.0 + eps, tmin) - lag(9.0 - eps, tmin)) / (2.0 * eps);
-            assert!((fd - (g[0] + g[1])).abs() < 1e-6 * (1.0 + fd.abs()), "{fd} vs {g:?}");
+            assert!(
+                (fd - (g[0] + g[1])).abs() < 1e-6 * (1.0 + fd.abs()),
+                "{fd} vs {g:?}"
+            );
             let r = p.obstacle_derivative(&x, lambda).unwrap();
             let fd = (lag(9.0, tmin + eps) - lag(9.0, tmin - eps)) / (2.0 * eps);
             assert!((fd - r).abs() < 1e-6 * (1.0 + fd.abs()), "{fd} vs {r}");
