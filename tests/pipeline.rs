@@ -79,7 +79,21 @@ fn exact_extremes_match_dense_sampling() {
             .fold(f64::INFINITY, f64::min);
         let phi = p.points.iter().map(|q| q.phi_deg.abs()).fold(0.0, f64::max);
         assert!(row.min_theta_deg <= min + 1e-12 && min - row.min_theta_deg < 1e-6);
-        assert!(row.max_abs_phi_deg >= phi - 1e-12 && row.max_abs_phi_deg - phi < 1e-6);
+        // With fitted lock fronts φ is joined C⁰ at the fronts and its maximum can sit on
+        // that corner, where dense sampling misses it to first order in the spacing
+        // (4.75 µm here: 2.2e-6° seen at 50 mm); elsewhere to second order.
+        let tol = if r.fitted[p.level].is_some() {
+            1e-5
+        } else {
+            1e-6
+        };
+        assert!(
+            row.max_abs_phi_deg >= phi - 1e-12 && row.max_abs_phi_deg - phi < tol,
+            "level {}: {} vs {}",
+            p.level,
+            row.max_abs_phi_deg,
+            phi
+        );
     }
 }
 
