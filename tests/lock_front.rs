@@ -43,8 +43,7 @@ fn scene_key_selects_the_formulation() {
         ),
         "bad",
     )
-    .err()
-    .expect("an unknown formulation is an error")
+    .expect_err("an unknown formulation is an error")
     .to_string();
     assert!(err.contains("lock_front"), "{err}");
 }
