@@ -9,6 +9,10 @@
 //!
 //! Scaled energy: $\tilde E = \frac{1}{\sin\theta_0}\int_0^{H_0} W(u - u_0)\\,dv$ (Eq. 29 without
 //! the load term), height $h = \int_0^{H_0} z_{,v}\\,dv$.
+//!
+//! Under a pressure $p$ (internal positive, [`BraidProblem::pressure`]) the objective is
+//! $E^* = \tilde E - p\\,V$ with the enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$;
+//! without a pressure the volume is not part of the problem at all.
 
 use crate::discretization::Discretization;
 use crate::model::energy::{quadratic_parts, EnergyDensity, Stiffness};
@@ -34,6 +38,9 @@ pub struct BraidProblem<W> {
     pub disc: Discretization,
     /// Bounds on θ (rad).
     pub theta_bounds: (f64, f64),
+    /// Pressure $p$ (scaled, internal positive): the objective is $\tilde E - pV$. `None`:
+    /// no pressure load (the volume is not computed).
+    pub pressure: Option<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
 }
@@ -121,9 +128,31 @@ impl<W: EnergyDensity> BraidProblem<W> {
             density,
             disc,
             theta_bounds,
+            pressure: None,
             lower,
             upper,
         })
+    }
+
+    /// The same problem under the pressure `p` (scaled; `None`: no pressure load).
+    pub fn with_pressure(mut self, p: Option<f64>) -> Self {
+        self.pressure = p;
+        self
+    }
+
+    /// The pressure of the objective (0 without a pressure load).
+    pub fn pressure_value(&self) -> f64 {
+        self.pressure.unwrap_or(0.0)
+    }
+
+    /// Objective integrand $W(u - u_0)/\sin\theta_0 - p\\,\pi r^2 z_{,v}$ at a point, generic
+    /// over dual numbers (the energy integrand when there is no pressure).
+    pub fn objective_integrand<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<D> {
+        let e = self.energy_integrand(x)?;
+        match self.pressure {
+            None => Some(e),
+            Some(p) => Some(e - self.reference.volume_rate(x.theta, x.theta_v)? * p),
+        }
     }
 
     /// Whether φ is a field of the problem.
@@ -182,6 +211,48 @@ impl<W: EnergyDensity> BraidProblem<W> {
         Some((e, h))
     }
 
+    /// Objective $\tilde E - pV$ and height (= [`Self::energy_and_height`] without a pressure).
+    pub fn objective_and_height(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.objective_and_height_at(x, self.pressure)
+    }
+
+    /// [`Self::objective_and_height`] under the pressure `pressure` instead of [`Self::pressure`].
+    pub fn objective_and_height_at(&self, x: &[f64], pressure: Option<f64>) -> Option<(f64, f64)> {
+        let (e, h) = self.energy_and_height(x)?;
+        match pressure {
+            None => Some((e, h)),
+            Some(p) => Some((e - p * self.volume(x)?, h)),
+        }
+    }
+
+    /// Scaled enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$ (by $R_0^3$).
+    pub fn volume(&self, x: &[f64]) -> Option<f64> {
+        let mut v = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            v += q.weight * self.reference.volume_rate(f[0], f[1])?;
+        }
+        Some(v)
+    }
+
+    /// The volume with its gradient and banded Hessian in the unknowns (num-dual at each
+    /// point, chained through the basis like the height).
+    pub fn volume_parts(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let n = self.disc.ndof;
+        let mut g = vec![0.0; n];
+        let mut hb = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut v = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let t: [Dual2SVec64<2>; 2] =
+                std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
+            let (vv, gv, hv) = extract(self.reference.volume_rate(t[0], t[1])?);
+            let chain = self.disc.chain(q);
+            v += q.weight * vv;
+            chain.add_gradient::<2>(q.weight, &gv, &mut g);
+            chain.add_hessian::<2>(q.weight, &hv, &mut hb);
+        }
+        Some((v, g, hb))
+    }
+
     /// Scaled quadratic energy parts (bend 1, bend 2, twist) $\frac{1}{\sin\theta_0}\int \tfrac12 b_i\Delta u_i^2$.
     pub fn energy_parts(&self, x: &[f64]) -> Option<[f64; 3]> {
         let mut parts = [0.0; 3];
@@ -196,7 +267,8 @@ impl<W: EnergyDensity> BraidProblem<W> {
         Some(parts)
     }
 
-    /// Local value, gradient and Hessian of the energy integrand in the local inputs
+    /// Local value, gradient and Hessian of the objective integrand
+    /// ([`Self::objective_integrand`]: the energy integrand minus the pressure term) in the local inputs
     /// (3 inputs with φ ≡ 0, else 5), padded to 5.
     ///
     /// The Darboux strains $y$ depend on $(\theta, \theta_{,v}, \theta_{,vv})$ only, so they are
@@ -207,7 +279,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
         Some(self.local_hessians(f)?.0)
     }
 
-    /// [`Self::local_energy_hessian`] and [`Self::local_height_hessian`] from one evaluation
+    /// [`Self::local_energy_hessian`] (with the pressure term) and [`Self::local_height_hessian`] from one evaluation
     /// ($z_{,v}$ is part of the strains).
     #[allow(clippy::type_complexity)]
     pub fn local_hessians(
@@ -217,11 +289,24 @@ impl<W: EnergyDensity> BraidProblem<W> {
         (f64, [f64; 5], [[f64; 5]; 5]),
         (f64, [f64; 2], [[f64; 2]; 2]),
     )> {
+        self.local_hessians_at(f, self.pressure)
+    }
+
+    /// [`Self::local_hessians`] under the pressure `pressure` instead of [`Self::pressure`].
+    #[allow(clippy::type_complexity)]
+    pub fn local_hessians_at(
+        &self,
+        f: &Fields,
+        pressure: Option<f64>,
+    ) -> Option<(
+        (f64, [f64; 5], [[f64; 5]; 5]),
+        (f64, [f64; 2], [[f64; 2]; 2]),
+    )> {
         let t: [Dual2SVec64<3>; 3] =
             std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
         let zv = self.reference.z_v(t[0], t[1])?;
         let y = self.reference.darboux_strains_at(t[0], t[1], t[2], zv);
-        let energy = if self.has_phi() {
+        let mut energy = if self.has_phi() {
             let y5 = [lift(&y[0]), lift(&y[1]), lift(&y[2])];
             let phi = Dual2SVec64::<5>::from_re(f[3]).derivative(3);
             let phi_v = Dual2SVec64::<5>::from_re(f[4]).derivative(4);
@@ -231,6 +316,17 @@ impl<W: EnergyDensity> BraidProblem<W> {
             // φ ≡ 0: the rod strains are the Darboux strains (Eq. 19 with φ = 0).
             extract(self.energy_of_strains(y))
         };
+        if let Some(p) = pressure {
+            // −p π r² z_v, a function of (θ, θ_v): added to the first two inputs.
+            let (vv, gv, hv) = extract(self.reference.area(t[0]) * zv);
+            energy.0 -= p * vv;
+            for a in 0..2 {
+                energy.1[a] -= p * gv[a];
+                for b in 0..2 {
+                    energy.2[a][b] -= p * hv[a][b];
+                }
+            }
+        }
         let (vh, gh, hh) = extract(zv);
         Some((
             energy,
@@ -242,8 +338,8 @@ impl<W: EnergyDensity> BraidProblem<W> {
         ))
     }
 
-    /// Local value, gradient and Hessian of the energy integrand by differentiating
-    /// [`Self::energy_integrand`] in all its inputs at once (the reference for
+    /// Local value, gradient and Hessian of the objective integrand by differentiating
+    /// [`Self::objective_integrand`] in all its inputs at once (the reference for
     /// [`Self::local_energy_hessian`]).
     pub fn local_energy_hessian_direct(
         &self,
@@ -253,7 +349,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
         let nin = if self.has_phi() { 5 } else { 3 };
         let (v, g, h) = hessian(
             |y: SVector<Dual2SVec64<5>, 5>| {
-                self.energy_integrand(&Local {
+                self.objective_integrand(&Local {
                     theta: y[0],
                     theta_v: y[1],
                     theta_vv: y[2],
@@ -288,13 +384,19 @@ impl<W: EnergyDensity> BraidProblem<W> {
         ))
     }
 
-    /// Energy, height, their gradients and the banded Hessian of $E - \nu h$.
+    /// Objective ($\tilde E - pV$), height, their gradients and the banded Hessian of $E^* - \nu h$.
     pub fn assemble(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
         Some(self.assemble_parts(x)?.combine(nu))
     }
 
-    /// Energy and height with their gradients and banded Hessians, separately.
+    /// Objective ($\tilde E - pV$, the energy without a pressure) and height with their
+    /// gradients and banded Hessians, separately.
     pub fn assemble_parts(&self, x: &[f64]) -> Option<Parts> {
+        self.assemble_parts_at(x, self.pressure)
+    }
+
+    /// [`Self::assemble_parts`] under the pressure `pressure` instead of [`Self::pressure`].
+    pub fn assemble_parts_at(&self, x: &[f64], pressure: Option<f64>) -> Option<Parts> {
         let n = self.disc.ndof;
         let mut grad_e = vec![0.0; n];
         let mut grad_h = vec![0.0; n];
@@ -304,7 +406,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
         let mut hgt = 0.0;
         let phi = self.has_phi();
         for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
-            let ((ve, ge, he), (vh, gh, hh)) = self.local_hessians(&f)?;
+            let ((ve, ge, he), (vh, gh, hh)) = self.local_hessians_at(&f, pressure)?;
             let w = q.weight;
             e += w * ve;
             hgt += w * vh;
@@ -382,7 +484,7 @@ pub fn to_local(f: &Fields) -> Local<f64> {
     }
 }
 
-/// The braid problem as the solver sees it: $f = \tilde E$, $c = h$, bounds on θ. It
+/// The braid problem as the solver sees it: $f = \tilde E - pV$, $c = h$, bounds on θ. It
 /// keeps no memo; wrap it in [`crate::solver::Memo`] for repeated solves.
 impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
     fn dim(&self) -> usize {
@@ -392,9 +494,35 @@ impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
         (&self.lower, &self.upper)
     }
     fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
-        self.energy_and_height(x)
+        self.objective_and_height(x)
     }
     fn parts(&self, x: &[f64]) -> Option<Parts> {
         self.assemble_parts(x)
+    }
+}
+
+/// A braid problem seen under another pressure (scaled, internal positive): the objective
+/// is $\tilde E - p\\,V$ with this `pressure` in place of [`BraidProblem::pressure`]. A
+/// pressure-controlled path solves each level on one of these, without copying the problem.
+#[derive(Clone, Copy, Debug)]
+pub struct AtPressure<'a, W> {
+    /// The problem.
+    pub problem: &'a BraidProblem<W>,
+    /// The pressure of the objective (scaled).
+    pub pressure: f64,
+}
+
+impl<W: EnergyDensity> ConstrainedProblem for AtPressure<'_, W> {
+    fn dim(&self) -> usize {
+        self.problem.disc.ndof
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.problem.lower, &self.problem.upper)
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.problem.objective_and_height_at(x, Some(self.pressure))
+    }
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.problem.assemble_parts_at(x, Some(self.pressure))
     }
 }

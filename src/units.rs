@@ -25,4 +25,12 @@ impl Scales {
     pub fn force(&self) -> f64 {
         self.energy() / self.length
     }
+    /// Pressure scale $N_f B_\mathrm{ref}/R_0^4$ (Pa): energy per volume $R_0^3$.
+    pub fn pressure(&self) -> f64 {
+        self.energy() / self.length.powi(3)
+    }
+    /// Volume scale $R_0^3$ (m³).
+    pub fn volume(&self) -> f64 {
+        self.length.powi(3)
+    }
 }

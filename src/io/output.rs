@@ -84,7 +84,15 @@ pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
     let header: Vec<&str> = contents.lines().next().unwrap_or("").split(',').collect();
     for (k, line) in contents.lines().enumerate().skip(1) {
         for (c, field) in line.split(',').enumerate() {
-            let ok = field.trim().parse::<f64>().is_ok_and(f64::is_finite);
+            // Text columns (`event`) hold a word or nothing.
+            let text = header
+                .get(c)
+                .is_some_and(|h| crate::run::report::PATH_TEXT_COLUMNS.contains(h));
+            let ok = if text {
+                field.chars().all(|ch| ch.is_ascii_alphabetic())
+            } else {
+                field.trim().parse::<f64>().is_ok_and(f64::is_finite)
+            };
             if !ok {
                 return Err(Error::NonFinite {
                     file: name.to_string(),

@@ -175,6 +175,30 @@ pub enum Control {
     Displacement,
     /// Prescribed axial force (Eq. 29); the displacement is the output.
     Force,
+    /// Prescribed pressure ramp (`final_pressure_kpa`), the top end held by `axial`.
+    Pressure,
+    /// Prescribed volume change (`final_volume_change_ml`, a syringe pump), the top end
+    /// held by `axial`; the pressure is its multiplier.
+    Volume,
+}
+
+/// What holds the top end under pressure or volume control (`loading.axial`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AxialKind {
+    /// The height is held at $H_0$ − `displacement_mm` (the isometric test).
+    Height,
+    /// A constant axial force `force_n` (0: free, the isotonic test).
+    Force,
+}
+
+/// The resolved axial condition of a pressure- or volume-controlled path, in SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxialHold {
+    /// The height is held at $H_0 - \delta$ (δ in m).
+    Height(f64),
+    /// A constant compressive force (N).
+    Force(f64),
 }
 
 /// `[loading]`.
@@ -190,6 +214,25 @@ pub struct Loading {
     /// Final compressive force (N) under force control.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_force_n: Option<f64>,
+    /// Pressure (kPa, internal positive) held along a displacement- or force-controlled
+    /// path; default 0 (no pressure load).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_kpa: Option<f64>,
+    /// Final pressure (kPa, internal positive) with `control = "pressure"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_pressure_kpa: Option<f64>,
+    /// Final change of the enclosed volume (ml) with `control = "volume"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_volume_change_ml: Option<f64>,
+    /// What holds the top end with `control = "pressure" | "volume"`; default `"height"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial: Option<AxialKind>,
+    /// Held shortening (mm) with `axial = "height"`; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub displacement_mm: Option<f64>,
+    /// Held compressive force (N) with `axial = "force"`; default 0 (free ends).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_n: Option<f64>,
     /// Number of levels, including the unloaded one (default 41).
     #[serde(default = "default_levels")]
     pub levels: i64,
@@ -206,6 +249,12 @@ impl Default for Loading {
             control: default_control(),
             final_displacement_mm: None,
             final_force_n: None,
+            pressure_kpa: None,
+            final_pressure_kpa: None,
+            final_volume_change_ml: None,
+            axial: None,
+            displacement_mm: None,
+            force_n: None,
             levels: default_levels(),
         }
     }
@@ -299,6 +348,8 @@ pub struct Resolved {
     pub(crate) quadrature_points: usize,
     pub(crate) control: Control,
     pub(crate) final_load: f64,
+    pub(crate) pressure: f64,
+    pub(crate) axial: Option<AxialHold>,
     pub(crate) levels: usize,
     pub(crate) probe_v_fraction: f64,
     pub(crate) profiles_at: Vec<f64>,
@@ -365,9 +416,18 @@ impl Resolved {
     pub fn control(&self) -> Control {
         self.control
     }
-    /// Final displacement in m (displacement control) or final force in N (force control).
+    /// Final displacement in m (displacement control), final force in N (force control),
+    /// final pressure in Pa (pressure control) or final volume change in m³ (volume control).
     pub fn final_load(&self) -> f64 {
         self.final_load
+    }
+    /// Pressure in Pa held along a displacement- or force-controlled path (0: none).
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+    /// The axial condition under pressure or volume control (`None` otherwise).
+    pub fn axial(&self) -> Option<AxialHold> {
+        self.axial
     }
     /// Number of load levels, including the unloaded one.
     pub fn levels(&self) -> usize {
@@ -442,6 +502,19 @@ impl Scene {
         match r.control {
             Control::Displacement => s.loading.final_displacement_mm = Some(r.final_load * 1e3),
             Control::Force => s.loading.final_force_n = Some(r.final_load),
+            Control::Pressure => s.loading.final_pressure_kpa = Some(r.final_load * 1e-3),
+            Control::Volume => s.loading.final_volume_change_ml = Some(r.final_load * 1e6),
+        }
+        match r.axial {
+            Some(AxialHold::Height(d)) => {
+                s.loading.axial = Some(AxialKind::Height);
+                s.loading.displacement_mm = Some(d * 1e3);
+            }
+            Some(AxialHold::Force(f)) => {
+                s.loading.axial = Some(AxialKind::Force);
+                s.loading.force_n = Some(f);
+            }
+            None => {}
         }
         Ok(s)
     }
@@ -604,7 +677,105 @@ impl Scene {
                 format!("must be in 2..=1000000, got {}", l.levels),
             ));
         }
+        let only = |key: &str, set: bool, allowed: &str| -> Result<()> {
+            if set {
+                Err(Error::field(
+                    &format!("loading.{key}"),
+                    format!("only allowed with {allowed}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let ramped = matches!(l.control, Control::Pressure | Control::Volume);
+        let pv = "control = \"pressure\" or \"volume\"";
+        if !ramped {
+            only("axial", l.axial.is_some(), pv)?;
+            only("displacement_mm", l.displacement_mm.is_some(), pv)?;
+            only("force_n", l.force_n.is_some(), pv)?;
+        } else {
+            only(
+                "pressure_kpa",
+                l.pressure_kpa.is_some(),
+                "control = \"displacement\" or \"force\" (the pressure is ramped or the multiplier)",
+            )?;
+        }
+        if l.control != Control::Pressure {
+            only(
+                "final_pressure_kpa",
+                l.final_pressure_kpa.is_some(),
+                "control = \"pressure\"",
+            )?;
+        }
+        if l.control != Control::Volume {
+            only(
+                "final_volume_change_ml",
+                l.final_volume_change_ml.is_some(),
+                "control = \"volume\"",
+            )?;
+        }
+        let pressure = finite("loading.pressure_kpa", l.pressure_kpa.unwrap_or(0.0))? * 1e3;
+        let axial = if ramped {
+            Some(match l.axial.unwrap_or(AxialKind::Height) {
+                AxialKind::Height => {
+                    only("force_n", l.force_n.is_some(), "axial = \"force\"")?;
+                    let d = finite("loading.displacement_mm", l.displacement_mm.unwrap_or(0.0))?;
+                    if d >= m.height_mm {
+                        return Err(Error::field(
+                            "loading.displacement_mm",
+                            format!("must be below the height {} mm, got {d}", m.height_mm),
+                        ));
+                    }
+                    AxialHold::Height(d * 1e-3)
+                }
+                AxialKind::Force => {
+                    only(
+                        "displacement_mm",
+                        l.displacement_mm.is_some(),
+                        "axial = \"height\"",
+                    )?;
+                    AxialHold::Force(finite("loading.force_n", l.force_n.unwrap_or(0.0))?)
+                }
+            })
+        } else {
+            None
+        };
+        if ramped {
+            only(
+                "final_displacement_mm",
+                l.final_displacement_mm.is_some(),
+                "control = \"displacement\" (use displacement_mm with axial = \"height\")",
+            )?;
+            only(
+                "final_force_n",
+                l.final_force_n.is_some(),
+                "control = \"force\" (use force_n with axial = \"force\")",
+            )?;
+        }
         let final_load = match l.control {
+            Control::Pressure => {
+                finite(
+                    "loading.final_pressure_kpa",
+                    l.final_pressure_kpa.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_pressure_kpa",
+                            "missing (needed with control = \"pressure\")",
+                        )
+                    })?,
+                )? * 1e3
+            }
+            Control::Volume => {
+                // Volume control (the pressure as the multiplier of V = V0 + ΔV) is not
+                // implemented: say so instead of running something else.
+                finite(
+                    "loading.final_volume_change_ml",
+                    l.final_volume_change_ml.unwrap_or(0.0),
+                )?;
+                return Err(Error::field(
+                    "loading.control",
+                    "\"volume\" is not supported by this version (use \"pressure\")",
+                ));
+            }
             Control::Displacement => {
                 if l.final_force_n.is_some() {
                     return Err(Error::field(
@@ -685,6 +856,8 @@ impl Scene {
             quadrature_points: d.quadrature_points as usize,
             control: l.control,
             final_load,
+            pressure,
+            axial,
             levels: l.levels as usize,
             probe_v_fraction: p,
             profiles_at,

@@ -58,4 +58,18 @@ impl Reference {
         }
         Some(theta.sin() * m.sqrt() / self.sin0)
     }
+
+    /// Volume enclosed per unit reference height, $\pi r^2 z_{,v}$ (the integrand of
+    /// $V = \int_0^{H_0}\pi r^2 z_{,v}\,dv$, the volume between the end planes); `None`
+    /// where [`Self::z_v`] is.
+    pub fn volume_rate<D: DualNum<f64> + Copy>(&self, theta: D, theta_v: D) -> Option<D> {
+        let zv = self.z_v(theta, theta_v)?;
+        Some(self.area(theta) * zv)
+    }
+
+    /// Cross-section area $\pi r^2$ at braiding angle θ.
+    pub fn area<D: DualNum<f64> + Copy>(&self, theta: D) -> D {
+        let r = self.radius(theta);
+        r * r * std::f64::consts::PI
+    }
 }

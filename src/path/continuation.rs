@@ -3,17 +3,20 @@
 //! Displacement control prescribes the height $h_\star = H_0 - \delta$ (Eq. 30) and reports
 //! the compressive force $F = -\lambda_h = dE^*/d\delta$; force control minimizes
 //! $E + F\\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
+//! A pressure-controlled path prescribes the pressure $p$ of the objective $E - pV$
+//! ([`PressureLoad`]) and holds either the height or the axial force ([`Axial`]).
 //! The predictor is a quadratic through the last three solutions on smooth stretches, a
 //! secant through the last two where the active set just changed (projected onto the
 //! bounds).
 
-use crate::assembly::BraidProblem;
+use crate::assembly::{AtPressure, BraidProblem};
 use crate::error::Error;
 use crate::model::energy::EnergyDensity;
 use crate::solver::{
     active_set, solve_constrained_observed, solve_fixed_multiplier_observed, ConstrainedProblem,
     Memo, Settings, Solution, Status, TrObservers,
 };
+use crate::path::stability::{event_at, negative_eigenvalues, Event};
 use std::time::Instant;
 
 /// What continuation asks of a problem beyond the solver's [`ConstrainedProblem`]: the
@@ -34,6 +37,55 @@ pub trait PathProblem: ConstrainedProblem {
     fn reported_multiplier(&self, _x: &[f64], lambda: f64) -> f64 {
         lambda
     }
+    /// The volume enclosed by a state (scaled), reported with each level; NaN by default.
+    fn volume(&self, _x: &[f64]) -> f64 {
+        f64::NAN
+    }
+    /// The pressure $p$ of the objective $E - pV$ (scaled); 0 by default.
+    fn pressure(&self) -> f64 {
+        0.0
+    }
+}
+
+/// A path problem with a pressure load: the objective $E - pV$ for any pressure $p$.
+pub trait PressureLoad: PathProblem {
+    /// The problem under the pressure `p`.
+    type At<'a>: PathProblem
+    where
+        Self: 'a;
+    /// The problem under the pressure `p` (scaled), the rest unchanged.
+    fn at_pressure(&self, p: f64) -> Self::At<'_>;
+}
+
+impl<W: EnergyDensity> PressureLoad for BraidProblem<W> {
+    type At<'a>
+        = AtPressure<'a, W>
+    where
+        W: 'a;
+    fn at_pressure(&self, p: f64) -> AtPressure<'_, W> {
+        AtPressure {
+            problem: self,
+            pressure: p,
+        }
+    }
+}
+
+/// A braid problem under another pressure follows a path like the problem itself; its
+/// force is the multiplier (the locked-interval rule of [`crate::path::locking`] applies
+/// to the unpressurized problem only).
+impl<W: EnergyDensity> PathProblem for AtPressure<'_, W> {
+    fn start_state(&self) -> Vec<f64> {
+        self.problem.start_state()
+    }
+    fn reference_height(&self) -> f64 {
+        self.problem.reference_height()
+    }
+    fn volume(&self, x: &[f64]) -> f64 {
+        self.problem.volume(x).unwrap_or(f64::NAN)
+    }
+    fn pressure(&self) -> f64 {
+        self.pressure
+    }
 }
 
 impl<W: EnergyDensity> PathProblem for BraidProblem<W> {
@@ -44,7 +96,16 @@ impl<W: EnergyDensity> PathProblem for BraidProblem<W> {
         self.disc.basis.length()
     }
     fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
+        if self.pressure.is_some() {
+            return lambda;
+        }
         crate::path::locking::reported_multiplier(self, x, lambda)
+    }
+    fn volume(&self, x: &[f64]) -> f64 {
+        BraidProblem::volume(self, x).unwrap_or(f64::NAN)
+    }
+    fn pressure(&self) -> f64 {
+        self.pressure_value()
     }
 }
 
@@ -61,6 +122,12 @@ impl<P: PathProblem + ?Sized> PathProblem for &P {
     fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
         (**self).reported_multiplier(x, lambda)
     }
+    fn volume(&self, x: &[f64]) -> f64 {
+        (**self).volume(x)
+    }
+    fn pressure(&self) -> f64 {
+        (**self).pressure()
+    }
 }
 
 /// A memoized problem follows a path like the problem it wraps. Admissibility is the
@@ -75,6 +142,12 @@ impl<P: PathProblem> PathProblem for Memo<P> {
     }
     fn reported_multiplier(&self, x: &[f64], lambda: f64) -> f64 {
         self.inner().reported_multiplier(x, lambda)
+    }
+    fn volume(&self, x: &[f64]) -> f64 {
+        self.inner().volume(x)
+    }
+    fn pressure(&self) -> f64 {
+        self.inner().pressure()
     }
 }
 
@@ -100,8 +173,17 @@ pub struct PathPoint {
     pub force: f64,
     /// The unknowns of the equilibrium.
     pub x: Vec<f64>,
-    /// Scaled energy.
+    /// Scaled elastic energy $E$ (the objective is $E - pV$).
     pub energy: f64,
+    /// Scaled pressure $p$ of the level (0 without a pressure load).
+    pub pressure: f64,
+    /// Scaled enclosed volume $V$ (NaN if the problem has none).
+    pub volume: f64,
+    /// Negative eigenvalues of the Hessian of the Lagrangian on the free unknowns, on the
+    /// tangent space of the active constraint ([`crate::path::stability`]); `None` if unknown.
+    pub negative_eigenvalues: Option<usize>,
+    /// A fold or a bifurcation between the previous level and this one.
+    pub event: Option<Event>,
     /// Scaled height h.
     pub height: f64,
     /// Newton iterations spent on the level (hidden sub-steps included).
@@ -126,12 +208,42 @@ pub enum Load {
     Displacement(f64),
     /// Prescribed compressive force (scaled).
     Force(f64),
+    /// Prescribed pressure (scaled, internal positive) with an axial condition held
+    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    Pressure {
+        /// The pressure $p$ of the objective $E - pV$.
+        pressure: f64,
+        /// What holds the top end.
+        axial: Axial,
+    },
+}
+
+/// The axial condition of a pressure-controlled level.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Axial {
+    /// The height is held at $H_0 - \delta$ (scaled δ): the isometric test.
+    Height(f64),
+    /// A constant compressive force (scaled; 0: free ends, the isotonic test).
+    Force(f64),
 }
 
 impl Load {
-    fn value(&self) -> f64 {
+    /// The ramped quantity: the displacement, the force or the pressure.
+    pub fn value(&self) -> f64 {
         match self {
             Load::Displacement(v) | Load::Force(v) => *v,
+            Load::Pressure { pressure, .. } => *pressure,
+        }
+    }
+    /// The same kind of load with the ramped quantity `v`.
+    fn with_value(&self, v: f64) -> Load {
+        match self {
+            Load::Displacement(_) => Load::Displacement(v),
+            Load::Force(_) => Load::Force(v),
+            Load::Pressure { axial, .. } => Load::Pressure {
+                pressure: v,
+                axial: *axial,
+            },
         }
     }
 }
@@ -234,6 +346,101 @@ pub fn follow_observed<P: PathProblem>(
 ) -> PathOutcome {
     let p = &Memo::new(p);
     let h0 = p.reference_height();
+    let solve_at = |load: &Load, x0: &[f64], lambda0: f64| match load {
+        Load::Displacement(d) => {
+            solve_constrained_observed(p, x0, lambda0, h0 - d, settings, observers)
+        }
+        Load::Force(f) => solve_fixed_multiplier_observed(p, x0, -f, settings, observers),
+        Load::Pressure { .. } => Err(Status::Aborted(
+            "a pressure load needs a pressure-loaded problem (follow_pressure_observed)".into(),
+        )),
+    };
+    let stability_at = |load: &Load, sol: &Solution| {
+        negative_eigenvalues(p, &sol.x, sol.lambda, is_constrained(load))
+    };
+    follow_core(
+        p,
+        loads,
+        &solve_at,
+        &stability_at,
+        &mut check,
+        &mut on_level,
+    )
+}
+
+/// Whether the height constraint is active under `load`.
+fn is_constrained(load: &Load) -> bool {
+    matches!(
+        load,
+        Load::Displacement(_)
+            | Load::Pressure {
+                axial: Axial::Height(_),
+                ..
+            }
+    )
+}
+
+/// [`follow_observed`] for a problem with a pressure load: levels of
+/// [`Load::Pressure`] are solved on [`PressureLoad::at_pressure`], the others on the
+/// problem itself.
+pub fn follow_pressure_observed<P: PressureLoad>(
+    p: &P,
+    loads: &[Load],
+    settings: &Settings,
+    observers: &TrObservers,
+    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    mut on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let base = &Memo::new(p);
+    let h0 = p.reference_height();
+    let solve_at = |load: &Load, x0: &[f64], lambda0: f64| match load {
+        Load::Displacement(d) => {
+            solve_constrained_observed(base, x0, lambda0, h0 - d, settings, observers)
+        }
+        Load::Force(f) => solve_fixed_multiplier_observed(base, x0, -f, settings, observers),
+        Load::Pressure { pressure, axial } => {
+            let q = Memo::new(p.at_pressure(*pressure));
+            match axial {
+                Axial::Height(d) => {
+                    solve_constrained_observed(&q, x0, lambda0, h0 - d, settings, observers)
+                }
+                Axial::Force(f) => {
+                    solve_fixed_multiplier_observed(&q, x0, -f, settings, observers)
+                }
+            }
+        }
+    };
+    let stability_at = |load: &Load, sol: &Solution| match load {
+        Load::Pressure { pressure, .. } => negative_eigenvalues(
+            &p.at_pressure(*pressure),
+            &sol.x,
+            sol.lambda,
+            is_constrained(load),
+        ),
+        _ => negative_eigenvalues(base, &sol.x, sol.lambda, is_constrained(load)),
+    };
+    follow_core(
+        base,
+        loads,
+        &solve_at,
+        &stability_at,
+        &mut check,
+        &mut on_level,
+    )
+}
+
+/// Solves a load from a start point and multiplier guess.
+type SolveAt<'a> = dyn Fn(&Load, &[f64], f64) -> Result<Solution, Status> + 'a;
+
+/// The level loop shared by [`follow_observed`] and [`follow_pressure_observed`].
+fn follow_core<P: PathProblem>(
+    p: &P,
+    loads: &[Load],
+    solve_at: &SolveAt<'_>,
+    stability_at: &dyn Fn(&Load, &Solution) -> Option<usize>,
+    check: &mut dyn FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: &mut dyn FnMut(&PathPoint),
+) -> PathOutcome {
     let mut pts: Vec<PathPoint> = Vec::with_capacity(loads.len());
     // Every equilibrium found, including hidden sub-steps: the predictor's history.
     let mut hist: Vec<PathPoint> = Vec::new();
@@ -245,8 +452,7 @@ pub fn follow_observed<P: PathProblem>(
             &mut hist,
             &mut hist_loads,
             *load,
-            settings,
-            observers,
+            solve_at,
             MAX_HALVINGS,
         );
         let sol = match solved {
@@ -264,20 +470,15 @@ pub fn follow_observed<P: PathProblem>(
                 }
             }
         };
-        let pt = PathPoint {
-            level,
-            displacement: h0 - sol.c,
-            force: match load {
-                // A fully locked state holds under a range of forces: report the least.
-                Load::Displacement(_) => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
-                Load::Force(_) => -sol.lambda,
-            },
-            energy: sol.f,
-            height: sol.c,
-            x: sol.x,
-            newton_iterations: sol.newton_iterations,
-            seconds: start.elapsed().as_secs_f64(),
-        };
+        let mut pt = point(p, load, &sol);
+        pt.level = level;
+        pt.negative_eigenvalues = stability_at(load, &sol);
+        let mut ramped: Vec<f64> = pts.iter().map(|q| loads[q.level].value()).collect();
+        ramped.push(load.value());
+        let mut inertia: Vec<Option<usize>> = pts.iter().map(|q| q.negative_eigenvalues).collect();
+        inertia.push(pt.negative_eigenvalues);
+        pt.event = event_at(&ramped, &inertia, pts.len());
+        pt.seconds = start.elapsed().as_secs_f64();
         let finite = pt.displacement.is_finite()
             && pt.force.is_finite()
             && pt.energy.is_finite()
@@ -307,6 +508,43 @@ pub fn follow_observed<P: PathProblem>(
     }
 }
 
+/// The path point of a solved load (level and time to be filled in).
+fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
+    let h0 = p.reference_height();
+    let pressure = match load {
+        Load::Pressure { pressure, .. } => *pressure,
+        _ => p.pressure(),
+    };
+    let volume = p.volume(&sol.x);
+    PathPoint {
+        level: usize::MAX,
+        displacement: h0 - sol.c,
+        force: match load {
+            // A fully locked state holds under a range of forces: report the least.
+            Load::Displacement(_) => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
+            Load::Pressure {
+                axial: Axial::Height(_),
+                ..
+            } if pressure == 0.0 => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
+            _ => -sol.lambda,
+        },
+        // The objective is E − pV: the elastic energy is f + pV.
+        energy: if pressure == 0.0 {
+            sol.f
+        } else {
+            sol.f + pressure * volume
+        },
+        pressure,
+        volume,
+        negative_eigenvalues: None,
+        event: None,
+        height: sol.c,
+        x: sol.x.clone(),
+        newton_iterations: sol.newton_iterations,
+        seconds: 0.0,
+    }
+}
+
 /// How many times a load step may be halved (hidden sub-steps) before a level fails.
 pub const MAX_HALVINGS: u32 = 6;
 
@@ -318,22 +556,15 @@ fn solve_level<P: PathProblem>(
     hist: &mut Vec<PathPoint>,
     hist_loads: &mut Vec<f64>,
     load: Load,
-    settings: &Settings,
-    observers: &TrObservers,
+    solve_at: &SolveAt<'_>,
     halvings: u32,
 ) -> Result<Solution, Status> {
-    let h0 = p.reference_height();
     let (x0, lambda0) = if hist.is_empty() {
         (p.start_state(), 0.0)
     } else {
         predict(p, hist, hist_loads, load.value())
     };
-    let sol = match load {
-        Load::Displacement(d) => {
-            solve_constrained_observed(p, &x0, lambda0, h0 - d, settings, observers)
-        }
-        Load::Force(f) => solve_fixed_multiplier_observed(p, &x0, -f, settings, observers),
-    };
+    let sol = solve_at(&load, &x0, lambda0);
     let err = match sol {
         Ok(s) => return Ok(s),
         Err(e) => e,
@@ -343,23 +574,13 @@ fn solve_level<P: PathProblem>(
         return Err(err);
     }
     let mid_value = 0.5 * (from + load.value());
-    let mid = match load {
-        Load::Displacement(_) => Load::Displacement(mid_value),
-        Load::Force(_) => Load::Force(mid_value),
-    };
-    let m = solve_level(p, hist, hist_loads, mid, settings, observers, halvings - 1)?;
-    hist.push(PathPoint {
-        level: usize::MAX,
-        displacement: h0 - m.c,
-        force: -m.lambda,
-        energy: m.f,
-        height: m.c,
-        x: m.x.clone(),
-        newton_iterations: m.newton_iterations,
-        seconds: 0.0,
-    });
+    let mid = load.with_value(mid_value);
+    let m = solve_level(p, hist, hist_loads, mid, solve_at, halvings - 1)?;
+    let mut hp = point(p, &mid, &m);
+    hp.force = -m.lambda;
+    hist.push(hp);
     hist_loads.push(mid_value);
-    let mut s = solve_level(p, hist, hist_loads, load, settings, observers, halvings - 1)?;
+    let mut s = solve_level(p, hist, hist_loads, load, solve_at, halvings - 1)?;
     s.newton_iterations += m.newton_iterations;
     Ok(s)
 }

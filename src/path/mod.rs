@@ -8,3 +8,4 @@ pub mod locking;
 pub mod reach;
 pub mod sensitivity;
 pub mod snap;
+pub mod stability;

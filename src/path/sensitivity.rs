@@ -141,9 +141,13 @@ fn first_order<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
+    pressure: Option<f64>,
 ) -> Result<FirstOrder> {
     let n = p.dim();
-    let der = p.assemble(x, lambda).ok_or_else(inadmissible)?;
+    let der = p
+        .assemble_parts_at(x, pressure)
+        .ok_or_else(inadmissible)?
+        .combine(lambda);
     let (lo, hi) = p.bounds();
     let mut frozen = vec![false; n];
     let mut on_lower = vec![false; n];
@@ -201,14 +205,25 @@ pub fn tangent_stiffness<W: EnergyDensity>(
     x: &[f64],
     lambda: f64,
 ) -> Result<f64> {
-    Ok(-first_order(p, x, lambda)?.dlambda)
+    Ok(-first_order(p, x, lambda, p.pressure)?.dlambda)
+}
+
+/// [`tangent_stiffness`] under the pressure `pressure` (scaled) instead of the problem's:
+/// $dF/d\delta$ at constant pressure.
+pub fn tangent_stiffness_at<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+    pressure: Option<f64>,
+) -> Result<f64> {
+    Ok(-first_order(p, x, lambda, pressure)?.dlambda)
 }
 
 /// Full first- and second-order sensitivity at an equilibrium `x` with height multiplier
 /// `lambda` (= −F), see the module documentation.
 pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) -> Result<Tangent> {
     let n = p.dim();
-    let fo = first_order(p, x, lambda)?;
+    let fo = first_order(p, x, lambda, p.pressure)?;
     let nin = if p.has_phi() { 5 } else { 3 };
     let fields = p.fields_at_quadrature(x);
     // Right-hand side r = 2λ' ∇²h x' − D³L[x', x'] and the scalar x'ᵀ∇²h x'.
@@ -222,7 +237,7 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
             let mut ea = [0.0; 5];
             ea[a] = 1.0;
             let y = dual_inputs(f, &l1, &ea, nin);
-            let e = p.energy_integrand(&local_of(&y)).ok_or_else(inadmissible)?;
+            let e = p.objective_integrand(&local_of(&y)).ok_or_else(inadmissible)?;
             let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
             let d3l = e.eps1eps2eps3 - lambda * z.eps1eps2eps3;
             local[a] = 2.0 * fo.dlambda * z.eps1eps3 - d3l;

@@ -12,6 +12,7 @@ use crate::assembly::{BraidProblem, FieldEvaluator};
 use crate::discretization::quadrature::gauss_legendre;
 use crate::model::energy::EnergyDensity;
 use crate::path::continuation::PathPoint;
+use crate::path::stability::Event;
 use crate::units::Scales;
 use serde::{Deserialize, Serialize};
 
@@ -59,10 +60,25 @@ pub struct LevelRow {
     /// tangent is not unique).
     #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
+    /// Pressure of the level, in kPa (internal positive; 0 without a pressure load).
+    #[serde(rename = "pressure_kPa")]
+    pub pressure_kpa: f64,
+    /// Volume enclosed by the envelope between the end planes, in ml.
+    pub volume_ml: f64,
+    /// Negative eigenvalues of the Hessian of the Lagrangian on the free unknowns, on the
+    /// tangent space of the active constraint (0: stable; [`crate::path::stability`]);
+    /// −1 if it could not be computed.
+    pub negative_eigenvalues: i64,
+    /// `fold` (a limit point of the load) or `bifurcation` (the inertia changed without
+    /// a fold) between the previous level and this one; empty otherwise.
+    pub event: String,
 }
 
 /// Column names of `path.csv`, in order (the serde names of [`LevelRow`]).
-pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm";
+pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J,energy_bend1_J,energy_bend2_J,energy_twist_J,theta_probe_deg,min_theta_deg,max_abs_phi_deg,locked_length_mm,iterations,solve_ms,stiffness_N_per_mm,pressure_kPa,volume_ml,negative_eigenvalues,event";
+
+/// Columns of `path.csv` that hold text, not numbers (may be empty).
+pub const PATH_TEXT_COLUMNS: &[&str] = &["event"];
 
 /// A cubic $a + bt + ct^2 + dt^3$ on $t \in [0, 1]$.
 #[derive(Clone, Copy, Debug)]
@@ -231,8 +247,21 @@ pub fn level_row<W: EnergyDensity>(
         locked_length_mm: ext.locked_length * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
-        stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness(p, &pt.x, -pt.force)
-            .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
+        stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness_at(
+            p,
+            &pt.x,
+            -pt.force,
+            (pt.pressure != 0.0).then_some(pt.pressure),
+        )
+        .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
+        pressure_kpa: pt.pressure * sc.pressure() * 1e-3,
+        volume_ml: pt.volume * sc.volume() * 1e6,
+        negative_eigenvalues: pt.negative_eigenvalues.map_or(-1, |n| n as i64),
+        event: match pt.event {
+            Some(Event::Fold) => "fold".into(),
+            Some(Event::Bifurcation) => "bifurcation".into(),
+            None => String::new(),
+        },
     }
 }
 

@@ -6,11 +6,13 @@ use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunR
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{Control, Resolved};
+use crate::io::scene::{AxialHold, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::continuation::{follow_observed, ramp, Load, PathOutcome, PathPoint};
+use crate::path::continuation::{
+    follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
+};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
@@ -97,7 +99,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             density,
             disc,
             (scene.theta_min, scene.theta_max),
-        )?;
+        )?
+        // A held pressure is part of the problem; a ramped one is applied per level.
+        .with_pressure((scene.pressure != 0.0).then(|| scene.pressure / scales.pressure()));
         let k0 = initial_stiffness(&reference, b, 1.0, h0);
         let settings = Settings {
             gradient_tol: scene.gradient_tolerance,
@@ -127,6 +131,17 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 .into_iter()
                 .map(Load::Force)
                 .collect(),
+            Control::Pressure | Control::Volume => {
+                let axial = match s.axial {
+                    Some(AxialHold::Force(f)) => Axial::Force(f / self.scales.force()),
+                    Some(AxialHold::Height(d)) => Axial::Height(d / self.scales.length),
+                    None => Axial::Height(0.0),
+                };
+                ramp(s.final_load / self.scales.pressure(), s.levels)
+                    .into_iter()
+                    .map(|pressure| Load::Pressure { pressure, axial })
+                    .collect()
+            }
         }
     }
 
@@ -225,7 +240,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 let h0 = self.problem.disc.basis.length();
                 let inside = loads.iter().all(|l| match l {
                     Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
-                    Load::Force(_) => true,
+                    _ => true,
                 });
                 let certain = HeightRange {
                     min: lo,
@@ -278,6 +293,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     on_level,
                 )
             }
+            Control::Pressure | Control::Volume => follow_pressure_observed(
+                &self.problem,
+                &loads,
+                &self.settings,
+                observers,
+                |_, _| None,
+                on_level,
+            ),
         }
     }
 
