@@ -123,6 +123,7 @@ fn a_snap_through_under_force_control_stops_the_run() {
             ("loading.control", "\"force\""),
             ("loading.final_force_n", "1.5"),
             ("loading.levels", "26"),
+            ("loading.continuation", "\"levels\""),
         ],
     );
     let r = run(&dir, "s", &toml);

@@ -361,6 +361,7 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
                 ("loading.control", "\"force\""),
                 ("loading.final_force_n", "1.5"),
                 ("loading.levels", "26"),
+                ("loading.continuation", "\"levels\""),
             ],
         )
     };

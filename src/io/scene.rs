@@ -182,6 +182,18 @@ pub enum Control {
     Volume,
 }
 
+/// How a force-controlled path is followed (`loading.continuation`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Continuation {
+    /// Pseudo-arclength in the load: passes folds and follows unstable branches (the
+    /// default for `control = "force"`).
+    Arclength,
+    /// One solve per prescribed load level; a snap-through stops the path (the default
+    /// otherwise).
+    Levels,
+}
+
 /// What holds the top end under pressure or volume control (`loading.axial`).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
@@ -233,6 +245,9 @@ pub struct Loading {
     /// Held compressive force (N) with `axial = "force"`; default 0 (free ends).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force_n: Option<f64>,
+    /// `"arclength"` (default with `control = "force"`: through folds) or `"levels"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<Continuation>,
     /// Number of levels, including the unloaded one (default 41).
     #[serde(default = "default_levels")]
     pub levels: i64,
@@ -255,6 +270,7 @@ impl Default for Loading {
             axial: None,
             displacement_mm: None,
             force_n: None,
+            continuation: None,
             levels: default_levels(),
         }
     }
@@ -350,6 +366,7 @@ pub struct Resolved {
     pub(crate) final_load: f64,
     pub(crate) pressure: f64,
     pub(crate) axial: Option<AxialHold>,
+    pub(crate) continuation: Continuation,
     pub(crate) levels: usize,
     pub(crate) probe_v_fraction: f64,
     pub(crate) profiles_at: Vec<f64>,
@@ -424,6 +441,10 @@ impl Resolved {
     /// Pressure in Pa held along a displacement- or force-controlled path (0: none).
     pub fn pressure(&self) -> f64 {
         self.pressure
+    }
+    /// How the path is followed ([`Continuation`]).
+    pub fn continuation(&self) -> Continuation {
+        self.continuation
     }
     /// The axial condition under pressure or volume control (`None` otherwise).
     pub fn axial(&self) -> Option<AxialHold> {
@@ -504,6 +525,9 @@ impl Scene {
             Control::Force => s.loading.final_force_n = Some(r.final_load),
             Control::Pressure => s.loading.final_pressure_kpa = Some(r.final_load * 1e-3),
             Control::Volume => s.loading.final_volume_change_ml = Some(r.final_load * 1e6),
+        }
+        if r.control == Control::Force {
+            s.loading.continuation = Some(r.continuation);
         }
         match r.axial {
             Some(AxialHold::Height(d)) => {
@@ -752,6 +776,16 @@ impl Scene {
                 "control = \"force\" (use force_n with axial = \"force\")",
             )?;
         }
+        let continuation = match (l.control, l.continuation) {
+            (Control::Force, c) => c.unwrap_or(Continuation::Arclength),
+            (_, None | Some(Continuation::Levels)) => Continuation::Levels,
+            (_, Some(Continuation::Arclength)) => {
+                return Err(Error::field(
+                    "loading.continuation",
+                    "\"arclength\" is available with control = \"force\" only",
+                ))
+            }
+        };
         let final_load = match l.control {
             Control::Pressure => {
                 finite(
@@ -858,6 +892,7 @@ impl Scene {
             final_load,
             pressure,
             axial,
+            continuation,
             levels: l.levels as usize,
             probe_v_fraction: p,
             profiles_at,

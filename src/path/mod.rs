@@ -9,3 +9,4 @@ pub mod reach;
 pub mod sensitivity;
 pub mod snap;
 pub mod stability;
+pub mod arclength;

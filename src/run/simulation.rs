@@ -6,7 +6,8 @@ use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunR
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{AxialHold, Control, Resolved};
+use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
+use crate::path::arclength::follow_arclength;
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
@@ -281,6 +282,15 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     out.failure = stop.map(|(_, e)| e);
                 }
                 out
+            }
+            Control::Force if self.scene.continuation == Continuation::Arclength => {
+                follow_arclength(
+                    &self.problem,
+                    self.scene.final_load / self.scales.force(),
+                    self.scene.levels,
+                    &self.settings,
+                    on_level,
+                )
             }
             Control::Force => {
                 let mut snap = SnapCheck::new(&self.problem, &self.settings, &self.scales);

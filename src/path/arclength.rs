@@ -1,0 +1,490 @@
+//! Pseudo-arclength continuation in the multiplier of a problem's constraint: paths of
+//! prescribed load (force control, $\lambda = -F$) that pass limit points of the load and
+//! follow the unstable branch.
+//!
+//! The equilibria of $f - \lambda c$ on the free unknowns form a curve $g(x, \lambda) =
+//! \nabla f - \lambda\nabla c = 0$. From a solved point $(x_k, \lambda_k)$ with unit tangent
+//! $t = (\dot x, \dot\lambda)$ ($K\dot x = \dot\lambda\\,a$, $K = \nabla^2 f - \lambda\nabla^2 c$,
+//! $a = \nabla c$, oriented along the previous tangent), the predictor is
+//! $y_k + \Delta s\\,t$ and Newton's corrector solves
+//! $$\begin{bmatrix}K & -a\\\\ \dot x^\top & \dot\lambda\end{bmatrix}
+//! \begin{bmatrix}dx\\\\ d\lambda\end{bmatrix} = -\begin{bmatrix}g\\\\ t^\top(y - y_k) - \Delta s\end{bmatrix}$$
+//! with two banded LDLᵀ solves ($K$ is indefinite but regular away from the limit point
+//! itself; a dense LU of the bordered matrix otherwise). This bordered matrix stays
+//! regular at a fold, where $K$ is singular.
+//!
+//! The active set of the bounds is frozen within a step (the unknowns on a bound stay
+//! there) and updated between steps: a step whose result leaves the box is redone with the
+//! offending unknowns held on their bound, one whose held unknowns are pulled off their
+//! bound is redone with them released. A step that does not converge is halved.
+
+use crate::error::Error;
+use crate::path::continuation::{PathPoint, PathProblem};
+use crate::path::stability::{event_at, negative_eigenvalues};
+use crate::solver::linalg::{dot, norm};
+use crate::solver::{active_set, ConstrainedProblem, Memo, Settings};
+use nalgebra::{DMatrix, DVector};
+use std::time::Instant;
+
+/// Newton iterations of one corrector.
+const MAX_CORRECTOR: usize = 25;
+/// Step halvings before the path fails.
+const MAX_HALVINGS: u32 = 12;
+/// Redos of one step for active-set changes.
+const MAX_ACTIVE_SET_UPDATES: usize = 8;
+
+/// A state on the path: unknowns and multiplier.
+#[derive(Clone, Debug)]
+struct State {
+    x: Vec<f64>,
+    lambda: f64,
+}
+
+/// Tangent $(\dot x, \dot\lambda)$ of the equilibrium curve at `s` on the free unknowns
+/// `free`, unit in the Euclidean norm (orientation left to the caller). `None` where the
+/// tangent is not defined.
+fn tangent<P: ConstrainedProblem>(p: &P, s: &State, free: &[usize]) -> Option<(Vec<f64>, f64)> {
+    let d = p.derivatives(&s.x, s.lambda)?;
+    let k = d.hess.restrict(free);
+    let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
+    // K ẋ = λ̇ a: ẋ = λ̇ K⁻¹a where K is regular, else the null vector of [K −a].
+    let (mut xd, mut ld) = match k.ldlt() {
+        Some(f) => (f.solve(&a), 1.0),
+        None => {
+            let m = free.len();
+            let mut big = DMatrix::<f64>::zeros(m + 1, m + 1);
+            for i in 0..m {
+                for j in 0..m {
+                    big[(i, j)] = k.get(i, j);
+                }
+                big[(i, m)] = -a[i];
+            }
+            let svd = big.svd(false, true);
+            let vt = svd.v_t?;
+            let (imin, _) = svd
+                .singular_values
+                .iter()
+                .enumerate()
+                .min_by(|x, y| x.1.total_cmp(y.1))?;
+            let row = vt.row(imin);
+            ((0..m).map(|i| row[i]).collect(), row[m])
+        }
+    };
+    let nrm = (dot(&xd, &xd) + ld * ld).sqrt();
+    if !(nrm.is_finite() && nrm > 0.0) {
+        return None;
+    }
+    for v in xd.iter_mut() {
+        *v /= nrm;
+    }
+    ld /= nrm;
+    Some((xd, ld))
+}
+
+/// Newton's corrector from the predictor `y` on the hyperplane
+/// $t^\top(y - y_k) = \Delta s$ (free unknowns `free`, the others fixed at `y`'s values).
+fn correct<P: ConstrainedProblem>(
+    p: &P,
+    base: &State,
+    tan: &(Vec<f64>, f64),
+    ds: f64,
+    free: &[usize],
+    settings: &Settings,
+) -> Option<(State, u64)> {
+    let mut y = base.clone();
+    for (j, &i) in free.iter().enumerate() {
+        y.x[i] += ds * tan.0[j];
+    }
+    y.lambda += ds * tan.1;
+    let ftol = settings.gradient_tol;
+    for it in 1..=MAX_CORRECTOR as u64 {
+        let d = p.derivatives(&y.x, y.lambda)?;
+        let g: Vec<f64> = free
+            .iter()
+            .map(|&i| d.grad_f[i] - y.lambda * d.grad_c[i])
+            .collect();
+        let rs = free
+            .iter()
+            .enumerate()
+            .map(|(j, &i)| tan.0[j] * (y.x[i] - base.x[i]))
+            .sum::<f64>()
+            + tan.1 * (y.lambda - base.lambda)
+            - ds;
+        let gn = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if !gn.is_finite() {
+            return None;
+        }
+        if gn <= ftol && rs.abs() <= 1e-9 * ds.abs().max(1e-12) && it > 1 {
+            return Some((y, it - 1));
+        }
+        let k = d.hess.restrict(free);
+        let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
+        let neg_g: Vec<f64> = g.iter().map(|v| -v).collect();
+        let (dx, dl) = bordered_step(&k, &a, tan, &neg_g, -rs)?;
+        let step = norm(&dx).max(dl.abs());
+        if !step.is_finite() || step > 0.5 {
+            return None;
+        }
+        for (j, &i) in free.iter().enumerate() {
+            y.x[i] += dx[j];
+        }
+        y.lambda += dl;
+        // Out-of-box results are the caller's (active-set update); the domain must hold.
+        p.eval(&y.x)?;
+    }
+    None
+}
+
+/// Solve $[K\ {-a};\ \dot x^\top\ \dot\lambda][dx; d\lambda] = [b; s]$.
+fn bordered_step(
+    k: &crate::solver::linalg::SymBanded,
+    a: &[f64],
+    tan: &(Vec<f64>, f64),
+    b: &[f64],
+    s: f64,
+) -> Option<(Vec<f64>, f64)> {
+    if let Some(f) = k.ldlt() {
+        let u1 = f.solve(b);
+        let u2 = f.solve(a);
+        let den = dot(&tan.0, &u2) + tan.1;
+        if den.is_finite() && den.abs() > 1e-12 * (norm(&u2) + 1.0) {
+            let dl = (s - dot(&tan.0, &u1)) / den;
+            let dx: Vec<f64> = u1.iter().zip(&u2).map(|(p, q)| p + dl * q).collect();
+            if dl.is_finite() && dx.iter().all(|v| v.is_finite()) {
+                return Some((dx, dl));
+            }
+        }
+    }
+    let m = a.len();
+    let mut big = DMatrix::<f64>::zeros(m + 1, m + 1);
+    let mut r = DVector::<f64>::zeros(m + 1);
+    for i in 0..m {
+        for j in 0..m {
+            big[(i, j)] = k.get(i, j);
+        }
+        big[(i, m)] = -a[i];
+        big[(m, i)] = tan.0[i];
+        r[i] = b[i];
+    }
+    big[(m, m)] = tan.1;
+    r[m] = s;
+    let sol = big.lu().solve(&r)?;
+    let dx: Vec<f64> = (0..m).map(|i| sol[i]).collect();
+    Some((dx, sol[m]))
+}
+
+/// Follow the equilibria of $f - \lambda c$ from the start state (λ = 0) by pseudo-arclength
+/// until the load $F = -\lambda$ reaches `final_force` (scaled), in steps of arclength that
+/// start at the tangent length of one load step `final_force / (levels − 1)` and adapt to
+/// the corrector's effort. The last level is solved at exactly `final_force`. Every level
+/// reports its stability and events ([`crate::path::stability`]); at most `4 · levels`
+/// levels are solved.
+pub fn follow_arclength<P: PathProblem>(
+    p: &P,
+    final_force: f64,
+    levels: usize,
+    settings: &Settings,
+    mut on_level: impl FnMut(&PathPoint),
+) -> crate::path::continuation::PathOutcome {
+    let p = &Memo::new(p);
+    let h0 = p.reference_height();
+    let (lo, hi) = p.bounds();
+    let target = -final_force;
+    let dl_level = target / (levels.max(2) - 1) as f64;
+    let mut pts: Vec<PathPoint> = Vec::new();
+    let mut loads: Vec<f64> = Vec::new();
+    let mut inertia: Vec<Option<usize>> = Vec::new();
+    let make = |s: &State, level: usize, iters: u64, secs: f64, loads: &[f64], inertia: &[Option<usize>]| {
+        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+        let neg = negative_eigenvalues(p, &s.x, s.lambda, false);
+        let mut l = loads.to_vec();
+        l.push(s.lambda);
+        let mut n = inertia.to_vec();
+        n.push(neg);
+        let pressure = p.pressure();
+        let volume = p.volume(&s.x);
+        PathPoint {
+            level,
+            displacement: h0 - c,
+            force: -s.lambda,
+            x: s.x.clone(),
+            energy: if pressure == 0.0 { f } else { f + pressure * volume },
+            pressure,
+            volume,
+            negative_eigenvalues: neg,
+            event: event_at(&l, &n, level),
+            height: c,
+            newton_iterations: iters,
+            seconds: secs,
+        }
+    };
+    let fail = |pts: Vec<PathPoint>, level: usize, reason: String| crate::path::continuation::PathOutcome {
+        points: pts,
+        failure: Some(Error::NotConverged { level, reason }),
+    };
+    let mut cur = State {
+        x: p.start_state(),
+        lambda: 0.0,
+    };
+    if p.eval(&cur.x).is_none() {
+        return fail(pts, 0, "starting point outside the admissible set".into());
+    }
+    let first = make(&cur, 0, 0, 0.0, &loads, &inertia);
+    on_level(&first);
+    loads.push(cur.lambda);
+    inertia.push(first.negative_eigenvalues);
+    pts.push(first);
+    if target == 0.0 {
+        return crate::path::continuation::PathOutcome { points: pts, failure: None };
+    }
+    let mut prev_tan: Option<(Vec<f64>, f64)> = None;
+    let mut ds = f64::NAN;
+    let dir = target.signum();
+    let max_levels = 4 * levels.max(2);
+    let mut level = 1;
+    while level < max_levels {
+        let start = Instant::now();
+        let mut free = active_set::free(&cur.x, lo, hi);
+        let mut iters = 0u64;
+        let mut halvings = 0;
+        let mut updates = 0;
+        let next = loop {
+            let Some(tan_free) = tangent(p, &cur, &free) else {
+                return fail(pts, level, "the tangent of the equilibrium path is not unique".into());
+            };
+            // orient: along the previous tangent (in the full unknowns), or towards the target
+            let full = |t: &(Vec<f64>, f64)| {
+                let mut v = vec![0.0; cur.x.len()];
+                for (j, &i) in free.iter().enumerate() {
+                    v[i] = t.0[j];
+                }
+                (v, t.1)
+            };
+            let mut tf = full(&tan_free);
+            let flip = match &prev_tan {
+                Some((px, pl)) => dot(px, &tf.0) + pl * tf.1 < 0.0,
+                None => tf.1 * dir < 0.0,
+            };
+            let mut tan_free = tan_free;
+            if flip {
+                tan_free.0.iter_mut().for_each(|v| *v = -*v);
+                tan_free.1 = -tan_free.1;
+                tf = full(&tan_free);
+            }
+            if ds.is_nan() {
+                ds = (dl_level / tan_free.1).abs();
+                if !ds.is_finite() {
+                    return fail(pts, level, "the path has no initial load tangent".into());
+                }
+            }
+            let Some((mut y, it)) = correct(p, &cur, &tan_free, ds, &free, settings) else {
+                halvings += 1;
+                if halvings > MAX_HALVINGS {
+                    return fail(
+                        pts,
+                        level,
+                        format!("the arclength corrector did not converge (also with the step halved {MAX_HALVINGS} times)"),
+                    );
+                }
+                ds *= 0.5;
+                continue;
+            };
+            iters += it;
+            // Active-set update between steps.
+            let leaving: Vec<usize> = free
+                .iter()
+                .copied()
+                .filter(|&i| y.x[i] < lo[i] || y.x[i] > hi[i])
+                .collect();
+            let d = p.derivatives(&y.x, y.lambda);
+            let released: Vec<usize> = match &d {
+                Some(d) => (0..y.x.len())
+                    .filter(|i| !free.contains(i))
+                    .filter(|&i| {
+                        let g = d.grad_f[i] - y.lambda * d.grad_c[i];
+                        (active_set::on_lower(y.x[i], lo[i]) && g < 0.0)
+                            || (active_set::on_upper(y.x[i], hi[i]) && g > 0.0)
+                    })
+                    .collect(),
+                None => Vec::new(),
+            };
+            if (!leaving.is_empty() || !released.is_empty()) && updates < MAX_ACTIVE_SET_UPDATES {
+                updates += 1;
+                if !leaving.is_empty() {
+                    // hold them at the bound they crossed, from the current state
+                    for &i in &leaving {
+                        let b = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
+                        cur.x[i] = cur.x[i].clamp(lo[i], hi[i]);
+                        if (cur.x[i] - b).abs() > 0.0 {
+                            // shorten the step to reach the bound first
+                            let frac = (b - cur.x[i]) / (y.x[i] - cur.x[i]);
+                            if frac.is_finite() && frac > 0.05 {
+                                ds *= frac.min(1.0);
+                            }
+                        }
+                    }
+                    let still: Vec<usize> = leaving
+                        .iter()
+                        .copied()
+                        .filter(|&i| {
+                            let b = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
+                            (cur.x[i] - b).abs() <= active_set::BOUND_TOL * (1.0 + b.abs()) * 10.0
+                        })
+                        .collect();
+                    if !still.is_empty() {
+                        free.retain(|i| !still.contains(i));
+                    }
+                } else {
+                    free.extend(released.iter().copied());
+                    free.sort_unstable();
+                }
+                continue;
+            }
+            for i in 0..y.x.len() {
+                y.x[i] = y.x[i].clamp(lo[i], hi[i]);
+            }
+            prev_tan = Some(tf);
+            break y;
+        };
+        // Adapt the step: a quick corrector lengthens it, a slow one shortens it.
+        let passed = (next.lambda - target) * dir >= 0.0;
+        if passed {
+            // Land on the target load: a corrector at fixed λ from the interpolated state.
+            let t = (target - cur.lambda) / (next.lambda - cur.lambda);
+            let mut y = State {
+                x: cur.x.iter().zip(&next.x).map(|(a, b)| a + t * (b - a)).collect(),
+                lambda: target,
+            };
+            match crate::solver::solve_fixed_multiplier(p, &y.x, target, settings) {
+                Ok(s) => {
+                    y.x = s.x;
+                    iters += s.newton_iterations;
+                }
+                Err(e) => return fail(pts, level, crate::path::continuation::describe(&e)),
+            }
+            let pt = make(&y, level, iters, start.elapsed().as_secs_f64(), &loads, &inertia);
+            on_level(&pt);
+            pts.push(pt);
+            return crate::path::continuation::PathOutcome { points: pts, failure: None };
+        }
+        if iters <= 3 {
+            ds *= 1.5;
+        } else if iters > 8 {
+            ds *= 0.6;
+        }
+        let pt = make(&next, level, iters, start.elapsed().as_secs_f64(), &loads, &inertia);
+        on_level(&pt);
+        loads.push(next.lambda);
+        inertia.push(pt.negative_eigenvalues);
+        pts.push(pt);
+        cur = next;
+        level += 1;
+    }
+    fail(
+        pts,
+        level,
+        format!("the load {final_force:.6e} was not reached within {max_levels} arclength steps"),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::linalg::SymBanded;
+    use crate::solver::Parts;
+
+    /// f = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², c = x₀ + 1: equilibria λ = x₀³ − x₀ with folds at
+    /// x₀ = ±1/√3; the Hessian has a negative eigenvalue between them.
+    struct Cubic {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    }
+    impl ConstrainedProblem for Cubic {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+            let f = x[0].powi(4) / 4.0 - x[0].powi(2) / 2.0 + 0.5 * (x[1] - x[0]).powi(2);
+            Some((f, x[0] + 1.0))
+        }
+        fn parts(&self, x: &[f64]) -> Option<Parts> {
+            let (f, c) = self.eval(x)?;
+            let mut h = SymBanded::zeros(2, 1);
+            h.add(0, 0, 3.0 * x[0] * x[0] - 1.0 + 1.0);
+            h.add(1, 1, 1.0);
+            h.add(1, 0, -1.0);
+            Some(Parts {
+                f,
+                c,
+                grad_f: vec![x[0].powi(3) - x[0] - (x[1] - x[0]), x[1] - x[0]],
+                grad_c: vec![1.0, 0.0],
+                hess_f: h,
+                hess_c: SymBanded::zeros(2, 1),
+            })
+        }
+    }
+    impl PathProblem for Cubic {
+        fn start_state(&self) -> Vec<f64> {
+            vec![-1.5, -1.5]
+        }
+        fn reference_height(&self) -> f64 {
+            -0.5
+        }
+    }
+
+    #[test]
+    fn arclength_passes_both_folds_of_an_s_curve() {
+        let p0 = Cubic {
+            lo: vec![-10.0; 2],
+            hi: vec![10.0; 2],
+        };
+        struct Start(Cubic);
+        impl ConstrainedProblem for Start {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn bounds(&self) -> (&[f64], &[f64]) {
+                self.0.bounds()
+            }
+            fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+                self.0.eval(x)
+            }
+            fn parts(&self, x: &[f64]) -> Option<Parts> {
+                self.0.parts(x)
+            }
+        }
+        impl PathProblem for Start {
+            fn start_state(&self) -> Vec<f64> {
+                vec![-1.0, -1.0] // λ = (−1)³ + 1 = 0
+            }
+            fn reference_height(&self) -> f64 {
+                0.0
+            }
+        }
+        let s = Start(p0);
+        // F = −λ from 0 to −2: λ rises from 0 to 2, through the folds at λ = ∓0.385.
+        let out = follow_arclength(&s, -2.0, 21, &Settings::default(), |_| {});
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        let last = out.points.last().unwrap();
+        assert!((last.force + 2.0).abs() < 1e-12);
+        let x_end = last.x[0];
+        assert!((x_end.powi(3) - x_end - 2.0).abs() < 1e-8, "{x_end}");
+        let folds = out
+            .points
+            .iter()
+            .filter(|pt| pt.event == Some(crate::path::stability::Event::Fold))
+            .count();
+        assert_eq!(folds, 2);
+        for pt in &out.points {
+            let x0 = pt.x[0];
+            assert!((x0.powi(3) - x0 + pt.force).abs() < 1e-8);
+            let k = 3.0 * x0 * x0 - 1.0;
+            if k.abs() > 0.05 {
+                assert_eq!(pt.negative_eigenvalues, Some(usize::from(k < 0.0)), "{x0}");
+            }
+        }
+    }
+}
