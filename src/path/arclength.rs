@@ -19,8 +19,8 @@
 //! bound is redone with them released. A step that does not converge is halved.
 
 use crate::error::Error;
-use crate::path::continuation::{PathPoint, PathProblem};
-use crate::path::stability::{event_at, negative_eigenvalues};
+use crate::path::continuation::{PathOutcome, PathPoint, PathProblem};
+use crate::path::stability::{negative_eigenvalues, Event};
 use crate::solver::linalg::{dot, norm};
 use crate::solver::{active_set, ConstrainedProblem, Memo, Settings};
 use nalgebra::{DMatrix, DVector};
@@ -30,7 +30,9 @@ use std::time::Instant;
 const MAX_CORRECTOR: usize = 25;
 /// Step halvings before the path fails.
 const MAX_HALVINGS: u32 = 12;
-/// Redos of one step for active-set changes.
+/// Largest change of any unknown in one step (the unknowns' units: rad for a braid).
+const MAX_CHANGE: f64 = 0.05;
+/// Redos of one step for active-set changes (then the step is halved).
 const MAX_ACTIVE_SET_UPDATES: usize = 8;
 
 /// A state on the path: unknowns and multiplier.
@@ -173,34 +175,58 @@ fn bordered_step(
     Some((dx, sol[m]))
 }
 
+/// The unit tangent at `s` on the free unknowns `free`, oriented along `along` (a full
+/// tangent) or, without one, towards loads of the sign `dir`; returned restricted to
+/// `free` and in the full unknowns.
+#[allow(clippy::type_complexity)]
+fn oriented<P: ConstrainedProblem>(
+    p: &P,
+    s: &State,
+    free: &[usize],
+    along: Option<&(Vec<f64>, f64)>,
+    dir: f64,
+) -> Option<((Vec<f64>, f64), (Vec<f64>, f64))> {
+    let mut t = tangent(p, s, free)?;
+    let mut full = vec![0.0; s.x.len()];
+    for (j, &i) in free.iter().enumerate() {
+        full[i] = t.0[j];
+    }
+    let flip = match along {
+        Some((px, pl)) => dot(px, &full) + pl * t.1 < 0.0,
+        None => t.1 * dir < 0.0,
+    };
+    if flip {
+        t.0.iter_mut().for_each(|v| *v = -*v);
+        t.1 = -t.1;
+        full.iter_mut().for_each(|v| *v = -*v);
+    }
+    let l = t.1;
+    Some((t, (full, l)))
+}
+
 /// Follow the equilibria of $f - \lambda c$ from the start state (λ = 0) by pseudo-arclength
 /// until the load $F = -\lambda$ reaches `final_force` (scaled), in steps of arclength that
 /// start at the tangent length of one load step `final_force / (levels − 1)` and adapt to
 /// the corrector's effort. The last level is solved at exactly `final_force`. Every level
-/// reports its stability and events ([`crate::path::stability`]); at most `4 · levels`
-/// levels are solved.
+/// reports its stability (on the free unknowns, no constraint: the load is prescribed) and
+/// its event: a fold where the load rate $\dot\lambda$ of the tangent changed sign since the
+/// previous level, a bifurcation where the inertia changed without one
+/// ([`crate::path::stability`]). At most `4 · levels` levels are solved.
 pub fn follow_arclength<P: PathProblem>(
     p: &P,
     final_force: f64,
     levels: usize,
     settings: &Settings,
     mut on_level: impl FnMut(&PathPoint),
-) -> crate::path::continuation::PathOutcome {
+) -> PathOutcome {
     let p = &Memo::new(p);
     let h0 = p.reference_height();
     let (lo, hi) = p.bounds();
     let target = -final_force;
     let dl_level = target / (levels.max(2) - 1) as f64;
     let mut pts: Vec<PathPoint> = Vec::new();
-    let mut loads: Vec<f64> = Vec::new();
-    let mut inertia: Vec<Option<usize>> = Vec::new();
-    let make = |s: &State, level: usize, iters: u64, secs: f64, loads: &[f64], inertia: &[Option<usize>]| {
+    let make = |s: &State, level: usize, iters: u64, secs: f64| {
         let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
-        let neg = negative_eigenvalues(p, &s.x, s.lambda, false);
-        let mut l = loads.to_vec();
-        l.push(s.lambda);
-        let mut n = inertia.to_vec();
-        n.push(neg);
         let pressure = p.pressure();
         let volume = p.volume(&s.x);
         PathPoint {
@@ -208,17 +234,21 @@ pub fn follow_arclength<P: PathProblem>(
             displacement: h0 - c,
             force: -s.lambda,
             x: s.x.clone(),
-            energy: if pressure == 0.0 { f } else { f + pressure * volume },
+            energy: if pressure == 0.0 {
+                f
+            } else {
+                f + pressure * volume
+            },
             pressure,
             volume,
-            negative_eigenvalues: neg,
-            event: event_at(&l, &n, level),
+            negative_eigenvalues: negative_eigenvalues(p, &s.x, s.lambda, false),
+            event: None,
             height: c,
             newton_iterations: iters,
             seconds: secs,
         }
     };
-    let fail = |pts: Vec<PathPoint>, level: usize, reason: String| crate::path::continuation::PathOutcome {
+    let fail = |pts: Vec<PathPoint>, level: usize, reason: String| PathOutcome {
         points: pts,
         failure: Some(Error::NotConverged { level, reason }),
     };
@@ -229,162 +259,155 @@ pub fn follow_arclength<P: PathProblem>(
     if p.eval(&cur.x).is_none() {
         return fail(pts, 0, "starting point outside the admissible set".into());
     }
-    let first = make(&cur, 0, 0, 0.0, &loads, &inertia);
+    let first = make(&cur, 0, 0, 0.0);
     on_level(&first);
-    loads.push(cur.lambda);
-    inertia.push(first.negative_eigenvalues);
     pts.push(first);
     if target == 0.0 {
-        return crate::path::continuation::PathOutcome { points: pts, failure: None };
+        return PathOutcome {
+            points: pts,
+            failure: None,
+        };
     }
-    let mut prev_tan: Option<(Vec<f64>, f64)> = None;
-    let mut ds = f64::NAN;
     let dir = target.signum();
+    let free0 = active_set::free(&cur.x, lo, hi);
+    let Some((_, mut along)) = oriented(p, &cur, &free0, None, dir) else {
+        return fail(pts, 1, "the path has no tangent at the start".into());
+    };
+    let mut rate = along.1;
+    let mut ds = (dl_level / rate).abs();
+    if !ds.is_finite() {
+        return fail(pts, 1, "the path has no initial load tangent".into());
+    }
     let max_levels = 4 * levels.max(2);
-    let mut level = 1;
-    while level < max_levels {
+    for level in 1..max_levels {
         let start = Instant::now();
-        let mut free = active_set::free(&cur.x, lo, hi);
         let mut iters = 0u64;
-        let mut halvings = 0;
-        let mut updates = 0;
-        let next = loop {
-            let Some(tan_free) = tangent(p, &cur, &free) else {
-                return fail(pts, level, "the tangent of the equilibrium path is not unique".into());
-            };
-            // orient: along the previous tangent (in the full unknowns), or towards the target
-            let full = |t: &(Vec<f64>, f64)| {
-                let mut v = vec![0.0; cur.x.len()];
-                for (j, &i) in free.iter().enumerate() {
-                    v[i] = t.0[j];
+        let mut attempt = |ds: f64, land: bool| -> Option<(State, Vec<usize>, (Vec<f64>, f64))> {
+            // The active set of this step: the unknowns on a bound are held there.
+            let mut base = cur.clone();
+            let mut free = active_set::free(&base.x, lo, hi);
+            for _ in 0..=MAX_ACTIVE_SET_UPDATES {
+                let (t, tf) = if land {
+                    // the hyperplane λ = target
+                    ((vec![0.0; free.len()], 1.0), (vec![0.0; base.x.len()], 1.0))
+                } else {
+                    oriented(p, &base, &free, Some(&along), dir)?
+                };
+                let (y, it) = correct(p, &base, &t, ds, &free, settings)?;
+                iters += it;
+                let leaving: Vec<usize> = free
+                    .iter()
+                    .copied()
+                    .filter(|&i| y.x[i] < lo[i] || y.x[i] > hi[i])
+                    .collect();
+                if !leaving.is_empty() {
+                    // Hold them on the bound they crossed and redo the step.
+                    for &i in &leaving {
+                        base.x[i] = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
+                    }
+                    free.retain(|i| !leaving.contains(i));
+                    continue;
                 }
-                (v, t.1)
-            };
-            let mut tf = full(&tan_free);
-            let flip = match &prev_tan {
-                Some((px, pl)) => dot(px, &tf.0) + pl * tf.1 < 0.0,
-                None => tf.1 * dir < 0.0,
-            };
-            let mut tan_free = tan_free;
-            if flip {
-                tan_free.0.iter_mut().for_each(|v| *v = -*v);
-                tan_free.1 = -tan_free.1;
-                tf = full(&tan_free);
-            }
-            if ds.is_nan() {
-                ds = (dl_level / tan_free.1).abs();
-                if !ds.is_finite() {
-                    return fail(pts, level, "the path has no initial load tangent".into());
-                }
-            }
-            let Some((mut y, it)) = correct(p, &cur, &tan_free, ds, &free, settings) else {
-                halvings += 1;
-                if halvings > MAX_HALVINGS {
-                    return fail(
-                        pts,
-                        level,
-                        format!("the arclength corrector did not converge (also with the step halved {MAX_HALVINGS} times)"),
-                    );
-                }
-                ds *= 0.5;
-                continue;
-            };
-            iters += it;
-            // Active-set update between steps.
-            let leaving: Vec<usize> = free
-                .iter()
-                .copied()
-                .filter(|&i| y.x[i] < lo[i] || y.x[i] > hi[i])
-                .collect();
-            let d = p.derivatives(&y.x, y.lambda);
-            let released: Vec<usize> = match &d {
-                Some(d) => (0..y.x.len())
-                    .filter(|i| !free.contains(i))
+                let d = p.derivatives(&y.x, y.lambda)?;
+                let released: Vec<usize> = (0..y.x.len())
+                    .filter(|i| free.binary_search(i).is_err())
                     .filter(|&i| {
                         let g = d.grad_f[i] - y.lambda * d.grad_c[i];
                         (active_set::on_lower(y.x[i], lo[i]) && g < 0.0)
                             || (active_set::on_upper(y.x[i], hi[i]) && g > 0.0)
                     })
-                    .collect(),
-                None => Vec::new(),
-            };
-            if (!leaving.is_empty() || !released.is_empty()) && updates < MAX_ACTIVE_SET_UPDATES {
-                updates += 1;
-                if !leaving.is_empty() {
-                    // hold them at the bound they crossed, from the current state
-                    for &i in &leaving {
-                        let b = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
-                        cur.x[i] = cur.x[i].clamp(lo[i], hi[i]);
-                        if (cur.x[i] - b).abs() > 0.0 {
-                            // shorten the step to reach the bound first
-                            let frac = (b - cur.x[i]) / (y.x[i] - cur.x[i]);
-                            if frac.is_finite() && frac > 0.05 {
-                                ds *= frac.min(1.0);
-                            }
-                        }
-                    }
-                    let still: Vec<usize> = leaving
-                        .iter()
-                        .copied()
-                        .filter(|&i| {
-                            let b = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
-                            (cur.x[i] - b).abs() <= active_set::BOUND_TOL * (1.0 + b.abs()) * 10.0
-                        })
-                        .collect();
-                    if !still.is_empty() {
-                        free.retain(|i| !still.contains(i));
-                    }
-                } else {
-                    free.extend(released.iter().copied());
+                    .collect();
+                if !released.is_empty() {
+                    free.extend(released);
                     free.sort_unstable();
+                    continue;
                 }
-                continue;
+                return Some((y, free, tf));
             }
-            for i in 0..y.x.len() {
-                y.x[i] = y.x[i].clamp(lo[i], hi[i]);
-            }
-            prev_tan = Some(tf);
-            break y;
+            None
         };
-        // Adapt the step: a quick corrector lengthens it, a slow one shortens it.
+        let mut halvings = 0;
+        let (next, free, t_used) = loop {
+            if let Some(r) = attempt(ds, false) {
+                break r;
+            }
+            halvings += 1;
+            if halvings > MAX_HALVINGS {
+                return fail(
+                    pts,
+                    level,
+                    format!(
+                        "the arclength corrector did not converge (also with the step halved {MAX_HALVINGS} times)"
+                    ),
+                );
+            }
+            ds *= 0.5;
+        };
         let passed = (next.lambda - target) * dir >= 0.0;
         if passed {
-            // Land on the target load: a corrector at fixed λ from the interpolated state.
-            let t = (target - cur.lambda) / (next.lambda - cur.lambda);
-            let mut y = State {
-                x: cur.x.iter().zip(&next.x).map(|(a, b)| a + t * (b - a)).collect(),
-                lambda: target,
+            // Land on the target load: the corrector on the hyperplane λ = target from the
+            // last level (the branch of this step).
+            let Some((y, _, _)) = attempt(target - cur.lambda, true) else {
+                return fail(
+                    pts,
+                    level,
+                    "the arclength corrector did not converge on the final load".into(),
+                );
             };
-            match crate::solver::solve_fixed_multiplier(p, &y.x, target, settings) {
-                Ok(s) => {
-                    y.x = s.x;
-                    iters += s.newton_iterations;
-                }
-                Err(e) => return fail(pts, level, crate::path::continuation::describe(&e)),
-            }
-            let pt = make(&y, level, iters, start.elapsed().as_secs_f64(), &loads, &inertia);
+            let mut pt = make(&y, level, iters, start.elapsed().as_secs_f64());
+            pt.event = bifurcation(pts.last(), &pt);
             on_level(&pt);
             pts.push(pt);
-            return crate::path::continuation::PathOutcome { points: pts, failure: None };
+            return PathOutcome {
+                points: pts,
+                failure: None,
+            };
         }
-        if iters <= 3 {
+        // The tangent at the new point, for its load rate and the next step's orientation.
+        let Some((_, tn)) = oriented(p, &next, &free, Some(&t_used), dir) else {
+            return fail(pts, level, "the tangent of the equilibrium path is not unique".into());
+        };
+        let mut pt = make(&next, level, iters, start.elapsed().as_secs_f64());
+        pt.event = if tn.1 * rate < 0.0 {
+            Some(Event::Fold)
+        } else {
+            bifurcation(pts.last(), &pt)
+        };
+        rate = tn.1;
+        along = tn;
+        on_level(&pt);
+        pts.push(pt);
+        cur = next;
+        let ds_now = ds;
+        // Adapt the step: a quick corrector lengthens it, a slow one shortens it, and no
+        // unknown may change by more than MAX_CHANGE in one step.
+        let change = cur
+            .x
+            .iter()
+            .zip(&pts[pts.len() - 2].x)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        if iters <= 3 && halvings == 0 {
             ds *= 1.5;
         } else if iters > 8 {
             ds *= 0.6;
         }
-        let pt = make(&next, level, iters, start.elapsed().as_secs_f64(), &loads, &inertia);
-        on_level(&pt);
-        loads.push(next.lambda);
-        inertia.push(pt.negative_eigenvalues);
-        pts.push(pt);
-        cur = next;
-        level += 1;
+        if change > 0.0 {
+            ds = ds.min(ds_now * MAX_CHANGE / change);
+        }
     }
     fail(
         pts,
-        level,
+        max_levels,
         format!("the load {final_force:.6e} was not reached within {max_levels} arclength steps"),
     )
+}
+
+/// A bifurcation: the inertia changed between two levels (without a fold).
+fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
+    match (prev.and_then(|q| q.negative_eigenvalues), pt.negative_eigenvalues) {
+        (Some(a), Some(b)) if a != b => Some(Event::Bifurcation),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
