@@ -1,7 +1,8 @@
 //! Load paths and what is computed along them: [`continuation`] (sequences of equilibria),
 //! [`sensitivity`] (exact tangent stiffness and energy curvatures), [`locking`] (the force
-//! of a fully locked state), [`reach`] (the reachable height range) and [`snap`]
-//! (snap-through detection under force control).
+//! of a fully locked state), [`reach`] (the reachable height range), [`snap`]
+//! (snap-through detection under force control), [`arclength`] (force control through
+//! folds) and [`stability`] (the inertia of each level, folds and bifurcations).
 
 pub mod continuation;
 pub mod locking;

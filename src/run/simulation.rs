@@ -220,7 +220,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// Under displacement control the path is first checked against the reachable height
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
-    /// control each level is checked for a snap-through ([`crate::path::snap`]).
+    /// control the path is followed by pseudo-arclength through folds
+    /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
+    /// `continuation = "levels"`, level by level with a snap-through check
+    /// ([`crate::path::snap`]). Under pressure control each level solves the problem at its
+    /// pressure with the height or the axial force held.
     pub fn solve_path(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
         self.solve_path_observed(&TrObservers::new(), on_level)
     }
