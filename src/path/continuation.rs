@@ -361,6 +361,7 @@ pub fn follow_observed<P: PathProblem>(
     follow_core(
         p,
         loads,
+        None,
         &solve_at,
         &stability_at,
         &mut check,
@@ -419,9 +420,40 @@ pub fn follow_pressure_observed<P: PressureLoad>(
         ),
         _ => negative_eigenvalues(base, &sol.x, sol.lambda, is_constrained(load)),
     };
+    // A held height away from H0 is first reached by a hidden displacement-controlled
+    // ramp (10 steps) without pressure: the first level starts from there.
+    let seed = match loads.first() {
+        Some(Load::Pressure {
+            axial: Axial::Height(d),
+            ..
+        }) if *d != 0.0 => {
+            let ramp_loads: Vec<Load> = ramp(*d, 11).into_iter().map(Load::Displacement).collect();
+            let pre = follow_core(
+                base,
+                &ramp_loads,
+                None,
+                &solve_at,
+                &|_, _| None,
+                &mut |_, _| None,
+                &mut |_| {},
+            );
+            if let Some(e) = pre.failure {
+                return PathOutcome {
+                    points: Vec::new(),
+                    failure: Some(Error::NotConverged {
+                        level: 0,
+                        reason: format!("the held height was not reached without pressure: {e}"),
+                    }),
+                };
+            }
+            pre.points.last().cloned()
+        }
+        _ => None,
+    };
     follow_core(
         base,
         loads,
+        seed,
         &solve_at,
         &stability_at,
         &mut check,
@@ -436,6 +468,7 @@ type SolveAt<'a> = dyn Fn(&Load, &[f64], f64) -> Result<Solution, Status> + 'a;
 fn follow_core<P: PathProblem>(
     p: &P,
     loads: &[Load],
+    seed: Option<PathPoint>,
     solve_at: &SolveAt<'_>,
     stability_at: &dyn Fn(&Load, &Solution) -> Option<usize>,
     check: &mut dyn FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
@@ -445,6 +478,10 @@ fn follow_core<P: PathProblem>(
     // Every equilibrium found, including hidden sub-steps: the predictor's history.
     let mut hist: Vec<PathPoint> = Vec::new();
     let mut hist_loads: Vec<f64> = Vec::new();
+    if let (Some(s), Some(first)) = (seed, loads.first()) {
+        hist.push(s);
+        hist_loads.push(first.value());
+    }
     for (level, load) in loads.iter().enumerate() {
         let start = Instant::now();
         let solved = solve_level(
