@@ -72,7 +72,10 @@ fn force_path_arclength(bencher: Bencher) {
 #[divan::bench(sample_count = 10)]
 fn displacement_path_same_levels(bencher: Bencher) {
     let (s, pts) = phifree();
-    let loads: Vec<Load> = pts.iter().map(|p| Load::Displacement(p.displacement)).collect();
+    let loads: Vec<Load> = pts
+        .iter()
+        .map(|p| Load::Displacement(p.displacement))
+        .collect();
     bencher.bench(|| {
         let out = follow(s.problem(), &loads, s.settings(), |_| {});
         assert!(out.failure.is_none());

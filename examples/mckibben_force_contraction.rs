@@ -44,7 +44,12 @@ fn main() -> Res<()> {
         let law: Vec<(f64, f64)> = run
             .reports
             .iter()
-            .map(|r| (r.displacement_mm, ideal(p * 1e3, r0, h0, t0, r.height_mm * 1e-3)))
+            .map(|r| {
+                (
+                    r.displacement_mm,
+                    ideal(p * 1e3, r0, h0, t0, r.height_mm * 1e-3),
+                )
+            })
             .collect();
         for (r, (_, t)) in run.reports.iter().zip(&law) {
             rows.push(vec![
@@ -65,8 +70,12 @@ fn main() -> Res<()> {
             run.reports.iter().filter(|r| r.negative_eigenvalues != 0).count(),
             run.seconds
         );
-        plot.series
-            .push(Series::new(&format!("model, p = {p} kPa"), model, c, Kind::Solid));
+        plot.series.push(Series::new(
+            &format!("model, p = {p} kPa"),
+            model,
+            c,
+            Kind::Solid,
+        ));
         if p > 0.0 {
             plot.series.push(Series::new(
                 &format!("ideal law, p = {p} kPa"),

@@ -62,8 +62,12 @@ fn main() -> Res<()> {
             slope * 1e3,
             run.reports.iter().filter(|r| r.negative_eigenvalues != 0).count()
         );
-        plot.series
-            .push(Series::new(&format!("model, δ = {d} mm"), model, c, Kind::Markers));
+        plot.series.push(Series::new(
+            &format!("model, δ = {d} mm"),
+            model,
+            c,
+            Kind::Markers,
+        ));
         plot.series.push(Series::new(
             &format!("ideal law, δ = {d} mm"),
             law,

@@ -20,7 +20,10 @@ fn main() -> Res<()> {
     };
     let f = run_case("paper-phifree-clamped.toml", Some(41), &force)?;
     let d = run_case("paper-phifree-clamped.toml", Some(201), &|s| {
-        s.replace("final_displacement_mm = 50.0", "final_displacement_mm = 40.0")
+        s.replace(
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 40.0",
+        )
     })?;
     let pts = |keep: &dyn Fn(i64) -> bool| -> Vec<(f64, f64)> {
         f.reports
@@ -104,8 +107,11 @@ fn main() -> Res<()> {
             r.event, r.level, r.displacement_mm, r.force_n, r.negative_eigenvalues
         );
     }
-    let unstable: Vec<&braidmesh::LevelRow> =
-        f.reports.iter().filter(|r| r.negative_eigenvalues == 1).collect();
+    let unstable: Vec<&braidmesh::LevelRow> = f
+        .reports
+        .iter()
+        .filter(|r| r.negative_eigenvalues == 1)
+        .collect();
     if let (Some(a), Some(b)) = (unstable.first(), unstable.last()) {
         println!(
             "  unstable levels: {} from δ = {:.3} to {:.3} mm",

@@ -65,5 +65,8 @@ fn phi_free_force_control_follows_the_s_curve_of_displacement_control() {
         }
         unstable += usize::from(row.negative_eigenvalues == 1);
     }
-    assert!(unstable >= 2, "the unstable branch is traced: {unstable} levels");
+    assert!(
+        unstable >= 2,
+        "the unstable branch is traced: {unstable} levels"
+    );
 }

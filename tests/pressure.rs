@@ -55,7 +55,10 @@ fn volume_gradient_and_hessian_match_finite_differences() {
             xp[i] += eps;
             xm[i] -= eps;
             let fd = (p.volume(&xp).unwrap() - p.volume(&xm).unwrap()) / (2.0 * eps);
-            assert!((fd - g[i]).abs() < 1e-7 * (1.0 + g[i].abs()), "{model} dV/dx{i}");
+            assert!(
+                (fd - g[i]).abs() < 1e-7 * (1.0 + g[i].abs()),
+                "{model} dV/dx{i}"
+            );
             let fdf = (f(&xp) - f(&xm)) / (2.0 * eps);
             assert!(
                 (fdf - parts.grad_f[i]).abs() < 1e-6 * (1.0 + fdf.abs()),
@@ -71,7 +74,10 @@ fn volume_gradient_and_hessian_match_finite_differences() {
                 assert!((fd - hb.get(i, j)).abs() < 1e-6 * (1.0 + fd.abs()));
                 let fdf = (gfp[j] - gfm[j]) / (2.0 * eps);
                 let h = parts.hess_f.get(i, j);
-                assert!((fdf - h).abs() < 1e-5 * (1.0 + fdf.abs()), "{model} H{i}{j}");
+                assert!(
+                    (fdf - h).abs() < 1e-5 * (1.0 + fdf.abs()),
+                    "{model} H{i}{j}"
+                );
             }
         }
         // the fused local Hessian with the pressure term against differentiating the
@@ -202,22 +208,44 @@ fn clamped_mesh_under_pressure_stays_symmetric_about_mid_height() {
 #[test]
 fn pressure_keys_are_checked() {
     let bad = [
-        ("control = \"pressure\"\nfinal_pressure_kpa = 1.0\npressure_kpa = 1.0", "loading.pressure_kpa"),
+        (
+            "control = \"pressure\"\nfinal_pressure_kpa = 1.0\npressure_kpa = 1.0",
+            "loading.pressure_kpa",
+        ),
         ("control = \"pressure\"", "loading.final_pressure_kpa"),
         ("final_pressure_kpa = 1.0", "loading.final_pressure_kpa"),
         ("axial = \"force\"", "loading.axial"),
-        ("control = \"pressure\"\nfinal_pressure_kpa = 1.0\naxial = \"height\"\nforce_n = 1.0", "loading.force_n"),
-        ("control = \"pressure\"\nfinal_pressure_kpa = 1.0\ndisplacement_mm = 95.0", "loading.displacement_mm"),
-        ("control = \"volume\"\nfinal_volume_change_ml = 1.0", "loading.control"),
+        (
+            "control = \"pressure\"\nfinal_pressure_kpa = 1.0\naxial = \"height\"\nforce_n = 1.0",
+            "loading.force_n",
+        ),
+        (
+            "control = \"pressure\"\nfinal_pressure_kpa = 1.0\ndisplacement_mm = 95.0",
+            "loading.displacement_mm",
+        ),
+        (
+            "control = \"volume\"\nfinal_volume_change_ml = 1.0",
+            "loading.control",
+        ),
     ];
     for (loading, field) in bad {
         let s = scene(71.0, 19.0, 71.0, "", 9, loading);
         let e = s.resolve().unwrap_err().to_string();
         assert!(e.contains(field), "{loading}: {e}");
     }
-    let s = scene(71.0, 19.0, 71.0, "", 9, "control = \"pressure\"\nfinal_pressure_kpa = 1.0");
+    let s = scene(
+        71.0,
+        19.0,
+        71.0,
+        "",
+        9,
+        "control = \"pressure\"\nfinal_pressure_kpa = 1.0",
+    );
     let text = s.with_defaults().unwrap().to_toml();
-    assert!(text.contains("axial = \"height\"") && text.contains("displacement_mm = 0.0"), "{text}");
+    assert!(
+        text.contains("axial = \"height\"") && text.contains("displacement_mm = 0.0"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -235,12 +263,15 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
     let sim = sim(&s);
     let r = sim.run();
     assert!(r.failure.is_none(), "{:?}", r.failure);
-    assert!(r.rows.iter().all(|row| row.negative_eigenvalues == 0 && row.event.is_empty()));
+    assert!(r
+        .rows
+        .iter()
+        .all(|row| row.negative_eigenvalues == 0 && row.event.is_empty()));
     let p = sim.problem();
     let mut unconstrained = Vec::new();
     for (pt, row) in r.states.iter().zip(&r.rows) {
-        let n = braidmesh::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false)
-            .unwrap();
+        let n =
+            braidmesh::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false).unwrap();
         unconstrained.push((row.stiffness_n_per_mm, n));
     }
     assert!(

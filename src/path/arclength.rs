@@ -365,7 +365,11 @@ pub fn follow_arclength<P: PathProblem>(
         }
         // The tangent at the new point, for its load rate and the next step's orientation.
         let Some((_, tn)) = oriented(p, &next, &free, Some(&t_used), dir) else {
-            return fail(pts, level, "the tangent of the equilibrium path is not unique".into());
+            return fail(
+                pts,
+                level,
+                "the tangent of the equilibrium path is not unique".into(),
+            );
         };
         let mut pt = make(&next, level, iters, start.elapsed().as_secs_f64());
         pt.event = if tn.1 * rate < 0.0 {
@@ -404,7 +408,10 @@ pub fn follow_arclength<P: PathProblem>(
 
 /// A bifurcation: the inertia changed between two levels (without a fold).
 fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
-    match (prev.and_then(|q| q.negative_eigenvalues), pt.negative_eigenvalues) {
+    match (
+        prev.and_then(|q| q.negative_eigenvalues),
+        pt.negative_eigenvalues,
+    ) {
         (Some(a), Some(b)) if a != b => Some(Event::Bifurcation),
         _ => None,
     }

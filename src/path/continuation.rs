@@ -12,11 +12,11 @@
 use crate::assembly::{AtPressure, BraidProblem};
 use crate::error::Error;
 use crate::model::energy::EnergyDensity;
+use crate::path::stability::{event_at, negative_eigenvalues, Event};
 use crate::solver::{
     active_set, solve_constrained_observed, solve_fixed_multiplier_observed, ConstrainedProblem,
     Memo, Settings, Solution, Status, TrObservers,
 };
-use crate::path::stability::{event_at, negative_eigenvalues, Event};
 use std::time::Instant;
 
 /// What continuation asks of a problem beyond the solver's [`ConstrainedProblem`]: the
@@ -405,9 +405,7 @@ pub fn follow_pressure_observed<P: PressureLoad>(
                 Axial::Height(d) => {
                     solve_constrained_observed(&q, x0, lambda0, h0 - d, settings, observers)
                 }
-                Axial::Force(f) => {
-                    solve_fixed_multiplier_observed(&q, x0, -f, settings, observers)
-                }
+                Axial::Force(f) => solve_fixed_multiplier_observed(&q, x0, -f, settings, observers),
             }
         }
     };
@@ -484,14 +482,7 @@ fn follow_core<P: PathProblem>(
     }
     for (level, load) in loads.iter().enumerate() {
         let start = Instant::now();
-        let solved = solve_level(
-            p,
-            &mut hist,
-            &mut hist_loads,
-            *load,
-            solve_at,
-            MAX_HALVINGS,
-        );
+        let solved = solve_level(p, &mut hist, &mut hist_loads, *load, solve_at, MAX_HALVINGS);
         let sol = match solved {
             Ok(s) => s,
             Err(e) => {

@@ -4,10 +4,10 @@
 //! (snap-through detection under force control), [`arclength`] (force control through
 //! folds) and [`stability`] (the inertia of each level, folds and bifurcations).
 
+pub mod arclength;
 pub mod continuation;
 pub mod locking;
 pub mod reach;
 pub mod sensitivity;
 pub mod snap;
 pub mod stability;
-pub mod arclength;

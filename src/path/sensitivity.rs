@@ -237,7 +237,9 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
             let mut ea = [0.0; 5];
             ea[a] = 1.0;
             let y = dual_inputs(f, &l1, &ea, nin);
-            let e = p.objective_integrand(&local_of(&y)).ok_or_else(inadmissible)?;
+            let e = p
+                .objective_integrand(&local_of(&y))
+                .ok_or_else(inadmissible)?;
             let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
             let d3l = e.eps1eps2eps3 - lambda * z.eps1eps2eps3;
             local[a] = 2.0 * fo.dlambda * z.eps1eps3 - d3l;

@@ -56,13 +56,17 @@ pub fn negative_eigenvalues<P: ConstrainedProblem>(
         let aa = dot(&a, &a);
         if aa > 0.0 {
             let av = nalgebra::DVector::from_vec(a);
-            let proj =
-                DMatrix::<f64>::identity(m, m) - (&av * av.transpose()) / aa;
+            let proj = DMatrix::<f64>::identity(m, m) - (&av * av.transpose()) / aa;
             dense = &proj * dense * &proj;
         }
     }
     let eig = SymmetricEigen::new(dense);
-    Some(eig.eigenvalues.iter().filter(|&&l| l < -1e-12 * scale).count())
+    Some(
+        eig.eigenvalues
+            .iter()
+            .filter(|&&l| l < -1e-12 * scale)
+            .count(),
+    )
 }
 
 /// What happened between the previous level and this one.
@@ -105,17 +109,12 @@ mod tests {
     fn events_from_loads_and_inertia() {
         let loads = [0.0, 1.0, 2.0, 1.5, 1.0, 2.0];
         let neg = [Some(0), Some(0), Some(0), Some(1), Some(1), Some(0)];
-        let ev: Vec<_> = (0..loads.len()).map(|k| event_at(&loads, &neg, k)).collect();
+        let ev: Vec<_> = (0..loads.len())
+            .map(|k| event_at(&loads, &neg, k))
+            .collect();
         assert_eq!(
             ev,
-            [
-                None,
-                None,
-                None,
-                Some(Event::Fold),
-                None,
-                Some(Event::Fold)
-            ]
+            [None, None, None, Some(Event::Fold), None, Some(Event::Fold)]
         );
         let mono = [0.0, 1.0, 2.0];
         let neg = [Some(0), Some(1), Some(1)];

@@ -7,10 +7,10 @@ use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
 use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
-use crate::path::arclength::follow_arclength;
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
+use crate::path::arclength::follow_arclength;
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
 };
