@@ -71,6 +71,14 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Check the energy density and the assembled derivatives against finite differences:
+    /// W(0) = 0, ∇W(0) = 0, Hessian at 0 positive definite, derivatives of W up to the third,
+    /// and E, h with their gradients and Hessians at the reference, a random and solved
+    /// states of the scene. Exits with 1 when a check fails.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
     /// Studies of the numerics.
     #[command(subcommand)]
     Study(StudyCommand),
@@ -83,7 +91,7 @@ enum StudyCommand {
     Accuracy {
         /// Scene file (TOML).
         scene: PathBuf,
-        /// Output folder (default: results/<scene name>/study-accuracy/).
+        /// Output folder (default: results/studies/<scene name>/accuracy/).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -120,11 +128,15 @@ fn main() {
             force,
         }) => cli::sweep_command(&sweep, out, shard, jobs, merge, force),
         Some(Command::Design { design, out, force }) => cli::design_command(&design, out, force),
+        Some(Command::Check { scene }) => {
+            Scene::from_file(&scene).and_then(|s| cli::check_command(&s))
+        }
         Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
             .and_then(|s| s.resolve())
             .and_then(|r| {
-                let dir = out
-                    .unwrap_or_else(|| Path::new("results").join(r.name()).join("study-accuracy"));
+                let dir = out.unwrap_or_else(|| {
+                    Path::new("results/studies").join(r.name()).join("accuracy")
+                });
                 cli::study_accuracy_command(&r, &dir, Default::default()).map(|_| ())
             }),
     };

@@ -66,7 +66,7 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
                     let x = random_state(s.problem(), &mut rng);
                     let r = braidmesh::check::derivatives(s.problem(), &x).unwrap();
                     assert!(
-                        r.passes(1e-5),
+                        r.passed() && r.passes(1e-5),
                         "{ends} ends, φ {phi}, W {}:\n{r}",
                         s.problem().density.name()
                     );
@@ -86,10 +86,7 @@ fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     assert_eq!(r.quantities.len(), 4);
     for q in &r.quantities {
         assert!(!q.worst.is_empty() && q.worst.len() <= braidmesh::check::KEEP_WORST);
-        assert!(q
-            .worst
-            .windows(2)
-            .all(|w| w[0].relative_error >= w[1].relative_error));
+        assert!(q.worst.windows(2).all(|w| w[0].ratio >= w[1].ratio));
     }
     assert!(r.to_string().contains("Hess E"));
     // A jump of 1 rad between neighbouring coefficients is far beyond |θ_v| < 1/tan θ0.
@@ -99,8 +96,11 @@ fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     assert!(braidmesh::check::derivatives(s.problem(), &x[1..]).is_err());
 }
 
+/// By design, not verification: with C = 0 the quartic terms add +0 to every value and
+/// derivative, so the path is bitwise the quadratic one. The quartic term and the unit of
+/// `quartic_nm4` are verified against the helix closed form in `tests/si_values.rs`.
 #[test]
-fn superquadratic_with_zero_quartic_reproduces_the_quadratic_paper_path() {
+fn superquadratic_with_zero_quartic_is_bitwise_the_quadratic_path() {
     for phi in ["zero", "free"] {
         let toml = set(PAPER, "model.phi", &format!("\"{phi}\""));
         let q = sim(&toml);

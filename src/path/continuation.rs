@@ -544,9 +544,12 @@ fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
         _ => p.pressure(),
     };
     let volume = p.volume(&sol.x);
+    // The unloaded level is the reference state: its shortening is 0, not the
+    // round-off of the height's quadrature (−1e-13).
+    let unloaded = matches!(load, Load::Displacement(d) | Load::Force(d) if *d == 0.0);
     PathPoint {
         level: usize::MAX,
-        displacement: h0 - sol.c,
+        displacement: if unloaded { 0.0 } else { h0 - sol.c },
         force: match load {
             // A fully locked state holds under a range of forces: report the least.
             Load::Displacement(_) => 0.0 - p.reported_multiplier(&sol.x, sol.lambda),
@@ -566,7 +569,7 @@ fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
         volume,
         negative_eigenvalues: None,
         event: None,
-        height: sol.c,
+        height: if unloaded { h0 } else { sol.c },
         x: sol.x.clone(),
         newton_iterations: sol.newton_iterations,
         seconds: 0.0,

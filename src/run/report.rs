@@ -10,7 +10,7 @@
 
 use crate::assembly::{BraidProblem, FieldEvaluator};
 use crate::discretization::quadrature::gauss_legendre;
-use crate::model::energy::EnergyDensity;
+use crate::model::energy::{EnergyDensity, DEFAULT_PARTS};
 use crate::path::continuation::PathPoint;
 use crate::path::stability::Event;
 use crate::units::Scales;
@@ -35,13 +35,16 @@ pub struct LevelRow {
     /// Elastic energy of all fibers, in J.
     #[serde(rename = "energy_J")]
     pub energy_j: f64,
-    /// Quadratic part ½B₁Δu₁² of the energy (bending about d₁), in J.
+    /// Energy part `bend1` of the density (for the quadratic W ½B₁Δu₁², bending about
+    /// d₁), in J; 0 when the density has no part of that name (all parts: `RunResult::part_energies`).
     #[serde(rename = "energy_bend1_J")]
     pub energy_bend1_j: f64,
-    /// Quadratic part ½B₂Δu₂² of the energy (bending about d₂), in J.
+    /// Energy part `bend2` (for the quadratic W ½B₂Δu₂², bending about d₂), in J; 0 when
+    /// the density has no part of that name.
     #[serde(rename = "energy_bend2_J")]
     pub energy_bend2_j: f64,
-    /// Quadratic part ½B₃Δu₃² of the energy (twist), in J.
+    /// Energy part `twist` (for the quadratic W ½B₃Δu₃²), in J; 0 when the density has
+    /// no part of that name.
     #[serde(rename = "energy_twist_J")]
     pub energy_twist_j: f64,
     /// θ at the probe height `output.probe_v_fraction` · H0, in degrees.
@@ -79,6 +82,26 @@ pub const PATH_COLUMNS: &str = "level,displacement_mm,height_mm,force_N,energy_J
 
 /// Columns of `path.csv` that hold text, not numbers (may be empty).
 pub const PATH_TEXT_COLUMNS: &[&str] = &["event"];
+
+/// The `path.csv` header for a density with energy parts `names`: [`PATH_COLUMNS`] with
+/// the three default part columns replaced by `energy_<name>_J` for each name (the same
+/// header for the default names).
+pub fn path_columns(names: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    for c in PATH_COLUMNS.split(',') {
+        if c == "energy_bend1_J" {
+            out.extend(names.iter().map(|n| part_column(n)));
+        } else if c != "energy_bend2_J" && c != "energy_twist_J" {
+            out.push(c.to_string());
+        }
+    }
+    out
+}
+
+/// The `path.csv` column of energy part `name`: `energy_<name>_J`.
+pub fn part_column(name: &str) -> String {
+    format!("energy_{name}_J")
+}
 
 /// A cubic $a + bt + ct^2 + dt^3$ on $t \in [0, 1]$.
 #[derive(Clone, Copy, Debug)]
@@ -226,21 +249,45 @@ pub fn level_row<W: EnergyDensity>(
     probe_v_fraction: f64,
     pt: &PathPoint,
 ) -> LevelRow {
+    level_row_and_parts(p, sc, probe_v_fraction, pt).0
+}
+
+/// [`level_row`] and every energy part of the density in J, in the order of
+/// [`EnergyDensity::part_names`] (they sum to `energy_j`; see
+/// [`crate::RunResult::part_energies`]).
+pub fn level_row_and_parts<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    sc: &Scales,
+    probe_v_fraction: f64,
+    pt: &PathPoint,
+) -> (LevelRow, Vec<f64>) {
     let h0 = p.disc.basis.length();
-    let parts = p.energy_parts(&pt.x).unwrap_or([f64::NAN; 3]);
+    let names = p.density.part_names();
+    let parts: Vec<f64> = p
+        .energy_parts(&pt.x)
+        .unwrap_or_else(|| vec![f64::NAN; names.len()])
+        .into_iter()
+        .map(|e| e * sc.energy())
+        .collect();
+    let part = |name: &str| {
+        names
+            .iter()
+            .position(|n| n == name)
+            .map_or(0.0, |i| parts[i])
+    };
     let ev = p.evaluator(&pt.x);
     let ext = extremes_of(p, &ev);
     let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
-    LevelRow {
+    let row = LevelRow {
         level: pt.level,
         displacement_mm: pt.displacement * mm,
         height_mm: pt.height * mm,
         force_n: pt.force * sc.force(),
         energy_j: pt.energy * sc.energy(),
-        energy_bend1_j: parts[0] * sc.energy(),
-        energy_bend2_j: parts[1] * sc.energy(),
-        energy_twist_j: parts[2] * sc.energy(),
+        energy_bend1_j: part(DEFAULT_PARTS[0]),
+        energy_bend2_j: part(DEFAULT_PARTS[1]),
+        energy_twist_j: part(DEFAULT_PARTS[2]),
         theta_probe_deg: probe.to_degrees(),
         min_theta_deg: ext.min_theta.to_degrees(),
         max_abs_phi_deg: ext.max_abs_phi.to_degrees(),
@@ -262,7 +309,8 @@ pub fn level_row<W: EnergyDensity>(
             Some(Event::Bifurcation) => "bifurcation".into(),
             None => String::new(),
         },
-    }
+    };
+    (row, parts)
 }
 
 /// One row of `profiles.csv`: the fields at one height coordinate of one level.

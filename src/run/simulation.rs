@@ -1,7 +1,7 @@
 //! From a resolved scene to a scaled [`BraidProblem`] and back to SI results.
 
 use super::metrics::PlateauMetrics;
-use super::report::{level_row, nearest_levels, profile, LevelRow};
+use super::report::{level_row_and_parts, nearest_levels, profile, LevelRow};
 use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
@@ -166,10 +166,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         if options.trace {
             observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
         }
+        let mut part_energies = Vec::with_capacity(self.scene.levels);
         let outcome = self.solve_path_observed(&observers, |pt| {
-            let row = level_row(&self.problem, &self.scales, probe, pt);
+            let (row, parts) = level_row_and_parts(&self.problem, &self.scales, probe, pt);
             on_level(&row);
             rows.push(row);
+            part_energies.push(parts);
         });
         let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
         let metrics = options
@@ -188,7 +190,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     let pt = &outcome.points[i];
                     Profile {
                         level: pt.level,
-                        displacement_mm: pt.displacement * self.scales.length * 1e3,
+                        displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
                         points: profile(&self.problem, &self.scales, pt, self.scene.profile_points),
                     }
                 })
@@ -212,6 +214,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             solve_seconds,
             total_seconds: t0.elapsed().as_secs_f64(),
             states: outcome.points,
+            part_names: self.problem.density.part_names(),
+            part_energies,
         }
     }
 
@@ -303,7 +307,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     &loads,
                     &self.settings,
                     observers,
-                    |acc, new| snap.check(acc, new),
+                    |acc, new| snap.check(acc, new).or_else(|| self.rigid(new)),
                     on_level,
                 )
             }
@@ -316,6 +320,36 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 on_level,
             ),
         }
+    }
+
+    /// Under force control: `Some` error if the tangent stiffness of a solved level is
+    /// undefined, which happens where every θ coefficient is held on a bound (under
+    /// tension at θ = θmax the mesh cannot extend: the stiffness is unbounded).
+    fn rigid(&self, pt: &PathPoint) -> Option<crate::Error> {
+        let k = crate::path::sensitivity::tangent_stiffness(&self.problem, &pt.x, -pt.force);
+        if k.as_ref().is_ok_and(|k| k.is_finite()) {
+            return None;
+        }
+        let f = pt.force * self.scales.force();
+        let s = &self.scene;
+        let reason = if f < 0.0 {
+            format!(
+                "unreachable: under a tension of {:.6} N the mesh is held at θ = θmax = {:.3}° and cannot extend further \
+                 (its tangent stiffness is unbounded there); raise mesh.theta_max_deg above the braid angle {:.3}° to allow extension",
+                -f,
+                s.theta_max.to_degrees(),
+                s.theta0.to_degrees()
+            )
+        } else {
+            format!(
+                "unreachable: at F = {f:.6} N every θ coefficient is held on a bound and the tangent stiffness is undefined ({})",
+                k.err().map_or("not finite".into(), |e| e.to_string())
+            )
+        };
+        Some(crate::Error::Unreachable {
+            level: pt.level,
+            reason,
+        })
     }
 
     /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
