@@ -770,7 +770,7 @@ impl Scene {
         let only = |key: &str, set: bool, allowed: &str| -> Result<()> {
             if set {
                 Err(Error::field(
-                    &format!("loading.{key}"),
+                    format!("loading.{key}"),
                     format!("only allowed with {allowed}"),
                 ))
             } else {

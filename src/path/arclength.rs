@@ -35,6 +35,9 @@ const MAX_CHANGE: f64 = 0.05;
 /// Redos of one step for active-set changes (then the step is halved).
 const MAX_ACTIVE_SET_UPDATES: usize = 8;
 
+/// An accepted step: the state, its free unknowns and the full tangent it used.
+type Step = (State, Vec<usize>, (Vec<f64>, f64));
+
 /// A state on the path: unknowns and multiplier.
 #[derive(Clone, Debug)]
 struct State {
@@ -282,7 +285,7 @@ pub fn follow_arclength<P: PathProblem>(
     for level in 1..max_levels {
         let start = Instant::now();
         let mut iters = 0u64;
-        let mut attempt = |ds: f64, land: bool| -> Option<(State, Vec<usize>, (Vec<f64>, f64))> {
+        let mut attempt = |ds: f64, land: bool| -> Option<Step> {
             // The active set of this step: the unknowns on a bound are held there.
             let mut base = cur.clone();
             let mut free = active_set::free(&base.x, lo, hi);
