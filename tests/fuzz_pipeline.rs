@@ -118,7 +118,7 @@ fn pipeline(text: &str) {
                     row.displacement_mm
                 );
             }
-            Control::Force => {}
+            Control::Force | Control::Pressure | Control::Volume => {}
         }
         assert!(
             (row.height_mm - (h0 - row.displacement_mm)).abs() <= 1e-9 * h0,
