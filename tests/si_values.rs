@@ -521,11 +521,7 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
     check_paper_rows("darboux", &rows, "binary");
     check_stiffness_column(&rows, "binary");
     check_metrics(
-        |name| {
-            let key = match name {
-                "plateau_mean_force_n" => "plateau_mean_force_n",
-                n => n,
-            };
+        |key| {
             metrics[key]
                 .as_f64()
                 .unwrap_or_else(|| panic!("metrics.json: {key}"))
