@@ -521,10 +521,10 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
     check_paper_rows("darboux", &rows, "binary");
     check_stiffness_column(&rows, "binary");
     check_metrics(
-        |key| {
-            metrics[key]
+        |name| {
+            metrics[name]
                 .as_f64()
-                .unwrap_or_else(|| panic!("metrics.json: {key}"))
+                .unwrap_or_else(|| panic!("metrics.json: {name}"))
         },
         "binary",
     );
