@@ -223,8 +223,16 @@ fn periodic_helix_force_and_energy_in_si_units_through_the_library() {
     }
 }
 
-/// Run `braidmesh run` on `text`; the rows of `path.csv` and `metrics.json`.
-fn run_binary(tag: &str, text: &str) -> (Vec<LevelRow>, serde_json::Value) {
+/// Run `braidmesh run` on `text`; the rows of `path.csv`, `metrics.json` and the rows of
+/// `profiles.csv`.
+fn run_binary(
+    tag: &str,
+    text: &str,
+) -> (
+    Vec<LevelRow>,
+    serde_json::Value,
+    Vec<braidmesh::ProfilePoint>,
+) {
     let dir = std::env::temp_dir().join(format!("braidmesh-si-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -243,16 +251,29 @@ fn run_binary(tag: &str, text: &str) -> (Vec<LevelRow>, serde_json::Value) {
     let rows = rd.deserialize().map(|r| r.unwrap()).collect();
     let metrics =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let mut rd = csv::Reader::from_path(out.join("profiles.csv")).unwrap();
+    let profiles = rd.deserialize().map(|r| r.unwrap()).collect();
     let _ = std::fs::remove_dir_all(&dir);
-    (rows, metrics)
+    (rows, metrics, profiles)
 }
 
 #[test]
 fn periodic_helix_force_and_energy_in_si_units_through_the_binary() {
     for (tag, c) in [("quadratic", None), ("quartic", Some(QUARTIC))] {
-        let (rows, _) = run_binary(tag, &periodic_text(c));
+        let (rows, _, profiles) = run_binary(tag, &periodic_text(c));
         assert_eq!(rows.len(), 9);
         check_helix_rows(&rows, c.unwrap_or([0.0; 3]), tag);
+        // profiles of the uniform helix: θ from h = H0 sinθ/sinθ0, r = R0 cosθ/cosθ0, z = v h/H0
+        let m = paper_si();
+        assert!(profiles.len() >= 201);
+        for p in &profiles {
+            let h = 95.0 - p.displacement_mm;
+            let th = (h / 95.0 * m.t0.sin()).asin();
+            assert!((p.theta_deg - th.to_degrees()).abs() < 1e-6, "{p:?}");
+            let r = 4.0 * th.cos() / m.t0.cos();
+            assert!((p.r_mm - r).abs() <= 1e-8 * r, "{p:?}: r = {r} mm");
+            assert!((p.z_mm - p.v_mm * h / 95.0).abs() <= 1e-8 * 95.0, "{p:?}");
+        }
     }
 }
 
@@ -517,7 +538,7 @@ fn paper_cases_in_si_units_against_the_fine_reference_through_the_library() {
 
 #[test]
 fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
-    let (rows, metrics) = run_binary("paper", PAPER_CASE);
+    let (rows, metrics, _) = run_binary("paper", PAPER_CASE);
     check_paper_rows("darboux", &rows, "binary");
     check_stiffness_column(&rows, "binary");
     check_metrics(
