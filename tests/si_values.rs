@@ -550,3 +550,37 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
         "binary",
     );
 }
+
+/// B2 ≠ B1 (scenes always give B1 = B2, so b2 = B2/B1 = 1 there): the energy of a uniform
+/// θ field with hand-built stiffnesses against the helix closed form in scaled units
+/// (R0 = 1, Nf = 1), E = H0/sinθ0 · (½ b2 Δu2² + ½ b3 Δu3²).
+#[test]
+fn uniform_helix_energy_with_b2_different_from_b1() {
+    use braidmesh::assembly::BraidProblem;
+    use braidmesh::discretization::Discretization;
+    use braidmesh::model::geometry::Reference;
+    use braidmesh::{Ends, PhiMode, Quadratic, Stiffness};
+    let t0 = 71f64.to_radians();
+    let h0 = 95.0 / 4.0;
+    let b = [1.0, 0.45, 0.7];
+    let disc = Discretization::new(11, 3, h0, Ends::Periodic, PhiMode::Zero, t0).unwrap();
+    let p = BraidProblem::new(
+        Reference::new(1.0, t0),
+        Stiffness { b },
+        Quadratic,
+        disc,
+        (19f64.to_radians(), t0),
+    )
+    .unwrap();
+    for deg in [25.0f64, 50.0, 70.0] {
+        let th = deg.to_radians();
+        let (e, _) = p.energy_and_height(&p.disc.uniform_state(th)).unwrap();
+        let du2 = t0.cos() * (t0.cos() - th.cos());
+        let du3 = t0.cos() * (th.sin() - t0.sin());
+        let want = h0 / t0.sin() * 0.5 * (b[1] * du2 * du2 + b[2] * du3 * du3);
+        assert!(
+            (e - want).abs() <= 1e-12 * want,
+            "θ = {deg}°: {e} vs {want}"
+        );
+    }
+}
