@@ -38,7 +38,7 @@ fn tangents(sim: &Simulation, pts: &[PathPoint]) -> Vec<Tangent> {
         .collect()
 }
 
-fn parts(sim: &Simulation, p: &PathPoint) -> [f64; 3] {
+fn parts(sim: &Simulation, p: &PathPoint) -> Vec<f64> {
     sim.problem().energy_parts(&p.x).expect("embeddable")
 }
 

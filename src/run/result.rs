@@ -190,6 +190,12 @@ pub struct RunResult {
     pub total_seconds: f64,
     /// The solved states in the solver's scaled units, one per row.
     pub states: Vec<PathPoint>,
+    /// The names of the density's energy parts ([`crate::EnergyDensity::part_names`]).
+    pub part_names: Vec<String>,
+    /// Every energy part of each row, in J, in the order of `part_names`; they sum to
+    /// the row's `energy_j`. `path.csv` writes them as `energy_<name>_J` (for the
+    /// default names the three `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`).
+    pub part_energies: Vec<Vec<f64>>,
 }
 
 impl RunResult {
@@ -205,6 +211,13 @@ impl RunResult {
     /// name. The names are those of [`PATH_COLUMNS`] (the serde names of [`LevelRow`]);
     /// a value `path.csv` could not hold (NaN) comes back as NaN.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        if let Some(k) = self
+            .part_names
+            .iter()
+            .position(|n| crate::run::report::part_column(n) == name)
+        {
+            return Some(self.part_energies.iter().map(|r| r[k]).collect());
+        }
         if !PATH_COLUMNS.split(',').any(|c| c == name) {
             return None;
         }
