@@ -70,7 +70,10 @@ fn run_writes_path_profiles_and_scene() {
     let cols: Vec<&str> = header.split(',').collect();
     let idx = |n: &str| cols.iter().position(|c| *c == n).unwrap();
     for row in path.lines().skip(1) {
-        let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
+        let v: Vec<f64> = row
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect(); // `event` is text
         let sum = v[idx("energy_bend1_J")] + v[idx("energy_bend2_J")] + v[idx("energy_twist_J")];
         assert!((sum - v[idx("energy_J")]).abs() <= 1e-9 * v[idx("energy_J")].abs().max(1e-12));
     }

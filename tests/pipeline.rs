@@ -27,12 +27,12 @@ fn paper_case_in_si_units() {
     let last = r.rows.last().unwrap();
     assert!(close(last.displacement_mm, 50.0, 1e-12));
     assert!(
-        close(last.force_n, 4.29668, 2e-6),
+        close(last.force_n, 4.27870, 2e-6),
         "F(50 mm) = {}",
         last.force_n
     );
     assert!(
-        close(last.locked_length_mm, 42.332, 1e-4),
+        close(last.locked_length_mm, 43.129, 1e-4),
         "{}",
         last.locked_length_mm
     );
@@ -41,7 +41,7 @@ fn paper_case_in_si_units() {
     assert!(close(m.plateau_start_mm.unwrap(), 13.23, 5e-4));
     assert!(close(m.plateau_end_mm.unwrap(), 34.04, 5e-4));
     assert!(close(m.plateau_mean_force_n.unwrap(), 1.2467, 5e-5));
-    assert!(close(m.lock_onset_mm.unwrap(), 35.19, 5e-4));
+    assert!(close(m.lock_onset_mm.unwrap(), 35.00, 5e-4));
     // the same through a column, and the nearest level
     let f = r.column("force_N").unwrap();
     assert_eq!(f.last().copied(), Some(last.force_n));
@@ -79,7 +79,21 @@ fn exact_extremes_match_dense_sampling() {
             .fold(f64::INFINITY, f64::min);
         let phi = p.points.iter().map(|q| q.phi_deg.abs()).fold(0.0, f64::max);
         assert!(row.min_theta_deg <= min + 1e-12 && min - row.min_theta_deg < 1e-6);
-        assert!(row.max_abs_phi_deg >= phi - 1e-12 && row.max_abs_phi_deg - phi < 1e-6);
+        // With fitted lock fronts φ is joined C⁰ at the fronts and its maximum can sit on
+        // that corner, where dense sampling misses it to first order in the spacing
+        // (4.75 µm here: 2.2e-6° seen at 50 mm); elsewhere to second order.
+        let tol = if r.fitted[p.level].is_some() {
+            1e-5
+        } else {
+            1e-6
+        };
+        assert!(
+            row.max_abs_phi_deg >= phi - 1e-12 && row.max_abs_phi_deg - phi < tol,
+            "level {}: {} vs {}",
+            p.level,
+            row.max_abs_phi_deg,
+            phi
+        );
     }
 }
 

@@ -62,7 +62,7 @@ def test_paper_case_force_at_50_mm():
     assert r.path["level"].dtype == np.int64 and r.path["force_N"].dtype == np.float64
     assert r.path["displacement_mm"][-1] == pytest.approx(50.0, abs=1e-12)
     # the paper case's force at 50 mm, as tests/pipeline.rs pins it
-    assert r.path["force_N"][-1] == pytest.approx(4.29668, rel=2e-6)
+    assert r.path["force_N"][-1] == pytest.approx(4.27870, rel=2e-6)
     assert r.metrics["final_force_n"] == r.path["force_N"][-1]
     assert r.metrics["plateau_mean_force_n"] == pytest.approx(1.2467, rel=5e-5)
     # compression, increasing shortening: height = H0 − δ
@@ -186,12 +186,13 @@ def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
     cli("sweep", spec, "--out", out, "--jobs", "1")
     t = braidmesh.sweep(spec, jobs=2, as_frame=False)
     header, rows = read_csv(out / "points.csv")
-    assert list(t.keys()) == header
+    # the file's columns, less its resume key `scene_hash` (a file-layer column)
+    assert list(t.keys()) == [c for c in header if c != "scene_hash"]
     rows.sort(key=lambda row: int(row[0]))
     assert list(t["index"]) == list(range(6))
     assert list(t["status"]) == ["ok"] * 6
     for k, name in enumerate(header):
-        if name == "solve_ms":
+        if name in ("solve_ms", "scene_hash"):
             continue
         for i, row in enumerate(rows):
             v = t[name][i]
@@ -206,7 +207,7 @@ def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
     # pandas, when installed, gets the same columns
     if _has_pandas():
         df = braidmesh.sweep(spec, jobs=1)
-        assert list(df.columns) == header and len(df) == 6
+        assert list(df.columns) == list(t.keys()) and len(df) == 6
 
 
 def _has_pandas():

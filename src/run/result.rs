@@ -196,6 +196,10 @@ pub struct RunResult {
     /// the row's `energy_j`. `path.csv` writes them as `energy_<name>_J` (for the
     /// default names the three `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`).
     pub part_energies: Vec<Vec<f64>>,
+    /// Per state: the fitted discretization its `x` belongs to (`lock_front = "fitted"`,
+    /// locked levels), or `None` for the scene's uniform one
+    /// ([`crate::run::Simulation::problem`]).
+    pub fitted: Vec<Option<crate::discretization::Discretization>>,
 }
 
 impl RunResult {

@@ -6,11 +6,15 @@ use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunR
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{Control, Resolved};
+use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::continuation::{follow_observed, ramp, Load, PathOutcome, PathPoint};
+use crate::path::arclength::follow_arclength;
+use crate::path::continuation::{
+    follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
+};
+use crate::path::fronts::{FrontTracker, LockFront};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
@@ -97,7 +101,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             density,
             disc,
             (scene.theta_min, scene.theta_max),
-        )?;
+        )?
+        // A held pressure is part of the problem; a ramped one is applied per level.
+        .with_pressure((scene.pressure != 0.0).then(|| scene.pressure / scales.pressure()));
         let k0 = initial_stiffness(&reference, b, 1.0, h0);
         let settings = Settings {
             gradient_tol: scene.gradient_tolerance,
@@ -115,6 +121,16 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
+    /// Whether [`Simulation::run_with`] fits the lock fronts: `lock_front = "fitted"`
+    /// under displacement control with open ends and no pressure (force and pressure
+    /// control, a held pressure and periodic ends keep the coefficient bounds).
+    pub fn fits_lock_fronts(&self) -> bool {
+        self.scene.lock_front == LockFront::Fitted
+            && self.scene.control == Control::Displacement
+            && self.problem.pressure.is_none()
+            && self.scene.ends != crate::discretization::Ends::Periodic
+    }
+
     /// The scaled loads of the scene's path.
     pub fn loads(&self) -> Vec<Load> {
         let s = &self.scene;
@@ -127,6 +143,17 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 .into_iter()
                 .map(Load::Force)
                 .collect(),
+            Control::Pressure | Control::Volume => {
+                let axial = match s.axial {
+                    Some(AxialHold::Force(f)) => Axial::Force(f / self.scales.force()),
+                    Some(AxialHold::Height(d)) => Axial::Height(d / self.scales.length),
+                    None => Axial::Height(0.0),
+                };
+                ramp(s.final_load / self.scales.pressure(), s.levels)
+                    .into_iter()
+                    .map(|pressure| Load::Pressure { pressure, axial })
+                    .collect()
+            }
         }
     }
 
@@ -150,13 +177,43 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         if options.trace {
             observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
         }
+        // Fitted lock fronts: each locked level of the path is refined on a discretization
+        // whose knots sit at the fronts (crate::path::fronts); its row, profile and state
+        // are those of the fitted problem.
+        let fit = self.fits_lock_fronts();
+        let mut tracker = FrontTracker::new(&self.problem, self.scene.coefficients, &self.settings);
+        let loads = self.loads();
+        let h0 = self.problem.disc.basis.length();
+        let mut fitted = Vec::new();
         let mut part_energies = Vec::with_capacity(self.scene.levels);
-        let outcome = self.solve_path_observed(&observers, |pt| {
-            let (row, parts) = level_row_and_parts(&self.problem, &self.scales, probe, pt);
+        let mut outcome = self.solve_path_observed(&observers, |pt| {
+            let refined = if fit {
+                let target = match loads.get(pt.level) {
+                    Some(Load::Displacement(d)) => h0 - d,
+                    _ => pt.height,
+                };
+                tracker.refine(pt, target)
+            } else {
+                None
+            };
+            let (row, parts) = match &refined {
+                Some((p, q)) => level_row_and_parts(p, &self.scales, probe, q),
+                None => level_row_and_parts(&self.problem, &self.scales, probe, pt),
+            };
             on_level(&row);
             rows.push(row);
             part_energies.push(parts);
+            fitted.push(refined);
         });
+        let mut fitted_discretizations = Vec::with_capacity(fitted.len());
+        for (pt, f) in outcome.points.iter_mut().zip(&fitted) {
+            if let Some((p, q)) = f {
+                *pt = q.clone();
+                fitted_discretizations.push(Some(p.disc.clone()));
+            } else {
+                fitted_discretizations.push(None);
+            }
+        }
         let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
         let metrics = options
             .plateau_fraction
@@ -172,10 +229,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 .into_iter()
                 .map(|i| {
                     let pt = &outcome.points[i];
+                    let n = self.scene.profile_points;
                     Profile {
                         level: pt.level,
                         displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
-                        points: profile(&self.problem, &self.scales, pt, self.scene.profile_points),
+                        points: match fitted.get(i).and_then(|f| f.as_ref()) {
+                            Some((p, _)) => profile(p, &self.scales, pt, n),
+                            None => profile(&self.problem, &self.scales, pt, n),
+                        },
                     }
                 })
                 .collect()
@@ -200,6 +261,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             states: outcome.points,
             part_names: self.problem.density.part_names(),
             part_energies,
+            fitted: fitted_discretizations,
         }
     }
 
@@ -208,7 +270,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// Under displacement control the path is first checked against the reachable height
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
-    /// control each level is checked for a snap-through ([`crate::path::snap`]).
+    /// control the path is followed by pseudo-arclength through folds
+    /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
+    /// `continuation = "levels"`, level by level with a snap-through check
+    /// ([`crate::path::snap`]). Under pressure control each level solves the problem at its
+    /// pressure with the height or the axial force held.
     pub fn solve_path(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
         self.solve_path_observed(&TrObservers::new(), on_level)
     }
@@ -229,7 +295,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 let h0 = self.problem.disc.basis.length();
                 let inside = loads.iter().all(|l| match l {
                     Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
-                    Load::Force(_) => true,
+                    _ => true,
                 });
                 let certain = HeightRange {
                     min: lo,
@@ -271,6 +337,15 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 }
                 out
             }
+            Control::Force if self.scene.continuation == Continuation::Arclength => {
+                follow_arclength(
+                    &self.problem,
+                    self.scene.final_load / self.scales.force(),
+                    self.scene.levels,
+                    &self.settings,
+                    on_level,
+                )
+            }
             Control::Force => {
                 let mut snap = SnapCheck::new(&self.problem, &self.settings, &self.scales);
                 follow_observed(
@@ -282,6 +357,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     on_level,
                 )
             }
+            Control::Pressure | Control::Volume => follow_pressure_observed(
+                &self.problem,
+                &loads,
+                &self.settings,
+                observers,
+                |_, _| None,
+                on_level,
+            ),
         }
     }
 
