@@ -54,3 +54,44 @@ max_evaluations = 1
     assert!((bm.plateau_mean_force_n.unwrap() - f).abs() < 0.03 * f);
     assert!(design.log.lock().unwrap().len() <= 80);
 }
+
+/// A budget that runs out inside a Nelder–Mead iteration (a shrink step evaluates every
+/// vertex) ends the search normally: no panic, the budget respected, the best design logged.
+#[test]
+fn a_budget_that_runs_out_inside_an_iteration_ends_the_search() {
+    let d = std::env::temp_dir().join(format!("braidmesh-budget-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
+        .replace("coefficients = 43", "coefficients = 11")
+        .replace("levels = 41", "levels = 6");
+    std::fs::write(d.join("base.toml"), base).unwrap();
+    for (params, budgets) in [(1, [1u64, 2, 3, 5]), (2, [1, 2, 4, 7])] {
+        for budget in budgets {
+            let second = if params == 2 {
+                "\"fiber.diameter_mm\" = { min = 0.24, max = 0.34 }\n"
+            } else {
+                ""
+            };
+            let spec = format!(
+                "name = \"budget\"\nbase = \"base.toml\"\n\
+                 unset = [\"mesh.theta_min_deg\", \"mesh.theta_max_deg\"]\n\
+                 [target]\nplateau_force_n = 1.0\nplateau_width_mm = 20.0\n\
+                 [vary]\n\"mesh.braid_angle_deg\" = {{ min = 66.0, max = 76.0 }}\n{second}\
+                 [search]\nmax_evaluations = {budget}\n"
+            );
+            let file = d.join(format!("budget-{params}-{budget}.toml"));
+            std::fs::write(&file, spec).unwrap();
+            let design = Design::from_file(&file).unwrap();
+            let best = design.search();
+            let used = design.log.lock().unwrap().len() as u64;
+            assert!(
+                best.is_ok(),
+                "{params} parameter(s), budget {budget}: {best:?}"
+            );
+            assert!(
+                used >= 1 && used <= budget,
+                "{used} evaluations, budget {budget}"
+            );
+        }
+    }
+}

@@ -65,8 +65,11 @@ class RunResult:
     """The columns of ``path.csv`` (``level``, ``displacement_mm``, ``height_mm``,
     ``force_N``, ``energy_J``, ``energy_bend1_J``, ``energy_bend2_J``, ``energy_twist_J``,
     ``theta_probe_deg``, ``min_theta_deg``, ``max_abs_phi_deg``, ``locked_length_mm``,
-    ``iterations``, ``solve_ms``, ``stiffness_N_per_mm``): one numpy array per column, one
-    entry per solved level; ``level`` and ``iterations`` are int64, the rest float64."""
+    ``iterations``, ``solve_ms``, ``stiffness_N_per_mm``, ``pressure_kPa``, ``volume_ml``,
+    ``negative_eigenvalues``, ``event``): one numpy array per column, one entry per solved
+    level; ``level`` and ``iterations`` are int64, ``event`` is str (``"fold"``,
+    ``"bifurcation"`` or empty), the rest float64 (``negative_eigenvalues`` is NaN where the
+    inertia is unknown)."""
     profiles: List[Dict[str, Any]]
     """One dict per profile level: ``level`` (int), ``displacement_mm`` (float) and the
     float64 arrays ``v_mm``, ``theta_deg``, ``phi_deg``, ``r_mm``, ``z_mm``."""

@@ -331,7 +331,14 @@ fn convert(py: Python<'_>, r: braidmesh::RunResult) -> PyResult<RunResult> {
     let path = PyDict::new(py);
     for name in PATH_COLUMNS.split(',') {
         let cells = rows.iter().map(|row| &row[name]);
-        if name == "level" || name == "iterations" {
+        if braidmesh::run::report::PATH_TEXT_COLUMNS.contains(&name) {
+            // a text column (`event`: "fold", "bifurcation" or empty): a numpy array of str
+            let v: Vec<&str> = cells.map(|c| c.as_str().unwrap_or("")).collect();
+            let array = py
+                .import("numpy")?
+                .call_method1("array", (PyList::new(py, v)?,))?;
+            path.set_item(name, array)?;
+        } else if name == "level" || name == "iterations" {
             let v: Vec<i64> = cells.map(|c| c.as_i64().unwrap_or(-1)).collect();
             path.set_item(name, PyArray1::from_vec(py, v))?;
         } else {

@@ -90,6 +90,12 @@ def test_results_equal_the_command_lines_files_bit_for_bit(tmp_path):
             continue
         col = r.path[name]
         for i, row in enumerate(rows):
+            if col.dtype.kind == "U":  # a text column (event)
+                assert row[k] == col[i], f"{name}[{i}]: file {row[k]!r}, python {col[i]!r}"
+                continue
+            if col.dtype.kind == "f" and row[k] == "":  # undefined (e.g. no inertia)
+                assert np.isnan(col[i]), f"{name}[{i}]: file empty, python {col[i]!r}"
+                continue
             cell = float(row[k]) if col.dtype.kind == "f" else int(row[k])
             assert cell == col[i], f"{name}[{i}]: file {row[k]}, python {col[i]!r}"
             if col.dtype.kind == "f":

@@ -321,9 +321,12 @@ impl Design {
                 .configure(|s| s.max_iters(max_iters).target_cost(target_cost))
                 .run()
             {
-                Ok(_) => {}
-                // the budget ran out inside an iteration: a normal end of the search
-                Err(e) if e.to_string().contains(BUDGET) => break,
+                Ok(_) => {
+                    let used = self.log.lock().map(|l| l.len() as u64).unwrap_or(0);
+                    if used >= self.spec.search.max_evaluations {
+                        break; // the budget ran out: a normal end of the search
+                    }
+                }
                 Err(e) => {
                     return Err(Error::NotConverged {
                         level: 0,
@@ -351,9 +354,6 @@ impl Design {
     }
 }
 
-/// Marker of the evaluation budget running out (a normal end of the search).
-const BUDGET: &str = "evaluation budget exhausted";
-
 struct Objective<'a> {
     design: &'a Design,
 }
@@ -364,7 +364,10 @@ impl CostFunction for Objective<'_> {
     fn cost(&self, u: &Self::Param) -> std::result::Result<f64, argmin::core::Error> {
         let used = self.design.log.lock().map(|l| l.len() as u64).unwrap_or(0);
         if used >= self.design.spec.search.max_evaluations {
-            return Err(argmin::core::Error::msg(BUDGET));
+            // Past the budget every point costs the most, without a run: argmin's
+            // Nelder–Mead unwraps the cost inside a shrink step, so an error here would
+            // panic. The search ends at its iteration limit; nothing more is logged.
+            return Ok(f64::MAX);
         }
         let (values, pen) = self.design.to_values(u.as_slice());
         let mut e = self.design.evaluate(&values);

@@ -220,6 +220,20 @@ pub fn follow_arclength<P: PathProblem>(
     final_force: f64,
     levels: usize,
     settings: &Settings,
+    on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    follow_arclength_checked(p, final_force, levels, settings, |_, _| None, on_level)
+}
+
+/// [`follow_arclength`] with a `check` of each new level against the levels before it: a
+/// `Some` error ends the path before that level is reported (for example a level whose
+/// tangent stiffness is undefined).
+pub fn follow_arclength_checked<P: PathProblem>(
+    p: &P,
+    final_force: f64,
+    levels: usize,
+    settings: &Settings,
+    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
@@ -359,6 +373,12 @@ pub fn follow_arclength<P: PathProblem>(
             };
             let mut pt = make(&y, level, iters, start.elapsed().as_secs_f64());
             pt.event = bifurcation(pts.last(), &pt);
+            if let Some(e) = check(&pts, &pt) {
+                return PathOutcome {
+                    points: pts,
+                    failure: Some(e),
+                };
+            }
             on_level(&pt);
             pts.push(pt);
             return PathOutcome {
@@ -382,6 +402,12 @@ pub fn follow_arclength<P: PathProblem>(
         };
         rate = tn.1;
         along = tn;
+        if let Some(e) = check(&pts, &pt) {
+            return PathOutcome {
+                points: pts,
+                failure: Some(e),
+            };
+        }
         on_level(&pt);
         pts.push(pt);
         cur = next;

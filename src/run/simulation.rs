@@ -10,7 +10,7 @@ use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::arclength::follow_arclength;
+use crate::path::arclength::follow_arclength_checked;
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
 };
@@ -338,11 +338,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 out
             }
             Control::Force if self.scene.continuation == Continuation::Arclength => {
-                follow_arclength(
+                follow_arclength_checked(
                     &self.problem,
                     self.scene.final_load / self.scales.force(),
                     self.scene.levels,
                     &self.settings,
+                    |_, new| self.rigid(new),
                     on_level,
                 )
             }
