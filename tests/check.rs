@@ -115,7 +115,7 @@ fn builtin_densities_pass_at_solved_states_of_both_paper_cases_and_every_end() {
                 Builtin::Quadratic(Quadratic),
                 Builtin::Superquadratic(quartic),
             ] {
-                let sim = Simulation::with_density(&s, w).unwrap();
+                let sim = Simulation::with_density(&s, w.clone()).unwrap();
                 let c = check::simulation(&sim);
                 assert!(c.passed(), "{} {ends} {}:\n{c:#}", s.name(), w.name());
                 // Reference, random and two solved states.

@@ -3,6 +3,9 @@
 //! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
 //! [`crate::io::output`]. `src/main.rs` only parses the arguments and calls these.
 
+mod args;
+pub use args::{main_with, main_with_args};
+
 use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};

@@ -82,8 +82,10 @@ pub struct Fiber {
 }
 
 /// `[model]`.
+///
+/// Unknown keys are errors here too, from [`Scene::resolve`]: the only other key allowed
+/// is the table `[model.<name>]` of a registered density named by `energy`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
 pub struct Model {
     /// Whether the misalignment φ is a field ([`PhiMode`]); default `"zero"` (φ ≡ 0, the
     /// paper's Darboux hypothesis).
@@ -100,6 +102,10 @@ pub struct Model {
     /// `energy = "superquadratic"` and not allowed otherwise. No default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub superquadratic: Option<SuperquadraticSpec>,
+    /// `[model.<name>]`: the parameters (SI units) of the registered density named by
+    /// `energy` ([`crate::model::registry::Registry`]); any other key here is an error.
+    #[serde(flatten, default, skip_serializing_if = "toml::Table::is_empty")]
+    pub tables: toml::Table,
 }
 
 /// `[model.superquadratic]`: W = Σ ½ Bᵢ Δuᵢ² + ¼ Cᵢ Δuᵢ⁴.
@@ -120,14 +126,38 @@ fn default_energy() -> EnergyChoice {
     EnergyChoice::Quadratic
 }
 
-/// `[model] energy`: the built-in densities a scene can name.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
+/// `[model] energy`: the density a scene names, a built-in one or one registered by name
+/// ([`crate::model::registry::Registry`]; checked by [`Scene::resolve`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(from = "String", into = "String")]
 pub enum EnergyChoice {
-    /// The paper's quadratic W ([`crate::model::energy::Quadratic`]).
+    /// `"quadratic"`: the paper's quadratic W ([`crate::model::energy::Quadratic`]).
     Quadratic,
-    /// Quadratic plus quartic terms ([`crate::model::energy::Superquadratic`]).
+    /// `"superquadratic"`: quadratic plus quartic terms
+    /// ([`crate::model::energy::Superquadratic`]).
     Superquadratic,
+    /// Any other name: a registered density, with its parameters in `[model.<name>]`.
+    Custom(String),
+}
+
+impl From<String> for EnergyChoice {
+    fn from(s: String) -> Self {
+        match s.as_str() {
+            "quadratic" => EnergyChoice::Quadratic,
+            "superquadratic" => EnergyChoice::Superquadratic,
+            _ => EnergyChoice::Custom(s),
+        }
+    }
+}
+
+impl From<EnergyChoice> for String {
+    fn from(e: EnergyChoice) -> Self {
+        match e {
+            EnergyChoice::Quadratic => "quadratic".into(),
+            EnergyChoice::Superquadratic => "superquadratic".into(),
+            EnergyChoice::Custom(s) => s,
+        }
+    }
 }
 
 impl Default for Model {
@@ -137,6 +167,7 @@ impl Default for Model {
             ends: default_ends(),
             energy: default_energy(),
             superquadratic: None,
+            tables: toml::Table::new(),
         }
     }
 }
@@ -293,6 +324,7 @@ pub struct Resolved {
     pub(crate) theta_max: f64,
     pub(crate) stiffness: [f64; 3],
     pub(crate) quartic: Option<[f64; 3]>,
+    pub(crate) custom: Option<crate::model::registry::Custom>,
     pub(crate) phi: PhiMode,
     pub(crate) ends: Ends,
     pub(crate) coefficients: usize,
@@ -344,6 +376,11 @@ impl Resolved {
     /// Quartic coefficients $C_1, C_2, C_3$ in N m⁴ when the density is superquadratic.
     pub fn quartic(&self) -> Option<[f64; 3]> {
         self.quartic
+    }
+    /// The registered density the scene names, built from its `[model.<name>]` table
+    /// (SI units); `None` for the built-in ones.
+    pub fn custom_density(&self) -> Option<&crate::model::registry::Custom> {
+        self.custom.as_ref()
     }
     /// Whether φ is a field ([`PhiMode`]).
     pub fn phi(&self) -> PhiMode {
@@ -475,6 +512,43 @@ impl Scene {
     /// Serialize to TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The registered density named by `[model] energy`, built from `[model.<name>]` with
+    /// the installed registry ([`crate::model::registry::Registry::install`]); checks that
+    /// `[model]` holds no other key.
+    fn custom_density(&self) -> Result<Option<crate::model::registry::Custom>> {
+        let own = match &self.model.energy {
+            EnergyChoice::Custom(name) => Some(name.as_str()),
+            _ => None,
+        };
+        for (key, value) in &self.model.tables {
+            if Some(key.as_str()) != own {
+                let reason = if value.is_table() {
+                    match own {
+                        Some(n) => format!("unknown table: model.energy is \"{n}\", whose parameters go in [model.{n}]"),
+                        None => "unknown table: only a registered density named by model.energy has a [model.<name>] table".to_string(),
+                    }
+                } else {
+                    "unknown field, expected one of `phi`, `ends`, `energy`, `superquadratic` or the table of a registered density".to_string()
+                };
+                return Err(Error::field(format!("model.{key}"), reason));
+            }
+        }
+        let Some(name) = own else { return Ok(None) };
+        let table = match self.model.tables.get(name) {
+            None => toml::Table::new(),
+            Some(toml::Value::Table(t)) => t.clone(),
+            Some(_) => {
+                return Err(Error::field(
+                    format!("model.{name}"),
+                    "must be a table of the density's parameters",
+                ))
+            }
+        };
+        crate::model::registry::Registry::installed()
+            .build(name, &table)
+            .map(Some)
     }
 
     /// Check every field and convert to SI units.
@@ -609,7 +683,12 @@ impl Scene {
             ));
         }
         let quartic =
-            match (self.model.energy, &self.model.superquadratic) {
+            match (&self.model.energy, &self.model.superquadratic) {
+                (EnergyChoice::Custom(_), None) => None,
+                (EnergyChoice::Custom(_), Some(_)) => return Err(Error::field(
+                    "model.superquadratic",
+                    "given, but model.energy is not \"superquadratic\"",
+                )),
                 (EnergyChoice::Quadratic, None) => None,
                 (EnergyChoice::Quadratic, Some(_)) => return Err(Error::field(
                     "model.superquadratic",
@@ -632,6 +711,7 @@ impl Scene {
                     ))
                 }
             };
+        let custom = self.custom_density()?;
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         let max_n = if self.model.ends == Ends::Periodic {
@@ -753,6 +833,7 @@ impl Scene {
             theta_max: tmax.to_radians(),
             stiffness,
             quartic,
+            custom,
             phi: self.model.phi,
             ends: self.model.ends,
             coefficients: d.coefficients as usize,

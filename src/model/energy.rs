@@ -154,12 +154,15 @@ impl EnergyDensity for Superquadratic {
 }
 
 /// The densities selectable from a scene file (`[model] energy`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Builtin {
     /// `energy = "quadratic"`: the paper's density.
     Quadratic(Quadratic),
     /// `energy = "superquadratic"`, with the coefficients of `[model.superquadratic]`.
     Superquadratic(Superquadratic),
+    /// `energy = "<name>"` of a density registered by name
+    /// ([`crate::model::registry::Registry`]), with the parameters of `[model.<name>]`.
+    Custom(crate::model::registry::Custom),
 }
 
 impl EnergyDensity for Builtin {
@@ -167,24 +170,28 @@ impl EnergyDensity for Builtin {
         match self {
             Builtin::Quadratic(w) => w.density(du, k),
             Builtin::Superquadratic(w) => w.density(du, k),
+            Builtin::Custom(w) => w.density(du, k),
         }
     }
     fn name(&self) -> String {
         match self {
             Builtin::Quadratic(w) => w.name(),
             Builtin::Superquadratic(w) => w.name(),
+            Builtin::Custom(w) => w.name(),
         }
     }
     fn part_names(&self) -> Vec<String> {
         match self {
             Builtin::Quadratic(w) => w.part_names(),
             Builtin::Superquadratic(w) => w.part_names(),
+            Builtin::Custom(w) => w.part_names(),
         }
     }
     fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
         match self {
             Builtin::Quadratic(w) => w.parts(du, k),
             Builtin::Superquadratic(w) => w.parts(du, k),
+            Builtin::Custom(w) => w.parts(du, k),
         }
     }
 }

@@ -6,4 +6,5 @@
 pub mod energy;
 pub mod geometry;
 pub mod helix;
+pub mod registry;
 pub mod strains;

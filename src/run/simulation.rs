@@ -55,6 +55,11 @@ impl Simulation<Builtin> {
     pub fn new(scene: &Resolved) -> Result<Self> {
         let scales = scales_of(scene);
         let density = match scene.quartic {
+            None if scene.custom.is_some() => scene
+                .custom
+                .as_ref()
+                .map(|c| Builtin::Custom(c.scaled(&scales)))
+                .unwrap_or(Builtin::Quadratic(Quadratic)),
             None => Builtin::Quadratic(Quadratic),
             Some(c) => {
                 let s = scales.stiffness * scales.length * scales.length;

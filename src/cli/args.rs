@@ -1,0 +1,174 @@
+//! The `braidmesh` command line as a library entry: [`main_with`] gives a researcher's
+//! binary of a few lines the whole command line (`run`, `sweep`, `design`, `study`,
+//! `check`) with their own densities registered by name
+//! ([`crate::model::registry::Registry`]; see `examples/custom_cli.rs`). `src/main.rs` is
+//! `main_with(Registry::new())`.
+
+use super::RunFlags;
+use crate::apps::sweep::Shard;
+use crate::error::Result;
+use crate::io::scene::Scene;
+use crate::model::registry::Registry;
+use crate::PAPER_CASE;
+use clap::{Parser, Subcommand};
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "braidmesh",
+    version,
+    about = "Mechanics of tubular braided meshes (envelope model)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene: solve its load path and write path.csv, profiles.csv, scene.toml, run.toml.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder (default: results/<scene name>/, replacing an earlier run there).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a non-empty --out folder.
+        #[arg(long)]
+        force: bool,
+        /// Also compute the reachable height range (otherwise only when a level needs it)
+        /// and record it in run.toml.
+        #[arg(long)]
+        reach: bool,
+        /// Print one line per trust-region (Newton) iteration to stderr.
+        #[arg(long)]
+        trace: bool,
+    },
+    /// Search mesh parameters whose plateau meets a target force and width (Nelder–Mead).
+    Design {
+        /// Design file (TOML: name, base scene, [target], [vary], [search]).
+        design: PathBuf,
+        /// Output folder (default: results/designs/<design name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a non-empty output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Run a parameter sweep (grid over scene keys) in parallel: one row of plateau metrics per point.
+    /// Resumes an interrupted sweep in the same folder without redoing finished points.
+    Sweep {
+        /// Sweep file (TOML: name, base scene, [grid]).
+        sweep: PathBuf,
+        /// Output folder (default: results/sweeps/<sweep name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run only the K-th of N slices (1-based), e.g. --shard 3/10 for a job array.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<Shard>,
+        /// Worker threads (default: all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Merge the shard files of the folder into points.csv instead of running.
+        #[arg(long)]
+        merge: bool,
+        /// Discard earlier results in the folder and start over.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Check the energy density and the assembled derivatives against finite differences:
+    /// W(0) = 0, ∇W(0) = 0, Hessian at 0 positive definite, derivatives of W up to the third,
+    /// and E, h with their gradients and Hessians at the reference, a random and solved
+    /// states of the scene. Exits with 1 when a check fails.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+    /// Studies of the numerics.
+    #[command(subcommand)]
+    Study(StudyCommand),
+}
+
+#[derive(Subcommand)]
+enum StudyCommand {
+    /// Accuracy against cost: sweep n, q and the solver tolerance over the scene's path and
+    /// write accuracy.md, accuracy.csv and accuracy.svg.
+    Accuracy {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder (default: results/studies/<scene name>/accuracy/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+
+/// Install `registry` ([`Registry::install`]) and run the command line given by `args`
+/// (`args[0]` is the program name, as in [`std::env::args_os`]). Returns the command's
+/// error; `--help`, `--version` and malformed arguments print clap's text and exit the
+/// process as clap does.
+pub fn main_with_args<I, T>(registry: Registry, args: I) -> Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    registry.install();
+    let cli = Cli::parse_from(args);
+    match cli.command {
+        None => {
+            println!("braidmesh: no command given, running the built-in paper case (see `braidmesh --help`)");
+            Scene::from_toml(PAPER_CASE, "built-in paper case")
+                .and_then(|s| super::run_command(&s, None, RunFlags::default()))
+        }
+        Some(Command::Run {
+            scene,
+            out,
+            force,
+            reach,
+            trace,
+        }) => Scene::from_file(&scene).and_then(|s| {
+            let flags = RunFlags {
+                force,
+                reach,
+                trace,
+            };
+            super::run_command(&s, out, flags)
+        }),
+        Some(Command::Sweep {
+            sweep,
+            out,
+            shard,
+            jobs,
+            merge,
+            force,
+        }) => super::sweep_command(&sweep, out, shard, jobs, merge, force),
+        Some(Command::Design { design, out, force }) => super::design_command(&design, out, force),
+        Some(Command::Check { scene }) => {
+            Scene::from_file(&scene).and_then(|s| super::check_command(&s))
+        }
+        Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
+            .and_then(|s| s.resolve())
+            .and_then(|r| {
+                let dir = out.unwrap_or_else(|| {
+                    Path::new("results/studies").join(r.name()).join("accuracy")
+                });
+                super::study_accuracy_command(&r, &dir, Default::default()).map(|_| ())
+            }),
+    }
+}
+
+/// The whole `braidmesh` command line with the densities of `registry`: parse the process
+/// arguments, run the command, print an error and exit with 1 when it fails.
+///
+/// ```no_run
+/// use braidmesh::model::registry::Registry;
+/// let registry = Registry::new(); // .register("cosh", ...) your densities here
+/// braidmesh::cli::main_with(registry);
+/// ```
+pub fn main_with(registry: Registry) {
+    if let Err(e) = main_with_args(registry, std::env::args_os()) {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
