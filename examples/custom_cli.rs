@@ -1,0 +1,108 @@
+//! A researcher's own `braidmesh` command line: two densities registered by name, and the
+//! whole command line (`run`, `sweep`, `design`, `study accuracy`, `check`) with them.
+//!
+//! - `coupled`: the paper's quadratic W plus a bending–twist coupling,
+//!   W = ½ Σ Bᵢ Δuᵢ² + C Δu₁ Δu₃ (`[model.coupled] coupling_nm2 = C`, N m², with
+//!   C² < B₁ B₃ so that W is convex); its energy parts are bend1, bend2, twist and coupling.
+//! - `cosh`: strain stiffening, W = Σ Bᵢ/κ² (cosh κΔuᵢ − 1) (`[model.cosh] kappa_m = κ`,
+//!   metres), which is the quadratic W for κΔu ≪ 1.
+//!
+//! Both are written in SI units (Δu in 1/m, Bᵢ in N m², W in J/m); braidmesh scales them.
+//!
+//! Run: `cargo run --release --example custom_cli -- run paper_cases/custom-cosh.toml`
+//! (or `check`, `sweep`, `design`, `study accuracy` with their files).
+
+use braidmesh::model::registry::Registry;
+use braidmesh::{EnergyDensity, Error, Stiffness};
+use num_dual::DualNum;
+use serde::Deserialize;
+
+/// W = ½ Σ Bᵢ Δuᵢ² + C Δu₁ Δu₃ (SI).
+pub struct Coupled {
+    /// C (N m²).
+    pub c: f64,
+}
+
+impl EnergyDensity for Coupled {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        let p = self.parts(du, k);
+        p[0] + p[1] + p[2] + p[3]
+    }
+    fn name(&self) -> String {
+        format!("coupled (C = {:e} N m²)", self.c)
+    }
+    fn part_names(&self) -> Vec<String> {
+        ["bend1", "bend2", "twist", "coupling"].map(String::from).to_vec()
+    }
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        let mut p: Vec<D> = (0..3).map(|i| du[i] * du[i] * (0.5 * k.b[i])).collect();
+        p.push(du[0] * du[2] * self.c);
+        p
+    }
+}
+
+/// `[model.coupled]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoupledSpec {
+    /// C (N m²).
+    pub coupling_nm2: f64,
+}
+
+/// W = Σ Bᵢ/κ² (cosh κΔuᵢ − 1) (SI).
+pub struct Cosh {
+    /// κ (m).
+    pub kappa: f64,
+}
+
+impl EnergyDensity for Cosh {
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        let c = self.kappa;
+        (0..3).fold(D::zero(), |w, i| {
+            w + ((du[i] * c).cosh() - 1.0) * (k.b[i] / (c * c))
+        })
+    }
+    fn name(&self) -> String {
+        format!("cosh (κ = {:e} m)", self.kappa)
+    }
+}
+
+/// `[model.cosh]`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoshSpec {
+    /// κ (m).
+    pub kappa_m: f64,
+}
+
+/// The two densities by name.
+pub fn registry() -> braidmesh::Result<Registry> {
+    let mut r = Registry::new();
+    r.register("coupled", |s: CoupledSpec| {
+        if !s.coupling_nm2.is_finite() {
+            return Err(Error::field("model.coupled.coupling_nm2", "must be finite"));
+        }
+        Ok(Coupled { c: s.coupling_nm2 })
+    })?;
+    r.register("cosh", |s: CoshSpec| {
+        if !(s.kappa_m.is_finite() && s.kappa_m > 0.0) {
+            return Err(Error::field(
+                "model.cosh.kappa_m",
+                format!("must be finite and > 0, got {}", s.kappa_m),
+            ));
+        }
+        Ok(Cosh { kappa: s.kappa_m })
+    })?;
+    Ok(r)
+}
+
+#[allow(dead_code)]
+fn main() {
+    match registry() {
+        Ok(r) => braidmesh::cli::main_with(r),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
+    }
+}
