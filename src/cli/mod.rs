@@ -1,7 +1,7 @@
 //! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
 //! `design` and `study accuracy` print, their progress bars, and where their results go.
 //! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
-//! [`crate::io::output`]. `src/main.rs` only parses the arguments and calls these.
+//! [`crate::io::output`]. The argument parsing is [`main_with`], which `src/main.rs` calls.
 
 mod args;
 pub use args::{main_with, main_with_args};
