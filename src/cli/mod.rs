@@ -395,7 +395,7 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
 }
 
 /// `braidmesh study accuracy`: run the study with a progress bar and write
-/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` into `out`.
+/// `accuracy.md`, `accuracy.csv` and `accuracy.svg` (with `.png` and `.pdf`) into `out`.
 pub fn study_accuracy_command(
     base: &crate::io::scene::Resolved,
     out: &Path,
@@ -408,6 +408,7 @@ pub fn study_accuracy_command(
             n: base.coefficients(),
             q: base.quadrature_points(),
             tol: base.gradient_tolerance(),
+            lock_front: base.lock_front(),
         })
         .len();
     println!("accuracy study of `{}`: {total} runs", base.name());
@@ -420,7 +421,13 @@ pub fn study_accuracy_command(
     let t0 = Instant::now();
     let study = Study::run(base, design, |i, _, s| {
         bar.set_position(i as u64);
-        bar.set_message(format!("n = {}, q = {}, tol = {:e}", s.n, s.q, s.tol));
+        bar.set_message(format!(
+            "n = {}, q = {}, tol = {:e}, {}",
+            s.n,
+            s.q,
+            s.tol,
+            s.lock_front.as_str()
+        ));
     })?;
     bar.finish_and_clear();
     let md = study.markdown();
@@ -435,7 +442,7 @@ pub fn study_accuracy_command(
         );
     }
     println!(
-        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg in {}",
+        "study done in {:.1} s; wrote accuracy.md, accuracy.csv, accuracy.svg/.png/.pdf in {}",
         t0.elapsed().as_secs_f64(),
         out.display()
     );
