@@ -32,7 +32,9 @@ impl EnergyDensity for Coupled {
         format!("coupled (C = {:e} N m²)", self.c)
     }
     fn part_names(&self) -> Vec<String> {
-        ["bend1", "bend2", "twist", "coupling"].map(String::from).to_vec()
+        ["bend1", "bend2", "twist", "coupling"]
+            .map(String::from)
+            .to_vec()
     }
     fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
         let mut p: Vec<D> = (0..3).map(|i| du[i] * du[i] * (0.5 * k.b[i])).collect();

@@ -103,7 +103,6 @@ enum StudyCommand {
     },
 }
 
-
 /// Install `registry` ([`Registry::install`]) and run the command line given by `args`
 /// (`args[0]` is the program name, as in [`std::env::args_os`]). Returns the command's
 /// error; `--help`, `--version` and malformed arguments print clap's text and exit the

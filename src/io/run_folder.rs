@@ -340,6 +340,18 @@ impl RunFolder {
     /// target is unchanged and the working folder keeps what was written.
     pub fn finish(mut self, result: &RunResult, mut meta: RunMeta) -> Result<PathBuf> {
         drop(self.path_csv.take());
+        if result
+            .part_names
+            .iter()
+            .map(String::as_str)
+            .ne(crate::model::energy::DEFAULT_PARTS)
+        {
+            // A density with its own energy parts: the streamed rows had the default part
+            // columns; the final path.csv has the density's ones.
+            let text = crate::io::output::path_csv(result)?;
+            ensure_finite_csv("path.csv", &text)?;
+            write_file(&self.work, "path.csv", &text)?;
+        }
         let points: Vec<&ProfilePoint> = result.profiles.iter().flat_map(|p| &p.points).collect();
         let profiles = csv_text(PROFILE_COLUMNS, &points)?;
         ensure_finite_csv("profiles.csv", &profiles)?;

@@ -630,6 +630,12 @@ impl Scene {
             EnergyChoice::Custom(name) => Some(name.as_str()),
             _ => None,
         };
+        let registry = crate::model::registry::Registry::installed();
+        if let Some(name) = own {
+            if !registry.names().iter().any(|n| n == name) {
+                return registry.build(name, &toml::Table::new()).map(Some);
+            }
+        }
         for (key, value) in &self.model.tables {
             if Some(key.as_str()) != own {
                 let reason = if value.is_table() {
@@ -654,9 +660,7 @@ impl Scene {
                 ))
             }
         };
-        crate::model::registry::Registry::installed()
-            .build(name, &table)
-            .map(Some)
+        registry.build(name, &table).map(Some)
     }
 
     /// Check every field and convert to SI units.
@@ -793,10 +797,12 @@ impl Scene {
         let quartic =
             match (&self.model.energy, &self.model.superquadratic) {
                 (EnergyChoice::Custom(_), None) => None,
-                (EnergyChoice::Custom(_), Some(_)) => return Err(Error::field(
-                    "model.superquadratic",
-                    "given, but model.energy is not \"superquadratic\"",
-                )),
+                (EnergyChoice::Custom(_), Some(_)) => {
+                    return Err(Error::field(
+                        "model.superquadratic",
+                        "given, but model.energy is not \"superquadratic\"",
+                    ))
+                }
                 (EnergyChoice::Quadratic, None) => None,
                 (EnergyChoice::Quadratic, Some(_)) => return Err(Error::field(
                     "model.superquadratic",

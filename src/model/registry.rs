@@ -167,17 +167,31 @@ impl Custom {
         self.scales.unwrap_or((1.0, 1.0))
     }
     /// The SI point, SI stiffness and scaled offsets of a scaled strain deviation.
-    fn si<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> ([f64; 3], Stiffness, [D; 3]) {
+    fn si<D: DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> ([f64; 3], Stiffness, [D; 3]) {
         let (r0, bref) = self.scales();
         let x = du.map(|d| d.re() / r0);
         let h = du.map(|d| (d - D::from(d.re())) * (1.0 / r0));
-        (x, Stiffness { b: k.b.map(|b| b * bref) }, h)
+        (
+            x,
+            Stiffness {
+                b: k.b.map(|b| b * bref),
+            },
+            h,
+        )
     }
 }
 
 impl fmt::Debug for Custom {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "Custom({:?}, {}, {:?})", self.name, self.table, self.scales)
+        write!(
+            f,
+            "Custom({:?}, {}, {:?})",
+            self.name, self.table, self.scales
+        )
     }
 }
 
@@ -286,9 +300,12 @@ impl Registry {
         }
         let field = format!("model.{name}");
         let build: Build = Arc::new(move |t: &toml::Table| {
-            let spec: S = toml::Value::Table(t.clone())
-                .try_into()
-                .map_err(|e: toml::de::Error| Error::field(field.clone(), e.message().to_string()))?;
+            let spec: S =
+                toml::Value::Table(t.clone())
+                    .try_into()
+                    .map_err(|e: toml::de::Error| {
+                        Error::field(field.clone(), e.message().to_string())
+                    })?;
             Ok(Arc::new(build(spec)?) as Arc<dyn DynDensity>)
         });
         self.entries.insert(name.to_string(), build);
@@ -311,7 +328,10 @@ impl Registry {
             let list: Vec<String> = self.names().iter().map(|n| format!("\"{n}\"")).collect();
             return Err(Error::field(
                 "model.energy",
-                format!("unknown density \"{name}\": registered are {}", list.join(", ")),
+                format!(
+                    "unknown density \"{name}\": registered are {}",
+                    list.join(", ")
+                ),
             ));
         };
         Ok(Custom {
