@@ -88,10 +88,16 @@ impl Run {
 /// Solve a paper case with `levels` equally spaced displacement levels (None: the scene's),
 /// after an optional textual edit of the scene (e.g. other end conditions), through the
 /// library's pipeline ([`Simulation::run_with`]; no profiles, no files).
+///
+/// The paper-figure examples reproduce the paper's discretization: uniform knots with
+/// bounded coefficients (`lock_front = "coefficient_bounds"`), so that every state lives on
+/// the one discretization of `sim.problem()` and the figures compare with the paper's. The
+/// library's default, fitted lock fronts, is compared with it in `braidmesh study accuracy`.
 pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> String) -> Res<Run> {
     let path = paper_case(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
+    scene.discretization.lock_front = braidmesh::path::fronts::LockFront::CoefficientBounds;
     if let Some(n) = levels {
         scene.loading.levels = n as i64;
     }
