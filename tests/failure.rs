@@ -51,14 +51,8 @@ fn read(p: &Path) -> String {
 /// Checks common to every failed run; returns (levels in path.csv, run.toml).
 fn failed(r: &Run, level: usize, needles: &[&str]) -> (usize, toml::Table) {
     assert!(!r.ok, "{}", r.stdout);
-    // One error line; a non-converged level adds one line pointing at `braidmesh check`.
-    let (hints, errors): (Vec<&str>, Vec<&str>) = r
-        .stderr
-        .trim_end()
-        .lines()
-        .partition(|l| l.starts_with("hint: `braidmesh check"));
-    assert!(errors.len() == 1 && hints.len() <= 1, "{}", r.stderr);
-    let line = errors[0];
+    let line = r.stderr.trim_end();
+    assert_eq!(line.lines().count(), 1, "{line}");
     assert!(line.contains(&format!("level {level}")), "{line}");
     for n in needles {
         assert!(line.contains(n), "`{n}` not in {line}");

@@ -74,8 +74,11 @@ fn path_rows(dir: &Path) -> Vec<String> {
     lines
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
-            for x in &f {
-                assert!(x.parse::<f64>().is_ok_and(f64::is_finite), "{l}");
+            for (x, name) in f.iter().zip(&header) {
+                if braidmesh::run::report::PATH_TEXT_COLUMNS.contains(name) {
+                    continue; // a text column (`event`)
+                }
+                assert!(x.parse::<f64>().is_ok_and(f64::is_finite), "{name}: {l}");
             }
             f.remove(ms);
             f.join(",")

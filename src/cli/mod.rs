@@ -214,15 +214,17 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         dir.display()
     );
     match result.failure {
-        Some(f) => {
-            if matches!(f.kind, crate::run::FailureKind::NotConverged) {
-                eprintln!(
-                    "hint: `braidmesh check SCENE` compares the energy density's exact derivatives \
-                     with finite differences (a wrong derivative makes the solver fail like this)"
-                );
-            }
-            Err(f.to_error())
-        }
+        Some(f) => match f.to_error() {
+            // A failure stays one line on stderr; the hint is part of it.
+            crate::Error::NotConverged { level, reason } => Err(crate::Error::NotConverged {
+                level,
+                reason: format!(
+                    "{reason} (hint: `braidmesh check SCENE` compares the energy density's exact \
+                     derivatives with finite differences; a wrong derivative makes the solver fail like this)"
+                ),
+            }),
+            e => Err(e),
+        },
         None => Ok(()),
     }
 }

@@ -137,7 +137,7 @@ impl<W: EnergyDensity + 'static> DynDensity for W {
 }
 
 /// A registered density, built from its scene table, in the solver's units: the
-/// [`Builtin::Custom`] variant. See the module docs for how it evaluates.
+/// [`crate::model::energy::Builtin::Custom`] variant. See the module docs for how it evaluates.
 #[derive(Clone)]
 pub struct Custom {
     name: String,

@@ -214,7 +214,8 @@ fn oriented<P: ConstrainedProblem>(
 /// reports its stability (on the free unknowns, no constraint: the load is prescribed) and
 /// its event: a fold where the load rate $\dot\lambda$ of the tangent changed sign since the
 /// previous level, a bifurcation where the inertia changed without one
-/// ([`crate::path::stability`]). At most `4 · levels` levels are solved.
+/// ([`crate::path::stability`]). At most max(4 · `levels`, 64) levels are solved (a coarse
+/// path's first steps shrink until the corrector converges).
 pub fn follow_arclength<P: PathProblem>(
     p: &P,
     final_force: f64,
@@ -295,7 +296,7 @@ pub fn follow_arclength_checked<P: PathProblem>(
     if !ds.is_finite() {
         return fail(pts, 1, "the path has no initial load tangent".into());
     }
-    let max_levels = 4 * levels.max(2);
+    let max_levels = (4 * levels).max(64);
     for level in 1..max_levels {
         let start = Instant::now();
         let mut iters = 0u64;
