@@ -594,11 +594,33 @@ fn one_large_force_step_with_free_ends_is_no_snap() {
         .replace("control = \"displacement\"", "control = \"force\"")
         .replace("final_displacement_mm = 50.0", "final_force_n = 2.5")
         .replace("ends = \"clamped\"", "ends = \"free\"");
-    write(&d, "s.toml", &s);
+    // The level-by-level path and its snap check (the item): two levels, no snap.
+    let levels = s.replace(
+        "control = \"force\"",
+        "control = \"force\"\ncontinuation = \"levels\"",
+    );
+    write(&d, "s.toml", &levels);
     let o = bin(&d, &["run", "s.toml", "--out", "s"]);
     sane(&o);
     assert!(o.status.success(), "{:?}", text(&o));
     assert_eq!(path_rows(&d.join("s")).len(), 2);
+    // The default, pseudo-arclength: it reaches 2.5 N in adaptive steps, with no fold.
+    write(&d, "a.toml", &s);
+    let o = bin(&d, &["run", "a.toml", "--out", "a"]);
+    sane(&o);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let rows = path_rows(&d.join("a"));
+    assert!(rows.len() >= 2);
+    assert!(rows.iter().all(|r| !r.contains("fold")), "{rows:?}");
+    let last: f64 = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((last - 2.5).abs() < 1e-9, "final force {last}");
 }
 
 /// Random scenes: every run ends with results or one line naming the reason, never a
