@@ -293,7 +293,7 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
         .last()
         .unwrap()
         .split(',')
-        .map(|v| v.parse().unwrap())
+        .map(|v| v.parse().unwrap_or(f64::NAN)) // the text column `event` is empty
         .collect();
     assert_eq!(last[8], *coupling.last().unwrap());
     assert_eq!(last.len(), header.len());

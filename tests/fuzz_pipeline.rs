@@ -87,6 +87,12 @@ fn pipeline(text: &str) {
                 f.message
             );
         }
+        // Force control by pseudo-arclength adapts its steps: its rows are not the levels.
+        None if resolved.control() == braidmesh::Control::Force
+            && resolved.continuation() == braidmesh::io::scene::Continuation::Arclength =>
+        {
+            assert!(r.rows.len() >= 2, "{text}")
+        }
         None => assert_eq!(r.rows.len(), levels, "{text}"),
     }
     let h0 = resolved.height() * 1e3;

@@ -260,6 +260,9 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
         21,
         "final_displacement_mm = 30.0\nlevels = 16",
     );
+    // The states below are read on the uniform discretization of `sim.problem()`.
+    let mut s = s;
+    s.discretization.lock_front = braidmesh::path::fronts::LockFront::CoefficientBounds;
     let sim = sim(&s);
     let r = sim.run();
     assert!(r.failure.is_none(), "{:?}", r.failure);

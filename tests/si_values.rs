@@ -125,11 +125,12 @@ fn helix_si(m: &Si, c: [f64; 3], h: f64) -> (f64, [f64; 2], f64) {
     let du3 = c0 * (th.sin() - s0) / m.r0;
     let (d2, d3) = (c0 * th.sin() / m.r0, c0 * th.cos() / m.r0);
     let len = m.nf * m.h0 / s0;
+    // The density's parts: W along each strain alone, ½ Bᵢ Δuᵢ² + ¼ Cᵢ Δuᵢ⁴ (they sum to E).
     let parts = [
-        len * 0.5 * m.b[1] * du2 * du2,
-        len * 0.5 * m.b[2] * du3 * du3,
+        len * (0.5 * m.b[1] * du2 * du2 + 0.25 * c[1] * du2.powi(4)),
+        len * (0.5 * m.b[2] * du3 * du3 + 0.25 * c[2] * du3.powi(4)),
     ];
-    let quartic = len * 0.25 * (c[1] * du2.powi(4) + c[2] * du3.powi(4));
+    let quartic = 0.0;
     let f = -(m.nf / th.cos())
         * ((m.b[1] * du2 + c[1] * du2.powi(3)) * d2 + (m.b[2] * du3 + c[2] * du3.powi(3)) * d3);
     (f, parts, parts[0] + parts[1] + quartic)
