@@ -22,15 +22,14 @@ fn main() -> Res<()> {
         "braiding angle θ [°]",
     );
     let mut rows = Vec::new();
-    for k in 0..=10 {
-        let target = 5.0 * k as f64;
+    for (target, color) in profile_levels() {
         let i = d.nearest(target);
         let prof = d.profile(i, 401);
         let pts: Vec<(f64, f64)> = prof.iter().map(|q| (q.v_mm, q.theta_deg)).collect();
         plot.series.push(Series::new(
             "", // the colour bar tells δ
             pts,
-            level_color(k, 11),
+            color,
             Kind::Solid,
         ));
         for q in &prof {
@@ -45,13 +44,7 @@ fn main() -> Res<()> {
     plot.x_range = Some((0.0, h0_mm));
     plot.hline_labels_below = true;
     plot.y_range = Some((15.0, 75.0));
-    plot.colorbar = Some(ColorBar {
-        label: "displacement δ [mm]".into(),
-        lo: -2.5,
-        hi: 52.5,
-        bands: (0..=10).map(|k| level_color(k, 11)).collect(),
-        ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
-    });
+    plot.colorbar = Some(profile_colorbar());
     wrote(plot.save(&dir, "theta_profiles")?);
     write_csv(
         &dir,

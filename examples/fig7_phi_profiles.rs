@@ -20,8 +20,7 @@ fn main() -> Res<()> {
     );
     let mut rows = Vec::new();
     println!("  δ [mm]  max φ [°] at v [mm]  min φ [°] at v [mm]  |φ(v)+φ(H0−v)| max [°]  φ_v(H0/2) [°/mm]");
-    for k in 0..=10 {
-        let target = 5.0 * k as f64;
+    for (target, color) in profile_levels() {
         let i = p.nearest(target);
         let n = 951; // v step 0.1 mm, symmetric about H0/2
         let prof = p.profile(i, n);
@@ -30,7 +29,7 @@ fn main() -> Res<()> {
         plot.series.push(Series::new(
             "", // the colour bar tells δ
             pts,
-            level_color(k, 11),
+            color,
             Kind::Solid,
         ));
         for q in &prof {
@@ -54,13 +53,7 @@ fn main() -> Res<()> {
     plot.hlines.push((0.0, String::new(), GREY));
     plot.vlines.push((h0_mm / 2.0, "H0/2".into(), GREY));
     plot.x_range = Some((0.0, h0_mm));
-    plot.colorbar = Some(ColorBar {
-        label: "displacement δ [mm]".into(),
-        lo: -2.5,
-        hi: 52.5,
-        bands: (0..=10).map(|k| level_color(k, 11)).collect(),
-        ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
-    });
+    plot.colorbar = Some(profile_colorbar());
     wrote(plot.save(&dir, "phi_profiles")?);
     write_csv(
         &dir,

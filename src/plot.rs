@@ -271,6 +271,11 @@ fn legend_size<DB: DrawingBackend>(
     (w, h, widths)
 }
 
+/// The height (px) of a legend of `rows` rows drawn with [`Corner::Outside`], with its margins.
+pub fn legend_rows_px(rows: usize) -> u32 {
+    (rows as i32 * row_height() + 16) as u32
+}
+
 fn row_height() -> i32 {
     (LEGEND_PX as f64 * 1.4).round() as i32
 }

@@ -10,19 +10,13 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("braidmesh-bad-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod scratch;
+use scratch::BIN;
 
 /// Run the binary on `toml`; return its one stderr line. Asserts the exit code, the single
 /// line, and that the output folder was not created.
 fn run_bad(tag: &str, toml: &str) -> String {
-    let dir = scratch(tag);
+    let dir = scratch::scratch("bad", tag);
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, toml).unwrap();
     let out = dir.join("out");
@@ -465,7 +459,7 @@ fn syntax_error_is_one_line() {
 }
 #[test]
 fn not_utf8() {
-    let dir = scratch("not_utf8");
+    let dir = scratch::scratch("bad", "not_utf8");
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, [0xffu8, 0xfe, 0x00]).unwrap();
     let o = Command::new(BIN)
@@ -485,7 +479,7 @@ fn not_utf8() {
 // files
 #[test]
 fn missing_scene_file() {
-    let dir = scratch("missing_scene_file");
+    let dir = scratch::scratch("bad", "missing_scene_file");
     let o = Command::new(BIN)
         .arg("run")
         .arg(dir.join("nope.toml"))
@@ -504,7 +498,7 @@ fn missing_scene_file() {
 }
 #[test]
 fn scene_path_is_a_directory() {
-    let dir = scratch("scene_path_is_a_directory");
+    let dir = scratch::scratch("bad", "scene_path_is_a_directory");
     let o = Command::new(BIN)
         .arg("run")
         .arg(&dir)
@@ -535,7 +529,7 @@ fn fast_scene(dir: &Path) -> PathBuf {
 #[test]
 fn unwritable_output_folder() {
     // A folder below a regular file cannot be created (root can write anywhere else).
-    let dir = scratch("unwritable_output_folder");
+    let dir = scratch::scratch("bad", "unwritable_output_folder");
     let scene = fast_scene(&dir);
     let blocker = dir.join("file");
     std::fs::write(&blocker, "x").unwrap();
@@ -555,7 +549,7 @@ fn unwritable_output_folder() {
 }
 #[test]
 fn non_empty_output_folder_without_force() {
-    let dir = scratch("non_empty_output_folder_without_force");
+    let dir = scratch::scratch("bad", "non_empty_output_folder_without_force");
     let scene = fast_scene(&dir);
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
@@ -583,7 +577,7 @@ fn non_empty_output_folder_without_force() {
 
 #[test]
 fn writers_refuse_non_finite_values() {
-    let dir = scratch("writers_refuse_non_finite_values");
+    let dir = scratch::scratch("bad", "writers_refuse_non_finite_values");
     for bad in ["NaN", "inf", "-inf", ""] {
         let csv = format!("a,b\n1,2\n3,{bad}\n");
         let e = braidmesh::io::output::write_atomic(&dir, "path.csv", &csv).unwrap_err();

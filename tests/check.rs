@@ -2,6 +2,8 @@
 //! paper cases for every end condition, and four deliberately broken densities are caught,
 //! each by the part of the check that names its fault.
 
+mod scratch;
+
 use braidmesh::check::{self, SceneCheck};
 use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use braidmesh::{Ends, Scene, Simulation};
@@ -310,21 +312,19 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
 
 #[test]
 fn check_command_exits_zero_on_the_paper_case_and_reports() {
-    let d = std::env::temp_dir().join(format!("braidmesh-check-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join("scene.toml");
-    std::fs::write(
-        &p,
-        DARBOUX
+    let d = scratch::scratch("check", "command");
+    let p = scratch::write(
+        &d,
+        "scene.toml",
+        &DARBOUX
             .replace("coefficients = 43", "coefficients = 11")
             .replace("levels = 41", "levels = 4")
             .replace(
                 "final_displacement_mm = 50.0",
                 "final_displacement_mm = 15.0",
             ),
-    )
-    .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_braidmesh"))
+    );
+    let out = std::process::Command::new(scratch::BIN)
         .arg("check")
         .arg(&p)
         .output()

@@ -3,7 +3,8 @@
 use std::path::Path;
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
+mod scratch;
+use scratch::BIN;
 
 fn scene(dir: &Path) -> std::path::PathBuf {
     let text = include_str!("../paper_cases/paper-darboux-clamped.toml")
@@ -17,16 +18,9 @@ fn scene(dir: &Path) -> std::path::PathBuf {
     p
 }
 
-fn tmpdir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("braidmesh-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 #[test]
 fn run_writes_path_profiles_and_scene() {
-    let d = tmpdir("run");
+    let d = scratch::scratch("cli", "run");
     let out = d.join("out");
     let st = Command::new(BIN)
         .args(["run"])
@@ -105,7 +99,7 @@ fn run_writes_path_profiles_and_scene() {
 
 #[test]
 fn a_non_empty_out_folder_needs_force() {
-    let d = tmpdir("force");
+    let d = scratch::scratch("cli", "force");
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
@@ -142,7 +136,7 @@ fn a_non_empty_out_folder_needs_force() {
 
 #[test]
 fn no_arguments_run_the_paper_case_and_replace_their_own_output() {
-    let d = tmpdir("default");
+    let d = scratch::scratch("cli", "default");
     for round in 0..2 {
         let st = Command::new(BIN).current_dir(&d).output().unwrap();
         assert!(st.status.success());

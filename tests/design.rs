@@ -1,5 +1,7 @@
 //! The design search finds parameters that meet a plateau target.
 
+mod scratch;
+
 use braidmesh::apps::design::Design;
 
 /// The search, not the metrics: the target is the metrics of a design evaluated by the
@@ -7,8 +9,7 @@ use braidmesh::apps::design::Design;
 /// meets it.
 #[test]
 fn design_search_recovers_a_target_it_evaluated_itself() {
-    let d = std::env::temp_dir().join(format!("braidmesh-design-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let d = scratch::scratch("design", "target");
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
         .replace("coefficients = 43", "coefficients = 21")
         .replace("levels = 41", "levels = 21");
@@ -59,8 +60,7 @@ max_evaluations = 1
 /// vertex) ends the search normally: no panic, the budget respected, the best design logged.
 #[test]
 fn a_budget_that_runs_out_inside_an_iteration_ends_the_search() {
-    let d = std::env::temp_dir().join(format!("braidmesh-budget-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let d = scratch::scratch("design", "budget");
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
         .replace("coefficients = 43", "coefficients = 11")
         .replace("levels = 41", "levels = 6");

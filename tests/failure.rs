@@ -8,15 +8,10 @@ use hc_common::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
-const PHIFREE: &str = include_str!("../paper_cases/paper-phifree-clamped.toml");
+mod scratch;
+use scratch::{read, BIN};
 
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("braidmesh-fail-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+const PHIFREE: &str = include_str!("../paper_cases/paper-phifree-clamped.toml");
 
 struct Run {
     ok: bool,
@@ -42,10 +37,6 @@ fn run(dir: &Path, name: &str, toml: &str) -> Run {
         stderr: String::from_utf8_lossy(&o.stderr).into(),
         out,
     }
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// Checks common to every failed run; returns (levels in path.csv, run.toml).
@@ -86,7 +77,7 @@ fn failed(r: &Run, level: usize, needles: &[&str]) -> (usize, toml::Table) {
 
 #[test]
 fn a_level_that_does_not_converge_stops_the_run() {
-    let dir = scratch("no_convergence");
+    let dir = scratch::scratch("fail", "no_convergence");
     let toml = with(
         PAPER,
         &[
@@ -100,7 +91,7 @@ fn a_level_that_does_not_converge_stops_the_run() {
 
 #[test]
 fn an_unreachable_level_stops_the_run_and_the_range_is_printed() {
-    let dir = scratch("unreachable");
+    let dir = scratch::scratch("fail", "unreachable");
     let toml = with(
         PAPER,
         &[
@@ -116,7 +107,7 @@ fn an_unreachable_level_stops_the_run_and_the_range_is_printed() {
 
 #[test]
 fn a_snap_through_under_force_control_stops_the_run() {
-    let dir = scratch("snap");
+    let dir = scratch::scratch("fail", "snap");
     let toml = with(
         &unset(PHIFREE, "loading.final_displacement_mm"),
         &[
@@ -163,7 +154,7 @@ fn untimed(out: &Path) -> (String, String, String, String) {
 
 #[test]
 fn results_are_identical_bit_for_bit_from_run_to_run() {
-    let dir = scratch("determinism");
+    let dir = scratch::scratch("fail", "determinism");
     for (name, toml) in [
         ("darboux", PAPER.to_string()),
         ("phifree", PHIFREE.to_string()),

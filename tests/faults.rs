@@ -7,49 +7,20 @@
 use rand::{Rng, SeedableRng};
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
-const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
-const PAPER: &str = include_str!("../paper_cases/paper-darboux-clamped.toml");
+mod scratch;
 
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("braidmesh-faults-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use scratch::{bin, read, text, write, BIN};
+
+const PAPER: &str = include_str!("../paper_cases/paper-darboux-clamped.toml");
 
 /// A small, fast variant of the paper case.
 fn small(levels: usize) -> String {
     PAPER
         .replace("coefficients = 43", "coefficients = 11")
         .replace("levels = 41", &format!("levels = {levels}"))
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn bin(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into(),
-        String::from_utf8_lossy(&o.stderr).into(),
-    )
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// No panic, and a failure is one line on stderr.
@@ -129,7 +100,7 @@ fn kill_after_lines(dir: &Path, args: &[&str], lines: usize) {
 /// uninterrupted result.
 #[test]
 fn a_killed_run_keeps_earlier_results_and_its_levels() {
-    let d = scratch("kill");
+    let d = scratch::scratch("faults", "kill");
     let quick = write(&d, "quick.toml", &small(5));
     let long = write(&d, "long.toml", &small(100_000));
     let o = bin(&d, &["run", "quick.toml", "--out", "out"]);
@@ -180,7 +151,7 @@ fn a_killed_run_keeps_earlier_results_and_its_levels() {
 /// and the working folder with its run.toml and path.csv.
 #[test]
 fn a_full_disk_leaves_earlier_results_intact() {
-    let d = scratch("full");
+    let d = scratch::scratch("faults", "full");
     write(&d, "s.toml", &small(5));
     sane(&bin(&d, &["run", "s.toml", "--out", "out"]));
     let before = folder(&d.join("out"));
@@ -226,7 +197,7 @@ fn a_full_disk_leaves_earlier_results_intact() {
 /// concurrent runs into one folder leave one run's files, never a mix.
 #[test]
 fn concurrent_writers_never_mix_a_folder() {
-    let d = scratch("concurrent");
+    let d = scratch::scratch("faults", "concurrent");
     write(&d, "a.toml", &small(5));
     write(
         &d,
@@ -331,7 +302,7 @@ unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
 /// result; after the base scene is edited, a resume refuses instead of mixing rows.
 #[test]
 fn a_killed_sweep_resumes_to_the_full_result_and_an_edited_base_is_refused() {
-    let d = scratch("sweep");
+    let d = scratch::scratch("faults", "sweep");
     sweep_setup(&d, 12);
     let o = bin(&d, &["sweep", "sweep.toml", "--out", "ref", "--jobs", "1"]);
     sane(&o);
@@ -376,7 +347,7 @@ fn a_killed_sweep_resumes_to_the_full_result_and_an_edited_base_is_refused() {
 /// metric columns of points.csv are the keys of metrics.json.
 #[test]
 fn merge_with_force_keeps_the_shards() {
-    let d = scratch("merge");
+    let d = scratch::scratch("faults", "merge");
     sweep_setup(&d, 2);
     for k in ["1/2", "2/2"] {
         sane(&bin(
@@ -419,7 +390,7 @@ fn merge_with_force_keeps_the_shards() {
 /// Issue 14, items 9, 10, 15, 16: sweeps and inputs that were accepted without a word.
 #[test]
 fn bad_sweeps_and_limits_are_refused_naming_the_field() {
-    let d = scratch("limits");
+    let d = scratch::scratch("faults", "limits");
     sweep_setup(&d, 2);
     let refused = |args: &[&str], needles: &[&str]| {
         let o = bin(&d, args);
@@ -528,7 +499,7 @@ fn bad_sweeps_and_limits_are_refused_naming_the_field() {
 /// written at δ = 0 exactly.
 #[test]
 fn force_without_out_and_an_exact_unloaded_level() {
-    let d = scratch("default");
+    let d = scratch::scratch("faults", "default");
     write(&d, "s.toml", &small(3));
     std::fs::create_dir_all(d.join("results/paper-darboux-clamped/study-accuracy")).unwrap();
     let o = bin(&d, &["run", "s.toml"]);
@@ -568,7 +539,7 @@ fn force_without_out_and_an_exact_unloaded_level() {
 /// the solved level and run.toml, and writes no NaN.
 #[test]
 fn tension_at_theta_max_stops_with_a_reason() {
-    let d = scratch("tension");
+    let d = scratch::scratch("faults", "tension");
     let s = small(5)
         .replace("control = \"displacement\"", "control = \"force\"")
         .replace("final_displacement_mm = 50.0", "final_force_n = -5.0");
@@ -589,7 +560,7 @@ fn tension_at_theta_max_stops_with_a_reason() {
 /// path is monotone with 41 levels).
 #[test]
 fn one_large_force_step_with_free_ends_is_no_snap() {
-    let d = scratch("snap");
+    let d = scratch::scratch("faults", "snap");
     let s = small(2)
         .replace("control = \"displacement\"", "control = \"force\"")
         .replace("final_displacement_mm = 50.0", "final_force_n = 2.5")
@@ -627,7 +598,7 @@ fn one_large_force_step_with_free_ends_is_no_snap() {
 /// panic or a NaN; a failed run still writes its folder.
 #[test]
 fn random_scenes_never_panic_or_write_nan() {
-    let d = scratch("random");
+    let d = scratch::scratch("faults", "random");
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
     for k in 0..12 {
         let ends = ["clamped", "pinned", "free", "periodic"][rng.random_range(0..4)];
@@ -693,7 +664,7 @@ fn random_scenes_never_panic_or_write_nan() {
 /// n beyond is refused with the reason.
 #[test]
 fn the_largest_accepted_n_converges_and_beyond_is_refused() {
-    let d = scratch("n");
+    let d = scratch::scratch("faults", "n");
     let s = small(3)
         .replace("coefficients = 11", "coefficients = 1000")
         .replace("ends = \"clamped\"", "ends = \"free\"");
@@ -724,7 +695,7 @@ fn the_largest_accepted_n_converges_and_beyond_is_refused() {
 /// and run.toml says exactly 0 (not the rounding of the extreme search).
 #[test]
 fn no_extension_is_written_as_exactly_zero() {
-    let d = scratch("noext");
+    let d = scratch::scratch("faults", "noext");
     write(&d, "n.toml", &small(2));
     let o = bin(&d, &["run", "n.toml", "--out", "n", "--reach"]);
     sane(&o);
@@ -742,7 +713,7 @@ fn no_extension_is_written_as_exactly_zero() {
 /// column name `plateau_mean_force_n`.
 #[test]
 fn design_evaluations_use_the_documented_force_column() {
-    let d = scratch("evalcols");
+    let d = scratch::scratch("faults", "evalcols");
     write(&d, "base.toml", &small(11));
     let spec = r#"
 name = "probe"

@@ -12,11 +12,10 @@
 //!   the fine reference rows.
 
 use braidmesh::{LevelRow, RunOptions, RunResult, Scene, Simulation, PAPER_CASE};
-use std::process::Command;
 
 const PHIFREE: &str = include_str!("../paper_cases/paper-phifree-clamped.toml");
 const REFERENCE: &str = include_str!("data/paper_reference.csv");
-const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
+mod scratch;
 
 fn scene(text: &str, edit: impl FnOnce(&mut Scene)) -> Scene {
     let mut s = Scene::from_toml(text, "test").expect("scene parses");
@@ -234,20 +233,11 @@ fn run_binary(
     serde_json::Value,
     Vec<braidmesh::ProfilePoint>,
 ) {
-    let dir = std::env::temp_dir().join(format!("braidmesh-si-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("scene.toml");
-    std::fs::write(&scene, text).unwrap();
+    let dir = scratch::scratch("si", tag);
+    scratch::write(&dir, "scene.toml", text);
     let out = dir.join("out");
-    let o = Command::new(BIN)
-        .arg("run")
-        .arg(&scene)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = scratch::bin(&dir, &["run", "scene.toml", "--out", "out"]);
+    assert!(o.status.success(), "{}", scratch::text(&o).1);
     let mut rd = csv::Reader::from_path(out.join("path.csv")).unwrap();
     let rows = rd.deserialize().map(|r| r.unwrap()).collect();
     let metrics =

@@ -1,14 +1,14 @@
 //! Sweeps: shards cover the grid exactly once and merge to the full run; an interrupted
 //! sweep resumes without redoing finished points; a different sweep is not mixed in.
 
+mod scratch;
+
 use braidmesh::apps::sweep::{merge, run, Progress, Shard, Sweep};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn setup(name: &str) -> (PathBuf, Sweep) {
-    let d = std::env::temp_dir().join(format!("braidmesh-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = scratch::scratch("sweep", name);
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
         .replace("coefficients = 43", "coefficients = 15")
         .replace("levels = 41", "levels = 9");

@@ -148,3 +148,20 @@ pub fn wrote(files: Vec<PathBuf>) {
     let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
     println!("  wrote {}", names.join(", "));
 }
+
+/// The 11 displacement levels δ = 0, 5, …, 50 mm at which Figs. 5a and 7 draw a profile,
+/// each with its colour (told by [`profile_colorbar`]).
+pub fn profile_levels() -> impl Iterator<Item = (f64, RGBColor)> {
+    (0..=10).map(|k| (5.0 * k as f64, level_color(k, 11)))
+}
+
+/// The colour bar of [`profile_levels`]: one band per level, labelled in mm.
+pub fn profile_colorbar() -> ColorBar {
+    ColorBar {
+        label: "displacement δ [mm]".into(),
+        lo: -2.5,
+        hi: 52.5,
+        bands: profile_levels().map(|(_, c)| c).collect(),
+        ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
+    }
+}

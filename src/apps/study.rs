@@ -781,7 +781,10 @@ impl Study {
     /// style of [`crate::plot`]: the SVG text (`path` names it in errors).
     #[cfg(feature = "plots")]
     pub fn svg(&self, path: &Path) -> Result<String> {
-        crate::plot::svg_canvas(path, (crate::plot::COLUMN_PX, 600), |root| {
+        // The legend goes below the axes (it has up to 10 entries): one row each.
+        let rows = self.design.tols.len() + self.design.lock_fronts.len().max(1) + 3;
+        let legend_px = crate::plot::legend_rows_px(rows);
+        crate::plot::svg_canvas(path, (crate::plot::COLUMN_PX, 600 + legend_px), |root| {
             self.draw_plot(root)
         })
     }
@@ -792,8 +795,8 @@ impl Study {
         root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
     ) -> std::result::Result<(), String> {
         use crate::plot::{
-            draw_legend, legend_box, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY, GREY,
-            INK, NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
+            draw_legend, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY, GREY, INK,
+            NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
         };
         use plotters::prelude::*;
         use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -813,6 +816,8 @@ impl Study {
         if pts.is_empty() {
             return Ok(());
         }
+        let (_, full_h) = root.dim_in_pixel();
+        let (axes, below) = root.split_vertically(600.min(full_h));
         let (mut tmin, mut tmax, mut emin, mut emax) =
             (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
         for p in &pts {
@@ -821,9 +826,8 @@ impl Study {
             emin = emin.min(p.1);
             emax = emax.max(p.1);
         }
-        // Room below the data for the legend (lower left).
-        let (t0, t1, e0, e1) = (tmin / 1.5, tmax * 3.0, emin / 1e3, emax * 5.0);
-        let mut chart = ChartBuilder::on(&root)
+        let (t0, t1, e0, e1) = (tmin / 1.5, tmax * 3.0, emin / 3.0, emax * 5.0);
+        let mut chart = ChartBuilder::on(&axes)
             .caption(
                 format!("{}: force error against run time", self.scene),
                 (FAMILY, TITLE_PX),
@@ -854,20 +858,45 @@ impl Study {
             .cloned()
             .fold(f64::INFINITY, f64::min);
         let mut entries = Vec::new();
-        // n × tol grid at grid_q: one colour per tolerance.
+        // The lock-front formulations in the order of the design: the first is drawn with
+        // filled markers and a solid Pareto front, the second with open markers and a dashed
+        // front, so that the two are told apart in colour, in greyscale and in the labels.
+        let mut fronts_drawn: Vec<LockFront> = Vec::new();
+        for r in &self.runs {
+            if !fronts_drawn.contains(&r.setting.lock_front) {
+                fronts_drawn.push(r.setting.lock_front);
+            }
+        }
+        let filled = |lf: LockFront| fronts_drawn.first() == Some(&lf);
+        let two = fronts_drawn.len() > 1;
+        let tag = |lf: LockFront| {
+            if two {
+                format!(", {}", lock_front_short(lf))
+            } else {
+                String::new()
+            }
+        };
+        // n × tol grid at grid_q: one colour per tolerance, one marker fill per formulation.
         for (k, tol) in self.design.tols.iter().enumerate() {
             let c = palette[k % palette.len()];
-            let series: Vec<(f64, f64)> = pts
-                .iter()
-                .filter(|p| {
-                    let s = &self.runs[p.2].setting;
-                    s.tol == *tol && s.q == self.design.grid_q
-                })
-                .map(|p| (p.0, p.1))
-                .collect();
-            chart
-                .draw_series(series.iter().map(|p| Circle::new(*p, 5, c.filled())))
-                .map_err(e)?;
+            for &lf in &fronts_drawn {
+                let series: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter(|p| {
+                        let s = &self.runs[p.2].setting;
+                        s.tol == *tol && s.q == self.design.grid_q && s.lock_front == lf
+                    })
+                    .map(|p| (p.0, p.1))
+                    .collect();
+                let style = if filled(lf) {
+                    c.filled()
+                } else {
+                    c.stroke_width(2)
+                };
+                chart
+                    .draw_series(series.iter().map(|p| Circle::new(*p, 5, style)))
+                    .map_err(e)?;
+            }
             entries.push(Entry {
                 label: format!("q = {}, tol = {tol:.0e}, n = 11…341", self.design.grid_q),
                 color: c,
@@ -876,20 +905,23 @@ impl Study {
                 width: 2,
             });
         }
-        let qsweep: Vec<(f64, f64)> = pts
+        let qsweep: Vec<(f64, f64, bool)> = pts
             .iter()
             .filter(|p| {
                 let s = &self.runs[p.2].setting;
                 s.q != self.design.grid_q && s.tol == tmin_grid
             })
-            .map(|p| (p.0, p.1))
+            .map(|p| (p.0, p.1, filled(self.runs[p.2].setting.lock_front)))
             .collect();
         chart
-            .draw_series(
-                qsweep
-                    .iter()
-                    .map(|p| TriangleMarker::new(*p, 7, INK.filled())),
-            )
+            .draw_series(qsweep.iter().map(|p| {
+                let style = if p.2 {
+                    INK.filled()
+                } else {
+                    INK.stroke_width(2)
+                };
+                TriangleMarker::new((p.0, p.1), 7, style)
+            }))
             .map_err(e)?;
         entries.push(Entry {
             label: format!(
@@ -901,28 +933,53 @@ impl Study {
             marker: Marker::Triangle,
             width: 2,
         });
-        let pp: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1)).collect();
-        let front: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
-        chart
-            .draw_series(LineSeries::new(
-                front.clone(),
-                VERMILLION.stroke_width(crate::plot::THIN_PX),
-            ))
-            .map_err(e)?;
-        chart
-            .draw_series(
-                front
-                    .iter()
-                    .map(|p| Circle::new(*p, 8, VERMILLION.stroke_width(2))),
-            )
-            .map_err(e)?;
-        entries.push(Entry {
-            label: "Pareto front".into(),
-            color: VERMILLION,
-            line: Some(false),
-            marker: Marker::Ring,
-            width: crate::plot::THIN_PX,
-        });
+        // One Pareto front per formulation.
+        let mut front: Vec<(f64, f64)> = Vec::new();
+        for &lf in &fronts_drawn {
+            let pp: Vec<(f64, f64)> = pts
+                .iter()
+                .filter(|p| self.runs[p.2].setting.lock_front == lf)
+                .map(|p| (p.0, p.1))
+                .collect();
+            let f: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
+            let line = VERMILLION.stroke_width(crate::plot::THIN_PX);
+            if filled(lf) {
+                chart
+                    .draw_series(LineSeries::new(f.clone(), line))
+                    .map_err(e)?;
+            } else {
+                let (on, off) = crate::plot::dash(crate::plot::THIN_PX);
+                chart
+                    .draw_series(DashedLineSeries::new(f.clone(), on, off, line))
+                    .map_err(e)?;
+            }
+            chart
+                .draw_series(
+                    f.iter()
+                        .map(|p| Circle::new(*p, 8, VERMILLION.stroke_width(2))),
+                )
+                .map_err(e)?;
+            entries.push(Entry {
+                label: if two {
+                    format!(
+                        "Pareto front, {}{}",
+                        lock_front_long(lf),
+                        if filled(lf) {
+                            " (filled markers)"
+                        } else {
+                            " (open markers)"
+                        }
+                    )
+                } else {
+                    "Pareto front".into()
+                },
+                color: VERMILLION,
+                line: Some(!filled(lf)),
+                marker: Marker::Ring,
+                width: crate::plot::THIN_PX,
+            });
+            front.extend(f);
+        }
         if let Some(p) = pts.iter().find(|p| self.runs[p.2].is_scene_default) {
             chart
                 .draw_series(std::iter::once(Cross::new(
@@ -965,10 +1022,7 @@ impl Study {
         // below or above its marker, wherever it overlaps no marker, no other label and
         // not the legend; a label with no free place is left out (the table has them all).
         let (px, py) = chart.plotting_area().get_pixel_range();
-        let (lw, lh) = legend_box(&root, &entries, 1);
-        let legend_at = (px.start + 10, py.end - 10);
-        let mut taken: Vec<(i32, i32, i32, i32)> =
-            vec![(legend_at.0, legend_at.1 - lh, legend_at.0 + lw, legend_at.1)];
+        let mut taken: Vec<(i32, i32, i32, i32)> = Vec::new();
         let marks: Vec<(i32, i32)> = pts
             .iter()
             .map(|p| chart.backend_coord(&(p.0, p.1)))
@@ -989,7 +1043,7 @@ impl Study {
             if !(front.contains(&(p.0, p.1)) || is_default) {
                 continue;
             }
-            let text = format!("n={} q={} tol={:.0e}", s.n, s.q, s.tol);
+            let text = format!("n={} q={} tol={:.0e}{}", s.n, s.q, s.tol, tag(s.lock_front));
             let (w, h) = root
                 .estimate_text_size(&text, &font)
                 .map(|(w, h)| (w as i32, h as i32))
@@ -1021,10 +1075,25 @@ impl Study {
             ))
             .map_err(e)?;
         }
-        draw_legend(&root, &entries, Corner::LowerLeft, legend_at, 1)?;
+        draw_legend(&below, &entries, Corner::Outside, (px.start, 4), 1)?;
         root.present().map_err(e)?;
         Ok(())
     }
+}
+
+/// The formulation's short name in plot labels.
+#[cfg(feature = "plots")]
+fn lock_front_short(lf: LockFront) -> &'static str {
+    match lf {
+        LockFront::Fitted => "fitted",
+        LockFront::CoefficientBounds => "bounds",
+    }
+}
+
+/// The formulation's scene value, as the legend names it.
+#[cfg(feature = "plots")]
+fn lock_front_long(lf: LockFront) -> String {
+    format!("lock_front = {}", lf.as_str())
 }
 
 /// `1.23e-4`, or `0` for an exact zero.
