@@ -77,14 +77,17 @@ fn main() -> Res<()> {
             Kind::Solid,
         ));
         if p > 0.0 {
-            plot.series.push(Series::new(
-                &format!("ideal law, p = {p} kPa"),
-                law,
-                c,
-                Kind::Dashed,
-            ));
+            plot.series.push(Series::new("", law, c, Kind::Dashed));
         }
     }
+    // One legend entry for the ideal law, in a neutral colour: each dashed line has the
+    // colour of its model series.
+    plot.series.push(Series::new(
+        "ideal law (dashed, same colour)",
+        Vec::new(),
+        GREY,
+        Kind::Dashed,
+    ));
     plot.hlines.push((0.0, String::new(), GREY));
     plot.legend = Corner::UpperRight;
     plot.save(&dir, "force_contraction")?;

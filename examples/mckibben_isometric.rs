@@ -68,15 +68,18 @@ fn main() -> Res<()> {
             c,
             Kind::Markers,
         ));
-        plot.series.push(Series::new(
-            &format!("ideal law, δ = {d} mm"),
-            law,
-            c,
-            Kind::Dashed,
-        ));
+        plot.series.push(Series::new("", law, c, Kind::Dashed));
     }
-    plot.legend = Corner::Outside;
-    plot.size = (COLUMN_PX + 350, 540);
+    // One legend entry for the ideal law, in a neutral colour: each dashed line has the
+    // colour of its model series.
+    plot.series.push(Series::new(
+        "ideal law (dashed, same colour)",
+        Vec::new(),
+        GREY,
+        Kind::Dashed,
+    ));
+    plot.legend = Corner::UpperLeft;
+    plot.size = (COLUMN_PX, 560);
     plot.save(&dir, "isometric")?;
     write_csv(
         &dir,

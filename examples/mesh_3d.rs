@@ -21,6 +21,9 @@ use std::fmt::Write as _;
 
 /// Samples along each fiber.
 const SAMPLES: usize = 241;
+
+/// Room (mm) right of the last mesh for the scale bar and the legend.
+const LEGEND_MM: f64 = 30.0;
 /// View elevation above the horizontal [rad].
 const ELEVATION: f64 = 0.35;
 
@@ -217,15 +220,16 @@ fn main() -> Res<()> {
     plot.series
         .push(Series::new("left-handed", vec![], PHI_FREE, Kind::Solid));
     let right = spacing * (targets.len() as f64 - 0.5);
-    plot.x_range = Some((-0.5 * spacing, right + 12.0));
+    plot.x_range = Some((-0.5 * spacing, right + LEGEND_MM));
     plot.y_range = Some((-6.0, 109.0));
     plot.scale_bar = Some((right, -3.0, 10.0, "10 mm".into()));
-    plot.legend = Corner::Outside;
+    // Inside, in the room right of the last mesh's label.
+    plot.legend = Corner::UpperRight;
     plot.no_grid = true;
-    // equal scales: 7 px/mm in the plotting area, plus the label and legend areas
+    // equal scales: 7 px/mm in the plotting area, plus the label area
     let px = 7.0;
     plot.size = (
-        (px * (right + 12.0 + 0.5 * spacing)) as u32 + 300,
+        (px * (right + LEGEND_MM + 0.5 * spacing)) as u32 + 90,
         (px * 115.0) as u32 + 90,
     );
     wrote(plot.save(&dir, "fibers")?);
