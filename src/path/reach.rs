@@ -36,6 +36,9 @@ pub struct HeightRange {
     pub min_attained: bool,
     /// Whether the tallest height is a converged maximum of h.
     pub max_attained: bool,
+    /// Change of the extremes over the last step of the barrier continuation, scaled units
+    /// (0 where they are exact by construction): an estimate of their error.
+    pub change: f64,
     /// Unknowns of the lowest state (φ = 0).
     pub x_min: Vec<f64>,
     /// Unknowns of the tallest state (φ = 0).
@@ -246,17 +249,54 @@ fn starts<W: EnergyDensity>(
     out
 }
 
-/// Barrier descent of ±h from `y0`: returns (h, converged, θ unknowns).
+/// Quadrature points whose embeddability margin is below this lie on the boundary of the
+/// admissible set at the end of the barrier continuation (the last weight μ puts them at a
+/// margin of about (2μ sinθ0/sinθ)² ≈ 1e-13; every other point keeps a margin of order one
+/// or of the barrier weight).
+const ON_BOUNDARY: f64 = 1e-9;
+
+/// One barrier descent's result.
+struct Descent {
+    /// h of the closed admissible set's point the descent approaches (see [`face_height`]).
+    h: f64,
+    /// Whether the last barrier subproblem converged.
+    converged: bool,
+    /// Change of `h` over the last barrier weight (an estimate of its error).
+    change: f64,
+    /// The θ unknowns at the end.
+    y: Vec<f64>,
+}
+
+/// The height of the point of the closed admissible set that a barrier iterate `y`
+/// approaches: the quadrature points on the embeddability boundary (margin below
+/// [`ON_BOUNDARY`]) contribute z_v = 0 there. The barrier keeps them at z_v ≈ 2μ sinθ0/sinθ
+/// (an O(μ) excess of h), while the rest of the state is within O(μ) of the face along it
+/// and within O(μ²) across it, so this height is within O(μ²) of the face's (it is a
+/// stationary point of h on the face).
+fn face_height<W: EnergyDensity>(o: &HeightObjective<'_, W>, y: &[f64]) -> Option<f64> {
+    let x = o.full(y);
+    let mut h = 0.0;
+    for (q, f) in o.p.disc.quad.iter().zip(o.p.fields_at_quadrature(&x)) {
+        if o.p.reference.embed_margin(f[1]) >= ON_BOUNDARY {
+            h += q.weight * o.p.reference.z_v(f[0], f[1])?;
+        }
+    }
+    Some(h)
+}
+
+/// Barrier descent of ±h from `y0`.
 fn descend<W: EnergyDensity>(
     p: &BraidProblem<W>,
     sign: f64,
     tol: f64,
     y0: &[f64],
-) -> Option<(f64, bool, Vec<f64>)> {
+) -> Option<Descent> {
     // Barrier continuation: the lowest height of clamped or pinned ends lies on the
     // embeddability boundary; a vanishing log-barrier approaches it from inside.
     let mut y = y0.to_vec();
     let mut converged = false;
+    let plain = HeightObjective::new(p, sign);
+    let mut hs = Vec::new();
     for mu in BARRIERS {
         let mut o = HeightObjective::new(p, sign);
         o.barrier = mu;
@@ -274,17 +314,31 @@ fn descend<W: EnergyDensity>(
             Some(TerminationReason::SolverConverged)
         );
         if let Some(yn) = res.state.get_param() {
-            if HeightObjective::new(p, sign).height(yn).is_some() {
+            if plain.height(yn).is_some() {
                 y = yn.clone();
             }
         }
+        hs.push(face_height(&plain, &y)?);
     }
-    let h = HeightObjective::new(p, sign).height(&y)?;
-    Some((h, converged, y))
+    let h = *hs.last()?;
+    let change = match hs.as_slice() {
+        [.., a, b] => (a - b).abs(),
+        _ => f64::INFINITY,
+    };
+    Some(Descent {
+        h,
+        converged,
+        change,
+        y,
+    })
 }
 
-/// One extreme of h: returns (h, attained, unknowns).
-fn extreme<W: EnergyDensity>(p: &BraidProblem<W>, sign: f64, tol: f64) -> (f64, bool, Vec<f64>) {
+/// One extreme of h: (h, attained, unknowns, estimated error of h).
+fn extreme<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    sign: f64,
+    tol: f64,
+) -> (f64, bool, Vec<f64>, f64) {
     let o = HeightObjective::new(p, sign);
     let target = if sign > 0.0 {
         p.theta_bounds.0
@@ -296,9 +350,9 @@ fn extreme<W: EnergyDensity>(p: &BraidProblem<W>, sign: f64, tol: f64) -> (f64, 
         .energy_and_height(&x_ref)
         .map_or(p.disc.basis.length(), |v| v.1);
     if o.theta.is_empty() {
-        return (h_ref, true, x_ref);
+        return (h_ref, true, x_ref, 0.0);
     }
-    let mut best: Option<(f64, bool, Vec<f64>)> = None;
+    let mut best: Option<Descent> = None;
     // Descend from the two best starts only (the search costs far more than the solve of
     // a path otherwise).
     let mut ys: Vec<(f64, Vec<f64>)> = starts(p, &o, target)
@@ -308,21 +362,20 @@ fn extreme<W: EnergyDensity>(p: &BraidProblem<W>, sign: f64, tol: f64) -> (f64, 
     ys.sort_by(|a, b| a.0.total_cmp(&b.0));
     for (_, y0) in ys.into_iter().take(2) {
         if let Some(r) = descend(p, sign, tol, &y0) {
-            if best.as_ref().is_none_or(|b| sign * r.0 < sign * b.0) {
+            if best.as_ref().is_none_or(|b| sign * r.h < sign * b.h) {
                 best = Some(r);
             }
         }
     }
-    let Some((h, converged, y)) = best else {
-        return (h_ref, false, x_ref);
+    let Some(d) = best else {
+        return (h_ref, false, x_ref, f64::INFINITY);
     };
-    let x = o.full(&y);
-    let margin = p
+    let x = o.full(&d.y);
+    let on_boundary = p
         .fields_at_quadrature(&x)
         .iter()
-        .map(|f| p.reference.embed_margin(f[1]))
-        .fold(f64::INFINITY, f64::min);
-    (h, converged && margin > 1e-3, x)
+        .any(|f| p.reference.embed_margin(f[1]) < ON_BOUNDARY);
+    (d.h, d.converged && !on_boundary, x, d.change)
 }
 
 /// Barrier weights of the continuation (the last one sets the accuracy of an extreme on
@@ -332,8 +385,8 @@ const BARRIERS: [f64; 6] = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
 /// The reachable height range of a problem (scaled units). `tol` is the projected-gradient
 /// tolerance of the two extreme searches.
 pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRange {
-    let (min, min_attained, x_min) = extreme(p, 1.0, tol);
-    let (max, max_attained, x_max) = extreme(p, -1.0, tol);
+    let (min, min_attained, x_min, min_change) = extreme(p, 1.0, tol);
+    let (max, max_attained, x_max, max_change) = extreme(p, -1.0, tol);
     HeightRange {
         min,
         max,
@@ -341,6 +394,7 @@ pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRa
         max_attained,
         x_min,
         x_max,
+        change: min_change.max(max_change),
     }
 }
 

@@ -122,11 +122,14 @@ pub struct ReachableRange {
     pub min_height_mm: f64,
     /// Tallest height found, in mm.
     pub max_height_mm: f64,
-    /// Whether the lowest height is attained (false: the infimum lies at the
-    /// embeddability limit and `min_height_mm` is an estimate from above).
+    /// Whether the lowest height is attained (false: it is the infimum, on the
+    /// embeddability limit z_v = 0, which no admissible state reaches).
     pub min_attained: bool,
     /// Whether the tallest height is attained.
     pub max_attained: bool,
+    /// Change of the extremes over the last step of the search's barrier continuation, in
+    /// mm: an estimate of their error (see [`crate::path::reach`]).
+    pub change_mm: f64,
     /// Largest shortening, H0 − min height, in mm.
     pub max_compression_mm: f64,
     /// Largest extension, max height − H0, in mm (0 where θmax = θ0).
@@ -139,9 +142,9 @@ impl ReachableRange {
         format!(
             "reachable heights {:.4}{} .. {:.4}{} mm: displacement from {:.4} (extension) to {:.4} mm (compression)",
             self.min_height_mm,
-            if self.min_attained { "" } else { " (estimate)" },
+            if self.min_attained { "" } else { " (infimum, z_v → 0)" },
             self.max_height_mm,
-            if self.max_attained { "" } else { " (estimate)" },
+            if self.max_attained { "" } else { " (not converged)" },
             // round-off below the printed digits is shown as 0, not −0.0000
             Some(-self.max_extension_mm)
                 .filter(|e| e.abs() >= 5e-5)

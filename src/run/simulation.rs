@@ -309,6 +309,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     max_attained: false,
                     x_min: Vec::new(),
                     x_max: Vec::new(),
+                    change: 0.0,
                 };
                 let range = if inside { &certain } else { self.reachable() };
                 let stop = self.first_unreachable(&loads, range);
@@ -329,11 +330,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                         if above < 0.1 * (h0 - range.min) {
                             let mm = self.scales.length * 1e3;
                             reason.push_str(&format!(
-                                "; the prescribed height is only {:.4} mm above the lowest reachable height \
-                                 {:.4} mm, near which the end layers reach the embeddability limit z_v → 0",
+                                "; the prescribed height is {:.4} mm above the lowest admissible height \
+                                 {:.6} mm",
                                 above * mm,
                                 range.min * mm
                             ));
+                            if let Some(last) = out.points.last() {
+                                reason.push_str(&self.folding_note(last, *d));
+                            }
                         }
                     }
                 }
@@ -404,6 +408,38 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
+    /// Why a level past `last` may have no equilibrium in this model: the least
+    /// embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ of the last solved
+    /// level. Near the compressive limit of clamped or pinned ends the equilibrium's end
+    /// layers steepen until $z_{,v} \to 0$ at a maximum of $|\theta_{,v}|$, where
+    /// $\theta_{,vv} = 0$, so the energy stays finite there while $h$ falls with infinite
+    /// slope: the minimum of the energy at the prescribed height then lies on $z_{,v} = 0$
+    /// (the end layer folds flat), where the strains (which divide by $z_{,v}$) are
+    /// undefined. The heights between that level and the lowest admissible height are
+    /// admissible but have no equilibrium the model can represent.
+    fn folding_note(&self, last: &PathPoint, failed: f64) -> String {
+        let p = &self.problem;
+        let (margin, v) = p
+            .fields_at_quadrature(&last.x)
+            .iter()
+            .zip(&p.disc.quad)
+            .map(|(f, q)| (p.reference.embed_margin(f[1]), q.v))
+            .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+        if margin >= 0.05 {
+            return String::new();
+        }
+        let mm = self.scales.length * 1e3;
+        format!(
+            "; at the last solved level (δ = {:.4} mm) the embeddability margin 1 − R0² tan²θ0 θ_v² is down to {margin:.2e} \
+             at v = {:.3} mm: the equilibrium's end layer is folding flat (z_v → 0, with finite energy), where the model's \
+             strains are undefined, so the elastic limit of this model lies between δ = {:.4} and {:.4} mm, short of the geometric one",
+            last.displacement * mm,
+            v * mm,
+            last.displacement * mm,
+            failed * mm,
+        )
+    }
+
     /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
     /// computed on the first call and kept.
     pub fn reachable(&self) -> &HeightRange {
@@ -424,6 +460,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             max_height_mm: r.max * mm,
             min_attained: r.min_attained,
             max_attained: r.max_attained,
+            change_mm: r.change * mm,
             // The reference h0 is admissible, so neither is negative; a bound at θ0 gives
             // exactly 0 (not the rounding of the extreme search, ~1e-14).
             max_compression_mm: exact_zero(h0 - r.min, h0) * mm,
@@ -451,7 +488,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                      {} by θ ≥ θmin = {:.3}° with {} ends and embeddable fibers, {:.6} mm (at most {:.6} mm of shortening)",
                     d * mm,
                     h * mm,
-                    if range.min_attained { "allowed" } else { "found (the infimum lies at the embeddability limit z_v → 0)" },
+                    if range.min_attained { "allowed" } else { "admissible (an infimum, on the embeddability limit z_v = 0)" },
                     s.theta_min.to_degrees(),
                     s.ends.as_str(),
                     range.min * mm,
