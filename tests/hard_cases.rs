@@ -175,6 +175,65 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
     }
 }
 
+/// The continuum infimum of h with θ(0) = θ(H0) = θ0 (clamped or pinned ends; the
+/// continuum has no θ_v condition to keep): θ leaves θ0 at the steepest embeddable slope
+/// |θ_v| = a = 1/(R0 tanθ0), where z_v = 0, down to θmin, over a length
+/// L = (θ0 − θmin)/a = (θ0 − θmin) R0 tanθ0 at each end, and stays at θmin between, where
+/// z_v = sinθmin/sinθ0: h_inf = (H0 − 2L) sinθmin/sinθ0 (mm, paper mesh).
+fn continuum_infimum_mm() -> f64 {
+    let (r0, h0) = (4.0f64, 95.0f64);
+    let (t0, tmin) = (71f64.to_radians(), 19f64.to_radians());
+    let l = (t0 - tmin) * r0 * t0.tan();
+    (h0 - 2.0 * l) * tmin.sin() / t0.sin()
+}
+
+/// The discrete infimum of h (clamped and pinned ends) converges to the continuum closed
+/// form as the knot spans shrink, at an observed order near 1 (the end layers' transitions
+/// take about one span), from above, and each is exact to the height tolerance (its
+/// change over the last barrier weight). Measured, n = 23, 43, 83, 163: clamped errors
+/// 8.30, 3.99, 1.73, 0.81 mm (orders 1.06, 1.21, 1.10); pinned 3.37, 1.59, 0.65, 0.32 mm.
+#[test]
+fn the_lowest_height_converges_to_the_continuum_infimum() {
+    let exact = continuum_infimum_mm();
+    for ends in ["clamped", "pinned"] {
+        let mut errors = Vec::new();
+        for n in [23, 43, 83, 163] {
+            let toml = with(
+                PAPER,
+                &[
+                    ("model.ends", &format!("\"{ends}\"")),
+                    ("discretization.coefficients", &n.to_string()),
+                ],
+            );
+            let s = sim(&toml);
+            let r = s.reachable();
+            let h0 = s.problem().disc.basis.length();
+            assert!(
+                !r.min_attained,
+                "{ends} n = {n}: on the embeddability limit"
+            );
+            assert!(
+                r.change <= s.scene().height_tolerance() * h0,
+                "{ends} n = {n}: the infimum changed by {} over the last barrier weight",
+                r.change
+            );
+            errors.push((r.min * 4.0 - exact, n));
+        }
+        eprintln!("{ends}: continuum {exact:.6} mm, errors {errors:?}");
+        for w in errors.windows(2) {
+            let ((e1, n1), (e2, n2)) = (w[0], w[1]);
+            assert!(e2 > 0.0 && e2 < e1, "{ends}: {errors:?}");
+            let order = (e1 / e2).ln() / (((n2 - 3) as f64) / ((n1 - 3) as f64)).ln();
+            assert!(
+                (0.9..1.4).contains(&order),
+                "{ends}: order {order} ({errors:?})"
+            );
+        }
+        // the error is about one knot span's worth of the ramp: below 2 spans at n = 163
+        assert!(errors[3].0 < 2.0 * 95.0 / 160.0, "{ends}: {errors:?}");
+    }
+}
+
 /// Clamped and pinned ends: the lowest height lies at the embeddability limit (flat end
 /// layers). Deep locking converges; past the limit is unreachable, not a solver failure.
 #[test]
@@ -184,7 +243,12 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
         let s0 = sim(&toml);
         let r = s0.reachable();
         let dmax = (s0.problem().disc.basis.length() - r.min) * 4.0;
-        assert!(dmax > 62.0 && dmax < 70.0, "{ends}: {dmax}");
+        // above the continuum infimum by at most 5 spans (the convergence test above)
+        let to_continuum = 95.0 - continuum_infimum_mm() - dmax;
+        assert!(
+            to_continuum > 0.0 && to_continuum < 5.0 * 95.0 / 40.0,
+            "{ends}: {dmax}"
+        );
         // 0, 20, 40, 60 mm converge (60 mm: the mesh is locked over most of its length) ...
         let s = sim(&with(
             &toml,
@@ -210,6 +274,19 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
         let out = past.solve_path(|_| {});
         eprintln!("{}", expect_unreachable(&out, 4));
         assert_good(&past, &out, 1e-7);
+        // Just past the infimum (by three height tolerances) is unreachable too, and the
+        // message names the infimum in mm.
+        let h0 = s0.problem().disc.basis.length();
+        let just_past = (h0 - r.min + 3.0 * s0.scene().height_tolerance() * h0) * 4.0;
+        let past = sim(&with(
+            &toml,
+            &[
+                ("loading.final_displacement_mm", &mm(just_past)),
+                ("loading.levels", "2"),
+            ],
+        ));
+        let msg = expect_unreachable(&past.solve_path(|_| {}), 1);
+        assert!(msg.contains(&format!("{:.6} mm", r.min * 4.0)), "{msg}");
     }
 }
 
@@ -530,4 +607,64 @@ fn custom_density_runs_through_with_density() {
     for (a, b) in out.points.iter().zip(&qo.points) {
         assert!((2.0 * a.force - b.force).abs() <= 1e-6 * b.force.abs().max(1e-3));
     }
+}
+
+/// The largest coefficient count validation accepts, `discretization.coefficients =
+/// MAX_COEFFICIENTS` (1000), converges at the default tolerances (no scaling with n is
+/// needed up to there; n ≈ 1400 is where the default gradient tolerance 1e-9 meets the
+/// round-off floor of the projected gradient, which grows like n³): φ ≡ 0 here, at 0, 20
+/// and 40 mm (40 mm is in the locked regime). About 10 s in the test profile on the
+/// loaded machine; φ free and periodic ends at their limit are in the ignored test below.
+#[test]
+fn the_largest_accepted_coefficient_count_converges_phi_zero() {
+    largest_n_converges(PAPER, braidmesh::io::scene::MAX_COEFFICIENTS, true);
+}
+
+/// φ free at n = 1000 and periodic ends at n = 400 (their limit), each at 0, 20 and 40 mm
+/// (about 45 s for φ free in the test profile):
+/// `cargo test --test hard_cases -- --ignored --nocapture largest_accepted`.
+#[test]
+#[ignore]
+fn the_largest_accepted_coefficient_counts_converge_phi_free_and_periodic() {
+    largest_n_converges(PHIFREE, braidmesh::io::scene::MAX_COEFFICIENTS, true);
+    // periodic ends stay a uniform helix, unlocked until 62.29 mm
+    largest_n_converges(
+        &set(PAPER, "model.ends", "\"periodic\""),
+        braidmesh::io::scene::MAX_COEFFICIENTS_PERIODIC,
+        false,
+    );
+}
+
+fn largest_n_converges(base: &str, n: usize, locks: bool) {
+    let s = sim(&with(
+        base,
+        &[
+            ("discretization.coefficients", &n.to_string()),
+            ("loading.final_displacement_mm", "40.0"),
+            ("loading.levels", "3"),
+        ],
+    ));
+    assert_eq!(s.settings().gradient_tol, 1e-9, "the default tolerance");
+    let t = std::time::Instant::now();
+    let out = run_ok(&s);
+    assert_eq!(out.points.len(), 3);
+    let last = out.points.last().unwrap();
+    let h0 = s.problem().disc.basis.length();
+    assert!((last.displacement * 4.0 - 40.0).abs() <= 1e-9 * 95.0);
+    assert!(last.height < h0);
+    // locked over part of the length at 40 mm
+    let theta_min = s.scene().theta_min();
+    let locked = (0..=200).any(|k| {
+        let v = h0 * k as f64 / 200.0;
+        (s.problem().fields_at(&last.x, v)[0] - theta_min).abs() < 1e-6
+    });
+    assert_eq!(
+        locked, locks,
+        "40 mm is in the locked regime (not with periodic ends)"
+    );
+    eprintln!(
+        "n = {n}: F(40 mm) = {:.6} N, {:.1} s",
+        last_force_n(&s, &out),
+        t.elapsed().as_secs_f64()
+    );
 }
