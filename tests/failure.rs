@@ -187,3 +187,60 @@ fn results_are_identical_bit_for_bit_from_run_to_run() {
         assert_eq!(a.newton_iterations, b.newton_iterations);
     }
 }
+
+/// The clamped paper case at its compressive limits, through the binary. The lowest
+/// admissible height (the infimum of h, from the library, where the end layers reach
+/// z_v = 0; `tests/hard_cases.rs` checks it against the continuum closed form) is named in
+/// mm by a level just past it, which is unreachable. Short of it the elastic path ends
+/// first: at 62.0 mm (32 levels) every level converges; at 65.5 mm (inside the admissible
+/// range, 0.25 mm steps) the run stops where the equilibrium's end layer folds flat
+/// (z_v → 0 with finite energy), and the message says so and brackets the limit between
+/// the last solved level and the failed one.
+#[test]
+fn the_clamped_paper_case_at_its_compressive_limits() {
+    let dir = scratch("limits");
+    let s = sim(PAPER);
+    let r = s.reachable();
+    let h0 = s.problem().disc.basis.length();
+    let mm = 4.0; // R0 = 4 mm: scaled lengths to mm
+    let inf = format!("{:.6} mm", r.min * mm);
+
+    let inside = with(
+        PAPER,
+        &[
+            ("loading.final_displacement_mm", "62.0"),
+            ("loading.levels", "32"),
+        ],
+    );
+    let ok = run(&dir, "inside", &inside);
+    assert!(ok.ok, "{}", ok.stderr);
+    assert_eq!(read(&ok.out.join("path.csv")).lines().count(), 33);
+
+    let past = (h0 - r.min + 3.0 * s.scene().height_tolerance() * h0) * mm;
+    let toml = with(
+        PAPER,
+        &[
+            ("loading.final_displacement_mm", &format!("{past:?}")),
+            ("loading.levels", "2"),
+        ],
+    );
+    let rp = run(&dir, "past", &toml);
+    failed(&rp, 1, &["unreachable", &inf, "infimum"]);
+
+    let toml = with(
+        PAPER,
+        &[
+            ("loading.final_displacement_mm", "65.5"),
+            ("loading.levels", "263"),
+        ],
+    );
+    let rf = run(&dir, "folds", &toml);
+    let (solved, _) = failed(&rf, 250, &["did not converge", "folding flat", &inf]);
+    assert!(
+        rf.stderr
+            .contains("elastic limit of this model lies between δ = 62.2500 and 62.5000 mm"),
+        "{}",
+        rf.stderr
+    );
+    assert_eq!(solved, 250);
+}
