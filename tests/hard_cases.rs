@@ -621,7 +621,7 @@ fn the_largest_accepted_coefficient_count_converges_phi_zero() {
 }
 
 /// φ free at n = 1000 and periodic ends at n = 400 (their limit), each at 0, 20 and 40 mm
-/// (about 45 s for φ free in the test profile):
+/// (measured 55 s and 70 s in the test profile on the loaded machine):
 /// `cargo test --test hard_cases -- --ignored --nocapture largest_accepted`.
 #[test]
 #[ignore]

@@ -68,24 +68,87 @@ fn write_reference() {
             eprintln!("{case} n = {n}: relative F error per level {worst:?}");
         }
         for (n, r) in runs.iter().skip(1) {
-            for row in &r.rows {
-                out += &format!(
-                    "{case},{n},{},{:?},{:?},{:?},{:?},{:?}\n",
-                    row.level,
-                    row.displacement_mm,
-                    row.force_n,
-                    row.stiffness_n_per_mm,
-                    row.energy_j,
-                    row.min_theta_deg
-                );
-            }
+            out += &reference_lines(case, *n, r);
         }
     }
-    let path = format!(
+    // keep the rows of the other cases (`write_extension_reference`)
+    for line in REFERENCE.lines().skip(1) {
+        if !line.starts_with("darboux,") && !line.starts_with("phifree,") {
+            out += line;
+            out.push('\n');
+        }
+    }
+    std::fs::write(reference_path(), out).unwrap();
+}
+
+fn reference_path() -> String {
+    format!(
         "{}/tests/data/paper_reference.csv",
         env!("CARGO_MANIFEST_DIR")
-    );
-    std::fs::write(&path, out).unwrap();
+    )
+}
+
+/// The rows of one run in the reference file's format.
+fn reference_lines(case: &str, n: i64, r: &RunResult) -> String {
+    let mut out = String::new();
+    for row in &r.rows {
+        out += &format!(
+            "{case},{n},{},{:?},{:?},{:?},{:?},{:?}\n",
+            row.level,
+            row.displacement_mm,
+            row.force_n,
+            row.stiffness_n_per_mm,
+            row.energy_j,
+            row.min_theta_deg
+        );
+    }
+    out
+}
+
+/// Clamped extension: the paper case with θmax = 85° (θ0 = 71°) extended to 2 mm in
+/// 0.5 mm steps, well short of its tallest shape (3.95 mm of extension).
+fn extension_scene(n: i64) -> Scene {
+    scene(PAPER_CASE, |s| {
+        s.mesh.theta_max_deg = Some(85.0);
+        s.loading.final_displacement_mm = Some(-2.0);
+        s.loading.levels = 5;
+        s.discretization.coefficients = n;
+    })
+}
+
+/// Adds (or replaces) the clamped-extension rows `extension` of
+/// `tests/data/paper_reference.csv` (n = 341 and 683), keeping the other rows:
+/// `cargo test --release --test si_values -- --ignored --nocapture write_extension_reference`.
+/// It prints the relative force error of n = 43 and n = 341 against n = 683 per level.
+#[test]
+#[ignore]
+fn write_extension_reference() {
+    let runs: Vec<(i64, RunResult)> = [43i64, 341, 683]
+        .into_iter()
+        .map(|n| (n, run_rows(&extension_scene(n))))
+        .collect();
+    let fine = &runs[2].1.rows;
+    for (n, r) in &runs {
+        let rel: Vec<(f64, f64)> = r
+            .rows
+            .iter()
+            .zip(fine)
+            .skip(1)
+            .map(|(a, b)| (a.displacement_mm, (a.force_n - b.force_n) / b.force_n))
+            .collect();
+        eprintln!("extension n = {n}: relative F error per level {rel:?}");
+    }
+    let mut out = String::new();
+    for line in REFERENCE.lines() {
+        if !line.starts_with("extension,") {
+            out += line;
+            out.push('\n');
+        }
+    }
+    for (n, r) in runs.iter().skip(1) {
+        out += &reference_lines("extension", *n, r);
+    }
+    std::fs::write(reference_path(), out).unwrap();
 }
 
 // ---- periodic ends: the uniform helix in SI units ----
@@ -297,6 +360,13 @@ struct RefRow {
 
 /// The committed reference rows of `case` at `n` coefficients (41 levels, 0 to 50 mm).
 fn reference(case: &str, n: usize) -> Vec<RefRow> {
+    let rows = reference_rows(case, n);
+    assert_eq!(rows.len(), 41, "{case} n = {n} in the reference");
+    rows
+}
+
+/// The committed reference rows of `case` at `n` coefficients, any number of levels.
+fn reference_rows(case: &str, n: usize) -> Vec<RefRow> {
     let mut rd = csv::Reader::from_reader(REFERENCE.as_bytes());
     let mut out = Vec::new();
     for rec in rd.records() {
@@ -317,7 +387,6 @@ fn reference(case: &str, n: usize) -> Vec<RefRow> {
             out.push(row);
         }
     }
-    assert_eq!(out.len(), 41, "{case} n = {n} in the reference");
     out
 }
 
@@ -582,6 +651,38 @@ fn uniform_helix_energy_with_b2_different_from_b1() {
         assert!(
             (e - want).abs() <= 1e-12 * want,
             "θ = {deg}°: {e} vs {want}"
+        );
+    }
+}
+
+/// n = 43 is within 3.2e-5 of the n = 683 force at 0.5 to 2 mm of clamped extension
+/// (`write_extension_reference` prints it: 1.7e-5, 2.0e-5, 2.4e-5, 3.2e-5), so
+/// `EXTENSION_TOL` = 5e-5, which a 1e-4 scale error fails; n = 341 is within 6e-9 of
+/// n = 683.
+const EXTENSION_TOL: f64 = 5e-5;
+
+#[test]
+fn clamped_extension_in_si_units_against_the_fine_reference() {
+    let fine = reference_rows("extension", FINE);
+    let next = reference_rows("extension", NEXT);
+    assert_eq!(fine.len(), 5, "extension rows in the reference");
+    let r = run_rows(&extension_scene(43));
+    assert_eq!(r.rows.len(), fine.len());
+    for ((row, f), g) in r.rows.iter().zip(&fine).zip(&next).skip(1) {
+        assert!((row.displacement_mm - f.displacement_mm).abs() <= 1e-12 * 95.0);
+        assert!(f.force_n < 0.0, "tension under extension: {}", f.force_n);
+        assert!(
+            (g.force_n - f.force_n).abs() <= 0.1 * EXTENSION_TOL * f.force_n.abs(),
+            "reference not converged at δ = {}",
+            f.displacement_mm
+        );
+        assert!(
+            (row.force_n - f.force_n).abs() <= EXTENSION_TOL * f.force_n.abs(),
+            "δ = {} mm: F = {} N, converged {} N (rel. {:.2e})",
+            row.displacement_mm,
+            row.force_n,
+            f.force_n,
+            (row.force_n - f.force_n) / f.force_n
         );
     }
 }
