@@ -1,78 +1,105 @@
-//! Scratch measurement of the reachable range (issue 14 item 13).
+//! The compressive limits of the paper mesh (issue 14, item 13), two studies:
+//!
+//! - `cargo run --profile test --example reach_limit -- range [N ...]`: the reachable
+//!   height range for every end condition at N coefficients (default 23 43 83 163): the
+//!   lowest height, whether it is attained, whether the search converged, its least
+//!   embeddability margin and its change over the last barrier weight;
+//! - `cargo run --profile test --example reach_limit -- path FINAL_MM LEVELS FROM_MM`: the
+//!   clamped paper case along a displacement path to FINAL_MM in LEVELS levels, printing
+//!   from FROM_MM on δ, F, E and the least embeddability margin of each equilibrium (where
+//!   the end layer approaches z_v = 0), and the failure if the path stops.
 use braidmesh::io::scene::Scene;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::PAPER_CASE;
 
-fn set(text: &str, f: impl FnOnce(&mut Scene)) -> Simulation {
-    let mut s = Scene::from_toml(text, "x").unwrap();
-    f(&mut s);
-    Simulation::new(&s.resolve().unwrap()).unwrap()
+fn sim(text: &str, edit: impl FnOnce(&mut Scene)) -> Simulation {
+    let mut s = Scene::from_toml(text, "reach_limit").expect("scene");
+    edit(&mut s);
+    Simulation::new(&s.resolve().expect("resolves")).expect("builds")
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let mode = args.get(1).map(String::as_str).unwrap_or("range");
-    if mode == "path" {
-        let f: f64 = args[2].parse().unwrap();
-        let l: i64 = args[3].parse().unwrap();
-        let from: f64 = args[4].parse().unwrap();
-        near_limit(f, l, from);
+    match args.get(1).map(String::as_str).unwrap_or("range") {
+        "path" => {
+            let num = |k: usize| -> f64 { args[k].parse().expect("a number") };
+            near_limit(num(2), num(3) as i64, num(4));
+        }
+        _ => {
+            let ns: Vec<i64> = args
+                .iter()
+                .skip(2)
+                .map(|a| a.parse().expect("a coefficient count"))
+                .collect();
+            range(if ns.is_empty() {
+                vec![23, 43, 83, 163]
+            } else {
+                ns
+            });
+        }
     }
-    if mode == "range" {
-        for ends in ["clamped", "pinned", "free", "periodic"] {
-            for n in [23i64, 43, 83, 163] {
-                let text = PAPER_CASE.replace("ends = \"clamped\"", &format!("ends = \"{ends}\""));
-                let sim = set(&text, |s| s.discretization.coefficients = n);
-                let t = std::time::Instant::now();
-                let r = sim.reachable();
-                let p = sim.problem();
-                let margin = p
-                    .fields_at_quadrature(&r.x_min)
-                    .iter()
-                    .map(|f| p.reference.embed_margin(f[1]))
-                    .fold(f64::INFINITY, f64::min);
-                println!(
-                    "{ends} n={n}: min {:.9} mm attained {} margin {margin:.3e} change {:.3e} mm; max {:.6} ({:.2} s)",
-                    r.min * 4.0,
-                    r.min_attained,
-                    r.change * 4.0,
-                    r.max * 4.0,
-                    t.elapsed().as_secs_f64()
-                );
+}
+
+/// The reachable range at each coefficient count, for every end condition.
+fn range(ns: Vec<i64>) {
+    for ends in ["clamped", "pinned", "free", "periodic"] {
+        for &n in &ns {
+            if ends == "periodic" && n > 400 {
+                continue;
             }
+            let text = PAPER_CASE.replace("ends = \"clamped\"", &format!("ends = \"{ends}\""));
+            let s = sim(&text, |s| s.discretization.coefficients = n);
+            let t = std::time::Instant::now();
+            let r = s.reachable();
+            let p = s.problem();
+            let margin = p
+                .fields_at_quadrature(&r.x_min)
+                .iter()
+                .map(|f| p.reference.embed_margin(f[1]))
+                .fold(f64::INFINITY, f64::min);
+            let mm = s.scales().length * 1e3;
+            println!(
+                "{ends} n={n}: min {:.9} mm attained {} converged {} margin {margin:.3e} \
+                 change {:.3e} mm; max {:.6} mm ({:.2} s)",
+                r.min * mm,
+                r.min_attained,
+                r.converged,
+                r.change * mm,
+                r.max * mm,
+                t.elapsed().as_secs_f64()
+            );
         }
     }
 }
 
 /// The path near the compressive limit: δ, F, E, the least embeddability margin.
-pub fn near_limit(final_mm: f64, levels: i64, from_mm: f64) {
-    let sim = set(PAPER_CASE, |s| {
+fn near_limit(final_mm: f64, levels: i64, from_mm: f64) {
+    let s = sim(PAPER_CASE, |s| {
         s.loading.final_displacement_mm = Some(final_mm);
         s.loading.levels = levels;
     });
-    let p = sim.problem();
-    let out = sim.solve_path(|pt| {
-        let d = pt.displacement * 4.0;
+    let p = s.problem();
+    let mm = s.scales().length * 1e3;
+    let out = s.solve_path(|pt| {
+        let d = pt.displacement * mm;
         if d < from_mm {
             return;
         }
-        let fq = p.fields_at_quadrature(&pt.x);
-        let (mut mm, mut qmin) = (f64::INFINITY, 0);
-        for (q, f) in fq.iter().enumerate() {
-            let m = p.reference.embed_margin(f[1]);
-            if m < mm {
-                mm = m;
-                qmin = q;
-            }
-        }
-        let low = fq.iter().filter(|f| p.reference.embed_margin(f[1]) < 1e-3).count();
+        let (margin, v) = p
+            .fields_at_quadrature(&pt.x)
+            .iter()
+            .zip(&p.disc.quad)
+            .map(|(f, q)| (p.reference.embed_margin(f[1]), q.v))
+            .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
         println!(
-            "δ {d:.4} F {:.6} E {:.8} margin {mm:.3e} at q {qmin} (v = {:.3} mm) points<1e-3 {low} iters {}",
-            pt.force * sim.scales().force(),
+            "δ {d:.4} mm F {:.6} N E {:.8} (scaled) margin {margin:.3e} at v = {:.3} mm, {} iterations",
+            pt.force * s.scales().force(),
             pt.energy,
-            p.disc.quad[qmin].v * 4.0,
+            v * mm,
             pt.newton_iterations
         );
     });
-    println!("{:?}", out.failure);
+    if let Some(e) = out.failure {
+        println!("{e}");
+    }
 }

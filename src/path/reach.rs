@@ -1,19 +1,26 @@
 //! The range of heights a scene can reach: the extremes of $h$ over the admissible set
 //! (θ coefficients inside their bounds, end conditions, embeddability $|\theta_{,v}| <
-//! 1/(R_0\tan\theta_0)$).
+//! 1/(R_0\tan\theta_0)$ at every quadrature point, the points where the solver tests it).
 //!
-//! The admissible set is convex in the unknowns (bounds and $|\theta_{,v}| < a$ are convex
-//! constraints on coefficients that enter linearly), so $h$ takes every value between its
-//! extremes: a prescribed height inside the range has admissible states, one outside has
-//! none and is reported as unreachable before any solving.
+//! The admissible set is convex in the unknowns (bounds and $|\theta_{,v}| < a$ at the
+//! quadrature points are linear constraints on the coefficients), so $h$ takes every value
+//! between its extremes: a prescribed height inside the range has admissible states, one
+//! outside has none and is reported as unreachable before any solving.
 //!
 //! Each extreme is found by the projected trust-region Newton solver on $\pm h$ over the θ
 //! unknowns (φ does not change $h$), started from θ at the bound where the end conditions
-//! allow it (pulled toward θ0 just enough to be embeddable). With free or periodic ends the
-//! extremes are the uniform helices at the bounds. With clamped or pinned ends the lowest
-//! height is approached with $z_{,v} \to 0$ in the end layers, on the boundary of the
-//! admissible set: the solver then stops at the best admissible point found, and the range
-//! is marked as not attained on that side (the true extreme lies slightly beyond it).
+//! allow it (pulled toward θ0 just enough to be embeddable) and from ramps away from the
+//! fixed end values; every start is descended and the best kept (the search is local: it
+//! finds the extremes of smooth end layers, not zig-zag "accordion" states with
+//! $z_{,v} \to 0$ at many places). With free or periodic ends the extremes are the uniform
+//! helices at the bounds. With clamped or pinned ends the lowest height lies on the boundary
+//! of the admissible set, where the end layers reach $z_{,v} = 0$: an infimum, not attained.
+//! It is approached by a vanishing log-barrier; the quadrature points the barrier holds at
+//! the boundary are then counted with $z_{,v} = 0$ ([`face_height`]), which makes the
+//! infimum exact to O(μ²) for the last weight μ. Measured on the paper mesh
+//! (`cargo run --profile test --example reach_limit`): it changes by less than 1e-10 mm over
+//! the last weight for n = 23 … 323 coefficients, and converges to the continuum closed form
+//! at order about 1 (`tests/hard_cases.rs`).
 
 use crate::assembly::BraidProblem;
 use crate::discretization::chain::LocalChain;
@@ -36,6 +43,9 @@ pub struct HeightRange {
     pub min_attained: bool,
     /// Whether the tallest height is a converged maximum of h.
     pub max_attained: bool,
+    /// Whether both searches converged (their last barrier subproblems met the tolerance);
+    /// if not, the extremes are estimates from inside the range.
+    pub converged: bool,
     /// Change of the extremes over the last step of the barrier continuation, scaled units
     /// (0 where they are exact by construction): an estimate of their error.
     pub change: f64,
@@ -180,8 +190,16 @@ impl<W: EnergyDensity> BoundedObjective for HeightObjective<'_, W> {
     }
 }
 
-/// Iterations allowed for each extreme.
+/// Iterations of one round of a barrier subproblem.
 const MAX_ITERS: u64 = 400;
+
+/// Rounds allowed for each barrier subproblem (the finer the discretization, the more
+/// it needs: n = 683 needs about 10 for the first weights).
+const ROUNDS: usize = 40;
+
+/// Relative change of a barrier subproblem's cost over a round below which it has
+/// stalled at its minimum (round-off of the cost is about 1e-16 relative).
+const STALL: f64 = 1e-13;
 
 /// Starting points for one extreme: θ at the bound everywhere the end conditions allow,
 /// pulled toward θ0 until embeddable; and ramps from the fixed end values toward the bound
@@ -226,7 +244,7 @@ fn starts<W: EnergyDensity>(
         } else {
             (greville[fixed_left - 1], greville[n - fixed_left])
         };
-        for frac in [0.95, 0.8, 0.5] {
+        for frac in [0.999, 0.99, 0.95, 0.8, 0.5] {
             let slope = frac * p.reference.max_theta_v();
             let mut y = vec![t0; m];
             for k in 0..n {
@@ -294,30 +312,44 @@ fn descend<W: EnergyDensity>(
     // Barrier continuation: the lowest height of clamped or pinned ends lies on the
     // embeddability boundary; a vanishing log-barrier approaches it from inside.
     let mut y = y0.to_vec();
-    let mut converged = false;
     let plain = HeightObjective::new(p, sign);
     let mut hs = Vec::new();
+    let mut converged = true;
     for mu in BARRIERS {
-        let mut o = HeightObjective::new(p, sign);
-        o.barrier = mu;
-        let mut solver = ProjectedTrustRegion::new(tol, 0.1);
-        solver.report = false;
-        let Ok(res) = Executor::new(o, solver)
-            .configure(|s: TrState| s.param(y.clone()).max_iters(MAX_ITERS))
-            .run()
-        else {
-            converged = false;
-            continue;
-        };
-        converged = matches!(
-            res.state.get_termination_reason(),
-            Some(TerminationReason::SolverConverged)
-        );
-        if let Some(yn) = res.state.get_param() {
-            if plain.height(yn).is_some() {
-                y = yn.clone();
+        // Rounds of MAX_ITERS iterations until the subproblem converges or its cost stops
+        // changing (near the boundary the gradient test cannot be met in floating point:
+        // the barrier's and h's gradients, each ~1/√margin, cancel), at most ROUNDS.
+        let mut settled = false;
+        let mut last_cost: Option<f64> = None;
+        for _ in 0..ROUNDS {
+            let mut o = HeightObjective::new(p, sign);
+            o.barrier = mu;
+            let mut solver = ProjectedTrustRegion::new(tol, 0.1);
+            solver.report = false;
+            let Ok(res) = Executor::new(o, solver)
+                .configure(|s: TrState| s.param(y.clone()).max_iters(MAX_ITERS))
+                .run()
+            else {
+                break;
+            };
+            let cost = res.state.get_cost();
+            if let Some(yn) = res.state.get_param() {
+                if plain.height(yn).is_some() {
+                    y = yn.clone();
+                }
+            }
+            let done = matches!(
+                res.state.get_termination_reason(),
+                Some(TerminationReason::SolverConverged)
+            );
+            let stalled = last_cost.is_some_and(|c| (c - cost).abs() <= STALL * cost.abs());
+            last_cost = Some(cost);
+            if done || stalled {
+                settled = true;
+                break;
             }
         }
+        converged &= settled;
         hs.push(face_height(&plain, &y)?);
     }
     let h = *hs.last()?;
@@ -333,12 +365,21 @@ fn descend<W: EnergyDensity>(
     })
 }
 
-/// One extreme of h: (h, attained, unknowns, estimated error of h).
-fn extreme<W: EnergyDensity>(
-    p: &BraidProblem<W>,
-    sign: f64,
-    tol: f64,
-) -> (f64, bool, Vec<f64>, f64) {
+/// One extreme of h.
+struct Extreme {
+    h: f64,
+    /// Attained by an admissible state (converged, and no quadrature point on the
+    /// embeddability boundary).
+    attained: bool,
+    /// The search's last barrier subproblem converged.
+    converged: bool,
+    x: Vec<f64>,
+    /// Change of h over the last barrier weight.
+    change: f64,
+}
+
+/// One extreme of h: the lowest (`sign` = 1) or the tallest (−1).
+fn extreme<W: EnergyDensity>(p: &BraidProblem<W>, sign: f64, tol: f64) -> Extreme {
     let o = HeightObjective::new(p, sign);
     let target = if sign > 0.0 {
         p.theta_bounds.0
@@ -350,17 +391,23 @@ fn extreme<W: EnergyDensity>(
         .energy_and_height(&x_ref)
         .map_or(p.disc.basis.length(), |v| v.1);
     if o.theta.is_empty() {
-        return (h_ref, true, x_ref, 0.0);
+        return Extreme {
+            h: h_ref,
+            attained: true,
+            converged: true,
+            x: x_ref,
+            change: 0.0,
+        };
     }
     let mut best: Option<Descent> = None;
-    // Descend from the two best starts only (the search costs far more than the solve of
-    // a path otherwise).
+    // Descend from every start: h has several local extremes on the admissible set (the
+    // ramps of different starts settle into different transitions), and the best is kept.
     let mut ys: Vec<(f64, Vec<f64>)> = starts(p, &o, target)
         .into_iter()
         .filter_map(|y| o.height(&y).map(|h| (sign * h, y)))
         .collect();
     ys.sort_by(|a, b| a.0.total_cmp(&b.0));
-    for (_, y0) in ys.into_iter().take(2) {
+    for (_, y0) in ys {
         if let Some(r) = descend(p, sign, tol, &y0) {
             if best.as_ref().is_none_or(|b| sign * r.h < sign * b.h) {
                 best = Some(r);
@@ -368,33 +415,47 @@ fn extreme<W: EnergyDensity>(
         }
     }
     let Some(d) = best else {
-        return (h_ref, false, x_ref, f64::INFINITY);
+        return Extreme {
+            h: h_ref,
+            attained: false,
+            converged: false,
+            x: x_ref,
+            change: 0.0,
+        };
     };
     let x = o.full(&d.y);
     let on_boundary = p
         .fields_at_quadrature(&x)
         .iter()
         .any(|f| p.reference.embed_margin(f[1]) < ON_BOUNDARY);
-    (d.h, d.converged && !on_boundary, x, d.change)
+    Extreme {
+        h: d.h,
+        attained: d.converged && !on_boundary,
+        converged: d.converged,
+        x,
+        change: d.change,
+    }
 }
 
-/// Barrier weights of the continuation (the last one sets the accuracy of an extreme on
-/// the embeddability boundary, about its square root in relative height).
+/// Barrier weights of the continuation (the last one, μ, keeps the points on the
+/// embeddability boundary at z_v ≈ 2μ sinθ0/sinθ; [`face_height`] removes that O(μ) excess,
+/// leaving O(μ²)).
 const BARRIERS: [f64; 6] = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
 
 /// The reachable height range of a problem (scaled units). `tol` is the projected-gradient
 /// tolerance of the two extreme searches.
 pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRange {
-    let (min, min_attained, x_min, min_change) = extreme(p, 1.0, tol);
-    let (max, max_attained, x_max, max_change) = extreme(p, -1.0, tol);
+    let lo = extreme(p, 1.0, tol);
+    let hi = extreme(p, -1.0, tol);
     HeightRange {
-        min,
-        max,
-        min_attained,
-        max_attained,
-        x_min,
-        x_max,
-        change: min_change.max(max_change),
+        min: lo.h,
+        max: hi.h,
+        min_attained: lo.attained,
+        max_attained: hi.attained,
+        converged: lo.converged && hi.converged,
+        change: lo.change.max(hi.change),
+        x_min: lo.x,
+        x_max: hi.x,
     }
 }
 

@@ -127,6 +127,9 @@ pub struct ReachableRange {
     pub min_attained: bool,
     /// Whether the tallest height is attained.
     pub max_attained: bool,
+    /// Whether the searches for both extremes converged (if not, the extremes are
+    /// estimates from inside the range: `(estimate)` in [`Self::describe`]).
+    pub converged: bool,
     /// Change of the extremes over the last step of the search's barrier continuation, in
     /// mm: an estimate of their error (see [`crate::path::reach`]).
     pub change_mm: f64,
@@ -142,9 +145,15 @@ impl ReachableRange {
         format!(
             "reachable heights {:.4}{} .. {:.4}{} mm: displacement from {:.4} (extension) to {:.4} mm (compression)",
             self.min_height_mm,
-            if self.min_attained { "" } else { " (infimum, z_v → 0)" },
+            if !self.converged {
+                " (estimate)"
+            } else if self.min_attained {
+                ""
+            } else {
+                " (infimum, z_v → 0)"
+            },
             self.max_height_mm,
-            if self.max_attained { "" } else { " (not converged)" },
+            if self.converged { "" } else { " (estimate)" },
             // round-off below the printed digits is shown as 0, not −0.0000
             Some(-self.max_extension_mm)
                 .filter(|e| e.abs() >= 5e-5)

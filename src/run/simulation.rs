@@ -309,6 +309,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     max_attained: false,
                     x_min: Vec::new(),
                     x_max: Vec::new(),
+                    converged: false,
                     change: 0.0,
                 };
                 let range = if inside { &certain } else { self.reachable() };
@@ -460,6 +461,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             max_height_mm: r.max * mm,
             min_attained: r.min_attained,
             max_attained: r.max_attained,
+            converged: r.converged,
             change_mm: r.change * mm,
             // The reference h0 is admissible, so neither is negative; a bound at θ0 gives
             // exactly 0 (not the rounding of the extreme search, ~1e-14).
