@@ -16,7 +16,7 @@
 //! helices at the bounds. With clamped or pinned ends the lowest height lies on the boundary
 //! of the admissible set, where the end layers reach $z_{,v} = 0$: an infimum, not attained.
 //! It is approached by a vanishing log-barrier; the quadrature points the barrier holds at
-//! the boundary are then counted with $z_{,v} = 0$ ([`face_height`]), which makes the
+//! the boundary are then counted with $z_{,v} = 0$, which makes the
 //! infimum exact to O(μ²) for the last weight μ. Measured on the paper mesh
 //! (`cargo run --profile test --example reach_limit`): it changes by less than 1e-10 mm over
 //! the last weight for n = 23 … 323 coefficients, and converges to the continuum closed form
