@@ -34,12 +34,13 @@ use argmin::core::{Executor, State, TerminationReason};
 /// Reachable heights of a scene, in scaled units (lengths / R0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeightRange {
-    /// Lowest height found.
+    /// Lowest height: the minimum of h, or its infimum on the embeddability boundary
+    /// (`min_attained` false).
     pub min: f64,
-    /// Tallest height found.
+    /// Tallest height.
     pub max: f64,
-    /// Whether the lowest height is a converged (KKT) minimum of h; if false, it is the best
-    /// admissible point before the embeddability boundary, and the true infimum is lower.
+    /// Whether the lowest height is attained by an admissible state; if false (clamped or
+    /// pinned ends), it is the infimum, where the end layers reach $z_{,v} = 0$.
     pub min_attained: bool,
     /// Whether the tallest height is a converged maximum of h.
     pub max_attained: bool,
