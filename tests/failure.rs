@@ -243,4 +243,6 @@ fn the_clamped_paper_case_at_its_compressive_limits() {
         rf.stderr
     );
     assert_eq!(solved, 250);
+    // the reason is known: no hint at a wrong derivative
+    assert!(!rf.stderr.contains("hint"), "{}", rf.stderr);
 }

@@ -215,14 +215,19 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
     );
     match result.failure {
         Some(f) => match f.to_error() {
-            // A failure stays one line on stderr; the hint is part of it.
-            crate::Error::NotConverged { level, reason } => Err(crate::Error::NotConverged {
+            // A failure stays one line on stderr; the hint is part of it (not where the
+            // reason already explains the failure: an end layer folding flat).
+            crate::Error::NotConverged { level, reason }
+                if !reason.contains(crate::run::simulation::FOLDING) =>
+            {
+                Err(crate::Error::NotConverged {
                 level,
                 reason: format!(
                     "{reason} (hint: `braidmesh check SCENE` compares the energy density's exact \
                      derivatives with finite differences; a wrong derivative makes the solver fail like this)"
-                ),
-            }),
+                    ),
+                })
+            }
             e => Err(e),
         },
         None => Ok(()),

@@ -54,6 +54,10 @@ impl<W> Simulation<W> {
     }
 }
 
+/// The words of a failed level's reason when the equilibrium's end layer folds flat
+/// (the solver is not at fault there, see `Simulation::folding_note`).
+pub(crate) const FOLDING: &str = "the equilibrium's end layer is folding flat";
+
 impl Simulation<Builtin> {
     /// Build the problem of a resolved scene with its built-in density.
     pub fn new(scene: &Resolved) -> Result<Self> {
@@ -432,7 +436,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let mm = self.scales.length * 1e3;
         format!(
             "; at the last solved level (δ = {:.4} mm) the embeddability margin 1 − R0² tan²θ0 θ_v² is down to {margin:.2e} \
-             at v = {:.3} mm: the equilibrium's end layer is folding flat (z_v → 0, with finite energy), where the model's \
+             at v = {:.3} mm: {FOLDING} (z_v → 0, with finite energy), where the model's \
              strains are undefined, so the elastic limit of this model lies between δ = {:.4} and {:.4} mm, short of the geometric one",
             last.displacement * mm,
             v * mm,
