@@ -189,7 +189,7 @@ fn results_are_identical_bit_for_bit_from_run_to_run() {
 /// the last solved level and the failed one.
 #[test]
 fn the_clamped_paper_case_at_its_compressive_limits() {
-    let dir = scratch("limits");
+    let dir = scratch::scratch("fail", "limits");
     let s = sim(PAPER);
     let r = s.reachable();
     let h0 = s.problem().disc.basis.length();
