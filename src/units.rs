@@ -5,6 +5,8 @@
 //! \tilde W\\,d\tilde v$, forces of the paper case are O(0.1), and solver tolerances mean
 //! the same for any mesh.
 
+use num_dual::DualNum;
+
 /// Conversion factors between SI and the solver's scaled units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scales {
@@ -23,7 +25,7 @@ impl Scales {
     }
     /// Force scale $N_f B_\mathrm{ref}/R_0^2$ (N).
     pub fn force(&self) -> f64 {
-        self.energy() / self.length
+        force_scale(self.fibers, self.stiffness, self.length)
     }
     /// Pressure scale $N_f B_\mathrm{ref}/R_0^4$ (Pa): energy per volume $R_0^3$.
     pub fn pressure(&self) -> f64 {
@@ -32,5 +34,59 @@ impl Scales {
     /// Volume scale $R_0^3$ (m³).
     pub fn volume(&self) -> f64 {
         self.length.powi(3)
+    }
+}
+
+/// The force scale $N_f B_\mathrm{ref}/R_0^2$ (N), generic over dual numbers so that the
+/// sensitivities to the design parameters differentiate the same expression
+/// ([`crate::run::sensitivities`]).
+pub fn force_scale<D: DualNum<f64> + Copy>(fibers: D, stiffness: D, length: D) -> D {
+    fibers * stiffness / length / length
+}
+
+/// The SI data of a scene that the scaled problem depends on, generic over dual numbers
+/// (a design parameter carried as a dual number moves them).
+#[derive(Clone, Copy, Debug)]
+pub struct Inputs<D> {
+    /// $R_0$ (m): the length scale.
+    pub radius: D,
+    /// $H_0$ (m).
+    pub height: D,
+    /// $N_f$ (a real number here).
+    pub fibers: D,
+    /// $B_1, B_2, B_3$ (N m²); $B_1$ is the stiffness scale.
+    pub stiffness: [D; 3],
+    /// Quartic coefficients $C_1, C_2, C_3$ (N m⁴) of the superquadratic density (0 otherwise).
+    pub quartic: [D; 3],
+}
+
+/// The scaled problem data of [`Inputs`].
+#[derive(Clone, Copy, Debug)]
+pub struct ScaledData<D> {
+    /// Force scale $N_f B_1/R_0^2$ (N).
+    pub force: D,
+    /// $\tilde H_0 = H_0/R_0$.
+    pub height: D,
+    /// $b_i = B_i/B_1$.
+    pub stiffness: [D; 3],
+    /// $c_i = C_i/(B_1 R_0^2)$.
+    pub quartic: [D; 3],
+}
+
+impl<D: DualNum<f64> + Copy> Inputs<D> {
+    /// The scaled data: the one place where the scene's SI data are nondimensionalized.
+    pub fn scaled(&self) -> ScaledData<D> {
+        let b1 = self.stiffness[0];
+        let c = b1 * self.radius * self.radius;
+        ScaledData {
+            force: force_scale(self.fibers, b1, self.radius),
+            height: self.height / self.radius,
+            stiffness: self.stiffness.map(|b| b / b1),
+            quartic: self.quartic.map(|q| q / c),
+        }
+    }
+    /// A shortening `delta` (m) in units of $R_0$.
+    pub fn scaled_length(&self, delta: f64) -> D {
+        self.radius.recip() * delta
     }
 }

@@ -252,21 +252,31 @@ impl RunMeta {
 /// ([`crate::run::report::path_columns`]).
 pub fn path_csv(result: &RunResult) -> Result<String> {
     let default: Vec<String> = DEFAULT_PARTS.iter().map(|s| s.to_string()).collect();
-    if result.part_names == default {
+    if result.part_names == default && result.sensitivity_keys.is_empty() {
         return csv_text::<LevelRow>(PATH_COLUMNS, &result.rows);
     }
-    let columns = path_columns(&result.part_names);
+    let mut columns = path_columns(&result.part_names);
+    columns.extend(
+        result
+            .sensitivity_keys
+            .iter()
+            .map(|k| crate::run::sensitivities::column_of(k)),
+    );
     let first = PATH_COLUMNS
         .split(',')
         .position(|c| c == "energy_bend1_J")
         .unwrap_or(0);
     let mut w = csv_writer(64 * (result.rows.len() + 1));
     w.write_record(&columns).map_err(csv_error)?;
-    for (r, parts) in result.rows.iter().zip(&result.part_energies) {
-        // The serde row (numbers only, no quoting), with the parts spliced in.
+    for (i, (r, parts)) in result.rows.iter().zip(&result.part_energies).enumerate() {
+        // The serde row (numbers only, no quoting), with the parts spliced in and the
+        // sensitivities appended.
         let line = csv_row(r)?;
         let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
         fields.splice(first..first + 3, parts.iter().map(|v| format!("{v:e}")));
+        if let Some(s) = result.sensitivities.get(i) {
+            fields.extend(s.iter().map(|v| format!("{v:e}")));
+        }
         w.write_record(&fields).map_err(csv_error)?;
     }
     let bytes = w.into_inner().map_err(csv_error)?;

@@ -345,6 +345,7 @@ impl RunFolder {
             .iter()
             .map(String::as_str)
             .ne(crate::model::energy::DEFAULT_PARTS)
+            || !result.sensitivity_keys.is_empty()
         {
             // A density with its own energy parts: the streamed rows had the default part
             // columns; the final path.csv has the density's ones.

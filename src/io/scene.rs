@@ -326,6 +326,11 @@ pub struct Output {
     /// Points per profile (default 201).
     #[serde(default = "default_profile_points")]
     pub profile_points: i64,
+    /// Design parameters whose exact force sensitivities $dF/dp$ are written as the
+    /// `path.csv` columns `dforce_d_<key>` (default none; the keys of
+    /// [`crate::run::sensitivities::SENSITIVITY_KEYS`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensitivities: Vec<String>,
 }
 fn default_probe() -> f64 {
     0.36
@@ -342,6 +347,7 @@ impl Default for Output {
             probe_v_fraction: default_probe(),
             profiles_at_mm: default_profiles(),
             profile_points: default_profile_points(),
+            sensitivities: Vec::new(),
         }
     }
 }
@@ -413,6 +419,8 @@ pub struct Resolved {
     pub(crate) gradient_tolerance: f64,
     pub(crate) height_tolerance: f64,
     pub(crate) max_newton: u64,
+    pub(crate) section: Option<[f64; 3]>,
+    pub(crate) sensitivities: Vec<String>,
 }
 
 impl Resolved {
@@ -525,6 +533,15 @@ impl Resolved {
     /// Newton iterations allowed per inner solve.
     pub fn max_newton(&self) -> u64 {
         self.max_newton
+    }
+    /// The keys of `[output] sensitivities` (validated).
+    pub fn sensitivities(&self) -> &[String] {
+        &self.sensitivities
+    }
+    /// The fiber section (diameter in m, Young's modulus in Pa, Poisson ratio) when the
+    /// scene gives it (rather than the stiffnesses).
+    pub fn section(&self) -> Option<[f64; 3]> {
+        self.section
     }
 }
 
@@ -718,6 +735,7 @@ impl Scene {
         let section =
             f.diameter_mm.is_some() || f.young_modulus_gpa.is_some() || f.poisson_ratio.is_some();
         let direct = f.bending_stiffness_nm2.is_some() || f.torsional_stiffness_nm2.is_some();
+        let mut section_values = None;
         let stiffness = match (section, direct) {
             (true, true) => {
                 return Err(Error::field(
@@ -747,8 +765,8 @@ impl Scene {
                         format!("{e:e} Pa is outside double precision: use a physical value"),
                     ));
                 }
-                let b = e * std::f64::consts::PI * d.powi(4) / 64.0;
-                [b, b, b / (1.0 + nu)]
+                section_values = Some([d, e, nu]);
+                crate::model::energy::section_stiffness(d, e, nu)
             }
             (false, true) => {
                 let b = positive(
@@ -1028,6 +1046,19 @@ impl Scene {
                 format!("must be in 2..=1000000, got {}", o.profile_points),
             ));
         }
+        crate::run::sensitivities::check_keys(
+            &o.sensitivities,
+            &crate::run::sensitivities::KeyContext {
+                section: section_values.is_some(),
+                superquadratic: quartic.is_some(),
+                custom: match &self.model.energy {
+                    EnergyChoice::Custom(n) => Some(n.as_str()),
+                    _ => None,
+                },
+                displacement_control: l.control == Control::Displacement && pressure == 0.0,
+                fitted: d.lock_front == LockFront::Fitted && self.model.ends != Ends::Periodic,
+            },
+        )?;
         let s = &self.solver;
         let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
         let htol = positive("solver.height_tolerance", s.height_tolerance)?;
@@ -1073,6 +1104,8 @@ impl Scene {
             gradient_tolerance: gtol,
             height_tolerance: htol,
             max_newton: s.max_newton_iterations as u64,
+            section: section_values,
+            sensitivities: o.sensitivities.clone(),
         })
     }
 }

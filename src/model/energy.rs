@@ -50,6 +50,14 @@ pub struct Stiffness {
     pub b: [f64; 3],
 }
 
+/// The stiffnesses of a round fiber section: $B_1 = B_2 = E\pi d^4/64$, $B_3 = B_1/(1 + \nu)$
+/// (N m², from the diameter in m and Young's modulus in Pa), generic over dual numbers for
+/// the sensitivities to `fiber.diameter_mm`, `fiber.young_modulus_gpa`, `fiber.poisson_ratio`.
+pub fn section_stiffness<D: DualNum<f64> + Copy>(diameter: D, young: D, poisson: D) -> [D; 3] {
+    let b = young * std::f64::consts::PI * diameter.powi(4) / 64.0;
+    [b, b, b / (poisson + 1.0)]
+}
+
 /// The names of the default energy parts (bending about $d_1$, about $d_2$, twist): the
 /// `path.csv` columns `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`.
 pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
@@ -97,6 +105,37 @@ pub trait EnergyDensity: Send + Sync {
             self.density([z, z, du[2]], k),
         ]
     }
+
+    /// $\partial W/\partial b_i$ at $\Delta u$, exactly, for the sensitivities of the path to
+    /// the fiber stiffnesses ([`crate::path::parameters`]); `None` (the default): the density
+    /// does not give it, and a scene asking for a sensitivity that needs it is refused.
+    fn stiffness_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        _i: usize,
+        _du: [D; 3],
+        _k: &Stiffness,
+    ) -> Option<D> {
+        None
+    }
+
+    /// $\partial W/\partial c_j$ at $\Delta u$ for the density's own (scaled) parameter
+    /// $c_j$, exactly; `None` (the default): not available.
+    fn parameter_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        _j: usize,
+        _du: [D; 3],
+        _k: &Stiffness,
+    ) -> Option<D> {
+        None
+    }
+}
+
+/// The unit stiffness $b = e_i$ (for densities linear in $b$: $\partial W/\partial b_i$ is
+/// $W$ at $b = e_i$ with its other parameters zero).
+fn unit_stiffness(i: usize) -> Option<Stiffness> {
+    let mut b = [0.0; 3];
+    *b.get_mut(i)? = 1.0;
+    Some(Stiffness { b })
 }
 
 /// The paper's quadratic density
@@ -113,6 +152,15 @@ impl EnergyDensity for Quadratic {
     }
     fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
         (0..3).map(|i| du[i] * du[i] * (0.5 * k.b[i])).collect()
+    }
+    /// W is linear in $b$: $\partial W/\partial b_i = \tfrac12\Delta u_i^2$, W itself at $b = e_i$.
+    fn stiffness_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        i: usize,
+        du: [D; 3],
+        _k: &Stiffness,
+    ) -> Option<D> {
+        Some(self.density(du, &unit_stiffness(i)?))
     }
 }
 
@@ -150,6 +198,27 @@ impl EnergyDensity for Superquadratic {
     }
     fn name(&self) -> String {
         format!("superquadratic (c = {:?})", self.c)
+    }
+    /// The quartic terms do not depend on $b$: the quadratic's $\partial W/\partial b_i$.
+    fn stiffness_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        i: usize,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> Option<D> {
+        Quadratic.stiffness_derivative(i, du, k)
+    }
+    /// W is linear in $c$: $\partial W/\partial c_j = \tfrac14\Delta u_j^4$, W at
+    /// $c = e_j$, $b = 0$.
+    fn parameter_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        j: usize,
+        du: [D; 3],
+        _k: &Stiffness,
+    ) -> Option<D> {
+        let mut c = [0.0; 3];
+        *c.get_mut(j)? = 1.0;
+        Some(Superquadratic { c }.density(du, &Stiffness { b: [0.0; 3] }))
     }
 }
 
@@ -192,6 +261,30 @@ impl EnergyDensity for Builtin {
             Builtin::Quadratic(w) => w.parts(du, k),
             Builtin::Superquadratic(w) => w.parts(du, k),
             Builtin::Custom(w) => w.parts(du, k),
+        }
+    }
+    fn stiffness_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        i: usize,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> Option<D> {
+        match self {
+            Builtin::Quadratic(w) => w.stiffness_derivative(i, du, k),
+            Builtin::Superquadratic(w) => w.stiffness_derivative(i, du, k),
+            Builtin::Custom(w) => w.stiffness_derivative(i, du, k),
+        }
+    }
+    fn parameter_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        j: usize,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> Option<D> {
+        match self {
+            Builtin::Quadratic(w) => w.parameter_derivative(j, du, k),
+            Builtin::Superquadratic(w) => w.parameter_derivative(j, du, k),
+            Builtin::Custom(w) => w.parameter_derivative(j, du, k),
         }
     }
 }

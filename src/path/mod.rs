@@ -9,6 +9,7 @@ pub mod arclength;
 pub mod continuation;
 pub mod fronts;
 pub mod locking;
+pub mod parameters;
 pub mod reach;
 pub mod sensitivity;
 pub mod snap;

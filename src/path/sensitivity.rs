@@ -131,26 +131,27 @@ fn dual_inputs(l: &[f64; 5], d1: &[f64; 5], d3: &[f64; 5], nin: usize) -> [Hyper
     y
 }
 
-fn inadmissible() -> Error {
+pub(crate) fn inadmissible() -> Error {
     Error::Inadmissible("sensitivity evaluated at a state that is not embeddable".into())
 }
 
-fn singular(what: &str) -> Error {
+pub(crate) fn singular(what: &str) -> Error {
     Error::Inadmissible(format!(
         "sensitivity: {what} is singular (no unique tangent of the equilibrium path)"
     ))
 }
 
-/// First-order part: frozen set, the bordered system, $x'$, $\lambda'$.
-struct FirstOrder {
-    frozen: Vec<bool>,
-    keep: Vec<usize>,
-    sys: Bordered,
-    dx: Vec<f64>,
-    dlambda: f64,
+/// First-order part: frozen set, the bordered system, $x'$, $\lambda'$ (also the frozen
+/// set and factored system of the parameter sensitivities, [`crate::path::parameters`]).
+pub(crate) struct FirstOrder {
+    pub(crate) frozen: Vec<bool>,
+    pub(crate) keep: Vec<usize>,
+    pub(crate) sys: Bordered,
+    pub(crate) dx: Vec<f64>,
+    pub(crate) dlambda: f64,
 }
 
-fn first_order<W: EnergyDensity>(
+pub(crate) fn first_order<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,

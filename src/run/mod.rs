@@ -10,6 +10,7 @@
 pub mod metrics;
 pub mod report;
 pub mod result;
+pub mod sensitivities;
 pub mod simulation;
 
 pub use result::{FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};

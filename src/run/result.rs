@@ -200,6 +200,12 @@ pub struct RunResult {
     /// locked levels), or `None` for the scene's uniform one
     /// ([`crate::run::Simulation::problem`]).
     pub fitted: Vec<Option<crate::discretization::Discretization>>,
+    /// The keys of `[output] sensitivities` (empty when none were asked for).
+    pub sensitivity_keys: Vec<String>,
+    /// Per row, $dF/dp$ of each key of `sensitivity_keys`, in N per unit of the key (per
+    /// mm, per GPa, per fiber, ...; [`crate::run::sensitivities`]); `path.csv` writes them
+    /// as the columns `dforce_d_<key>`. Empty when no sensitivities were asked for.
+    pub sensitivities: Vec<Vec<f64>>,
 }
 
 impl RunResult {
@@ -221,6 +227,13 @@ impl RunResult {
             .position(|n| crate::run::report::part_column(n) == name)
         {
             return Some(self.part_energies.iter().map(|r| r[k]).collect());
+        }
+        if let Some(k) = self
+            .sensitivity_keys
+            .iter()
+            .position(|key| crate::run::sensitivities::column_of(key) == name)
+        {
+            return Some(self.sensitivities.iter().map(|r| r[k]).collect());
         }
         if !PATH_COLUMNS.split(',').any(|c| c == name) {
             return None;

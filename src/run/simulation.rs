@@ -19,7 +19,7 @@ use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
 use crate::solver::{StderrTrace, TrObservers};
-use crate::units::Scales;
+use crate::units::{Inputs, Scales};
 use std::sync::OnceLock;
 use std::time::Instant;
 
@@ -65,14 +65,22 @@ impl Simulation<Builtin> {
                 .map(|c| Builtin::Custom(c.scaled(&scales)))
                 .unwrap_or(Builtin::Quadratic(Quadratic)),
             None => Builtin::Quadratic(Quadratic),
-            Some(c) => {
-                let s = scales.stiffness * scales.length * scales.length;
-                Builtin::Superquadratic(Superquadratic {
-                    c: [c[0] / s, c[1] / s, c[2] / s],
-                })
-            }
+            Some(_) => Builtin::Superquadratic(Superquadratic {
+                c: inputs_of(scene).scaled().quartic,
+            }),
         };
         Simulation::with_density(scene, density)
+    }
+}
+
+/// The SI data of a scene the scaled problem depends on ([`Inputs::scaled`] scales them).
+pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
+    Inputs {
+        radius: scene.radius,
+        height: scene.height,
+        fibers: scene.fibers as f64,
+        stiffness: scene.stiffness,
+        quartic: scene.quartic.unwrap_or([0.0; 3]),
     }
 }
 
@@ -89,9 +97,10 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// Build the problem of a scene with a user-supplied density (in scaled units).
     pub fn with_density(scene: &Resolved, density: W) -> Result<Self> {
         let scales = scales_of(scene);
-        let h0 = scene.height / scales.length;
+        let data = inputs_of(scene).scaled();
+        let h0 = data.height;
         let reference = Reference::new(1.0, scene.theta0);
-        let b = scene.stiffness.map(|b| b / scales.stiffness);
+        let b = data.stiffness;
         let disc = Discretization::new(
             scene.coefficients,
             scene.quadrature_points,
@@ -251,6 +260,31 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         if options.reach == Reach::Always {
             self.reachable();
         }
+        // dF/dp of the requested keys at each solved level; a level where they are not
+        // defined ends the path there (the rows before it are kept).
+        let mut sensitivities = Vec::new();
+        let mut failure = outcome.failure.as_ref().map(RunFailure::from_error);
+        if !self.scene.sensitivities.is_empty() {
+            for (k, pt) in outcome.points.iter().enumerate() {
+                match self.force_sensitivities(pt) {
+                    Ok(v) => sensitivities.push(v),
+                    Err(e) => {
+                        let reason = format!("output.sensitivities at level {}: {e}", pt.level);
+                        failure = Some(RunFailure {
+                            level: pt.level,
+                            kind: crate::run::FailureKind::Other,
+                            message: reason.clone(),
+                            reason,
+                        });
+                        rows.truncate(k);
+                        part_energies.truncate(k);
+                        fitted_discretizations.truncate(k);
+                        outcome.points.truncate(k);
+                        break;
+                    }
+                }
+            }
+        }
         RunResult {
             scene: self.scene.name.clone(),
             description: self.describe(),
@@ -259,7 +293,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             rows,
             profiles,
             metrics,
-            failure: outcome.failure.as_ref().map(RunFailure::from_error),
+            failure,
             reach: self.reach.get().map(|r| self.reachable_si(r)),
             solve_seconds,
             total_seconds: t0.elapsed().as_secs_f64(),
@@ -267,7 +301,53 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             part_names: self.problem.density.part_names(),
             part_energies,
             fitted: fitted_discretizations,
+            sensitivity_keys: self.scene.sensitivities.clone(),
+            sensitivities,
         }
+    }
+
+    /// $dF/dp$ (N per unit of the key) of each key of `[output] sensitivities` at a solved
+    /// level of the scene's problem ([`crate::run::sensitivities`]).
+    pub fn force_sensitivities(&self, pt: &PathPoint) -> Result<Vec<f64>> {
+        self.force_sensitivities_for(&self.scene.sensitivities, pt)
+    }
+
+    /// [`Simulation::force_sensitivities`] for the keys `keys` (validated by the scene
+    /// rules of `[output] sensitivities`).
+    pub fn force_sensitivities_for(&self, keys: &[String], pt: &PathPoint) -> Result<Vec<f64>> {
+        use crate::run::sensitivities::{seeded, Chain};
+        let inputs = inputs_of(&self.scene);
+        let chains: Vec<Chain> = keys
+            .iter()
+            .map(|k| Chain::of(&seeded(&inputs, self.scene.section, k)))
+            .collect();
+        // One implicit differentiation for the union of the data the keys move.
+        let mut data = Vec::new();
+        for c in &chains {
+            for d in c.data() {
+                if !data.contains(&d) {
+                    data.push(d);
+                }
+            }
+        }
+        let g = crate::path::parameters::force_sensitivities(
+            &self.problem,
+            &pt.x,
+            -pt.force,
+            &data,
+        )?;
+        let delta = pt.displacement * self.scales.length;
+        Ok(chains
+            .iter()
+            .map(|c| {
+                let gq: Vec<f64> = c
+                    .data()
+                    .iter()
+                    .map(|d| g[data.iter().position(|e| e == d).unwrap_or(0)])
+                    .collect();
+                c.combine(pt.force, delta, &gq)
+            })
+            .collect())
     }
 
     /// Solve the whole path in scaled units; `on_level` sees each solved level.

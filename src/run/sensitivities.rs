@@ -1,0 +1,242 @@
+//! Sensitivities of the force along the path to the scene's design parameters,
+//! $dF/dp$ in N per unit of the key (`[output] sensitivities`, the `path.csv` columns
+//! `dforce_d_<key>`).
+//!
+//! A key $p$ moves the SI data of the scene ([`Inputs`]: $R_0$, $H_0$, $N_f$, $B_i$,
+//! $C_i$); they enter the force as $F = S\\,\tilde F(q)$ with the force scale
+//! $S = N_f B_1/R_0^2$ and the scaled data $q$ = ($\tilde H_0 = H_0/R_0$, the level's
+//! $\tilde\delta = \delta/R_0$, $b_i = B_i/B_1$, $c_i = C_i/(B_1R_0^2)$). So
+//! $$\frac{dF}{dp} = \frac{dS}{dp}\tilde F + S\sum_j \frac{\partial\tilde F}{\partial q_j}\frac{dq_j}{dp},$$
+//! with $dS/dp$ and $dq_j/dp$ from a [`Dual64`] carrying $p$ through the same code that
+//! scales the scene ([`Inputs::scaled`], [`section_stiffness`]), and
+//! $\partial\tilde F/\partial q_j$ from the implicit differentiation of the KKT system
+//! ([`crate::path::parameters`]). Everything is exact; the prescribed shortening is held
+//! in mm, the active θ bounds are frozen (the θ bounds of the scene are constants of these
+//! keys).
+//!
+//! `mesh.fibers` is an integer in a scene; here it is a real parameter ($F$ is
+//! proportional to $N_f$).
+//!
+//! Not supported, each refused with an error naming `output.sensitivities`:
+//! `mesh.braid_angle_deg` (θ0 enters the reference geometry, the clamped end values and the
+//! default θ bounds, which are not yet generic over dual numbers); `lock_front = "fitted"`
+//! (the fronts are further unknowns of the KKT system); force or pressure control and a
+//! held pressure; the parameters of registered densities, and the keys that rescale them
+//! (the fiber keys and `mesh.radius_mm`).
+
+use crate::error::{Error, Result};
+use crate::model::energy::section_stiffness;
+use crate::path::parameters::Datum;
+use crate::units::Inputs;
+use num_dual::Dual64;
+
+/// The keys of `[output] sensitivities`, each with its unit.
+pub const SENSITIVITY_KEYS: &[(&str, &str)] = &[
+    ("fiber.diameter_mm", "N/mm"),
+    ("fiber.young_modulus_gpa", "N/GPa"),
+    ("fiber.poisson_ratio", "N"),
+    ("fiber.bending_stiffness_nm2", "N/(N m²)"),
+    ("fiber.torsional_stiffness_nm2", "N/(N m²)"),
+    ("mesh.fibers", "N per fiber"),
+    ("mesh.radius_mm", "N/mm"),
+    ("mesh.height_mm", "N/mm"),
+    ("model.superquadratic.quartic_nm4[0]", "N/(N m⁴)"),
+    ("model.superquadratic.quartic_nm4[1]", "N/(N m⁴)"),
+    ("model.superquadratic.quartic_nm4[2]", "N/(N m⁴)"),
+];
+
+/// The `path.csv` column of key `key`: `dforce_d_<key>` with `.`, `[` and `]` replaced by
+/// `_` (the trailing one dropped), e.g. `dforce_d_fiber_diameter_mm`,
+/// `dforce_d_model_superquadratic_quartic_nm4_0`.
+pub fn column_of(key: &str) -> String {
+    let k: String = key
+        .chars()
+        .map(|c| if matches!(c, '.' | '[' | ']') { '_' } else { c })
+        .collect();
+    format!("dforce_d_{}", k.trim_end_matches('_'))
+}
+
+/// What [`check_keys`] needs to know about the scene.
+pub(crate) struct KeyContext<'a> {
+    /// The fiber is given by its section (diameter, modulus, Poisson ratio).
+    pub section: bool,
+    /// The density is the superquadratic one.
+    pub superquadratic: bool,
+    /// The registered density's name, if the scene uses one.
+    pub custom: Option<&'a str>,
+    /// Displacement control without a held pressure.
+    pub displacement_control: bool,
+    /// Fitted lock fronts are in effect (`lock_front = "fitted"`, open ends).
+    pub fitted: bool,
+}
+
+fn refuse(reason: String) -> Error {
+    Error::field("output.sensitivities", reason)
+}
+
+/// Validate `[output] sensitivities`: known keys, once each, and a scene whose force
+/// sensitivities this module computes.
+pub(crate) fn check_keys(keys: &[String], ctx: &KeyContext) -> Result<()> {
+    if keys.is_empty() {
+        return Ok(());
+    }
+    let allowed: Vec<&str> = SENSITIVITY_KEYS.iter().map(|(k, _)| *k).collect();
+    for (i, k) in keys.iter().enumerate() {
+        if keys[..i].contains(k) {
+            return Err(refuse(format!("\"{k}\" is listed twice")));
+        }
+        if k == "mesh.braid_angle_deg" {
+            return Err(refuse(
+                "\"mesh.braid_angle_deg\" is not supported yet: θ0 enters the reference geometry, the clamped end \
+                 values and the default θ bounds, which are not yet generic over dual numbers"
+                    .into(),
+            ));
+        }
+        if !allowed.contains(&k.as_str()) {
+            if let Some(name) = ctx.custom.filter(|n| k.starts_with(&format!("model.{n}."))) {
+                return Err(refuse(format!(
+                    "\"{k}\": the parameters of the registered density \"{name}\" are not supported (it gives no exact derivative in them)"
+                )));
+            }
+            return Err(refuse(format!(
+                "unknown key \"{k}\"; allowed: {}",
+                allowed.join(", ")
+            )));
+        }
+        let section_key = matches!(
+            k.as_str(),
+            "fiber.diameter_mm" | "fiber.young_modulus_gpa" | "fiber.poisson_ratio"
+        );
+        let direct_key = k.starts_with("fiber.") && !section_key;
+        if section_key && !ctx.section {
+            return Err(refuse(format!(
+                "\"{k}\" needs the fiber given by its section (diameter_mm, young_modulus_gpa, poisson_ratio)"
+            )));
+        }
+        if direct_key && ctx.section {
+            return Err(refuse(format!(
+                "\"{k}\" needs the fiber given by its stiffnesses (bending_stiffness_nm2, torsional_stiffness_nm2)"
+            )));
+        }
+        if k.starts_with("model.superquadratic.") && !ctx.superquadratic {
+            return Err(refuse(format!("\"{k}\" needs energy = \"superquadratic\"")));
+        }
+        if let Some(name) = ctx.custom {
+            if k.starts_with("fiber.") || k == "mesh.radius_mm" {
+                return Err(refuse(format!(
+                    "\"{k}\" rescales the registered density \"{name}\", whose derivatives in its scales are not available"
+                )));
+            }
+        }
+    }
+    if !ctx.displacement_control {
+        return Err(refuse(
+            "needs loading.control = \"displacement\" and no held pressure (loading.pressure_kpa = 0)".into(),
+        ));
+    }
+    if ctx.fitted {
+        return Err(refuse(
+            "needs discretization.lock_front = \"coefficient_bounds\" (with fitted lock fronts the fronts are \
+             further unknowns of the KKT system, not yet differentiated)"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The SI data of a scene with the key's derivative seeded: [`Inputs`] whose dual parts
+/// are $d(\cdot)/dp$ per unit of the key. `section` is (d, E, ν) in SI units when the
+/// fiber is given by its section.
+pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
+    let c = |v: f64| Dual64::from_re(v);
+    let dv = |v: f64, per: f64| Dual64::new(v, per);
+    let mut s = Inputs {
+        radius: c(inputs.radius),
+        height: c(inputs.height),
+        fibers: c(inputs.fibers),
+        stiffness: inputs.stiffness.map(c),
+        quartic: inputs.quartic.map(c),
+    };
+    let sect = |d: Dual64, e: Dual64, nu: Dual64| section_stiffness(d, e, nu);
+    match (key, section) {
+        ("fiber.diameter_mm", Some([d, e, nu])) => s.stiffness = sect(dv(d, 1e-3), c(e), c(nu)),
+        ("fiber.young_modulus_gpa", Some([d, e, nu])) => {
+            s.stiffness = sect(c(d), dv(e, 1e9), c(nu))
+        }
+        ("fiber.poisson_ratio", Some([d, e, nu])) => s.stiffness = sect(c(d), c(e), dv(nu, 1.0)),
+        ("fiber.bending_stiffness_nm2", _) => {
+            let [b1, b2, _] = inputs.stiffness;
+            s.stiffness[0] = dv(b1, 1.0);
+            s.stiffness[1] = dv(b2, 1.0);
+        }
+        ("fiber.torsional_stiffness_nm2", _) => s.stiffness[2] = dv(inputs.stiffness[2], 1.0),
+        ("mesh.fibers", _) => s.fibers = dv(inputs.fibers, 1.0),
+        ("mesh.radius_mm", _) => s.radius = dv(inputs.radius, 1e-3),
+        ("mesh.height_mm", _) => s.height = dv(inputs.height, 1e-3),
+        (k, _) => {
+            for j in 0..3 {
+                if k == format!("model.superquadratic.quartic_nm4[{j}]") {
+                    s.quartic[j] = dv(inputs.quartic[j], 1.0);
+                }
+            }
+        }
+    }
+    s
+}
+
+/// The chain from the scaled sensitivities to $dF/dp$ of one key: the data its
+/// [`Inputs`] move, with their derivatives, and the derivative of the force scale.
+#[derive(Clone, Debug)]
+pub struct Chain {
+    /// Force scale $S$ (N) and $dS/dp$.
+    pub force_scale: (f64, f64),
+    /// The moved data with $dq_j/dp$; the displacement's entry is per metre of the
+    /// level's shortening ($d\tilde\delta/dp = \delta\\, d(1/R_0)/dp$).
+    pub data: Vec<(Datum, f64)>,
+}
+
+impl Chain {
+    /// The chain of one key from its seeded [`Inputs`].
+    pub fn of(seeded: &Inputs<Dual64>) -> Chain {
+        let d = seeded.scaled();
+        let mut data = Vec::new();
+        let mut push = |datum, v: Dual64| {
+            if v.eps != 0.0 {
+                data.push((datum, v.eps));
+            }
+        };
+        push(Datum::Height, d.height);
+        push(Datum::Displacement, seeded.scaled_length(1.0));
+        for i in 0..3 {
+            push(Datum::Stiffness(i), d.stiffness[i]);
+        }
+        for j in 0..3 {
+            push(Datum::Density(j), d.quartic[j]);
+        }
+        Chain {
+            force_scale: (d.force.re, d.force.eps),
+            data,
+        }
+    }
+
+    /// The scaled data whose $\partial\tilde F/\partial q$ this chain needs.
+    pub fn data(&self) -> Vec<Datum> {
+        self.data.iter().map(|(d, _)| *d).collect()
+    }
+
+    /// $dF/dp$ (N per unit of the key) at a level of scaled force `force` and shortening
+    /// `delta` (m), from $\partial\tilde F/\partial q$ in the order of [`Chain::data`].
+    pub fn combine(&self, force: f64, delta: f64, dforce_dq: &[f64]) -> f64 {
+        let (s, ds) = self.force_scale;
+        let inner: f64 = self
+            .data
+            .iter()
+            .zip(dforce_dq)
+            .map(|((d, dq), g)| match d {
+                Datum::Displacement => g * dq * delta,
+                _ => g * dq,
+            })
+            .sum();
+        ds * force + s * inner
+    }
+}
