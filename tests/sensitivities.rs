@@ -7,14 +7,14 @@ use braidmesh::run::sensitivities::column_of;
 use braidmesh::{run, RunResult, PAPER_CASE};
 
 /// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the
-/// lock onset of this discretization lies between 32 and 40 mm), coefficient bounds,
-/// tight solver tolerances (the finite differences divide the solver's error by h).
-fn base(phi: &str, extra: &str) -> Scene {
+/// lock onset lies between 32 and 40 mm), lock-front formulation `lock_front`, tight
+/// solver tolerances (the finite differences divide the solver's error by h).
+fn base(phi: &str, lock_front: &str, extra: &str) -> Scene {
     let text = PAPER_CASE
         .replace("phi = \"zero\"", &format!("phi = \"{phi}\""))
         .replace(
             "quadrature_points = 3",
-            "quadrature_points = 3\nlock_front = \"coefficient_bounds\"",
+            &format!("quadrature_points = 3\nlock_front = \"{lock_front}\""),
         )
         .replace("coefficients = 43", "coefficients = 13")
         .replace("levels = 41", "levels = 6")
@@ -58,10 +58,10 @@ fn solved(s: &Scene) -> RunResult {
 }
 
 /// For each key with its finite-difference step: the exact column against
-/// (F(p + h) − F(p − h)) / 2h at every level, within 1e-4 of the largest |dF/dp| of the
-/// path (the central difference's own error, O(h²) plus the solver's error over h, is
-/// below 1e-5 of it at these steps). Returns the locked length at each level.
-fn check_keys(scene: &Scene, keys: &[(&str, f64)]) -> Vec<f64> {
+/// (F(p + h) − F(p − h)) / 2h at every level, within 1e-6 of the largest |dF/dp| of the
+/// path (the central difference's own error, O(h²) plus the solver's error over h, is at
+/// most 1.6e-7 of it at these steps, measured on these scenes). Returns the result.
+fn check_keys(scene: &Scene, keys: &[(&str, f64)]) -> RunResult {
     let mut s = scene.clone();
     s.output.sensitivities = keys.iter().map(|(k, _)| k.to_string()).collect();
     let r = solved(&s);
@@ -74,15 +74,14 @@ fn check_keys(scene: &Scene, keys: &[(&str, f64)]) -> Vec<f64> {
         assert!(scale > 0.0, "{key}: dF/dp vanishes along the path");
         for (i, e) in exact.iter().enumerate() {
             let fd = (plus.rows[i].force_n - minus.rows[i].force_n) / (2.0 * h);
-            eprintln!("DBG {key} {} mm locked {}: exact {e:e} fd {fd:e} rel {:e}", r.rows[i].displacement_mm, r.rows[i].locked_length_mm, (e - fd).abs() / scale);
             assert!(
-                (e - fd).abs() <= 1e-4 * scale,
+                (e - fd).abs() <= 1e-6 * scale,
                 "{key} at {} mm: exact {e:e}, central difference {fd:e} (scale {scale:e})",
                 r.rows[i].displacement_mm
             );
         }
     }
-    r.rows.iter().map(|row| row.locked_length_mm).collect()
+    r
 }
 
 const SECTION_KEYS: [(&str, f64); 6] = [
@@ -94,23 +93,42 @@ const SECTION_KEYS: [(&str, f64); 6] = [
     ("mesh.height_mm", 1e-2),
 ];
 
-#[test]
-fn section_keys_match_finite_differences_phi_zero() {
-    let locked = check_keys(&base("zero", ""), &SECTION_KEYS);
-    // Levels before the locked regime and inside it are both checked.
-    assert!(locked[1] == 0.0 && *locked.last().unwrap() > 0.0, "{locked:?}");
+fn section_keys(phi: &str, lock_front: &str) {
+    let r = check_keys(&base(phi, lock_front, ""), &SECTION_KEYS);
+    // Levels before the locked regime and inside it are both checked, the locked one on
+    // its fitted discretization with `lock_front = "fitted"`.
+    let locked: Vec<f64> = r.rows.iter().map(|row| row.locked_length_mm).collect();
+    assert!(
+        locked[1] == 0.0 && *locked.last().unwrap() > 0.0,
+        "{locked:?}"
+    );
+    assert_eq!(r.fitted.last().unwrap().is_some(), lock_front == "fitted");
 }
 
 #[test]
-fn section_keys_match_finite_differences_phi_free() {
-    let locked = check_keys(&base("free", ""), &SECTION_KEYS);
-    assert!(locked[1] == 0.0 && *locked.last().unwrap() > 0.0, "{locked:?}");
+fn section_keys_match_finite_differences_phi_zero_coefficient_bounds() {
+    section_keys("zero", "coefficient_bounds");
 }
 
 #[test]
-fn stiffness_and_quartic_keys_match_finite_differences() {
+fn section_keys_match_finite_differences_phi_free_coefficient_bounds() {
+    section_keys("free", "coefficient_bounds");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_zero_fitted() {
+    section_keys("zero", "fitted");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_free_fitted() {
+    section_keys("free", "fitted");
+}
+
+fn stiffness_and_quartic_keys(lock_front: &str) {
     let mut s = base(
         "zero",
+        lock_front,
         "\n[model.superquadratic]\nquartic_nm4 = [2e-11, 3e-11, 1e-11]\n",
     );
     s.model.energy = "superquadratic".to_string().into();
@@ -131,10 +149,20 @@ fn stiffness_and_quartic_keys_match_finite_differences() {
     );
 }
 
+#[test]
+fn stiffness_and_quartic_keys_match_finite_differences_coefficient_bounds() {
+    stiffness_and_quartic_keys("coefficient_bounds");
+}
+
+#[test]
+fn stiffness_and_quartic_keys_match_finite_differences_fitted() {
+    stiffness_and_quartic_keys("fitted");
+}
+
 /// Without `[output] sensitivities` nothing is computed and no column is written.
 #[test]
 fn only_computed_when_requested() {
-    let r = solved(&base("zero", ""));
+    let r = solved(&base("zero", "fitted", ""));
     assert!(r.sensitivity_keys.is_empty() && r.sensitivities.is_empty());
     let csv = braidmesh::io::output::path_csv(&r).unwrap();
     assert!(!csv.contains("dforce_d_"));
@@ -145,7 +173,7 @@ fn only_computed_when_requested() {
 #[test]
 fn scene_rules() {
     let err = |s: &Scene| s.resolve().expect_err("refused").to_string();
-    let mut s = base("zero", "");
+    let mut s = base("zero", "fitted", "");
     s.output.sensitivities = vec!["mesh.colour".into()];
     let e = err(&s);
     assert!(
@@ -160,12 +188,83 @@ fn scene_rules() {
     assert!(err(&s).contains("stiffnesses"));
     s.output.sensitivities = vec!["model.superquadratic.quartic_nm4[0]".into()];
     assert!(err(&s).contains("superquadratic"));
-    // The default formulation (fitted fronts) is refused, naming the key to change.
+    s.output.sensitivities = vec!["mesh.height_mm".into()];
+    s.loading.control = braidmesh::Control::Force;
+    s.loading.final_displacement_mm = None;
+    s.loading.final_force_n = Some(1.0);
+    assert!(err(&s).contains("displacement"), "{}", err(&s));
+    // The default scene takes them.
     let mut d = Scene::from_toml(PAPER_CASE, "paper").unwrap();
-    d.output.sensitivities = vec!["mesh.height_mm".into()];
-    let e = err(&d);
-    assert!(
-        e.contains("output.sensitivities") && e.contains("coefficient_bounds"),
-        "{e}"
+    d.output.sensitivities = vec!["mesh.height_mm".into(), "fiber.diameter_mm".into()];
+    assert_eq!(d.resolve().unwrap().sensitivities().len(), 2);
+}
+
+fn tmpdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("braidmesh-sens-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Through the binary: the columns appear in `path.csv` in N per unit of the key. With the
+/// quadratic W the force is N_f B₁/R₀² times a function of the scaled data, and B₁ ∝ E d⁴
+/// leaves the scaled data unchanged, so per fiber dF/dN_f = F/N_f, per mm dF/dd = 4F/d and
+/// per GPa dF/dE = F/E, row by row.
+#[test]
+fn binary_writes_the_columns_in_units_of_the_keys() {
+    let d = tmpdir("cli");
+    let text = PAPER_CASE
+        .replace("levels = 41", "levels = 5")
+        .replace("final_displacement_mm = 50.0", "final_displacement_mm = 40.0")
+        .replace("probe_v_fraction = 0.36", "probe_v_fraction = 0.36\nsensitivities = [\"mesh.fibers\", \"fiber.diameter_mm\", \"fiber.young_modulus_gpa\", \"mesh.height_mm\"]");
+    std::fs::write(d.join("s.toml"), text).unwrap();
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_braidmesh"))
+        .arg("run")
+        .arg(d.join("s.toml"))
+        .arg("--out")
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let csv = std::fs::read_to_string(d.join("out").join("path.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).expect(name);
+    let (f, nf, dd, de, dh) = (
+        col("force_N"),
+        col("dforce_d_mesh_fibers"),
+        col("dforce_d_fiber_diameter_mm"),
+        col("dforce_d_fiber_young_modulus_gpa"),
+        col("dforce_d_mesh_height_mm"),
     );
+    let mut rows = 0;
+    for line in lines {
+        let v: Vec<&str> = line.split(',').collect();
+        let x = |i: usize| v[i].parse::<f64>().unwrap();
+        let force = x(f);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-12);
+        assert!(close(x(nf), force / 144.0), "{line}");
+        assert!(close(x(dd), 4.0 * force / 0.275), "{line}");
+        assert!(close(x(de), force / 4.0), "{line}");
+        assert!(x(dh).is_finite());
+        rows += 1;
+    }
+    assert_eq!(rows, 5);
+    // An unknown key: one stderr line naming the key's table entry, exit code 1.
+    let bad = PAPER_CASE.replace(
+        "probe_v_fraction = 0.36",
+        "probe_v_fraction = 0.36\nsensitivities = [\"mesh.colour\"]",
+    );
+    std::fs::write(d.join("bad.toml"), bad).unwrap();
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_braidmesh"))
+        .arg("run")
+        .arg(d.join("bad.toml"))
+        .arg("--out")
+        .arg(d.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert_eq!(st.status.code(), Some(1));
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("output.sensitivities"), "{err}");
 }

@@ -1056,7 +1056,6 @@ impl Scene {
                     _ => None,
                 },
                 displacement_control: l.control == Control::Displacement && pressure == 0.0,
-                fitted: d.lock_front == LockFront::Fitted && self.model.ends != Ends::Periodic,
             },
         )?;
         let s = &self.solver;

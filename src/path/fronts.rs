@@ -66,6 +66,22 @@ impl<W: EnergyDensity> EnergyDensity for SharedDensity<'_, W> {
     fn name(&self) -> String {
         self.0.name()
     }
+    fn stiffness_derivative<D: num_dual::DualNum<f64> + Copy>(
+        &self,
+        i: usize,
+        du: [D; 3],
+        k: &crate::model::energy::Stiffness,
+    ) -> Option<D> {
+        self.0.stiffness_derivative(i, du, k)
+    }
+    fn parameter_derivative<D: num_dual::DualNum<f64> + Copy>(
+        &self,
+        j: usize,
+        du: [D; 3],
+        k: &crate::model::energy::Stiffness,
+    ) -> Option<D> {
+        self.0.parameter_derivative(j, du, k)
+    }
 }
 
 /// θ counts as at θmin within this (rad) when the locked interval of a state is detected.

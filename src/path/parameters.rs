@@ -30,16 +30,29 @@
 //!   [`EnergyDensity::parameter_derivative`], differentiated in the local inputs by
 //!   [`Dual64`]; the height does not depend on them.
 //!
-//! Only for a uniform discretization (`lock_front = "coefficient_bounds"`): a fitted one has
-//! its fronts as further unknowns, which this system does not include.
+//! With fitted lock fronts ([`crate::path::fronts`]) the front positions $f$ (two, or one at
+//! a point contact) are further unknowns of the level, fixed by $\partial L/\partial f = 0$
+//! ([`BraidProblem::front_gradient`]). The system then has the rows and columns of $f$:
+//! $$\begin{bmatrix} H_L & L_{xf} & a\\\\ L_{fx} & L_{ff} & a_f\\\\ a^\top & a_f^\top & 0\end{bmatrix}
+//!   \begin{bmatrix} x_{,q} \\\\ f_{,q} \\\\ -\lambda_{,q}\end{bmatrix} =
+//!   -\begin{bmatrix} \partial_q\nabla_x L \\\\ \partial_q L_f \\\\ \partial_q h - \partial_q h_\star\end{bmatrix},$$
+//! factored densely with partial pivoting. A front moves the patches on either side: at
+//! fixed coefficients patch $r$ of width $w_r$ is stretched by $s_r = 1 + \varepsilon_r$ (as
+//! for $\tilde H_0$ above, patch by patch), $\partial/\partial v_a = \partial_{\varepsilon_0}/w_0 -
+//! \partial_{\varepsilon_1}/w_1$, $\partial/\partial v_b = \partial_{\varepsilon_1}/w_1 -
+//! \partial_{\varepsilon_2}/w_2$ (a point contact: $\partial_{\varepsilon_0}/w_0 - \partial_{\varepsilon_2}/w_2$);
+//! the second derivatives in $\varepsilon_r$ come from [`Dual2_64`] (no cross terms: each
+//! quadrature point lies in one patch). $\tilde H_0$ at fixed fronts stretches the last
+//! patch alone.
 
 use crate::assembly::BraidProblem;
 use crate::error::{Error, Result};
-use crate::model::energy::EnergyDensity;
+use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::strains::Local;
 use crate::path::sensitivity::{first_order, inadmissible, singular};
 use crate::solver::problem::ConstrainedProblem;
-use num_dual::{Dual64, HyperDual64};
+use nalgebra::{DMatrix, DVector};
+use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,11 +94,6 @@ pub fn force_sensitivities<W: EnergyDensity>(
     lambda: f64,
     data: &[Datum],
 ) -> Result<Vec<f64>> {
-    if p.disc.fronts.is_some() {
-        return Err(Error::Inadmissible(
-            "parameter sensitivities: the discretization has fitted lock fronts (use lock_front = \"coefficient_bounds\")".into(),
-        ));
-    }
     if p.pressure.is_some() {
         return Err(Error::Inadmissible(
             "parameter sensitivities: not available under a pressure load".into(),
@@ -93,6 +101,9 @@ pub fn force_sensitivities<W: EnergyDensity>(
     }
     let fo = first_order(p, x, lambda, None)?;
     let fields = p.fields_at_quadrature(x);
+    if let Some(fronts) = p.disc.fronts {
+        return fitted(p, x, lambda, fronts, &fo.keep, &fields, data);
+    }
     let n = p.dim();
     let mut out = Vec::with_capacity(data.len());
     for &d in data {
@@ -100,11 +111,11 @@ pub fn force_sensitivities<W: EnergyDensity>(
             Datum::Displacement => (vec![0.0; n], 1.0),
             Datum::Height => height_rhs(p, &fields, lambda)?,
             Datum::Stiffness(i) => (
-                energy_rhs(p, &fields, |du, k| p.density.stiffness_derivative(i, du, k))?,
+                energy_rhs(p, &fields, &|du, k| p.density.stiffness_derivative(i, du, k))?,
                 0.0,
             ),
             Datum::Density(j) => (
-                energy_rhs(p, &fields, |du, k| p.density.parameter_derivative(j, du, k))?,
+                energy_rhs(p, &fields, &|du, k| p.density.parameter_derivative(j, du, k))?,
                 0.0,
             ),
         };
@@ -131,34 +142,11 @@ fn height_rhs<W: EnergyDensity>(
     let mut r = vec![0.0; n];
     let mut dh = 0.0;
     for (q, f) in p.disc.quad.iter().zip(fields) {
-        let chain = p.disc.chain(q);
-        let mut local = [0.0; 5];
-        for a in 0..nin {
-            // l_b / s^k_b + ε₁ e_a with s = 1 + ε₂
-            let y: [HyperDual64; 5] = std::array::from_fn(|b| {
-                if b < nin {
-                    HyperDual64::new(
-                        f[b],
-                        if a == b { 1.0 } else { 0.0 },
-                        -LENGTH_POWERS[b] * f[b],
-                        0.0,
-                    )
-                } else {
-                    HyperDual64::from_re(0.0)
-                }
-            });
-            let l = local_of(&y);
-            let e = p.energy_integrand(&l).ok_or_else(inadmissible)?;
-            let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
-            let lag = e - z * lambda;
-            // d/dε [s · s^(−k_a) · ∂L/∂l_a(l/s^k)] at ε = 0
-            local[a] = (1.0 - LENGTH_POWERS[a]) * lag.eps1 + lag.eps1eps2;
-            if a == 0 {
-                // d/dε [s · z_v(l/s^k)]
-                dh += q.weight * (z.re + z.eps2);
-            }
-        }
-        chain.add_gradient::<5>(q.weight / h0, &local, &mut r);
+        let (local, dz) = stretch_gradient(p, f, nin, lambda)?;
+        p.disc
+            .chain(q)
+            .add_gradient::<5>(q.weight / h0, &local, &mut r);
+        dh += q.weight * dz;
     }
     Ok((r, dh / h0 - 1.0))
 }
@@ -167,17 +155,11 @@ fn height_rhs<W: EnergyDensity>(
 fn energy_rhs<W: EnergyDensity>(
     p: &BraidProblem<W>,
     fields: &[[f64; 5]],
-    w: impl Fn([Dual64; 3], &crate::model::energy::Stiffness) -> Option<Dual64>,
+    w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
 ) -> Result<Vec<f64>> {
     let n = p.dim();
     let nin = if p.has_phi() { 5 } else { 3 };
     let mut r = vec![0.0; n];
-    let missing = || {
-        Error::Inadmissible(format!(
-            "parameter sensitivities: the density {} does not give the derivative needed",
-            p.density.name()
-        ))
-    };
     for (q, f) in p.disc.quad.iter().zip(fields) {
         let chain = p.disc.chain(q);
         let mut local = [0.0; 5];
@@ -192,10 +174,250 @@ fn energy_rhs<W: EnergyDensity>(
             });
             let u = p.reference.strains(&local_of(&y)).ok_or_else(inadmissible)?;
             let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
-            let v = w(du, &p.stiffness).ok_or_else(missing)? / p.reference.sin0;
+            let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
             *g = v.eps;
         }
         chain.add_gradient::<5>(q.weight, &local, &mut r);
     }
     Ok(r)
+}
+
+/// The patch (0, 1, 2) of a point at `v` of a fitted discretization with fronts `[a, b]`
+/// (as [`BraidProblem::front_gradient`] assigns them).
+fn patch_of(v: f64, [a, b]: [f64; 2]) -> usize {
+    if v < a {
+        0
+    } else if v < b {
+        1
+    } else {
+        2
+    }
+}
+
+/// Per-patch derivatives in the stretch $\varepsilon_r$ of patch $r$ at fixed coefficients.
+struct PatchDerivatives {
+    /// $\partial_{\varepsilon_r}\nabla_x L$.
+    grad: [Vec<f64>; 3],
+    /// $\partial_{\varepsilon_r} h$.
+    height: [f64; 3],
+    /// $\partial^2_{\varepsilon_r} L$.
+    second: [f64; 3],
+}
+
+fn patch_derivatives<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    fields: &[[f64; 5]],
+    lambda: f64,
+    fronts: [f64; 2],
+) -> Result<PatchDerivatives> {
+    let n = p.dim();
+    let nin = if p.has_phi() { 5 } else { 3 };
+    let mut out = PatchDerivatives {
+        grad: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        height: [0.0; 3],
+        second: [0.0; 3],
+    };
+    for (q, f) in p.disc.quad.iter().zip(fields) {
+        let r = patch_of(q.v, fronts);
+        let (local, dz) = stretch_gradient(p, f, nin, lambda)?;
+        p.disc
+            .chain(q)
+            .add_gradient::<5>(q.weight, &local, &mut out.grad[r]);
+        out.height[r] += q.weight * dz;
+        // d²/dε² [s L(l / s^k)] with s = 1 + ε
+        let s = Dual2_64::from_re(1.0).derivative();
+        let y: [Dual2_64; 5] = std::array::from_fn(|b| {
+            if b < nin {
+                s.powi(-(LENGTH_POWERS[b] as i32)) * f[b]
+            } else {
+                Dual2_64::from_re(0.0)
+            }
+        });
+        let l = local_of(&y);
+        let e = p.energy_integrand(&l).ok_or_else(inadmissible)?;
+        let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
+        out.second[r] += q.weight * (s * (e - z * lambda)).v2;
+    }
+    Ok(out)
+}
+
+/// The local $\partial_\varepsilon$ of the chain-rule gradient of $L$ and $\partial_\varepsilon$
+/// of $s\,z_{,v}$ at one point under the stretch $s = 1 + \varepsilon$ (module documentation).
+fn stretch_gradient<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    f: &[f64; 5],
+    nin: usize,
+    lambda: f64,
+) -> Result<([f64; 5], f64)> {
+    let mut local = [0.0; 5];
+    let mut dz = 0.0;
+    for a in 0..nin {
+        // l_b / s^k_b + ε₁ e_a with s = 1 + ε₂
+        let y: [HyperDual64; 5] = std::array::from_fn(|b| {
+            if b < nin {
+                HyperDual64::new(
+                    f[b],
+                    if a == b { 1.0 } else { 0.0 },
+                    -LENGTH_POWERS[b] * f[b],
+                    0.0,
+                )
+            } else {
+                HyperDual64::from_re(0.0)
+            }
+        });
+        let l = local_of(&y);
+        let e = p.energy_integrand(&l).ok_or_else(inadmissible)?;
+        let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
+        let lag = e - z * lambda;
+        // d/dε [s · s^(−k_a) · ∂L/∂l_a(l/s^k)] at ε = 0
+        local[a] = (1.0 - LENGTH_POWERS[a]) * lag.eps1 + lag.eps1eps2;
+        if a == 0 {
+            // d/dε [s · z_v(l/s^k)]
+            dz = z.re + z.eps2;
+        }
+    }
+    Ok((local, dz))
+}
+
+/// $\partial_{\varepsilon_r}$ of $\frac{1}{\sin\theta_0}\int w(\Delta u)\,dv$ over each patch, for a
+/// derivative `w` of the density (its front rows of the right-hand side).
+fn energy_patch_rates<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    fields: &[[f64; 5]],
+    fronts: [f64; 2],
+    w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
+) -> Result<[f64; 3]> {
+    let nin = if p.has_phi() { 5 } else { 3 };
+    let mut out = [0.0; 3];
+    let s = Dual64::from_re(1.0).derivative();
+    for (q, f) in p.disc.quad.iter().zip(fields) {
+        let y: [Dual64; 5] = std::array::from_fn(|b| {
+            if b < nin {
+                s.powi(-(LENGTH_POWERS[b] as i32)) * f[b]
+            } else {
+                Dual64::from_re(0.0)
+            }
+        });
+        let u = p.reference.strains(&local_of(&y)).ok_or_else(inadmissible)?;
+        let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
+        let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
+        out[patch_of(q.v, fronts)] += q.weight * (s * v).eps;
+    }
+    Ok(out)
+}
+
+fn missing<W: EnergyDensity>(p: &BraidProblem<W>) -> Error {
+    Error::Inadmissible(format!(
+        "parameter sensitivities: the density {} does not give the derivative needed",
+        p.density.name()
+    ))
+}
+
+/// [`force_sensitivities`] on a fitted discretization: the fronts join the unknowns.
+fn fitted<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+    fronts: [f64; 2],
+    keep: &[usize],
+    fields: &[[f64; 5]],
+    data: &[Datum],
+) -> Result<Vec<f64>> {
+    let [a, b] = fronts;
+    let h0 = p.disc.basis.length();
+    let widths = [a, b - a, h0 - b];
+    // d/dfront_i = Σ_r t[i][r] ∂/∂ε_r
+    let t: Vec<[f64; 3]> = if a == b {
+        vec![[1.0 / widths[0], 0.0, -1.0 / widths[2]]]
+    } else {
+        vec![
+            [1.0 / widths[0], -1.0 / widths[1], 0.0],
+            [0.0, 1.0 / widths[1], -1.0 / widths[2]],
+        ]
+    };
+    let nf = t.len();
+    let der = p
+        .assemble_parts_at(x, None)
+        .ok_or_else(inadmissible)?
+        .combine(lambda);
+    let pd = patch_derivatives(p, fields, lambda, fronts)?;
+    let m = keep.len();
+    let dim = m + nf + 1;
+    let mut mat = DMatrix::<f64>::zeros(dim, dim);
+    for (j, &kj) in keep.iter().enumerate() {
+        for (i, &ki) in keep.iter().enumerate() {
+            mat[(i, j)] = der.hess.get(ki, kj);
+        }
+        mat[(j, m + nf)] = der.grad_c[kj];
+        mat[(m + nf, j)] = der.grad_c[kj];
+        for (fi, ti) in t.iter().enumerate() {
+            let lxf: f64 = (0..3).map(|r| ti[r] * pd.grad[r][kj]).sum();
+            mat[(j, m + fi)] = lxf;
+            mat[(m + fi, j)] = lxf;
+        }
+    }
+    for (fi, ti) in t.iter().enumerate() {
+        for (fj, tj) in t.iter().enumerate() {
+            mat[(m + fi, m + fj)] = (0..3).map(|r| ti[r] * tj[r] * pd.second[r]).sum();
+        }
+        let af: f64 = (0..3).map(|r| ti[r] * pd.height[r]).sum();
+        mat[(m + fi, m + nf)] = af;
+        mat[(m + nf, m + fi)] = af;
+    }
+    let lu = mat.lu();
+    let mut out = Vec::with_capacity(data.len());
+    for &d in data {
+        // (∂q∇L, ∂q L_f, ∂q h − ∂q h⋆)
+        let (rx, rf, rh): (Vec<f64>, Vec<f64>, f64) = match d {
+            Datum::Displacement => (vec![0.0; p.dim()], vec![0.0; nf], 1.0),
+            Datum::Height => {
+                // The last patch alone stretches: ∂/∂H̃0 = ∂/∂ε₂ / w₂.
+                let w2 = widths[2];
+                let rx = pd.grad[2].iter().map(|g| g / w2).collect();
+                let rf = t.iter().map(|ti| ti[2] * pd.second[2] / w2).collect();
+                (rx, rf, pd.height[2] / w2 - 1.0)
+            }
+            Datum::Stiffness(i) => {
+                let w = |du: [Dual64; 3], k: &Stiffness| p.density.stiffness_derivative(i, du, k);
+                let (rx, rf) = energy_rows(p, fields, fronts, &t, &w)?;
+                (rx, rf, 0.0)
+            }
+            Datum::Density(j) => {
+                let w = |du: [Dual64; 3], k: &Stiffness| p.density.parameter_derivative(j, du, k);
+                let (rx, rf) = energy_rows(p, fields, fronts, &t, &w)?;
+                (rx, rf, 0.0)
+            }
+        };
+        let mut rhs = DVector::<f64>::zeros(dim);
+        for (i, &k) in keep.iter().enumerate() {
+            rhs[i] = -rx[k];
+        }
+        for (fi, v) in rf.iter().enumerate() {
+            rhs[m + fi] = -v;
+        }
+        rhs[m + nf] = -rh;
+        let sol = lu
+            .solve(&rhs)
+            .filter(|s| s.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| singular("the bordered KKT system with the lock fronts"))?;
+        out.push(sol[m + nf]);
+    }
+    Ok(out)
+}
+
+/// The coefficient and front rows of the right-hand side of a density derivative `w`.
+fn energy_rows<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    fields: &[[f64; 5]],
+    fronts: [f64; 2],
+    t: &[[f64; 3]],
+    w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let rx = energy_rhs(p, fields, w)?;
+    let rates = energy_patch_rates(p, fields, fronts, w)?;
+    let rf = t
+        .iter()
+        .map(|ti| (0..3).map(|r| ti[r] * rates[r]).sum())
+        .collect();
+    Ok((rx, rf))
 }

@@ -10,7 +10,8 @@
 //! with $dS/dp$ and $dq_j/dp$ from a [`Dual64`] carrying $p$ through the same code that
 //! scales the scene ([`Inputs::scaled`], [`section_stiffness`]), and
 //! $\partial\tilde F/\partial q_j$ from the implicit differentiation of the KKT system
-//! ([`crate::path::parameters`]). Everything is exact; the prescribed shortening is held
+//! ([`crate::path::parameters`]; with `lock_front = "fitted"` on the fitted problem of a
+//! locked level, the fronts among the unknowns). Everything is exact; the prescribed shortening is held
 //! in mm, the active θ bounds are frozen (the θ bounds of the scene are constants of these
 //! keys).
 //!
@@ -19,9 +20,8 @@
 //!
 //! Not supported, each refused with an error naming `output.sensitivities`:
 //! `mesh.braid_angle_deg` (θ0 enters the reference geometry, the clamped end values and the
-//! default θ bounds, which are not yet generic over dual numbers); `lock_front = "fitted"`
-//! (the fronts are further unknowns of the KKT system); force or pressure control and a
-//! held pressure; the parameters of registered densities, and the keys that rescale them
+//! default θ bounds, which are not yet generic over dual numbers); force or pressure
+//! control and a held pressure; the parameters of registered densities, and the keys that rescale them
 //! (the fiber keys and `mesh.radius_mm`).
 
 use crate::error::{Error, Result};
@@ -66,8 +66,6 @@ pub(crate) struct KeyContext<'a> {
     pub custom: Option<&'a str>,
     /// Displacement control without a held pressure.
     pub displacement_control: bool,
-    /// Fitted lock fronts are in effect (`lock_front = "fitted"`, open ends).
-    pub fitted: bool,
 }
 
 fn refuse(reason: String) -> Error {
@@ -132,13 +130,6 @@ pub(crate) fn check_keys(keys: &[String], ctx: &KeyContext) -> Result<()> {
     if !ctx.displacement_control {
         return Err(refuse(
             "needs loading.control = \"displacement\" and no held pressure (loading.pressure_kpa = 0)".into(),
-        ));
-    }
-    if ctx.fitted {
-        return Err(refuse(
-            "needs discretization.lock_front = \"coefficient_bounds\" (with fitted lock fronts the fronts are \
-             further unknowns of the KKT system, not yet differentiated)"
-                .into(),
         ));
     }
     Ok(())

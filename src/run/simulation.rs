@@ -266,7 +266,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let mut failure = outcome.failure.as_ref().map(RunFailure::from_error);
         if !self.scene.sensitivities.is_empty() {
             for (k, pt) in outcome.points.iter().enumerate() {
-                match self.force_sensitivities(pt) {
+                let keys = &self.scene.sensitivities;
+                let value = match fitted.get(k).and_then(|f| f.as_ref()) {
+                    Some((p, _)) => self.sensitivities_on(p, keys, pt),
+                    None => self.sensitivities_on(&self.problem, keys, pt),
+                };
+                match value {
                     Ok(v) => sensitivities.push(v),
                     Err(e) => {
                         let reason = format!("output.sensitivities at level {}: {e}", pt.level);
@@ -306,15 +311,15 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         }
     }
 
-    /// $dF/dp$ (N per unit of the key) of each key of `[output] sensitivities` at a solved
-    /// level of the scene's problem ([`crate::run::sensitivities`]).
-    pub fn force_sensitivities(&self, pt: &PathPoint) -> Result<Vec<f64>> {
-        self.force_sensitivities_for(&self.scene.sensitivities, pt)
-    }
-
-    /// [`Simulation::force_sensitivities`] for the keys `keys` (validated by the scene
-    /// rules of `[output] sensitivities`).
-    pub fn force_sensitivities_for(&self, keys: &[String], pt: &PathPoint) -> Result<Vec<f64>> {
+    /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
+    /// of `[output] sensitivities`) at a solved level `pt` of `problem`: the scene's
+    /// problem, or the fitted problem of a locked level ([`crate::run::sensitivities`]).
+    pub fn sensitivities_on<V: crate::model::energy::EnergyDensity>(
+        &self,
+        problem: &BraidProblem<V>,
+        keys: &[String],
+        pt: &PathPoint,
+    ) -> Result<Vec<f64>> {
         use crate::run::sensitivities::{seeded, Chain};
         let inputs = inputs_of(&self.scene);
         let chains: Vec<Chain> = keys
@@ -331,7 +336,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             }
         }
         let g = crate::path::parameters::force_sensitivities(
-            &self.problem,
+            problem,
             &pt.x,
             -pt.force,
             &data,
