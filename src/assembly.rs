@@ -16,7 +16,7 @@
 
 use crate::discretization::Discretization;
 use crate::model::energy::{EnergyDensity, Stiffness};
-use crate::model::geometry::Reference;
+use crate::model::geometry::{Reference, WithData};
 use crate::model::strains::Local;
 use crate::solver::linalg::SymBanded;
 use crate::solver::problem::{ConstrainedProblem, Derivatives, Parts};
@@ -168,8 +168,13 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
     /// $W(u - u_0)/\sin\theta_0$ for given rod strains $u$.
     pub fn energy_of_strains<D: DualNum<f64> + Copy>(&self, u: [D; 3]) -> D {
-        let du = [u[0] - self.u0[0], u[1] - self.u0[1], u[2] - self.u0[2]];
-        self.density.density(du, &self.stiffness) / self.reference.sin0
+        strain_energy(
+            &self.reference,
+            self.u0,
+            &self.density,
+            &self.stiffness,
+            u,
+        )
     }
 
     /// Field values at every quadrature point.
@@ -552,8 +557,27 @@ impl FieldEvaluator<'_> {
     }
 }
 
+/// $W(u - u_0)/\sin\theta_0$ for rod strains `u`, reference strains `u0` and a reference of
+/// any number type `T` ([`BraidProblem::energy_of_strains`] with `T = f64`; the sensitivity
+/// to the braid angle evaluates it with θ0 a dual number, [`crate::path::parameters`]).
+pub fn strain_energy<T, D, W>(
+    reference: &Reference<T>,
+    u0: [T; 3],
+    density: &W,
+    stiffness: &Stiffness,
+    u: [D; 3],
+) -> D
+where
+    T: DualNum<f64> + Copy,
+    D: DualNum<f64> + Copy + WithData<T>,
+    W: EnergyDensity,
+{
+    let du = [u[0] - u0[0], u[1] - u0[1], u[2] - u0[2]];
+    density.density(du, stiffness) / reference.sin0
+}
+
 /// θ, θ_v, θ_vv, φ, φ_v from the coefficients at one local basis.
-fn local_fields(
+pub(crate) fn local_fields(
     b: &crate::discretization::bspline::LocalBasis,
     tc: &[f64],
     pc: Option<&[f64]>,

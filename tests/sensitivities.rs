@@ -38,6 +38,7 @@ fn nudge(s: &Scene, key: &str, dv: f64) -> Scene {
         "mesh.fibers" => s.mesh.fibers += dv as i64,
         "mesh.radius_mm" => s.mesh.radius_mm += dv,
         "mesh.height_mm" => s.mesh.height_mm += dv,
+        "mesh.braid_angle_deg" => s.mesh.braid_angle_deg += dv,
         k => {
             let j: usize = k
                 .trim_start_matches("model.superquadratic.quartic_nm4[")
@@ -159,6 +160,27 @@ fn stiffness_and_quartic_keys_match_finite_differences_fitted() {
     stiffness_and_quartic_keys("fitted");
 }
 
+/// The braid angle θ0 moves the reference geometry, the clamped end values and, when they
+/// are the defaults, the θ bounds with the coefficients held on them: with θmax = 75° given
+/// (θmin = 19° given), and with both bounds the defaults (θmin = 90° − θ0, θmax = θ0),
+/// both formulations, φ ≡ 0 and φ free.
+#[test]
+fn braid_angle_matches_finite_differences() {
+    for lock_front in ["coefficient_bounds", "fitted"] {
+        for phi in ["zero", "free"] {
+            let mut given = base(phi, lock_front, "");
+            given.mesh.theta_max_deg = Some(75.0);
+            let mut defaults = base(phi, lock_front, "");
+            defaults.mesh.theta_min_deg = None;
+            defaults.mesh.theta_max_deg = None;
+            for s in [given, defaults] {
+                let r = check_keys(&s, &[("mesh.braid_angle_deg", 1e-3)]);
+                assert!(r.rows.last().unwrap().locked_length_mm > 0.0);
+            }
+        }
+    }
+}
+
 /// Without `[output] sensitivities` nothing is computed and no column is written.
 #[test]
 fn only_computed_when_requested() {
@@ -180,8 +202,6 @@ fn scene_rules() {
         e.contains("output.sensitivities") && e.contains("mesh.radius_mm"),
         "{e}"
     );
-    s.output.sensitivities = vec!["mesh.braid_angle_deg".into()];
-    assert!(err(&s).contains("not supported"), "{}", err(&s));
     s.output.sensitivities = vec!["mesh.height_mm".into(), "mesh.height_mm".into()];
     assert!(err(&s).contains("twice"));
     s.output.sensitivities = vec!["fiber.bending_stiffness_nm2".into()];
@@ -250,7 +270,7 @@ fn binary_writes_the_columns_in_units_of_the_keys() {
         rows += 1;
     }
     assert_eq!(rows, 5);
-    // An unknown key: one stderr line naming the key's table entry, exit code 1.
+    // An unknown key: one stderr line naming `output.sensitivities`, exit code 1.
     let bad = PAPER_CASE.replace(
         "probe_v_fraction = 0.36",
         "probe_v_fraction = 0.36\nsensitivities = [\"mesh.colour\"]",

@@ -421,6 +421,9 @@ pub struct Resolved {
     pub(crate) max_newton: u64,
     pub(crate) section: Option<[f64; 3]>,
     pub(crate) sensitivities: Vec<String>,
+    /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$: −1 and 1 where the
+    /// bounds are the defaults 90° − θ0 and θ0, 0 where the scene gives them.
+    pub(crate) theta_bound_rates: [f64; 2],
 }
 
 impl Resolved {
@@ -1105,6 +1108,10 @@ impl Scene {
             max_newton: s.max_newton_iterations as u64,
             section: section_values,
             sensitivities: o.sensitivities.clone(),
+            theta_bound_rates: [
+                if m.theta_min_deg.is_none() { -1.0 } else { 0.0 },
+                if m.theta_max_deg.is_none() { 1.0 } else { 0.0 },
+            ],
         })
     }
 }

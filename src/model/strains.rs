@@ -5,7 +5,7 @@
 //! $d_1$ from the surface normal and $\varphi_{,v}$. Outputs: the strains
 //! $u_1, u_2$ (bending) and $u_3$ (twist) of a right-handed fiber.
 
-use crate::model::geometry::Reference;
+use crate::model::geometry::{Reference, WithData};
 use num_dual::DualNum;
 
 /// The five local inputs of the strains (Eq. 27): $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$.
@@ -23,14 +23,14 @@ pub struct Local<D> {
     pub phi_v: D,
 }
 
-impl Reference {
+impl<T: DualNum<f64> + Copy> Reference<T> {
     /// Darboux-frame strains $(y_1, y_2, y_3)$ (Eqs. 20, 24, 25, 26, with the misprint of
     /// Eq. 26's first line corrected); `None` outside the embeddable set.
     ///
     /// $y_1 = 2\sin\theta_0\\,\theta_{,v}$,
     /// $y_2 = -\frac{\cos\theta_0\sin\theta_0}{R_0}\frac{z_{,v}}{\tan\theta} - R_0\tan\theta_0\sin^2\theta\frac{\theta_{,vv}}{z_{,v}}$,
     /// $y_3 = \frac{\cos\theta_0\sin\theta_0}{R_0} z_{,v} - \frac{R_0\tan\theta_0}{2}\sin 2\theta\frac{\theta_{,vv}}{z_{,v}}$.
-    pub fn darboux_strains<D: DualNum<f64> + Copy>(
+    pub fn darboux_strains<D: DualNum<f64> + Copy + WithData<T>>(
         &self,
         theta: D,
         theta_v: D,
@@ -42,7 +42,7 @@ impl Reference {
 
     /// [`Reference::darboux_strains`] with $z_{,v}$ already evaluated (the assembly needs
     /// $z_{,v}$ for the height as well).
-    pub fn darboux_strains_at<D: DualNum<f64> + Copy>(
+    pub fn darboux_strains_at<D: DualNum<f64> + Copy + WithData<T>>(
         &self,
         theta: D,
         theta_v: D,
@@ -53,7 +53,7 @@ impl Reference {
         let k = self.cos0 * self.sin0 / self.r0;
         let a = self.r0 * self.tan0;
         let q = theta_vv / zv;
-        let y1 = theta_v * (2.0 * self.sin0);
+        let y1 = theta_v * (self.sin0 * 2.0);
         let y2 = -(zv * c / s) * k - s * s * q * a;
         let y3 = zv * k - s * c * q * a;
         [y1, y2, y3]
@@ -62,7 +62,7 @@ impl Reference {
     /// Rod strains $(u_1, u_2, u_3)$ of Eq. 19:
     /// $u_1 = \cos\varphi\\,y_1 + \sin\varphi\\,y_2$, $u_2 = \cos\varphi\\,y_2 - \sin\varphi\\,y_1$,
     /// $u_3 = y_3 + \sin\theta_0\\,\varphi_{,v}$.
-    pub fn strains<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<[D; 3]> {
+    pub fn strains<D: DualNum<f64> + Copy + WithData<T>>(&self, x: &Local<D>) -> Option<[D; 3]> {
         let y = self.darboux_strains(x.theta, x.theta_v, x.theta_vv)?;
         Some(self.rotate_strains(y, x.phi, x.phi_v))
     }
@@ -70,14 +70,14 @@ impl Reference {
     /// The rotation of Eq. 19 from Darboux-frame strains `y` to rod strains, by the
     /// misalignment φ (split from [`Reference::strains`] so that the assembly can
     /// differentiate `y` in the three θ inputs only).
-    pub fn rotate_strains<D: DualNum<f64> + Copy>(&self, y: [D; 3], phi: D, phi_v: D) -> [D; 3] {
+    pub fn rotate_strains<D: DualNum<f64> + Copy + WithData<T>>(&self, y: [D; 3], phi: D, phi_v: D) -> [D; 3] {
         let [y1, y2, y3] = y;
         let (sp, cp) = phi.sin_cos();
         [cp * y1 + sp * y2, cp * y2 - sp * y1, y3 + phi_v * self.sin0]
     }
 
     /// Strains when $\varphi \equiv 0$ (Darboux hypothesis): $u = y$.
-    pub fn strains_darboux<D: DualNum<f64> + Copy>(
+    pub fn strains_darboux<D: DualNum<f64> + Copy + WithData<T>>(
         &self,
         theta: D,
         theta_v: D,
@@ -88,9 +88,9 @@ impl Reference {
 
     /// Intrinsic strains of the stress-free helix (Eq. 28):
     /// $u_{10} = 0$, $u_{20} = -\cos^2\theta_0/R_0$, $u_{30} = \cos\theta_0\sin\theta_0/R_0$.
-    pub fn reference_strains(&self) -> [f64; 3] {
+    pub fn reference_strains(&self) -> [T; 3] {
         [
-            0.0,
+            T::from(0.0),
             -self.cos0 * self.cos0 / self.r0,
             self.cos0 * self.sin0 / self.r0,
         ]

@@ -45,7 +45,9 @@
 //! quadrature point lies in one patch). $\tilde H_0$ at fixed fronts stretches the last
 //! patch alone.
 
-use crate::assembly::BraidProblem;
+use crate::assembly::{local_fields, strain_energy, BraidProblem};
+use crate::model::geometry::Reference;
+use crate::solver::active_set;
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::strains::Local;
@@ -55,8 +57,18 @@ use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Datum {
+    /// The braid angle θ0 (rad): the reference geometry and strains, the θ coefficients
+    /// fixed to θ0 by the ends, and the θ bounds moving at the given rates
+    /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$ (−1 and 1 for the
+    /// defaults 90° − θ0 and θ0, else 0), with the coefficients held on them.
+    BraidAngle {
+        /// $d\theta_\mathrm{min}/d\theta_0$.
+        theta_min_rate: f64,
+        /// $d\theta_\mathrm{max}/d\theta_0$.
+        theta_max_rate: f64,
+    },
     /// The scaled free height $\tilde H_0 = H_0/R_0$ (the length of the discretization).
     Height,
     /// The prescribed scaled shortening $\tilde\delta = \delta/R_0$ of the level.
@@ -102,7 +114,7 @@ pub fn force_sensitivities<W: EnergyDensity>(
     let fo = first_order(p, x, lambda, None)?;
     let fields = p.fields_at_quadrature(x);
     if let Some(fronts) = p.disc.fronts {
-        return fitted(p, x, lambda, fronts, &fo.keep, &fields, data);
+        return fitted(p, x, lambda, fronts, &fo.frozen, &fo.keep, &fields, data);
     }
     let n = p.dim();
     let mut out = Vec::with_capacity(data.len());
@@ -110,6 +122,14 @@ pub fn force_sensitivities<W: EnergyDensity>(
         let (r, s) = match d {
             Datum::Displacement => (vec![0.0; n], 1.0),
             Datum::Height => height_rhs(p, &fields, lambda)?,
+            Datum::BraidAngle {
+                theta_min_rate,
+                theta_max_rate,
+            } => {
+                let motion = coefficient_motion(p, x, &fo.frozen, theta_min_rate, theta_max_rate);
+                let (r, dh, _) = braid_angle_rates(p, &fields, &motion, lambda, None)?;
+                (r, dh)
+            }
             Datum::Stiffness(i) => (
                 energy_rhs(p, &fields, &|du, k| p.density.stiffness_derivative(i, du, k))?,
                 0.0,
@@ -314,11 +334,13 @@ fn missing<W: EnergyDensity>(p: &BraidProblem<W>) -> Error {
 }
 
 /// [`force_sensitivities`] on a fitted discretization: the fronts join the unknowns.
+#[allow(clippy::too_many_arguments)]
 fn fitted<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
     fronts: [f64; 2],
+    frozen: &[bool],
     keep: &[usize],
     fields: &[[f64; 5]],
     data: &[Datum],
@@ -370,6 +392,18 @@ fn fitted<W: EnergyDensity>(
         // (∂q∇L, ∂q L_f, ∂q h − ∂q h⋆)
         let (rx, rf, rh): (Vec<f64>, Vec<f64>, f64) = match d {
             Datum::Displacement => (vec![0.0; p.dim()], vec![0.0; nf], 1.0),
+            Datum::BraidAngle {
+                theta_min_rate,
+                theta_max_rate,
+            } => {
+                let motion = coefficient_motion(p, x, frozen, theta_min_rate, theta_max_rate);
+                let (rx, dh, rates) = braid_angle_rates(p, fields, &motion, lambda, Some(fronts))?;
+                let rf = t
+                    .iter()
+                    .map(|ti| (0..3).map(|r| ti[r] * rates[r]).sum())
+                    .collect();
+                (rx, rf, dh)
+            }
             Datum::Height => {
                 // The last patch alone stretches: ∂/∂H̃0 = ∂/∂ε₂ / w₂.
                 let w2 = widths[2];
@@ -420,4 +454,100 @@ fn energy_rows<W: EnergyDensity>(
         .map(|ti| (0..3).map(|r| ti[r] * rates[r]).sum())
         .collect();
     Ok((rx, rf))
+}
+
+/// $d c_k/d\theta_0$ of every θ coefficient held while θ0 moves: 1 where the ends fix it
+/// to θ0, the bound's rate where it sits on θmin (fixed by a fitted lock, or a frozen
+/// unknown) or on θmax (a frozen unknown), 0 for the free unknowns.
+fn coefficient_motion<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    frozen: &[bool],
+    theta_min_rate: f64,
+    theta_max_rate: f64,
+) -> Vec<f64> {
+    let (lo, hi) = p.bounds();
+    let (tmin, _) = p.theta_bounds;
+    let t0 = p.reference.theta0;
+    p.disc
+        .theta
+        .dof
+        .iter()
+        .zip(&p.disc.theta.fixed)
+        .map(|(dof, fixed)| match *dof {
+            Some(i) if frozen[i] && active_set::on_lower(x[i], lo[i]) => theta_min_rate,
+            Some(i) if frozen[i] && active_set::on_upper(x[i], hi[i]) => theta_max_rate,
+            Some(_) => 0.0,
+            None if *fixed == t0 => 1.0,
+            None if *fixed == tmin => theta_min_rate,
+            None => 0.0,
+        })
+        .collect()
+}
+
+/// The θ0 derivatives at fixed free unknowns, the held coefficients moving by `motion`:
+/// $d_{\theta_0}\nabla_x L$, $d_{\theta_0}h$ and, on a fitted discretization with
+/// `fronts`, the mixed $\partial_{\varepsilon_r}d_{\theta_0}L$ of each patch.
+/// θ0 is the $\varepsilon_2$ part of a [`HyperDual64`] in the reference geometry (sines,
+/// cosines, reference strains) and in the local inputs of the moving coefficients.
+fn braid_angle_rates<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    fields: &[[f64; 5]],
+    motion: &[f64],
+    lambda: f64,
+    fronts: Option<[f64; 2]>,
+) -> Result<(Vec<f64>, f64, [f64; 3])> {
+    let nin = if p.has_phi() { 5 } else { 3 };
+    let reference = Reference::new(
+        HyperDual64::from_re(p.reference.r0),
+        HyperDual64::new(p.reference.theta0, 0.0, 1.0, 0.0),
+    );
+    let u0 = reference.reference_strains();
+    let lag = |y: &[HyperDual64; 5]| -> Result<(HyperDual64, HyperDual64)> {
+        let l = local_of(y);
+        let u = reference.strains(&l).ok_or_else(inadmissible)?;
+        let e = strain_energy(&reference, u0, &p.density, &p.stiffness, u);
+        let z = reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
+        Ok((e - z * lambda, z))
+    };
+    let mut r = vec![0.0; p.dim()];
+    let mut dh = 0.0;
+    let mut rates = [0.0; 3];
+    for (q, f) in p.disc.quad.iter().zip(fields) {
+        let dl = local_fields(&q.basis, motion, None);
+        let mut local = [0.0; 5];
+        for a in 0..nin {
+            // l + ε₁ e_a + ε₂ dl
+            let y: [HyperDual64; 5] = std::array::from_fn(|b| {
+                if b < nin {
+                    HyperDual64::new(f[b], if a == b { 1.0 } else { 0.0 }, dl[b], 0.0)
+                } else {
+                    HyperDual64::from_re(0.0)
+                }
+            });
+            let (l, z) = lag(&y)?;
+            local[a] = l.eps1eps2;
+            if a == 0 {
+                dh += q.weight * z.eps2;
+            }
+        }
+        p.disc
+            .chain(q)
+            .add_gradient::<5>(q.weight, &local, &mut r);
+        if let Some(fr) = fronts {
+            // (l + ε₂ dl) / s^k with s = 1 + ε₁: ∂ε₁∂θ0 [s L]
+            let y: [HyperDual64; 5] = std::array::from_fn(|b| {
+                if b < nin {
+                    let k = LENGTH_POWERS[b];
+                    HyperDual64::new(f[b], -k * f[b], dl[b], -k * dl[b])
+                } else {
+                    HyperDual64::from_re(0.0)
+                }
+            });
+            let s = HyperDual64::new(1.0, 1.0, 0.0, 0.0);
+            let (l, _) = lag(&y)?;
+            rates[patch_of(q.v, fr)] += q.weight * (s * l).eps1eps2;
+        }
+    }
+    Ok((r, dh, rates))
 }

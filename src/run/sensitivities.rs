@@ -18,10 +18,13 @@
 //! `mesh.fibers` is an integer in a scene; here it is a real parameter ($F$ is
 //! proportional to $N_f$).
 //!
-//! Not supported, each refused with an error naming `output.sensitivities`:
-//! `mesh.braid_angle_deg` (θ0 enters the reference geometry, the clamped end values and the
-//! default θ bounds, which are not yet generic over dual numbers); force or pressure
-//! control and a held pressure; the parameters of registered densities, and the keys that rescale them
+//! `mesh.braid_angle_deg` moves neither the scales nor these data but the reference
+//! geometry itself ([`Datum::BraidAngle`]): θ0 is carried as a dual number through the
+//! kinematics, the θ coefficients the ends fix to θ0, and the θ bounds when they are the
+//! defaults (θmin = 90° − θ0, θmax = θ0), with the coefficients held on them.
+//!
+//! Not supported, each refused with an error naming `output.sensitivities`: force or
+//! pressure control and a held pressure; the parameters of registered densities, and the keys that rescale them
 //! (the fiber keys and `mesh.radius_mm`).
 
 use crate::error::{Error, Result};
@@ -40,6 +43,7 @@ pub const SENSITIVITY_KEYS: &[(&str, &str)] = &[
     ("mesh.fibers", "N per fiber"),
     ("mesh.radius_mm", "N/mm"),
     ("mesh.height_mm", "N/mm"),
+    ("mesh.braid_angle_deg", "N/degree"),
     ("model.superquadratic.quartic_nm4[0]", "N/(N m⁴)"),
     ("model.superquadratic.quartic_nm4[1]", "N/(N m⁴)"),
     ("model.superquadratic.quartic_nm4[2]", "N/(N m⁴)"),
@@ -82,13 +86,6 @@ pub(crate) fn check_keys(keys: &[String], ctx: &KeyContext) -> Result<()> {
     for (i, k) in keys.iter().enumerate() {
         if keys[..i].contains(k) {
             return Err(refuse(format!("\"{k}\" is listed twice")));
-        }
-        if k == "mesh.braid_angle_deg" {
-            return Err(refuse(
-                "\"mesh.braid_angle_deg\" is not supported yet: θ0 enters the reference geometry, the clamped end \
-                 values and the default θ bounds, which are not yet generic over dual numbers"
-                    .into(),
-            ));
         }
         if !allowed.contains(&k.as_str()) {
             if let Some(name) = ctx.custom.filter(|n| k.starts_with(&format!("model.{n}."))) {
@@ -207,6 +204,22 @@ impl Chain {
         Chain {
             force_scale: (d.force.re, d.force.eps),
             data,
+        }
+    }
+
+    /// The chain of `mesh.braid_angle_deg` with the force scale `force_scale` (N) and the
+    /// rates $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$ of the
+    /// scene's θ bounds.
+    pub fn braid_angle(force_scale: f64, [theta_min_rate, theta_max_rate]: [f64; 2]) -> Chain {
+        Chain {
+            force_scale: (force_scale, 0.0),
+            data: vec![(
+                Datum::BraidAngle {
+                    theta_min_rate,
+                    theta_max_rate,
+                },
+                std::f64::consts::PI / 180.0,
+            )],
         }
     }
 

@@ -324,7 +324,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let inputs = inputs_of(&self.scene);
         let chains: Vec<Chain> = keys
             .iter()
-            .map(|k| Chain::of(&seeded(&inputs, self.scene.section, k)))
+            .map(|k| match k.as_str() {
+                "mesh.braid_angle_deg" => {
+                    Chain::braid_angle(self.scales.force(), self.scene.theta_bound_rates)
+                }
+                _ => Chain::of(&seeded(&inputs, self.scene.section, k)),
+            })
             .collect();
         // One implicit differentiation for the union of the data the keys move.
         let mut data = Vec::new();
