@@ -7,7 +7,49 @@ use braidmesh::apps::design::Design;
 /// meets it.
 #[test]
 fn design_search_recovers_a_target_it_evaluated_itself() {
-    let d = std::env::temp_dir().join(format!("braidmesh-design-{}", std::process::id()));
+    let solves = recovers_target("", "nm", 80);
+    eprintln!("Nelder–Mead search: {solves} path solves");
+}
+
+/// The same with `method = "gradient"`, in at most 12 path solves.
+#[test]
+fn gradient_design_search_recovers_the_target_in_few_solves() {
+    let solves = recovers_target("method = \"gradient\"\n", "gradient", 12);
+    eprintln!("gradient search: {solves} path solves");
+}
+
+/// A gradient search over a key without exact sensitivities is refused, naming the key.
+#[test]
+fn gradient_search_needs_keys_with_sensitivities() {
+    let d = std::env::temp_dir().join(format!("braidmesh-design-gk-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(
+        d.join("base.toml"),
+        include_str!("../paper_cases/paper-darboux-clamped.toml"),
+    )
+    .unwrap();
+    let spec = r#"
+name = "g"
+base = "base.toml"
+[target]
+plateau_force_n = 1.0
+plateau_width_mm = 20.0
+[vary]
+"output.probe_v_fraction" = { min = 0.2, max = 0.5 }
+[search]
+method = "gradient"
+"#;
+    std::fs::write(d.join("g.toml"), spec).unwrap();
+    let e = Design::from_file(&d.join("g.toml")).unwrap_err().to_string();
+    assert!(
+        e.contains("search.method") && e.contains("output.probe_v_fraction"),
+        "{e}"
+    );
+}
+
+/// Runs the recovery search with `search_extra` in `[search]`; returns the evaluations.
+fn recovers_target(search_extra: &str, tag: &str, budget: usize) -> usize {
+    let d = std::env::temp_dir().join(format!("braidmesh-design-{tag}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
         .replace("coefficients = 43", "coefficients = 21")
@@ -39,7 +81,10 @@ max_evaluations = 1
         )
         .replace("start = 70.0", "start = 73.0")
         .replace("start = 0.3 ", "start = 0.26 ")
-        .replace("max_evaluations = 1", "max_evaluations = 80");
+        .replace(
+            "max_evaluations = 1",
+            &format!("{search_extra}max_evaluations = {budget}"),
+        );
     std::fs::write(d.join("design.toml"), spec).unwrap();
     let design = Design::from_file(&d.join("design.toml")).unwrap();
     let start = design.evaluate(&[73.0, 0.26]).misfit;
@@ -52,7 +97,9 @@ max_evaluations = 1
     assert!(best.misfit < 2e-3, "misfit {}", best.misfit);
     let bm = best.metrics.unwrap();
     assert!((bm.plateau_mean_force_n.unwrap() - f).abs() < 0.03 * f);
-    assert!(design.log.lock().unwrap().len() <= 80);
+    let n = design.log.lock().unwrap().len();
+    assert!(n <= budget);
+    n
 }
 
 /// A budget that runs out inside a Nelder–Mead iteration (a shrink step evaluates every

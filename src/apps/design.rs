@@ -29,7 +29,10 @@
 //! derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1] (outside the
 //! box a quadratic penalty applies and the point is clamped).
 
-use super::spec::{get_key, load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
+use super::spec::{get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec};
+use crate::run::metrics::plateau_derivatives;
+use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
+use nalgebra::DMatrix;
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
 use crate::run::metrics::PlateauMetrics;
@@ -87,6 +90,24 @@ pub struct Search {
     /// The search stops once the misfit J is below this (default 1e-4).
     #[serde(default = "default_tol")]
     pub tolerance: f64,
+    /// The method (default [`Method::NelderMead`]).
+    #[serde(default)]
+    pub method: Method,
+}
+
+/// `[search] method`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// `"nelder_mead"` (default): derivative-free, argmin's Nelder–Mead, restarted once.
+    #[default]
+    NelderMead,
+    /// `"gradient"`: a projected Levenberg–Marquardt (damped Gauss–Newton) iteration on the
+    /// two residuals of the misfit, with their Jacobian from the exact force sensitivities
+    /// of each evaluated path ([`crate::run::metrics::plateau_derivatives`]): one path
+    /// solve per step tried. Every `[vary]` key needs exact sensitivities
+    /// ([`crate::run::sensitivities::SENSITIVITY_KEYS`]).
+    Gradient,
 }
 fn default_evals() -> u64 {
     150
@@ -99,6 +120,7 @@ impl Default for Search {
         Search {
             max_evaluations: default_evals(),
             tolerance: default_tol(),
+            method: Method::NelderMead,
         }
     }
 }
@@ -197,13 +219,26 @@ impl Design {
                 start,
             });
         }
+        if spec.search.method == Method::Gradient {
+            let allowed: Vec<&str> = SENSITIVITY_KEYS.iter().map(|(k, _)| *k).collect();
+            if let Some(p) = parameters.iter().find(|p| !allowed.contains(&p.key.as_str())) {
+                return Err(Error::field(
+                    "search.method",
+                    format!(
+                        "\"gradient\" needs exact sensitivities of every [vary] key; \"{}\" has none (keys with them: {})",
+                        p.key,
+                        allowed.join(", ")
+                    ),
+                ));
+            }
+        }
         let d = Design {
             spec,
             base,
             parameters,
             log: Mutex::new(Vec::new()),
         };
-        d.scene(&d.parameters.iter().map(|p| p.start).collect::<Vec<_>>())?
+        d.evaluated_scene(&d.parameters.iter().map(|p| p.start).collect::<Vec<_>>())?
             .resolve()?;
         Ok(d)
     }
@@ -225,15 +260,54 @@ impl Design {
         Scene::from_toml(&text, "design point")
     }
 
+    /// The scene the search evaluates at `values`: [`Design::scene`], with the
+    /// sensitivities to the `[vary]` keys asked for under `method = "gradient"`.
+    fn evaluated_scene(&self, values: &[f64]) -> Result<Scene> {
+        let mut scene = self.scene(values)?;
+        if self.spec.search.method == Method::Gradient {
+            scene.output.sensitivities = self.parameters.iter().map(|p| p.key.clone()).collect();
+        }
+        Ok(scene)
+    }
+
     /// Misfit of one design (and its metrics).
     pub fn evaluate(&self, values: &[f64]) -> Evaluation {
-        let t = self.spec.target;
-        let run = || -> Result<(PlateauMetrics, Option<String>)> {
-            let (m, _, failure) =
-                plateau_of(&self.scene(values)?, self.spec.metrics.plateau_fraction)?;
-            Ok((m, failure))
+        self.evaluate_with_jacobian(values).0
+    }
+
+    /// [`Design::evaluate`] and, under `method = "gradient"` for a complete path with a
+    /// plateau, the Jacobian $(d\bar F/dp_j, dw/dp_j)$ per parameter (scene units).
+    pub fn evaluate_with_jacobian(&self, values: &[f64]) -> (Evaluation, Option<Vec<[f64; 2]>>) {
+        let fraction = self.spec.metrics.plateau_fraction;
+        let mut jacobian = None;
+        let run = || -> Result<(PlateauMetrics, Option<String>, Option<Vec<[f64; 2]>>)> {
+            let r = run_for_metrics(&self.evaluated_scene(values)?, fraction)?;
+            let (m, failure) = metrics_of(&r)?;
+            let jac = if failure.is_none() && !r.sensitivity_keys.is_empty() {
+                r.sensitivity_keys
+                    .iter()
+                    .map(|k| {
+                        let col = r.column(&column_of(k))?;
+                        let (df, dw) = plateau_derivatives(&r.rows, &col, fraction)?;
+                        Some([df, dw])
+                    })
+                    .collect::<Option<Vec<_>>>()
+            } else {
+                None
+            };
+            Ok((m, failure, jac))
         };
-        match run() {
+        let outcome = run().map(|(m, failure, jac)| {
+            jacobian = jac;
+            (m, failure)
+        });
+        (self.evaluation(values, outcome), jacobian)
+    }
+
+    /// The evaluation of a design from its metrics (or why there are none).
+    fn evaluation(&self, values: &[f64], outcome: Result<(PlateauMetrics, Option<String>)>) -> Evaluation {
+        let t = self.spec.target;
+        match outcome {
             Ok((m, failure)) => {
                 let misfit = match (m.plateau_mean_force_n, m.plateau_width_mm) {
                     (Some(f), Some(w)) => {
@@ -278,8 +352,108 @@ impl Design {
         (v, pen)
     }
 
-    /// Run the search; returns the best evaluation.
+    /// Run the search with `[search] method`; returns the best evaluation.
     pub fn search(&self) -> Result<Evaluation> {
+        match self.spec.search.method {
+            Method::NelderMead => self.search_nelder_mead(),
+            Method::Gradient => self.search_gradient(),
+        }
+    }
+
+    fn log_evaluation(&self, e: Evaluation) {
+        self.log.lock().unwrap_or_else(|e| e.into_inner()).push(e);
+    }
+
+    fn evaluations(&self) -> u64 {
+        self.log.lock().map(|l| l.len() as u64).unwrap_or(0)
+    }
+
+    fn best(&self) -> Result<Evaluation> {
+        self.log
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+            .min_by(|a, b| a.misfit.total_cmp(&b.misfit))
+            .cloned()
+            .ok_or_else(|| Error::NotConverged {
+                level: 0,
+                reason: "no design evaluated".into(),
+            })
+    }
+
+    /// `method = "gradient"`: projected Levenberg–Marquardt on the scaled parameters
+    /// $u \in [0, 1]^m$ with the residuals $r = ((\bar F - F_\star)/F_\star, (w - w_\star)/w_\star)$
+    /// (the misfit is $|r|^2$) and their exact-sensitivity Jacobian $J$: the step solves
+    /// $(J^\top J + \mu\,\mathrm{diag}(J^\top J))\,\Delta u = -J^\top r$ and is clipped to the box; an
+    /// accepted step (lower misfit) divides μ by 3, a rejected one multiplies it by 4. It
+    /// stops at the tolerance, the budget, a point without a plateau (no Jacobian), or
+    /// once μ exceeds 1e8.
+    fn search_gradient(&self) -> Result<Evaluation> {
+        let m = self.parameters.len();
+        let t = self.spec.target;
+        let spans: Vec<f64> = self.parameters.iter().map(|p| p.max - p.min).collect();
+        let mut u: Vec<f64> = self
+            .parameters
+            .iter()
+            .map(|p| (p.start - p.min) / (p.max - p.min))
+            .collect();
+        let (e, mut jac) = self.evaluate_with_jacobian(&self.to_values(&u).0);
+        let mut current = e.clone();
+        self.log_evaluation(e);
+        let mut mu = 1e-3;
+        while current.misfit > self.spec.search.tolerance
+            && self.evaluations() < self.spec.search.max_evaluations
+            && mu < 1e8
+        {
+            let (Some(j), Some(metrics)) = (&jac, &current.metrics) else {
+                break;
+            };
+            let (Some(f), Some(w)) = (metrics.plateau_mean_force_n, metrics.plateau_width_mm) else {
+                break;
+            };
+            let r = [
+                (f - t.plateau_force_n) / t.plateau_force_n,
+                (w - t.plateau_width_mm) / t.plateau_width_mm,
+            ];
+            // J in the scaled parameters: dr_i/du_j
+            let jr = DMatrix::from_fn(2, m, |i, k| {
+                j[k][i] * spans[k] / if i == 0 { t.plateau_force_n } else { t.plateau_width_mm }
+            });
+            let jtj = jr.transpose() * &jr;
+            let mut a = jtj.clone();
+            for k in 0..m {
+                a[(k, k)] += mu * jtj[(k, k)].max(1e-12);
+            }
+            let g = jr.transpose() * DVector::from_row_slice(&r);
+            let Some(step) = a.lu().solve(&(-g)) else {
+                mu *= 4.0;
+                continue;
+            };
+            let trial: Vec<f64> = u
+                .iter()
+                .zip(step.iter())
+                .map(|(ui, si)| (ui + si).clamp(0.0, 1.0))
+                .collect();
+            if trial == u {
+                break; // the step is clipped away: a corner of the box
+            }
+            let (e, tj) = self.evaluate_with_jacobian(&self.to_values(&trial).0);
+            let better = e.misfit < current.misfit;
+            self.log_evaluation(e.clone());
+            if better {
+                u = trial;
+                current = e;
+                jac = tj;
+                mu /= 3.0;
+            } else {
+                mu *= 4.0;
+            }
+        }
+        self.best()
+    }
+
+    /// `method = "nelder_mead"`.
+    fn search_nelder_mead(&self) -> Result<Evaluation> {
         let m = self.parameters.len();
         let u0: Vec<f64> = self
             .parameters

@@ -115,19 +115,31 @@ pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value>
 /// of levels solved, and the failure that stopped the path early, if any: one call of the
 /// pipeline ([`Simulation::run_with`]).
 pub fn plateau_of(scene: &Scene, fraction: f64) -> Result<(PlateauMetrics, usize, Option<String>)> {
+    let r = run_for_metrics(scene, fraction)?;
+    let (m, failure) = metrics_of(&r)?;
+    Ok((m, r.rows.len(), failure))
+}
+
+/// The run of [`plateau_of`]: the pipeline without profiles, with the plateau metrics at
+/// threshold `fraction`.
+pub fn run_for_metrics(scene: &Scene, fraction: f64) -> Result<crate::run::RunResult> {
     let sim = Simulation::new(&scene.resolve()?)?;
     let options = RunOptions {
         profiles: false,
         plateau_fraction: Some(fraction),
         ..RunOptions::default()
     };
-    let r = sim.run_with(&options, |_| {});
-    let m = r.metrics.ok_or_else(|| Error::NotConverged {
+    Ok(sim.run_with(&options, |_| {}))
+}
+
+/// The metrics of a run and its failure message; an error if it has no metrics.
+pub fn metrics_of(r: &crate::run::RunResult) -> Result<(PlateauMetrics, Option<String>)> {
+    let m = r.metrics.clone().ok_or_else(|| Error::NotConverged {
         level: 0,
         reason: r
             .failure
             .as_ref()
             .map_or("no level solved".into(), |f| f.message.clone()),
     })?;
-    Ok((m, r.rows.len(), r.failure.map(|f| f.message)))
+    Ok((m, r.failure.as_ref().map(|f| f.message.clone())))
 }

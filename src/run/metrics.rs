@@ -125,28 +125,18 @@ impl PlateauMetrics {
                 d[i]
             }
         };
-        let interp_f = |x: f64| -> f64 {
-            for i in 1..d.len() {
-                if x <= d[i] {
-                    let t = (x - d[i - 1]) / (d[i] - d[i - 1]);
-                    return f[i - 1] + t * (f[i] - f[i - 1]);
-                }
-            }
-            f[f.len() - 1]
-        };
+        let interp_f = |x: f64| -> f64 { interpolate(&d, &f, x) };
         let mut start = None;
         let mut end = None;
         let mut open = false;
-        if k0.is_finite() && k0 > 0.0 {
-            if let Some(i0) = (1..rows.len()).find(|&i| k[i] < thr) {
-                let s = lerp(i0, &k, thr);
-                start = Some(s);
-                match (i0 + 1..rows.len()).find(|&i| k[i].is_nan() || k[i] >= thr) {
-                    Some(i1) => end = Some(lerp(i1, &k, thr)),
-                    None => {
-                        end = Some(d[d.len() - 1]);
-                        open = true;
-                    }
+        if let Some((i0, i1)) = plateau_levels(&k, thr) {
+            let s = lerp(i0, &k, thr);
+            start = Some(s);
+            match i1 {
+                Some(i1) => end = Some(lerp(i1, &k, thr)),
+                None => {
+                    end = Some(d[d.len() - 1]);
+                    open = true;
                 }
             }
         }
@@ -237,4 +227,86 @@ impl PlateauMetrics {
             self.final_displacement_mm
         )
     }
+}
+
+/// The levels where the plateau starts (the first level after the unloaded one with
+/// $k <$ `thr`) and ends (the next level with $k \ge$ `thr` or undefined; `None`: still
+/// open at the last level); `None` without a plateau or a usable $k_0 = k[0]$.
+fn plateau_levels(k: &[f64], thr: f64) -> Option<(usize, Option<usize>)> {
+    let k0 = *k.first()?;
+    if !(k0.is_finite() && k0 > 0.0) {
+        return None;
+    }
+    let i0 = (1..k.len()).find(|&i| k[i] < thr)?;
+    Some((
+        i0,
+        (i0 + 1..k.len()).find(|&i| k[i].is_nan() || k[i] >= thr),
+    ))
+}
+
+/// `y` interpolated linearly in `d` at `x` (the last value beyond the last level).
+fn interpolate(d: &[f64], y: &[f64], x: f64) -> f64 {
+    for i in 1..d.len() {
+        if x <= d[i] {
+            let t = (x - d[i - 1]) / (d[i] - d[i - 1]);
+            return y[i - 1] + t * (y[i] - y[i - 1]);
+        }
+    }
+    y[y.len() - 1]
+}
+
+/// The derivatives $d\bar F/dp$ (N per unit of p) and $dw/dp$ (mm per unit of p) of the
+/// plateau's mean force and width ([`PlateauMetrics::from_path`]) of the path `rows`, for a
+/// parameter p with the exact $dF/dp$ of each level in `dforce`
+/// ([`crate::run::sensitivities`]), by the chain rule through the metric definitions: the
+/// trapezoidal mean over $[s, e]$ of the linearly interpolated force, and the ends $s$, $e$
+/// where the interpolated stiffness crosses `fraction` · $k_0$.
+///
+/// The ends move with $dk/dp = d^2F/d\delta\,dp$ at the levels next to them, which is taken as
+/// the difference quotient in δ of the exact `dforce` over the neighbouring levels (central,
+/// one-sided at the first and last level): the one approximation, at no extra solve.
+/// `None` without a plateau (or fewer than 3 levels).
+pub fn plateau_derivatives(rows: &[LevelRow], dforce: &[f64], fraction: f64) -> Option<(f64, f64)> {
+    let n = rows.len();
+    if n < 3 || dforce.len() != n {
+        return None;
+    }
+    let d: Vec<f64> = rows.iter().map(|r| r.displacement_mm).collect();
+    let f: Vec<f64> = rows.iter().map(|r| r.force_n).collect();
+    let k: Vec<f64> = rows.iter().map(|r| r.stiffness_n_per_mm).collect();
+    let dk: Vec<f64> = (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            (dforce[b] - dforce[a]) / (d[b] - d[a])
+        })
+        .collect();
+    let thr = fraction * k[0];
+    let dthr = fraction * dk[0];
+    let (i0, i1) = plateau_levels(&k, thr)?;
+    // δ where k crosses the threshold between levels i − 1 and i, and its derivative
+    let cross = |i: usize| -> (f64, f64) {
+        let t = (thr - k[i - 1]) / (k[i] - k[i - 1]);
+        if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
+            return (d[i - 1] + t.clamp(0.0, 1.0) * (d[i] - d[i - 1]), 0.0);
+        }
+        let dt = (dthr - dk[i - 1] - t * (dk[i] - dk[i - 1])) / (k[i] - k[i - 1]);
+        (d[i - 1] + t * (d[i] - d[i - 1]), dt * (d[i] - d[i - 1]))
+    };
+    let (s, ds) = cross(i0);
+    let (e, de) = i1.map_or((d[n - 1], 0.0), cross);
+    if !(e > s) {
+        return None;
+    }
+    let mut xs = vec![s];
+    xs.extend(d.iter().copied().filter(|&x| x > s && x < e));
+    xs.push(e);
+    let trapezoid = |y: &[f64]| -> f64 {
+        xs.windows(2)
+            .map(|x| 0.5 * (interpolate(&d, y, x[0]) + interpolate(&d, y, x[1])) * (x[1] - x[0]))
+            .sum()
+    };
+    let mean = trapezoid(&f) / (e - s);
+    let darea = trapezoid(dforce) + interpolate(&d, &f, e) * de - interpolate(&d, &f, s) * ds;
+    let dmean = (darea - mean * (de - ds)) / (e - s);
+    Some((dmean, de - ds))
 }
