@@ -25,9 +25,11 @@
 //! \left(\frac{w - w_\star}{w_\star}\right)^2$ with the plateau metrics of
 //! [`crate::run::metrics`]; a design without a plateau scores $J = 10 + (k_{min}/k_0)^2$, which
 //! still points toward softer designs. The plateau metrics are not smooth in the
-//! parameters (thresholds on the tangent stiffness over discrete levels), so the search is
-//! derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1] (outside the
-//! box a quadratic penalty applies and the point is clamped).
+//! parameters (thresholds on the tangent stiffness over discrete levels), so the default
+//! search is derivative-free: argmin's Nelder–Mead on the parameters scaled to [0, 1]
+//! (outside the box a quadratic penalty applies and the point is clamped). With
+//! `[search] method = "gradient"` it is a projected Levenberg–Marquardt iteration with the
+//! Jacobian of the metrics from the exact force sensitivities ([`Method::Gradient`]).
 
 use super::spec::{get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec};
 use crate::run::metrics::plateau_derivatives;
@@ -94,6 +96,11 @@ pub struct Search {
     #[serde(default)]
     pub method: Method,
 }
+
+/// The gradient search stops once a step moves no parameter by more than this fraction of
+/// its range: the plateau width jumps where the lock onset moves from level to level, and
+/// steps this small only probe that jump.
+pub const MIN_STEP: f64 = 1e-6;
 
 /// `[search] method`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -387,7 +394,7 @@ impl Design {
     /// $(J^\top J + \mu\,\mathrm{diag}(J^\top J))\,\Delta u = -J^\top r$ and is clipped to the box; an
     /// accepted step (lower misfit) divides μ by 3, a rejected one multiplies it by 4. It
     /// stops at the tolerance, the budget, a point without a plateau (no Jacobian), or
-    /// once μ exceeds 1e8.
+    /// once μ exceeds 1e8 or the step is below [`MIN_STEP`] of every parameter's range.
     fn search_gradient(&self) -> Result<Evaluation> {
         let m = self.parameters.len();
         let t = self.spec.target;
@@ -434,8 +441,9 @@ impl Design {
                 .zip(step.iter())
                 .map(|(ui, si)| (ui + si).clamp(0.0, 1.0))
                 .collect();
-            if trial == u {
-                break; // the step is clipped away: a corner of the box
+            if u.iter().zip(&trial).all(|(a, b)| (a - b).abs() < MIN_STEP) {
+                // The step is below MIN_STEP of every range (or clipped away at the box).
+                break;
             }
             let (e, tj) = self.evaluate_with_jacobian(&self.to_values(&trial).0);
             let better = e.misfit < current.misfit;
