@@ -168,13 +168,7 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
     /// $W(u - u_0)/\sin\theta_0$ for given rod strains $u$.
     pub fn energy_of_strains<D: DualNum<f64> + Copy>(&self, u: [D; 3]) -> D {
-        strain_energy(
-            &self.reference,
-            self.u0,
-            &self.density,
-            &self.stiffness,
-            u,
-        )
+        strain_energy(&self.reference, self.u0, &self.density, &self.stiffness, u)
     }
 
     /// Field values at every quadrature point.

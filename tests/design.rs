@@ -40,7 +40,9 @@ plateau_width_mm = 20.0
 method = "gradient"
 "#;
     std::fs::write(d.join("g.toml"), spec).unwrap();
-    let e = Design::from_file(&d.join("g.toml")).unwrap_err().to_string();
+    let e = Design::from_file(&d.join("g.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("search.method") && e.contains("output.probe_v_fraction"),
         "{e}"

@@ -18,8 +18,14 @@ fn base(phi: &str, lock_front: &str, extra: &str) -> Scene {
         )
         .replace("coefficients = 43", "coefficients = 13")
         .replace("levels = 41", "levels = 6")
-        .replace("final_displacement_mm = 50.0", "final_displacement_mm = 40.0")
-        .replace("profiles_at_mm = [0, 10, 20, 30, 40, 50]", "profiles_at_mm = []")
+        .replace(
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 40.0",
+        )
+        .replace(
+            "profiles_at_mm = [0, 10, 20, 30, 40, 50]",
+            "profiles_at_mm = []",
+        )
         + extra
         + "\n[solver]\ngradient_tolerance = 1e-12\nheight_tolerance = 1e-13\n";
     Scene::from_toml(&text, "sensitivities").expect("the scene parses")
@@ -45,7 +51,11 @@ fn nudge(s: &Scene, key: &str, dv: f64) -> Scene {
                 .trim_end_matches(']')
                 .parse()
                 .expect("a quartic key");
-            s.model.superquadratic.as_mut().expect("superquadratic").quartic_nm4[j] += dv;
+            s.model
+                .superquadratic
+                .as_mut()
+                .expect("superquadratic")
+                .quartic_nm4[j] += dv;
         }
     }
     s.output.sensitivities.clear();
@@ -245,7 +255,11 @@ fn binary_writes_the_columns_in_units_of_the_keys() {
         .arg(d.join("out"))
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let csv = std::fs::read_to_string(d.join("out").join("path.csv")).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

@@ -31,15 +31,17 @@
 //! `[search] method = "gradient"` it is a projected Levenberg–Marquardt iteration with the
 //! Jacobian of the metrics from the exact force sensitivities ([`Method::Gradient`]).
 
-use super::spec::{get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec};
-use crate::run::metrics::plateau_derivatives;
-use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
-use nalgebra::DMatrix;
+use super::spec::{
+    get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
+};
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
+use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
+use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
+use nalgebra::DMatrix;
 use nalgebra::DVector;
 use serde::Deserialize;
 use std::path::Path;
@@ -228,7 +230,10 @@ impl Design {
         }
         if spec.search.method == Method::Gradient {
             let allowed: Vec<&str> = SENSITIVITY_KEYS.iter().map(|(k, _)| *k).collect();
-            if let Some(p) = parameters.iter().find(|p| !allowed.contains(&p.key.as_str())) {
+            if let Some(p) = parameters
+                .iter()
+                .find(|p| !allowed.contains(&p.key.as_str()))
+            {
                 return Err(Error::field(
                     "search.method",
                     format!(
@@ -287,7 +292,8 @@ impl Design {
     pub fn evaluate_with_jacobian(&self, values: &[f64]) -> (Evaluation, Option<Vec<[f64; 2]>>) {
         let fraction = self.spec.metrics.plateau_fraction;
         let mut jacobian = None;
-        let run = || -> Result<(PlateauMetrics, Option<String>, Option<Vec<[f64; 2]>>)> {
+        type Outcome = (PlateauMetrics, Option<String>, Option<Vec<[f64; 2]>>);
+        let run = || -> Result<Outcome> {
             let r = run_for_metrics(&self.evaluated_scene(values)?, fraction)?;
             let (m, failure) = metrics_of(&r)?;
             let jac = if failure.is_none() && !r.sensitivity_keys.is_empty() {
@@ -312,7 +318,11 @@ impl Design {
     }
 
     /// The evaluation of a design from its metrics (or why there are none).
-    fn evaluation(&self, values: &[f64], outcome: Result<(PlateauMetrics, Option<String>)>) -> Evaluation {
+    fn evaluation(
+        &self,
+        values: &[f64],
+        outcome: Result<(PlateauMetrics, Option<String>)>,
+    ) -> Evaluation {
         let t = self.spec.target;
         match outcome {
             Ok((m, failure)) => {
@@ -415,7 +425,8 @@ impl Design {
             let (Some(j), Some(metrics)) = (&jac, &current.metrics) else {
                 break;
             };
-            let (Some(f), Some(w)) = (metrics.plateau_mean_force_n, metrics.plateau_width_mm) else {
+            let (Some(f), Some(w)) = (metrics.plateau_mean_force_n, metrics.plateau_width_mm)
+            else {
                 break;
             };
             let r = [
@@ -424,7 +435,12 @@ impl Design {
             ];
             // J in the scaled parameters: dr_i/du_j
             let jr = DMatrix::from_fn(2, m, |i, k| {
-                j[k][i] * spans[k] / if i == 0 { t.plateau_force_n } else { t.plateau_width_mm }
+                j[k][i] * spans[k]
+                    / if i == 0 {
+                        t.plateau_force_n
+                    } else {
+                        t.plateau_width_mm
+                    }
             });
             let jtj = jr.transpose() * &jr;
             let mut a = jtj.clone();

@@ -9,7 +9,11 @@ use std::ops::{Add, Div, Mul, Sub};
 /// Arithmetic of a dual number with the data `T` of a [`Reference`] (`+ − × ÷` giving
 /// `Self`): every [`DualNum<f64>`] has it with `T = f64`, and a dual type with itself.
 pub trait WithData<T>:
-    Add<T, Output = Self> + Sub<T, Output = Self> + Mul<T, Output = Self> + Div<T, Output = Self> + Sized
+    Add<T, Output = Self>
+    + Sub<T, Output = Self>
+    + Mul<T, Output = Self>
+    + Div<T, Output = Self>
+    + Sized
 {
 }
 impl<T, D> WithData<T> for D where
@@ -79,7 +83,11 @@ impl<T: DualNum<f64> + Copy> Reference<T> {
     /// Volume enclosed per unit reference height, $\pi r^2 z_{,v}$ (the integrand of
     /// $V = \int_0^{H_0}\pi r^2 z_{,v}\,dv$, the volume between the end planes); `None`
     /// where [`Self::z_v`] is.
-    pub fn volume_rate<D: DualNum<f64> + Copy + WithData<T>>(&self, theta: D, theta_v: D) -> Option<D> {
+    pub fn volume_rate<D: DualNum<f64> + Copy + WithData<T>>(
+        &self,
+        theta: D,
+        theta_v: D,
+    ) -> Option<D> {
         let zv = self.z_v(theta, theta_v)?;
         Some(self.area(theta) * zv)
     }

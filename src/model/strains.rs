@@ -70,7 +70,12 @@ impl<T: DualNum<f64> + Copy> Reference<T> {
     /// The rotation of Eq. 19 from Darboux-frame strains `y` to rod strains, by the
     /// misalignment φ (split from [`Reference::strains`] so that the assembly can
     /// differentiate `y` in the three θ inputs only).
-    pub fn rotate_strains<D: DualNum<f64> + Copy + WithData<T>>(&self, y: [D; 3], phi: D, phi_v: D) -> [D; 3] {
+    pub fn rotate_strains<D: DualNum<f64> + Copy + WithData<T>>(
+        &self,
+        y: [D; 3],
+        phi: D,
+        phi_v: D,
+    ) -> [D; 3] {
         let [y1, y2, y3] = y;
         let (sp, cp) = phi.sin_cos();
         [cp * y1 + sp * y2, cp * y2 - sp * y1, y3 + phi_v * self.sin0]

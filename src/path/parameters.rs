@@ -46,12 +46,12 @@
 //! patch alone.
 
 use crate::assembly::{local_fields, strain_energy, BraidProblem};
-use crate::model::geometry::Reference;
-use crate::solver::active_set;
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, Stiffness};
+use crate::model::geometry::Reference;
 use crate::model::strains::Local;
 use crate::path::sensitivity::{first_order, inadmissible, singular};
+use crate::solver::active_set;
 use crate::solver::problem::ConstrainedProblem;
 use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
@@ -131,11 +131,15 @@ pub fn force_sensitivities<W: EnergyDensity>(
                 (r, dh)
             }
             Datum::Stiffness(i) => (
-                energy_rhs(p, &fields, &|du, k| p.density.stiffness_derivative(i, du, k))?,
+                energy_rhs(p, &fields, &|du, k| {
+                    p.density.stiffness_derivative(i, du, k)
+                })?,
                 0.0,
             ),
             Datum::Density(j) => (
-                energy_rhs(p, &fields, &|du, k| p.density.parameter_derivative(j, du, k))?,
+                energy_rhs(p, &fields, &|du, k| {
+                    p.density.parameter_derivative(j, du, k)
+                })?,
                 0.0,
             ),
         };
@@ -192,7 +196,10 @@ fn energy_rhs<W: EnergyDensity>(
                     d
                 }
             });
-            let u = p.reference.strains(&local_of(&y)).ok_or_else(inadmissible)?;
+            let u = p
+                .reference
+                .strains(&local_of(&y))
+                .ok_or_else(inadmissible)?;
             let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
             let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
             *g = v.eps;
@@ -318,7 +325,10 @@ fn energy_patch_rates<W: EnergyDensity>(
                 Dual64::from_re(0.0)
             }
         });
-        let u = p.reference.strains(&local_of(&y)).ok_or_else(inadmissible)?;
+        let u = p
+            .reference
+            .strains(&local_of(&y))
+            .ok_or_else(inadmissible)?;
         let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
         let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
         out[patch_of(q.v, fronts)] += q.weight * (s * v).eps;
@@ -531,9 +541,7 @@ fn braid_angle_rates<W: EnergyDensity>(
                 dh += q.weight * z.eps2;
             }
         }
-        p.disc
-            .chain(q)
-            .add_gradient::<5>(q.weight, &local, &mut r);
+        p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
         if let Some(fr) = fronts {
             // (l + ε₂ dl) / s^k with s = 1 + ε₁: ∂ε₁∂θ0 [s L]
             let y: [HyperDual64; 5] = std::array::from_fn(|b| {

@@ -294,7 +294,7 @@ pub fn plateau_derivatives(rows: &[LevelRow], dforce: &[f64], fraction: f64) -> 
     };
     let (s, ds) = cross(i0);
     let (e, de) = i1.map_or((d[n - 1], 0.0), cross);
-    if !(e > s) {
+    if e.partial_cmp(&s) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let mut xs = vec![s];

@@ -340,12 +340,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 }
             }
         }
-        let g = crate::path::parameters::force_sensitivities(
-            problem,
-            &pt.x,
-            -pt.force,
-            &data,
-        )?;
+        let g = crate::path::parameters::force_sensitivities(problem, &pt.x, -pt.force, &data)?;
         let delta = pt.displacement * self.scales.length;
         Ok(chains
             .iter()
