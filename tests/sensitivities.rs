@@ -1,0 +1,293 @@
+//! `[output] sensitivities`: the exact dF/dp of the path against central finite differences
+//! of solved paths, for every supported key, φ ≡ 0 and φ free, at levels before and inside
+//! the locked regime; the scene rules; the `path.csv` columns.
+
+mod scratch;
+
+use braidmesh::io::scene::Scene;
+use braidmesh::run::sensitivities::column_of;
+use braidmesh::{run, RunResult, PAPER_CASE};
+
+/// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the
+/// lock onset lies between 32 and 40 mm), lock-front formulation `lock_front`, tight
+/// solver tolerances (the finite differences divide the solver's error by h).
+fn base(phi: &str, lock_front: &str, extra: &str) -> Scene {
+    let text = PAPER_CASE
+        .replace("phi = \"zero\"", &format!("phi = \"{phi}\""))
+        .replace(
+            "quadrature_points = 3",
+            &format!("quadrature_points = 3\nlock_front = \"{lock_front}\""),
+        )
+        .replace("coefficients = 43", "coefficients = 13")
+        .replace("levels = 41", "levels = 6")
+        .replace(
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 40.0",
+        )
+        .replace(
+            "profiles_at_mm = [0, 10, 20, 30, 40, 50]",
+            "profiles_at_mm = []",
+        )
+        + extra
+        + "\n[solver]\ngradient_tolerance = 1e-12\nheight_tolerance = 1e-13\n";
+    Scene::from_toml(&text, "sensitivities").expect("the scene parses")
+}
+
+/// The scene with the value of `key` moved by `dv` (in the key's unit).
+fn nudge(s: &Scene, key: &str, dv: f64) -> Scene {
+    let mut s = s.clone();
+    let add = |v: &mut Option<f64>| *v = Some(v.expect("set") + dv);
+    match key {
+        "fiber.diameter_mm" => add(&mut s.fiber.diameter_mm),
+        "fiber.young_modulus_gpa" => add(&mut s.fiber.young_modulus_gpa),
+        "fiber.poisson_ratio" => add(&mut s.fiber.poisson_ratio),
+        "fiber.bending_stiffness_nm2" => add(&mut s.fiber.bending_stiffness_nm2),
+        "fiber.torsional_stiffness_nm2" => add(&mut s.fiber.torsional_stiffness_nm2),
+        "mesh.fibers" => s.mesh.fibers += dv as i64,
+        "mesh.radius_mm" => s.mesh.radius_mm += dv,
+        "mesh.height_mm" => s.mesh.height_mm += dv,
+        "mesh.braid_angle_deg" => s.mesh.braid_angle_deg += dv,
+        k => {
+            let j: usize = k
+                .trim_start_matches("model.superquadratic.quartic_nm4[")
+                .trim_end_matches(']')
+                .parse()
+                .expect("a quartic key");
+            s.model
+                .superquadratic
+                .as_mut()
+                .expect("superquadratic")
+                .quartic_nm4[j] += dv;
+        }
+    }
+    s.output.sensitivities.clear();
+    s
+}
+
+fn solved(s: &Scene) -> RunResult {
+    let r = run(s).expect("the scene is valid");
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    r
+}
+
+/// For each key with its finite-difference step: the exact column against
+/// (F(p + h) − F(p − h)) / 2h at every level, within 1e-6 of the largest |dF/dp| of the
+/// path (the central difference's own error, O(h²) plus the solver's error over h, is at
+/// most 1.6e-7 of it at these steps, measured on these scenes). Returns the result.
+fn check_keys(scene: &Scene, keys: &[(&str, f64)]) -> RunResult {
+    let mut s = scene.clone();
+    s.output.sensitivities = keys.iter().map(|(k, _)| k.to_string()).collect();
+    let r = solved(&s);
+    assert_eq!(r.rows.len(), 6);
+    for &(key, h) in keys {
+        let exact = r.column(&column_of(key)).expect("the column");
+        let plus = solved(&nudge(scene, key, h));
+        let minus = solved(&nudge(scene, key, -h));
+        let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0, "{key}: dF/dp vanishes along the path");
+        for (i, e) in exact.iter().enumerate() {
+            let fd = (plus.rows[i].force_n - minus.rows[i].force_n) / (2.0 * h);
+            assert!(
+                (e - fd).abs() <= 1e-6 * scale,
+                "{key} at {} mm: exact {e:e}, central difference {fd:e} (scale {scale:e})",
+                r.rows[i].displacement_mm
+            );
+        }
+    }
+    r
+}
+
+const SECTION_KEYS: [(&str, f64); 6] = [
+    ("fiber.diameter_mm", 1e-4),
+    ("fiber.young_modulus_gpa", 1e-3),
+    ("fiber.poisson_ratio", 1e-4),
+    ("mesh.fibers", 2.0),
+    ("mesh.radius_mm", 1e-3),
+    ("mesh.height_mm", 1e-2),
+];
+
+fn section_keys(phi: &str, lock_front: &str) {
+    let r = check_keys(&base(phi, lock_front, ""), &SECTION_KEYS);
+    // Levels before the locked regime and inside it are both checked, the locked one on
+    // its fitted discretization with `lock_front = "fitted"`.
+    let locked: Vec<f64> = r.rows.iter().map(|row| row.locked_length_mm).collect();
+    assert!(
+        locked[1] == 0.0 && *locked.last().unwrap() > 0.0,
+        "{locked:?}"
+    );
+    assert_eq!(r.fitted.last().unwrap().is_some(), lock_front == "fitted");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_zero_coefficient_bounds() {
+    section_keys("zero", "coefficient_bounds");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_free_coefficient_bounds() {
+    section_keys("free", "coefficient_bounds");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_zero_fitted() {
+    section_keys("zero", "fitted");
+}
+
+#[test]
+fn section_keys_match_finite_differences_phi_free_fitted() {
+    section_keys("free", "fitted");
+}
+
+fn stiffness_and_quartic_keys(lock_front: &str) {
+    let mut s = base(
+        "zero",
+        lock_front,
+        "\n[model.superquadratic]\nquartic_nm4 = [2e-11, 3e-11, 1e-11]\n",
+    );
+    s.model.energy = "superquadratic".to_string().into();
+    s.fiber.diameter_mm = None;
+    s.fiber.young_modulus_gpa = None;
+    s.fiber.poisson_ratio = None;
+    s.fiber.bending_stiffness_nm2 = Some(1.12e-6);
+    s.fiber.torsional_stiffness_nm2 = Some(7.85e-7);
+    check_keys(
+        &s,
+        &[
+            ("fiber.bending_stiffness_nm2", 1e-10),
+            ("fiber.torsional_stiffness_nm2", 1e-10),
+            ("model.superquadratic.quartic_nm4[0]", 1e-14),
+            ("model.superquadratic.quartic_nm4[1]", 1e-14),
+            ("model.superquadratic.quartic_nm4[2]", 1e-14),
+        ],
+    );
+}
+
+#[test]
+fn stiffness_and_quartic_keys_match_finite_differences_coefficient_bounds() {
+    stiffness_and_quartic_keys("coefficient_bounds");
+}
+
+#[test]
+fn stiffness_and_quartic_keys_match_finite_differences_fitted() {
+    stiffness_and_quartic_keys("fitted");
+}
+
+/// The braid angle θ0 moves the reference geometry, the clamped end values and, when they
+/// are the defaults, the θ bounds with the coefficients held on them: with θmax = 75° given
+/// (θmin = 19° given), and with both bounds the defaults (θmin = 90° − θ0, θmax = θ0),
+/// both formulations, φ ≡ 0 and φ free.
+#[test]
+fn braid_angle_matches_finite_differences() {
+    for lock_front in ["coefficient_bounds", "fitted"] {
+        for phi in ["zero", "free"] {
+            let mut given = base(phi, lock_front, "");
+            given.mesh.theta_max_deg = Some(75.0);
+            let mut defaults = base(phi, lock_front, "");
+            defaults.mesh.theta_min_deg = None;
+            defaults.mesh.theta_max_deg = None;
+            for s in [given, defaults] {
+                let r = check_keys(&s, &[("mesh.braid_angle_deg", 1e-3)]);
+                assert!(r.rows.last().unwrap().locked_length_mm > 0.0);
+            }
+        }
+    }
+}
+
+/// Without `[output] sensitivities` nothing is computed and no column is written.
+#[test]
+fn only_computed_when_requested() {
+    let r = solved(&base("zero", "fitted", ""));
+    assert!(r.sensitivity_keys.is_empty() && r.sensitivities.is_empty());
+    let csv = braidmesh::io::output::path_csv(&r).unwrap();
+    assert!(!csv.contains("dforce_d_"));
+}
+
+/// Unknown and unsupported keys and combinations are errors naming
+/// `output.sensitivities` (and, for an unknown key, listing the allowed ones).
+#[test]
+fn scene_rules() {
+    let err = |s: &Scene| s.resolve().expect_err("refused").to_string();
+    let mut s = base("zero", "fitted", "");
+    s.output.sensitivities = vec!["mesh.colour".into()];
+    let e = err(&s);
+    assert!(
+        e.contains("output.sensitivities") && e.contains("mesh.radius_mm"),
+        "{e}"
+    );
+    s.output.sensitivities = vec!["mesh.height_mm".into(), "mesh.height_mm".into()];
+    assert!(err(&s).contains("twice"));
+    s.output.sensitivities = vec!["fiber.bending_stiffness_nm2".into()];
+    assert!(err(&s).contains("stiffnesses"));
+    s.output.sensitivities = vec!["model.superquadratic.quartic_nm4[0]".into()];
+    assert!(err(&s).contains("superquadratic"));
+    s.output.sensitivities = vec!["mesh.height_mm".into()];
+    s.loading.control = braidmesh::Control::Force;
+    s.loading.final_displacement_mm = None;
+    s.loading.final_force_n = Some(1.0);
+    assert!(err(&s).contains("displacement"), "{}", err(&s));
+    // The default scene takes them.
+    let mut d = Scene::from_toml(PAPER_CASE, "paper").unwrap();
+    d.output.sensitivities = vec!["mesh.height_mm".into(), "fiber.diameter_mm".into()];
+    assert_eq!(d.resolve().unwrap().sensitivities().len(), 2);
+}
+
+/// Through the binary: the columns appear in `path.csv` in N per unit of the key. With the
+/// quadratic W the force is N_f B₁/R₀² times a function of the scaled data, and B₁ ∝ E d⁴
+/// leaves the scaled data unchanged, so per fiber dF/dN_f = F/N_f, per mm dF/dd = 4F/d and
+/// per GPa dF/dE = F/E, row by row.
+#[test]
+fn binary_writes_the_columns_in_units_of_the_keys() {
+    let d = scratch::scratch("sens", "cli");
+    let text = PAPER_CASE
+        .replace("levels = 41", "levels = 5")
+        .replace("final_displacement_mm = 50.0", "final_displacement_mm = 40.0")
+        .replace("probe_v_fraction = 0.36", "probe_v_fraction = 0.36\nsensitivities = [\"mesh.fibers\", \"fiber.diameter_mm\", \"fiber.young_modulus_gpa\", \"mesh.height_mm\"]");
+    scratch::write(&d, "s.toml", &text);
+    let st = scratch::bin(&d, &["run", "s.toml", "--out", "out"]);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let csv = std::fs::read_to_string(d.join("out").join("path.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|c| *c == name).expect(name);
+    let (f, nf, dd, de, dh) = (
+        col("force_N"),
+        col("dforce_d_mesh_fibers"),
+        col("dforce_d_fiber_diameter_mm"),
+        col("dforce_d_fiber_young_modulus_gpa"),
+        col("dforce_d_mesh_height_mm"),
+    );
+    let mut rows = 0;
+    for line in lines {
+        let v: Vec<&str> = line.split(',').collect();
+        let x = |i: usize| v[i].parse::<f64>().unwrap();
+        let force = x(f);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1e-12);
+        assert!(close(x(nf), force / 144.0), "{line}");
+        assert!(close(x(dd), 4.0 * force / 0.275), "{line}");
+        assert!(close(x(de), force / 4.0), "{line}");
+        assert!(x(dh).is_finite());
+        rows += 1;
+    }
+    assert_eq!(rows, 5);
+    // An unknown key: one stderr line naming `output.sensitivities`, exit code 1.
+    let bad = PAPER_CASE.replace(
+        "probe_v_fraction = 0.36",
+        "probe_v_fraction = 0.36\nsensitivities = [\"mesh.colour\"]",
+    );
+    std::fs::write(d.join("bad.toml"), bad).unwrap();
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_braidmesh"))
+        .arg("run")
+        .arg(d.join("bad.toml"))
+        .arg("--out")
+        .arg(d.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&st.stderr);
+    assert_eq!(st.status.code(), Some(1));
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("output.sensitivities"), "{err}");
+}
