@@ -14,6 +14,7 @@
 //! $E^* = \tilde E - p\\,V$ with the enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$;
 //! without a pressure the volume is not part of the problem at all.
 
+use crate::discretization::bspline::Basis;
 use crate::discretization::Discretization;
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::geometry::Reference;
@@ -388,40 +389,72 @@ impl<W: EnergyDensity> BraidProblem<W> {
 
     /// The derivatives of the Lagrangian $E - \lambda h$ with respect to the lock fronts
     /// $(v_a, v_b)$ of a fitted discretization, at fixed coefficients; `None` for a uniform
-    /// discretization or outside the domain.
+    /// discretization or outside the domain. At a point contact ($v_a = v_b$) both entries
+    /// are half the derivative in the contact point.
     ///
-    /// Each patch is the affine image of a reference patch, so at fixed coefficients a
-    /// patch of width $w$ scales the quadrature weights by $w$, θ_v and φ_v by $1/w$ and
-    /// θ_vv by $1/w^2$; the derivative in $w$ comes from a num-dual number in that scale.
-    /// $v_a$ widens the first patch and narrows the second, $v_b$ the second and third. At
-    /// the minimizer over the coefficients (and the multiplier λ of the height) this is
-    /// the derivative of the reduced energy in the fronts (envelope theorem), zero at the
+    /// The knots of each patch move with its ends ([`Basis::eval_patched_at`]): the
+    /// quadrature points and weights, and the basis functions with their derivatives
+    /// (also those that straddle a C¹ junction) are num-dual numbers in the front. At the
+    /// minimizer over the coefficients (and the multiplier λ of the height) this is the
+    /// derivative of the reduced energy in the fronts (envelope theorem), zero at the
     /// fitted fronts.
     pub fn front_gradient(&self, x: &[f64], lambda: f64) -> Option<[f64; 2]> {
         use num_dual::Dual64;
         let [a, b] = self.disc.fronts?;
-        let widths = [a, b - a, self.disc.basis.length() - b];
-        let mut dw = [0.0f64; 3];
-        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
-            let r = if q.v < a {
-                0
-            } else if q.v < b {
-                1
-            } else {
-                2
-            };
-            let e = Dual64::from_re(1.0).derivative();
-            let l = Local {
-                theta: Dual64::from_re(f[0]),
-                theta_v: Dual64::from_re(f[1]) / e,
-                theta_vv: Dual64::from_re(f[2]) / (e * e),
-                phi: Dual64::from_re(f[3]),
-                phi_v: Dual64::from_re(f[4]) / e,
-            };
-            let w = self.energy_integrand(&l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda;
-            dw[r] += q.weight * (e * w).eps / widths[r];
+        let len = self.disc.basis.length();
+        let point = a == b;
+        let (ends, spans): (Vec<f64>, Vec<usize>) = if point {
+            let s = &self.disc.patch_spans;
+            (vec![0.0, a, len], vec![s[0], s[2]])
+        } else {
+            (vec![0.0, a, b, len], self.disc.patch_spans.clone())
+        };
+        let tc = self.disc.theta_coefficients(x);
+        let pc = self.disc.phi.as_ref().map(|p| p.coefficients(x));
+        let q = self.disc.points_per_span;
+        let fronts = if point { 1 } else { 2 };
+        let mut g = [0.0f64; 2];
+        for (k, gk) in g.iter_mut().enumerate().take(fronts) {
+            let e: Vec<Dual64> = ends
+                .iter()
+                .enumerate()
+                .map(|(r, v)| {
+                    let d = Dual64::from_re(*v);
+                    if r == k + 1 {
+                        d.derivative()
+                    } else {
+                        d
+                    }
+                })
+                .collect();
+            for (i, qp) in self.disc.quad.iter().enumerate() {
+                let s = i / q;
+                let (lo, hi) = self.disc.basis.span_bounds(s);
+                let (d, _, width) = Basis::eval_patched_at(&e, &spans, s, (qp.v - lo) / (hi - lo));
+                let idx = qp.basis.index;
+                let field = |c: &[f64], a: usize| -> Dual64 {
+                    (0..4).fold(Dual64::from_re(0.0), |acc, j| acc + d[a][j] * c[idx[j]])
+                };
+                let (phi, phi_v) = match &pc {
+                    Some(p) => (field(p, 0), field(p, 1)),
+                    None => (Dual64::from_re(0.0), Dual64::from_re(0.0)),
+                };
+                let l = Local {
+                    theta: field(&tc, 0),
+                    theta_v: field(&tc, 1),
+                    theta_vv: field(&tc, 2),
+                    phi,
+                    phi_v,
+                };
+                let w =
+                    self.energy_integrand(&l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda;
+                *gk += (w * width * (qp.weight / (hi - lo))).eps;
+            }
         }
-        Some([dw[0] - dw[1], dw[1] - dw[2]])
+        if point {
+            g = [0.5 * g[0], 0.5 * g[0]];
+        }
+        Some(g)
     }
 
     /// The smaller one-sided θ_vv at a point contact of a fitted discretization

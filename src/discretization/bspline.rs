@@ -4,6 +4,8 @@
 //! non-zero; [`Basis::eval`] returns their indices and their values with first and
 //! second derivatives, which is all the assembly needs.
 
+use num_dual::DualNum;
+
 /// Spline degree (cubic: C² fields, square-integrable θ_vv).
 pub const DEGREE: usize = 3;
 
@@ -57,35 +59,17 @@ impl Basis {
     }
 
     /// Open basis made of patches joined end to end: patch r covers
-    /// `[ends[r], ends[r + 1]]` with `spans[r]` uniform spans and has `spans[r] + 3`
-    /// coefficients of its own (knots of multiplicity 4 at the junctions, so the basis is
-    /// discontinuous there; continuity across a junction is imposed on the coefficients).
-    /// Coefficients are numbered patch by patch. `ends` must increase strictly and every
-    /// patch needs at least one span.
+    /// `[ends[r], ends[r + 1]]` with `spans[r]` uniform spans. The junctions are knots of
+    /// multiplicity 2 ([`JUNCTION_MULTIPLICITY`]), so every field is C¹ across them and
+    /// its second derivative may jump there; further conditions are imposed on the
+    /// coefficients. The basis has `Σ spans + patches + 2` coefficients. `ends` must
+    /// increase strictly and every patch needs at least one span.
     pub fn patches(ends: &[f64], spans: &[usize]) -> Self {
         assert!(ends.len() == spans.len() + 1 && !spans.is_empty());
-        let mut knots = Vec::new();
-        let mut breaks = Vec::new();
-        let mut span_knot = Vec::new();
-        for _ in 0..=DEGREE {
-            knots.push(ends[0]);
-        }
         for (r, &m) in spans.iter().enumerate() {
             assert!(m >= 1 && ends[r + 1] > ends[r], "degenerate patch");
-            let (a, b) = (ends[r], ends[r + 1]);
-            for j in 0..m {
-                let t = a + (b - a) * j as f64 / m as f64;
-                if j > 0 {
-                    knots.push(t);
-                }
-                span_knot.push(knots.len() - 1);
-                breaks.push(t);
-            }
-            for _ in 0..=DEGREE {
-                knots.push(b);
-            }
         }
-        breaks.push(*ends.last().unwrap_or(&0.0));
+        let (knots, breaks, span_knot) = patch_knots(ends, spans);
         let n = knots.len() - DEGREE - 1;
         Basis {
             n,
@@ -95,6 +79,22 @@ impl Basis {
             breaks,
             span_knot,
         }
+    }
+
+    /// The basis functions of span `s` of a [`Basis::patches`] basis whose patch ends are
+    /// `ends` (generic, so that num-dual differentiates in the ends: the patch knots move
+    /// with them), at the point `t ∈ [0, 1]` of the span; also the point and the span
+    /// width. `spans` must be the basis's own.
+    pub fn eval_patched_at<D: DualNum<f64> + Copy>(
+        ends: &[D],
+        spans: &[usize],
+        s: usize,
+        t: f64,
+    ) -> ([[D; 4]; 3], D, D) {
+        let (knots, breaks, span_knot) = patch_knots(ends, spans);
+        let (lo, hi) = (breaks[s], breaks[s + 1]);
+        let v = lo + (hi - lo) * t;
+        (cox_de_boor(&knots, span_knot[s], v), v, hi - lo)
     }
 
     /// The Greville abscissa of coefficient `k` (the mean of its three interior knots) of
@@ -222,75 +222,17 @@ impl Basis {
         }
     }
 
-    /// Cox–de Boor with derivatives (Piegl & Tiller, The NURBS Book, A2.3).
+    /// The basis functions of span `span` of an open basis at `v`.
     fn eval_open(&self, span: usize, v: f64) -> LocalBasis {
-        let p = DEGREE;
-        let u = &self.knots;
         // knot span index: u[i] <= v < u[i+1]
         let i = if self.is_patched() {
             self.span_knot[span]
         } else {
-            span + p
+            span + DEGREE
         };
-        let mut ndu = [[0.0f64; 4]; 4];
-        let mut left = [0.0f64; 4];
-        let mut right = [0.0f64; 4];
-        ndu[0][0] = 1.0;
-        for j in 1..=p {
-            left[j] = v - u[i + 1 - j];
-            right[j] = u[i + j] - v;
-            let mut saved = 0.0;
-            for r in 0..j {
-                ndu[j][r] = right[r + 1] + left[j - r];
-                let temp = ndu[r][j - 1] / ndu[j][r];
-                ndu[r][j] = saved + right[r + 1] * temp;
-                saved = left[j - r] * temp;
-            }
-            ndu[j][j] = saved;
-        }
-        let mut ders = [[0.0f64; 4]; 3];
-        for j in 0..=p {
-            ders[0][j] = ndu[j][p];
-        }
-        let mut a = [[0.0f64; 4]; 2];
-        for r in 0..=p {
-            let (mut s1, mut s2) = (0usize, 1usize);
-            a[0][0] = 1.0;
-            for k in 1..=2usize {
-                let mut d = 0.0;
-                let rk = r as isize - k as isize;
-                let pk = p - k;
-                if r >= k {
-                    a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
-                    d = a[s2][0] * ndu[rk as usize][pk];
-                }
-                let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if r as isize - 1 <= pk as isize {
-                    k - 1
-                } else {
-                    p - r
-                };
-                for j in j1..=j2 {
-                    let idx = (rk + j as isize) as usize;
-                    a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
-                    d += a[s2][j] * ndu[idx][pk];
-                }
-                if r <= pk {
-                    a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
-                    d += a[s2][k] * ndu[r][pk];
-                }
-                ders[k][r] = d;
-                std::mem::swap(&mut s1, &mut s2);
-            }
-        }
-        // Multiply by p!/(p-k)!
-        for j in 0..=p {
-            ders[1][j] *= p as f64;
-            ders[2][j] *= (p * (p - 1)) as f64;
-        }
         LocalBasis {
             index: [i - 3, i - 2, i - 1, i],
-            d: ders,
+            d: cox_de_boor(&self.knots, i, v),
         }
     }
 
@@ -305,6 +247,109 @@ impl Basis {
         }
         out
     }
+}
+
+/// Multiplicity of the interior junction knots of [`Basis::patches`] (cubic: C¹ there).
+pub const JUNCTION_MULTIPLICITY: usize = DEGREE - 1;
+
+/// Knots, span breaks and span knot indices of [`Basis::patches`], generic in the ends.
+fn patch_knots<D: DualNum<f64> + Copy>(
+    ends: &[D],
+    spans: &[usize],
+) -> (Vec<D>, Vec<D>, Vec<usize>) {
+    let mut knots = Vec::new();
+    let mut breaks = Vec::new();
+    let mut span_knot = Vec::new();
+    let last = spans.len() - 1;
+    for _ in 0..=DEGREE {
+        knots.push(ends[0]);
+    }
+    for (r, &m) in spans.iter().enumerate() {
+        let (a, b) = (ends[r], ends[r + 1]);
+        for j in 0..m {
+            let t = a + (b - a) * (j as f64 / m as f64);
+            if j > 0 {
+                knots.push(t);
+            }
+            span_knot.push(knots.len() - 1);
+            breaks.push(t);
+        }
+        let mult = if r == last {
+            DEGREE + 1
+        } else {
+            JUNCTION_MULTIPLICITY
+        };
+        for _ in 0..mult {
+            knots.push(b);
+        }
+    }
+    breaks.push(ends[spans.len()]);
+    (knots, breaks, span_knot)
+}
+
+/// Cox–de Boor with derivatives (Piegl & Tiller, The NURBS Book, A2.3): values, first and
+/// second derivatives of the four basis functions non-zero on the knot span
+/// `u[i] ≤ v < u[i+1]`, generic in the knots and the point.
+fn cox_de_boor<D: DualNum<f64> + Copy>(u: &[D], i: usize, v: D) -> [[D; 4]; 3] {
+    let p = DEGREE;
+    let zero = D::from(0.0);
+    let mut ndu = [[zero; 4]; 4];
+    let mut left = [zero; 4];
+    let mut right = [zero; 4];
+    ndu[0][0] = D::from(1.0);
+    for j in 1..=p {
+        left[j] = v - u[i + 1 - j];
+        right[j] = u[i + j] - v;
+        let mut saved = zero;
+        for r in 0..j {
+            ndu[j][r] = right[r + 1] + left[j - r];
+            let temp = ndu[r][j - 1] / ndu[j][r];
+            ndu[r][j] = saved + right[r + 1] * temp;
+            saved = left[j - r] * temp;
+        }
+        ndu[j][j] = saved;
+    }
+    let mut ders = [[zero; 4]; 3];
+    for j in 0..=p {
+        ders[0][j] = ndu[j][p];
+    }
+    let mut a = [[zero; 4]; 2];
+    for r in 0..=p {
+        let (mut s1, mut s2) = (0usize, 1usize);
+        a[0][0] = D::from(1.0);
+        for k in 1..=2usize {
+            let mut d = zero;
+            let rk = r as isize - k as isize;
+            let pk = p - k;
+            if r >= k {
+                a[s2][0] = a[s1][0] / ndu[pk + 1][rk as usize];
+                d = a[s2][0] * ndu[rk as usize][pk];
+            }
+            let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
+            let j2 = if r as isize - 1 <= pk as isize {
+                k - 1
+            } else {
+                p - r
+            };
+            for j in j1..=j2 {
+                let idx = (rk + j as isize) as usize;
+                a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
+                d += a[s2][j] * ndu[idx][pk];
+            }
+            if r <= pk {
+                a[s2][k] = -a[s1][k - 1] / ndu[pk + 1][r];
+                d += a[s2][k] * ndu[r][pk];
+            }
+            ders[k][r] = d;
+            std::mem::swap(&mut s1, &mut s2);
+        }
+    }
+    // Multiply by p!/(p-k)!
+    for j in 0..=p {
+        ders[1][j] *= D::from(p as f64);
+        ders[2][j] *= D::from((p * (p - 1)) as f64);
+    }
+    ders
 }
 
 #[cfg(test)]
@@ -350,9 +395,9 @@ mod tests {
     }
 
     #[test]
-    fn patches_are_uniform_open_bases_end_to_end() {
+    fn patches_are_uniform_bases_joined_c1() {
         let b = Basis::patches(&[0.0, 1.0, 1.5, 4.0], &[4, 1, 5]);
-        assert_eq!(b.len(), 7 + 4 + 8);
+        assert_eq!(b.len(), 10 + 3 + 2);
         assert_eq!(b.spans(), 10);
         let c: Vec<f64> = (0..b.len()).map(|i| (i as f64 * 0.9).sin()).collect();
         for s in 0..b.spans() {
@@ -381,11 +426,48 @@ mod tests {
                 }
             }
         }
-        // Each patch interpolates its own end coefficients (knots of multiplicity 4).
-        assert!((b.eval_in_span(3, 1.0).d[0][3] - 1.0).abs() < 1e-14);
-        assert_eq!(b.eval_in_span(3, 1.0).index[3], 6);
-        assert_eq!(b.eval_in_span(4, 1.0).index[0], 7);
-        assert!((b.eval_in_span(4, 1.0).d[0][0] - 1.0).abs() < 1e-14);
-        assert!((b.greville(7) - 1.0).abs() < 1e-14);
+        // C¹ junctions (knots of multiplicity 2): value and first derivative agree from
+        // both sides, the second derivative jumps.
+        for (v, s_left) in [(1.0, 3), (1.5, 4)] {
+            let (l, rt) = (b.eval_in_span(s_left, v), b.eval_in_span(s_left + 1, v));
+            let at = |lb: &LocalBasis, a: usize| -> f64 {
+                (0..4).map(|j| c[lb.index[j]] * lb.d[a][j]).sum()
+            };
+            assert!((at(&l, 0) - at(&rt, 0)).abs() < 1e-13);
+            assert!((at(&l, 1) - at(&rt, 1)).abs() < 1e-11);
+            assert!((at(&l, 2) - at(&rt, 2)).abs() > 1e-3);
+        }
+    }
+
+    #[test]
+    fn patched_basis_derivatives_in_the_ends_match_finite_differences() {
+        use num_dual::Dual64;
+        let spans = [4, 2, 5];
+        let ends = [0.0, 1.0, 1.5, 4.0];
+        for (s, t) in [(3, 0.3), (4, 0.7), (6, 0.1), (2, 0.9)] {
+            for k in 1..3 {
+                let mut e: Vec<Dual64> = ends.iter().map(|x| Dual64::from_re(*x)).collect();
+                e[k] = e[k].derivative();
+                let (d, v, w) = Basis::eval_patched_at(&e, &spans, s, t);
+                let at = |f: &[f64]| Basis::eval_patched_at(f, &spans, s, t);
+                let eps = 1e-6;
+                let (mut ep, mut em) = (ends, ends);
+                ep[k] += eps;
+                em[k] -= eps;
+                let ((dp, vp, wp), (dm, vm, wm)) = (at(&ep), at(&em));
+                assert!((v.eps - (vp - vm) / (2.0 * eps)).abs() < 1e-7);
+                assert!((w.eps - (wp - wm) / (2.0 * eps)).abs() < 1e-7);
+                for a in 0..3 {
+                    for j in 0..4 {
+                        let fd = (dp[a][j] - dm[a][j]) / (2.0 * eps);
+                        assert!(
+                            (d[a][j].eps - fd).abs() < 1e-5 * (1.0 + fd.abs()),
+                            "span {s} end {k} derivative {a} function {j}: {} vs {fd}",
+                            d[a][j].eps
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -145,36 +145,8 @@ impl Discretization {
             Ends::Periodic => Basis::periodic(n, length),
             _ => Basis::open(n, length),
         };
-        let theta_fixed: Vec<usize> = match ends {
-            Ends::Clamped => vec![0, 1, n - 2, n - 1],
-            Ends::Pinned => vec![0, n - 1],
-            Ends::Free | Ends::Periodic => vec![],
-        };
-        let phi_fixed: Vec<usize> = match ends {
-            Ends::Clamped | Ends::Pinned => vec![0, n - 1],
-            Ends::Free | Ends::Periodic => vec![],
-        };
-        let mut ndof = 0;
-        let mut tdof = vec![None; n];
-        let mut pdof = vec![None; n];
-        for k in 0..n {
-            if !theta_fixed.contains(&k) {
-                tdof[k] = Some(ndof);
-                ndof += 1;
-            }
-            if phi == PhiMode::Free && !phi_fixed.contains(&k) {
-                pdof[k] = Some(ndof);
-                ndof += 1;
-            }
-        }
-        let theta = FieldMap {
-            dof: tdof,
-            fixed: vec![theta0; n],
-        };
-        let phi = (phi == PhiMode::Free).then(|| FieldMap {
-            dof: pdof,
-            fixed: vec![0.0; n],
-        });
+        let fixed = end_fixed_theta(n, ends, theta0);
+        let (theta, phi, ndof) = interleave(&fixed, theta0, phi, ends);
         Ok(Self::assemble_table(
             basis,
             ends,
@@ -222,7 +194,10 @@ impl Discretization {
     /// a point contact ($v_a = v_b$) the middle count is 0.
     pub fn fitted_spans(n: usize, length: f64, phi: PhiMode, fronts: [f64; 2]) -> [usize; 3] {
         let [a, b] = fronts;
-        let budget = n.saturating_sub(DEGREE).max(8);
+        // φ is C¹ at the junctions (knots of multiplicity 2): one span more than the uniform
+        // basis's n − 3 gives as many unknowns as φ joined C⁰ with n − 3 spans had.
+        let extra = usize::from(phi == PhiMode::Free && a != b);
+        let budget = n.saturating_sub(DEGREE).max(8) + extra;
         let min_free = 3;
         let lens = [a, b - a, length - b];
         if a == b {
@@ -287,64 +262,23 @@ impl Discretization {
             Basis::patches(&[0.0, a, b, length], &spans)
         };
         let nc = basis.len();
-        // First coefficient of the patch after each front, last one before it.
-        let first = if point {
-            [0, spans[0] + 3, spans[0] + 3]
-        } else {
-            [0, spans[0] + 3, spans[0] + spans[1] + 6]
-        };
-        let last = [first[1] - 1, first[2] - 1, nc - 1];
-        let mut theta_fixed = vec![None; nc];
-        match ends {
-            Ends::Clamped => {
-                for k in [0, 1, nc - 2, nc - 1] {
-                    theta_fixed[k] = Some(theta0);
-                }
-            }
-            Ends::Pinned => {
-                theta_fixed[0] = Some(theta0);
-                theta_fixed[nc - 1] = Some(theta0);
-            }
-            Ends::Free | Ends::Periodic => {}
-        }
-        // Interval: θ = θmin, θ_v = θ_vv = 0 at the fronts (three coefficients each side);
-        // point contact: θ = θmin, θ_v = 0 (two each side), θ_vv free on either side.
+        let mut theta_fixed = end_fixed_theta(nc, ends, theta0);
+        // The knot index i of a span (its basis functions are i − 3 ..= i).
+        let knot = |s: usize| basis.eval_in_span(s, basis.span_bounds(s).0).index[3];
+        // Interval: θ = θmin, θ_v = θ_vv = 0 at the fronts from the free sides (the three
+        // coefficients of the last span before v_a whose functions reach it, likewise after
+        // v_b) and θ ≡ θmin between; point contact: θ = θmin, θ_v = 0 at the double knot
+        // (two coefficients), θ_vv free on either side.
         let (lo, hi) = if point {
-            (last[0] - 1, first[2] + 1)
+            let i = knot(spans[0] - 1);
+            (i - 1, i)
         } else {
-            (last[0] - 2, first[2] + 2)
+            (knot(spans[0] - 1) - 2, knot(spans[0] + spans[1]) - 1)
         };
-        for k in lo..=hi {
-            theta_fixed[k] = Some(theta_min);
+        for f in &mut theta_fixed[lo..=hi] {
+            *f = Some(theta_min);
         }
-        let phi_end_fixed = matches!(ends, Ends::Clamped | Ends::Pinned);
-        let mut ndof = 0;
-        let mut tdof = vec![None; nc];
-        let mut pdof: Vec<Option<usize>> = vec![None; nc];
-        for k in 0..nc {
-            if theta_fixed[k].is_none() {
-                tdof[k] = Some(ndof);
-                ndof += 1;
-            }
-            if phi == PhiMode::Free {
-                if (k == first[1] || k == first[2]) && k > 0 {
-                    // C⁰ junction: the first coefficient of a patch is the last one of the
-                    // patch before.
-                    pdof[k] = pdof[k - 1];
-                } else if !(phi_end_fixed && (k == 0 || k == nc - 1)) {
-                    pdof[k] = Some(ndof);
-                    ndof += 1;
-                }
-            }
-        }
-        let theta = FieldMap {
-            dof: tdof,
-            fixed: theta_fixed.iter().map(|f| f.unwrap_or(theta0)).collect(),
-        };
-        let phi = (phi == PhiMode::Free).then(|| FieldMap {
-            dof: pdof,
-            fixed: vec![0.0; nc],
-        });
+        let (theta, phi, ndof) = interleave(&theta_fixed, theta0, phi, ends);
         Ok(Self::assemble_table(
             basis,
             ends,
@@ -465,4 +399,56 @@ impl Discretization {
         }
         out
     }
+}
+
+/// The θ coefficients fixed by the end conditions (to `theta0`) of a basis of `n`
+/// coefficients: θ and θ_v at clamped ends, θ at pinned ones.
+fn end_fixed_theta(n: usize, ends: Ends, theta0: f64) -> Vec<Option<f64>> {
+    let mut fixed = vec![None; n];
+    let at: &[usize] = match ends {
+        Ends::Clamped => &[0, 1, n - 2, n - 1],
+        Ends::Pinned => &[0, n - 1],
+        Ends::Free | Ends::Periodic => &[],
+    };
+    for &k in at {
+        fixed[k] = Some(theta0);
+    }
+    fixed
+}
+
+/// The unknowns of a basis: every θ coefficient not fixed in `theta_fixed` and, with φ
+/// free, every φ coefficient except the end ones of clamped and pinned ends (φ = 0
+/// there), interleaved by coefficient index (θ₀, φ₀, θ₁, φ₁, …) so that the Hessian is
+/// banded (`theta0` stands in the map for the free θ coefficients). Returns the θ and φ
+/// maps and the number of unknowns.
+fn interleave(
+    theta_fixed: &[Option<f64>],
+    theta0: f64,
+    phi: PhiMode,
+    ends: Ends,
+) -> (FieldMap, Option<FieldMap>, usize) {
+    let n = theta_fixed.len();
+    let phi_end_fixed = matches!(ends, Ends::Clamped | Ends::Pinned);
+    let mut ndof = 0;
+    let mut tdof = vec![None; n];
+    let mut pdof = vec![None; n];
+    for k in 0..n {
+        if theta_fixed[k].is_none() {
+            tdof[k] = Some(ndof);
+            ndof += 1;
+        }
+        if phi == PhiMode::Free && !(phi_end_fixed && (k == 0 || k == n - 1)) {
+            pdof[k] = Some(ndof);
+            ndof += 1;
+        }
+    }
+    let theta = FieldMap {
+        dof: tdof,
+        fixed: theta_fixed.iter().map(|f| f.unwrap_or(theta0)).collect(),
+    };
+    let phi = (phi == PhiMode::Free).then(|| FieldMap {
+        dof: pdof,
+        fixed: vec![0.0; n],
+    });
+    (theta, phi, ndof)
 }

@@ -536,8 +536,10 @@ fn follow_core<P: PathProblem>(
     }
 }
 
-/// The path point of a solved load (level and time to be filled in).
-fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
+/// The path point of a solved load (level, stability, event, iterations and time to be
+/// filled in): the one constructor of a [`PathPoint`] from a solution, so that every
+/// field (pressure, volume, …) is set the same way wherever a level is solved.
+pub fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
     let h0 = p.reference_height();
     let pressure = match load {
         Load::Pressure { pressure, .. } => *pressure,

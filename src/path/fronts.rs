@@ -71,19 +71,25 @@ impl<W: EnergyDensity> EnergyDensity for SharedDensity<'_, W> {
 /// θ counts as at θmin within this (rad) when the locked interval of a state is detected.
 const DETECT_TOL: f64 = 1e-7;
 
-/// The one locked interval $[v_a, v_b]$ of a coefficient-bound state, if there is exactly
-/// one run of consecutive θ coefficients at θmin and it is interior: from the Greville
-/// abscissa of its first coefficient to that of its last (a quarter span either side of a
-/// single one); `None` otherwise (no lock, a lock at an end, or several locked runs).
+/// Two locked runs of θ coefficients are one when every coefficient between them is within
+/// this (rad) of θmin: a coefficient-bound state at large n lifts single coefficients next
+/// to the ends of its locked core by ~1e-7 rad (measured on the φ-free paper case at
+/// n = 341), which does not make two contacts.
+const GAP_TOL: f64 = 1e-5;
+
+/// The one locked interval $[v_a, v_b]$ of a coefficient-bound state, if its θ coefficients
+/// at θmin form one run (runs joined across coefficients within [`GAP_TOL`] of θmin) and it
+/// is interior: from the Greville abscissa of its first coefficient to that of its last (a
+/// quarter span either side of a single one); `None` otherwise (no lock, a lock at an end,
+/// or several locked runs).
 pub fn locked_interval<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Option<[f64; 2]> {
     let tmin = p.theta_bounds.0;
     let tc = p.disc.theta_coefficients(x);
-    let at_min: Vec<bool> = tc.iter().map(|c| *c <= tmin + DETECT_TOL).collect();
     let mut runs: Vec<[usize; 2]> = Vec::new();
-    for (k, &m) in at_min.iter().enumerate() {
-        if m {
+    for (k, c) in tc.iter().enumerate() {
+        if *c <= tmin + DETECT_TOL {
             match runs.last_mut() {
-                Some(r) if r[1] + 1 == k => r[1] = k,
+                Some(r) if tc[r[1] + 1..k].iter().all(|c| *c <= tmin + GAP_TOL) => r[1] = k,
                 _ => runs.push([k, k]),
             }
         }
@@ -283,7 +289,14 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
             }
         };
         let cap = 2.0 * h;
-        let step = [step[0].clamp(-cap, cap), step[1].clamp(-cap, cap)];
+        let mut step = [step[0].clamp(-cap, cap), step[1].clamp(-cap, cap)];
+        // An interval shrinks to at most half its width per iteration, so that a short
+        // contact (at the onset) is approached geometrically instead of overshot.
+        let (w, dw) = (f[1] - f[0], step[1] - step[0]);
+        if !point && w + dw < 0.5 * w {
+            let t = -0.5 * w / dw;
+            step = [t * step[0], t * step[1]];
+        }
         if it + 1 == MAX_FRONT_ITERATIONS {
             return Ok(None);
         }
@@ -447,26 +460,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
         self.history.push(fronts);
         self.jacobian = fl.jacobian;
         let s = fl.solution;
-        let out = crate::path::continuation::PathPoint {
-            level: pt.level,
-            displacement: self.template.disc.basis.length() - s.c,
-            force: -s.lambda,
-            x: s.x.clone(),
-            energy: s.f,
-            // Fronts are fitted only without a pressure load (Simulation::fits_lock_fronts).
-            pressure: 0.0,
-            volume: crate::path::continuation::PathProblem::volume(&fl.problem, &s.x),
-            negative_eigenvalues: crate::path::stability::negative_eigenvalues(
-                &fl.problem,
-                &s.x,
-                s.lambda,
-                true,
-            ),
-            event: pt.event,
-            height: s.c,
-            newton_iterations: pt.newton_iterations + fl.newton_iterations,
-            seconds: pt.seconds + start.elapsed().as_secs_f64(),
-        };
+        let out = level_point(&fl.problem, pt, target, &s, fl.newton_iterations, start);
         self.last = Some((fl.problem.clone(), s.x, s.lambda));
         Some((fl.problem, out))
     }
@@ -514,22 +508,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
             (tmin, tmax),
         )
         .ok()?;
-        let out = crate::path::continuation::PathPoint {
-            level: pt.level,
-            displacement: t.disc.basis.length() - s.c,
-            force: -s.lambda,
-            x: s.x.clone(),
-            energy: s.f,
-            pressure: 0.0,
-            volume: crate::path::continuation::PathProblem::volume(&p, &s.x),
-            negative_eigenvalues: crate::path::stability::negative_eigenvalues(
-                &p, &s.x, s.lambda, true,
-            ),
-            event: pt.event,
-            height: s.c,
-            newton_iterations: pt.newton_iterations + s.newton_iterations,
-            seconds: pt.seconds + start.elapsed().as_secs_f64(),
-        };
+        let out = level_point(&p, pt, target, &s, s.newton_iterations, start);
         Some((p, out))
     }
 
@@ -538,6 +517,29 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
         self.last = None;
         self.jacobian = None;
     }
+}
+
+/// The path point of a level of the coefficient-bound path `pt` solved again on problem
+/// `p` (solution `sol`, `newton` more iterations, started at `start`): the shared
+/// constructor [`crate::path::continuation::point`] with the level's index, event,
+/// iterations and time, and its stability on the fitted problem.
+fn level_point<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    pt: &crate::path::continuation::PathPoint,
+    target: f64,
+    sol: &Solution,
+    newton: u64,
+    start: std::time::Instant,
+) -> crate::path::continuation::PathPoint {
+    let load = crate::path::continuation::Load::Displacement(p.disc.basis.length() - target);
+    let mut out = crate::path::continuation::point(p, &load, sol);
+    out.level = pt.level;
+    out.negative_eigenvalues =
+        crate::path::stability::negative_eigenvalues(p, &sol.x, sol.lambda, true);
+    out.event = pt.event;
+    out.newton_iterations = pt.newton_iterations + newton;
+    out.seconds = pt.seconds + start.elapsed().as_secs_f64();
+    out
 }
 
 #[cfg(test)]
@@ -586,7 +588,7 @@ mod tests {
     }
 
     #[test]
-    fn fitted_fields_are_locked_between_the_fronts_and_c2_at_them() {
+    fn fitted_fields_are_locked_between_the_fronts_c2_in_theta_and_c1_in_phi() {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             for ends in [Ends::Clamped, Ends::Pinned, Ends::Free] {
                 let p = fitted_problem(phi, ends, [7.0, 12.0]);
@@ -607,10 +609,12 @@ mod tests {
                     assert!(f[1].abs() < 1e-10 && f[2].abs() < 1e-9, "{f:?}");
                 }
                 if phi == PhiMode::Free {
-                    // φ continuous across the junctions.
+                    // φ and φ_v continuous across the junctions (φ_vv may jump).
                     for (s, v) in [(s_left, 7.0), (s_right, 12.0)] {
                         let inner = ev.at_in_span(if v < 10.0 { s + 1 } else { s - 1 }, v);
-                        assert!((ev.at_in_span(s, v)[3] - inner[3]).abs() < 1e-13);
+                        let outer = ev.at_in_span(s, v);
+                        assert!((outer[3] - inner[3]).abs() < 1e-13);
+                        assert!((outer[4] - inner[4]).abs() < 1e-11, "{outer:?} {inner:?}");
                     }
                 }
             }
