@@ -159,6 +159,8 @@ pub struct SettingRun {
     pub setting: Setting,
     /// Whether this is the scene's own setting.
     pub is_scene_default: bool,
+    /// Displacement of each level (mm).
+    pub displacement: Vec<f64>,
     /// Per level: force (N), energy (J), locked length (mm).
     pub force: Vec<f64>,
     /// Energy per level (J).
@@ -171,6 +173,9 @@ pub struct SettingRun {
     pub newton: u64,
     /// Why the path stopped early, if it did (then the per-level vectors are shorter).
     pub failure: Option<String>,
+    /// Fitted runs: the levels that stand with the coefficient bounds although they hold a
+    /// contact ([`crate::RunResult::unfitted_levels`]).
+    pub unfitted: Vec<usize>,
 }
 
 /// Errors of a run against the reference.
@@ -233,12 +238,14 @@ pub fn run_setting(
     Ok(SettingRun {
         setting: s,
         is_scene_default,
+        displacement: out.rows.iter().map(|r| r.displacement_mm).collect(),
         force: out.rows.iter().map(|r| r.force_n).collect(),
         energy: out.rows.iter().map(|r| r.energy_j).collect(),
         locked: out.rows.iter().map(|r| r.locked_length_mm).collect(),
         seconds: best,
         newton: out.newton_iterations,
         failure: out.failure.map(|e| e.message),
+        unfitted: out.unfitted_levels,
     })
 }
 
@@ -633,9 +640,63 @@ impl Study {
                 self.design.grid_q
             );
         }
+        s.push_str(&self.unfitted_note());
         s.push_str(&self.reference_error_note());
         s
     }
+
+    /// Whether the fitted runs followed every locked level, as a Markdown bullet: the
+    /// reference's own levels that stand with the coefficient bounds are named (the errors
+    /// of every run at those levels are against a coefficient-bound reference state).
+    pub fn unfitted_note(&self) -> String {
+        let r0 = &self.runs[0];
+        let mm: Vec<String> = r0
+            .unfitted
+            .iter()
+            .map(|k| format!("{:.2}", r0.displacement.get(*k).copied().unwrap_or(f64::NAN)))
+            .collect();
+        let fitted_runs: Vec<&SettingRun> = self
+            .runs
+            .iter()
+            .filter(|r| r.setting.lock_front == LockFront::Fitted)
+            .collect();
+        if fitted_runs.is_empty() {
+            return String::new();
+        }
+        let mut out = String::new();
+        if self.runs[0].setting.lock_front == LockFront::Fitted {
+            if mm.is_empty() {
+                let _ = writeln!(
+                    out,
+                    "- The reference followed every level that holds a contact with fitted fronts (none stands with the coefficient bounds)."
+                );
+            } else {
+                let _ = writeln!(
+                    out,
+                    "- **The reference did not fit the fronts at {} level(s)** (δ = {} mm): they stand with the coefficient bounds, so the errors there are against a coefficient-bound state.",
+                    mm.len(),
+                    mm.join(", ")
+                );
+            }
+        }
+        let others: Vec<String> = fitted_runs
+            .iter()
+            .skip(usize::from(self.runs[0].setting.lock_front == LockFront::Fitted))
+            .filter(|r| !r.unfitted.is_empty())
+            .map(|r| format!("n = {}, q = {}, tol = {:e}: {}", r.setting.n, r.setting.q, r.setting.tol, r.unfitted.len()))
+            .collect();
+        if others.is_empty() {
+            let _ = writeln!(out, "- Every other fitted run fitted the fronts at every level that holds a contact.");
+        } else {
+            let _ = writeln!(
+                out,
+                "- Fitted runs with levels that stand with the coefficient bounds (their number): {}.",
+                others.join("; ")
+            );
+        }
+        out
+    }
+
 
     /// Estimates of the reference's own force error, before locking and in the locked
     /// regime, from the observed convergence in n (the two finest n of the grid below the
@@ -751,6 +812,7 @@ impl Study {
             scene_default: bool,
             failure: &'a str,
             lock_front: &'static str,
+            unfitted_levels: usize,
         }
         let rows: Vec<Row> = self
             .runs
@@ -769,10 +831,11 @@ impl Study {
                 scene_default: r.is_scene_default,
                 failure: r.failure.as_deref().unwrap_or(""),
                 lock_front: r.setting.lock_front.as_str(),
+                unfitted_levels: r.unfitted.len(),
             })
             .collect();
         crate::io::output::csv_text(
-            "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure,lock_front",
+            "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure,lock_front,unfitted_levels",
             &rows,
         )
     }

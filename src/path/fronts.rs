@@ -116,6 +116,18 @@ fn greville(d: &Discretization, k: usize) -> f64 {
     d.basis.greville(k)
 }
 
+/// Whether some free θ coefficient of state `x` sits on θmin (within the detection
+/// tolerance): the coefficient bounds hold a contact there.
+pub fn lower_bound_active<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> bool {
+    let tmin = p.theta_bounds.0;
+    p.disc
+        .theta
+        .dof
+        .iter()
+        .flatten()
+        .any(|i| x[*i] <= tmin + DETECT_TOL)
+}
+
 /// Unknowns of `to` from the fields of state `x` of `from` (each coefficient takes the
 /// field's value at its Greville abscissa, θ clamped to the bounds).
 pub fn transfer<W: EnergyDensity>(

@@ -200,6 +200,10 @@ pub struct RunResult {
     /// locked levels), or `None` for the scene's uniform one
     /// ([`crate::run::Simulation::problem`]).
     pub fitted: Vec<Option<crate::discretization::Discretization>>,
+    /// With `lock_front = "fitted"`: the rows whose coefficient-bound state holds a contact
+    /// (a θ coefficient on θmin) but that no fitted discretization followed, so that they
+    /// stand with the coefficient bounds (empty when every locked level was fitted).
+    pub unfitted_levels: Vec<usize>,
 }
 
 impl RunResult {

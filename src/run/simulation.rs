@@ -14,7 +14,7 @@ use crate::path::arclength::follow_arclength_checked;
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
 };
-use crate::path::fronts::{FrontTracker, LockFront};
+use crate::path::fronts::{lower_bound_active, FrontTracker, LockFront};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
@@ -190,6 +190,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let loads = self.loads();
         let h0 = self.problem.disc.basis.length();
         let mut fitted = Vec::new();
+        let mut unfitted = Vec::new();
         let mut part_energies = Vec::with_capacity(self.scene.levels);
         let mut outcome = self.solve_path_observed(&observers, |pt| {
             let refined = if fit {
@@ -201,6 +202,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             } else {
                 None
             };
+            if fit && refined.is_none() && lower_bound_active(&self.problem, &pt.x) {
+                unfitted.push(rows.len());
+            }
             let (row, parts) = match &refined {
                 Some((p, q)) => level_row_and_parts(p, &self.scales, probe, q),
                 None => level_row_and_parts(&self.problem, &self.scales, probe, pt),
@@ -267,6 +271,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             part_names: self.problem.density.part_names(),
             part_energies,
             fitted: fitted_discretizations,
+            unfitted_levels: unfitted,
         }
     }
 
