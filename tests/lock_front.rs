@@ -65,6 +65,11 @@ fn fitted_fronts_at_n43_match_fine_coefficient_bounds() {
             fit.fitted.iter().filter(|d| d.is_some()).count() >= 3,
             "{ends} {phi}: the locked levels are fitted"
         );
+        assert!(
+            fit.unfitted_levels.is_empty(),
+            "{ends} {phi}: levels left with the coefficient bounds: {:?}",
+            fit.unfitted_levels
+        );
         for r in &fit.rows {
             assert!(
                 r.min_theta_deg >= 19.0 - 1e-9,

@@ -653,7 +653,12 @@ impl Study {
         let mm: Vec<String> = r0
             .unfitted
             .iter()
-            .map(|k| format!("{:.2}", r0.displacement.get(*k).copied().unwrap_or(f64::NAN)))
+            .map(|k| {
+                format!(
+                    "{:.2}",
+                    r0.displacement.get(*k).copied().unwrap_or(f64::NAN)
+                )
+            })
             .collect();
         let fitted_runs: Vec<&SettingRun> = self
             .runs
@@ -681,12 +686,25 @@ impl Study {
         }
         let others: Vec<String> = fitted_runs
             .iter()
-            .skip(usize::from(self.runs[0].setting.lock_front == LockFront::Fitted))
+            .skip(usize::from(
+                self.runs[0].setting.lock_front == LockFront::Fitted,
+            ))
             .filter(|r| !r.unfitted.is_empty())
-            .map(|r| format!("n = {}, q = {}, tol = {:e}: {}", r.setting.n, r.setting.q, r.setting.tol, r.unfitted.len()))
+            .map(|r| {
+                format!(
+                    "n = {}, q = {}, tol = {:e}: {}",
+                    r.setting.n,
+                    r.setting.q,
+                    r.setting.tol,
+                    r.unfitted.len()
+                )
+            })
             .collect();
         if others.is_empty() {
-            let _ = writeln!(out, "- Every other fitted run fitted the fronts at every level that holds a contact.");
+            let _ = writeln!(
+                out,
+                "- Every other fitted run fitted the fronts at every level that holds a contact."
+            );
         } else {
             let _ = writeln!(
                 out,
@@ -696,7 +714,6 @@ impl Study {
         }
         out
     }
-
 
     /// Estimates of the reference's own force error, before locking and in the locked
     /// regime, from the observed convergence in n (the two finest n of the grid below the

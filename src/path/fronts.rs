@@ -634,6 +634,40 @@ mod tests {
     }
 
     #[test]
+    fn locked_runs_join_across_nearly_locked_coefficients() {
+        let t0 = 71f64.to_radians();
+        let tmin = 19f64.to_radians();
+        let disc = Discretization::new(21, 3, 20.0, Ends::Clamped, PhiMode::Zero, t0).unwrap();
+        let p = BraidProblem::new(
+            Reference::new(1.0, t0),
+            Stiffness { b: [1.0, 0.8, 0.6] },
+            Quadratic,
+            disc,
+            (tmin, t0),
+        )
+        .unwrap();
+        let mut x = p.disc.uniform_state(tmin + 0.2);
+        let set = |x: &mut Vec<f64>, k: usize, v: f64| {
+            let i = p.disc.theta.dof[k].unwrap();
+            x[i] = v;
+        };
+        for k in 8..=13 {
+            set(&mut x, k, tmin);
+        }
+        // One coefficient lifted by 1.2e-7 rad (as at n = 341): still one interval.
+        set(&mut x, 10, tmin + 1.2e-7);
+        let one = locked_interval(&p, &x).unwrap();
+        assert!((one[0] - p.disc.basis.greville(8)).abs() < 1e-12);
+        assert!((one[1] - p.disc.basis.greville(13)).abs() < 1e-12);
+        assert!(lower_bound_active(&p, &x));
+        // Lifted by 1e-3 rad: two contacts, no single interval.
+        set(&mut x, 10, tmin + 1e-3);
+        assert!(locked_interval(&p, &x).is_none());
+        let free = p.disc.uniform_state(tmin + 0.2);
+        assert!(!lower_bound_active(&p, &free) && locked_interval(&p, &free).is_none());
+    }
+
+    #[test]
     fn front_gradient_matches_finite_differences() {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             let f0 = [7.0, 12.0];
