@@ -78,7 +78,7 @@ const DETECT_TOL: f64 = 1e-7;
 const GAP_TOL: f64 = 1e-5;
 
 /// The one locked interval $[v_a, v_b]$ of a coefficient-bound state, if its θ coefficients
-/// at θmin form one run (runs joined across coefficients within [`GAP_TOL`] of θmin) and it
+/// at θmin form one run (runs joined across coefficients within 1e-5 rad of θmin) and it
 /// is interior: from the Greville abscissa of its first coefficient to that of its last (a
 /// quarter span either side of a single one); `None` otherwise (no lock, a lock at an end,
 /// or several locked runs).
