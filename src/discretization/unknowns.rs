@@ -162,10 +162,11 @@ impl Discretization {
     /// The discretization fitted to one interior lock front pair $0 < v_a < v_b < H_0$:
     /// three patches $[0, v_a]$, $[v_a, v_b]$, $[v_b, H_0]$ of uniform cubic B-splines
     /// ([`Basis::patches`]) with about the span budget `n − 3` of the uniform basis,
-    /// θ ≡ `theta_min` on $[v_a, v_b]$ and joined there C² (the three coefficients of each
-    /// free patch next to a front are fixed to `theta_min`: θ = θmin, θ_v = θ_vv = 0 at the
-    /// front, θ_vvv may jump as in the obstacle problem), φ joined C⁰ (one shared unknown
-    /// per junction). The end conditions are those of `ends` (not periodic).
+    /// θ ≡ `theta_min` on $[v_a, v_b]$ and joined there C² (the three coefficients of the
+    /// free side whose functions reach a front are fixed to `theta_min`: θ = θmin,
+    /// θ_v = θ_vv = 0 at the front, θ_vvv may jump as in the obstacle problem), φ joined C¹
+    /// by the double knots (φ_vv may jump, as φ's Euler–Lagrange equation requires; see
+    /// [`crate::path::fronts`]). The end conditions are those of `ends` (not periodic).
     #[allow(clippy::too_many_arguments)]
     pub fn fitted(
         n: usize,

@@ -7,15 +7,26 @@
 //! the paper case: θ_vvv ≈ −0.064 °/mm³ on the free side against 0 on the locked side,
 //! θ_vv → 0 at the front). Cubic B-splines on uniform knots with bounded coefficients cannot
 //! place that jump between knots, so the front moves from knot to knot
-//! ([`LockFront::CoefficientBounds`], the paper's formulation). [`LockFront::Fitted`] puts
-//! a simple knot (C², θ_vvv free to jump) at each front and makes the front positions
-//! unknowns of the level: for fixed fronts the coefficients and the multiplier come from
+//! ([`LockFront::CoefficientBounds`], the paper's formulation).
+//!
+//! φ (φ free) is one order smoother than θ is free to be: its Euler–Lagrange equation is
+//! $\frac{d}{dv}\big(\sin\theta_0\,\partial W/\partial u_3\big) = \partial W/\partial\varphi$
+//! with a continuous right-hand side, so $u_3 = y_3 + \sin\theta_0\,\varphi_{,v}$ is C¹;
+//! $y_3$ holds θ_vv, so $y_{3,v}$ jumps with θ_vvv and φ_vv jumps by
+//! $-[y_{3,v}]/\sin\theta_0$ while φ and φ_v are continuous. [`LockFront::Fitted`] puts a
+//! double knot at each front (the basis is C¹ there, [`Basis::patches`]): θ is held C² by
+//! its fixed coefficients (θ_vvv free to jump), φ is C¹ with φ_vv free to jump. (Joined only
+//! C⁰, the discrete φ_v jumped by up to 20 % at the fronts of the φ-free paper case at
+//! n = 43, against 0.2 % at n = 341.) The front positions are unknowns of the level: for
+//! fixed fronts the coefficients and the multiplier come from
 //! the usual constrained solve, and the fronts are moved until the derivative of the
 //! Lagrangian in them ([`BraidProblem::front_gradient`], exact from num-dual) vanishes,
 //! by a quasi-Newton (Broyden) iteration on the two front positions.
 
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, FieldMap};
+#[cfg(doc)]
+use crate::discretization::bspline::Basis;
 use crate::model::energy::EnergyDensity;
 use crate::solver::{
     solve_constrained_observed, ConstrainedProblem, Settings, Solution, Status, TrObservers,
