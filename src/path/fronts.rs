@@ -24,9 +24,9 @@
 //! by a quasi-Newton (Broyden) iteration on the two front positions.
 
 use crate::assembly::BraidProblem;
-use crate::discretization::{Discretization, FieldMap};
 #[cfg(doc)]
 use crate::discretization::bspline::Basis;
+use crate::discretization::{Discretization, FieldMap};
 use crate::model::energy::EnergyDensity;
 use crate::solver::{
     solve_constrained_observed, ConstrainedProblem, Settings, Solution, Status, TrObservers,
