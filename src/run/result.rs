@@ -218,6 +218,10 @@ pub struct RunResult {
     /// mm, per GPa, per fiber, ...; [`crate::run::sensitivities`]); `path.csv` writes them
     /// as the columns `dforce_d_<key>`. Empty when no sensitivities were asked for.
     pub sensitivities: Vec<Vec<f64>>,
+    /// With `lock_front = "fitted"`: the rows whose coefficient-bound state holds a contact
+    /// (a θ coefficient on θmin) but that no fitted discretization followed, so that they
+    /// stand with the coefficient bounds (empty when every locked level was fitted).
+    pub unfitted_levels: Vec<usize>,
 }
 
 impl RunResult {
