@@ -625,3 +625,51 @@ impl<W: EnergyDensity> ConstrainedProblem for AtPressure<'_, W> {
         self.problem.assemble_parts_at(x, Some(self.pressure))
     }
 }
+
+/// A braid problem with its enclosed volume as a second constraint (volume control, a
+/// syringe pump): the objective is the problem's ([`BraidProblem::objective_and_height`]),
+/// the constraints are the height $h$ and the volume $V$ (in this order), so that the
+/// multipliers are the negative force $-F$ and the pressure $p$ added by the volume
+/// constraint ($\nabla E^* = \lambda_h\nabla h + p\\,\nabla V$ on the free unknowns).
+#[derive(Clone, Copy, Debug)]
+pub struct WithVolume<'a, W> {
+    /// The problem.
+    pub problem: &'a BraidProblem<W>,
+}
+
+impl<W: EnergyDensity> crate::solver::MultiConstrainedProblem for WithVolume<'_, W> {
+    fn dim(&self) -> usize {
+        self.problem.disc.ndof
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.problem.lower, &self.problem.upper)
+    }
+    fn constraints(&self) -> usize {
+        2
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (f, h) = self.problem.objective_and_height(x)?;
+        Some((f, vec![h, self.problem.volume(x)?]))
+    }
+    fn parts(&self, x: &[f64]) -> Option<crate::solver::MultiParts> {
+        let p = self.problem.assemble_parts(x)?;
+        let (v, gv, hv) = self.problem.volume_parts(x)?;
+        Some(crate::solver::MultiParts {
+            f: p.f,
+            grad_f: p.grad_f,
+            hess_f: p.hess_f,
+            constraints: vec![
+                crate::solver::ConstraintParts {
+                    c: p.c,
+                    grad: p.grad_c,
+                    hess: p.hess_c,
+                },
+                crate::solver::ConstraintParts {
+                    c: v,
+                    grad: gv,
+                    hess: hv,
+                },
+            ],
+        })
+    }
+}

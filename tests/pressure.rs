@@ -223,9 +223,14 @@ fn pressure_keys_are_checked() {
             "control = \"pressure\"\nfinal_pressure_kpa = 1.0\ndisplacement_mm = 95.0",
             "loading.displacement_mm",
         ),
+        ("control = \"volume\"", "loading.final_volume_change_ml"),
         (
-            "control = \"volume\"\nfinal_volume_change_ml = 1.0",
-            "loading.control",
+            "control = \"volume\"\nfinal_volume_change_ml = 1.0\ncontinuation = \"arclength\"",
+            "loading.continuation",
+        ),
+        (
+            "control = \"pressure\"\nfinal_pressure_kpa = 1.0\ncontinuation = \"arclength\"",
+            "loading.continuation",
         ),
     ];
     for (loading, field) in bad {

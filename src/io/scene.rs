@@ -219,12 +219,13 @@ pub enum Control {
     Volume,
 }
 
-/// How a force-controlled path is followed (`loading.continuation`).
+/// How a force- or pressure-controlled path is followed (`loading.continuation`).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum Continuation {
     /// Pseudo-arclength in the load: passes folds and follows unstable branches (the
-    /// default for `control = "force"`).
+    /// default for `control = "force"`, and for `control = "pressure"` with
+    /// `axial = "force"`).
     Arclength,
     /// One solve per prescribed load level; a snap-through stops the path (the default
     /// otherwise).
@@ -282,7 +283,8 @@ pub struct Loading {
     /// Held compressive force (N) with `axial = "force"`; default 0 (free ends).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub force_n: Option<f64>,
-    /// `"arclength"` (default with `control = "force"`: through folds) or `"levels"`.
+    /// `"arclength"` (default with `control = "force"`, and with `control = "pressure"`
+    /// and `axial = "force"`: through folds) or `"levels"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub continuation: Option<Continuation>,
     /// Number of levels, including the unloaded one (default 41).
@@ -600,7 +602,9 @@ impl Scene {
             Control::Pressure => s.loading.final_pressure_kpa = Some(r.final_load * 1e-3),
             Control::Volume => s.loading.final_volume_change_ml = Some(r.final_load * 1e6),
         }
-        if r.control == Control::Force {
+        if r.control == Control::Force
+            || (r.control == Control::Pressure && matches!(r.axial, Some(AxialHold::Force(_))))
+        {
             s.loading.continuation = Some(r.continuation);
         }
         match r.axial {
@@ -939,13 +943,15 @@ impl Scene {
                 "control = \"force\" (use force_n with axial = \"force\")",
             )?;
         }
+        let isotonic = l.control == Control::Pressure && matches!(axial, Some(AxialHold::Force(_)));
         let continuation = match (l.control, l.continuation) {
             (Control::Force, c) => c.unwrap_or(Continuation::Arclength),
+            (Control::Pressure, c) if isotonic => c.unwrap_or(Continuation::Arclength),
             (_, None | Some(Continuation::Levels)) => Continuation::Levels,
             (_, Some(Continuation::Arclength)) => {
                 return Err(Error::field(
                     "loading.continuation",
-                    "\"arclength\" is available with control = \"force\" only",
+                    "\"arclength\" is available with control = \"force\", and with control = \"pressure\" and axial = \"force\" only",
                 ))
             }
         };
@@ -962,16 +968,15 @@ impl Scene {
                 )? * 1e3
             }
             Control::Volume => {
-                // Volume control (the pressure as the multiplier of V = V0 + ΔV) is not
-                // implemented: say so instead of running something else.
                 finite(
                     "loading.final_volume_change_ml",
-                    l.final_volume_change_ml.unwrap_or(0.0),
-                )?;
-                return Err(Error::field(
-                    "loading.control",
-                    "\"volume\" is not supported by this version (use \"pressure\")",
-                ));
+                    l.final_volume_change_ml.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_volume_change_ml",
+                            "missing (needed with control = \"volume\")",
+                        )
+                    })?,
+                )? * 1e-6
             }
             Control::Displacement => {
                 if l.final_force_n.is_some() {

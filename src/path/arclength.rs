@@ -19,10 +19,15 @@
 //! bound is redone with them released. A step that does not converge is halved.
 
 use crate::error::Error;
-use crate::path::continuation::{PathOutcome, PathPoint, PathProblem};
+use crate::path::continuation::{
+    follow, ramp, Load, PathOutcome, PathPoint, PathProblem, PressureLoad,
+};
 use crate::path::stability::{negative_eigenvalues, Event};
 use crate::solver::linalg::{dot, norm};
-use crate::solver::{active_set, ConstrainedProblem, Memo, Settings};
+use crate::solver::{
+    active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
+    Settings,
+};
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
 
@@ -234,24 +239,19 @@ pub fn follow_arclength_checked<P: PathProblem>(
     final_force: f64,
     levels: usize,
     settings: &Settings,
-    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    mut on_level: impl FnMut(&PathPoint),
+    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
     let h0 = p.reference_height();
-    let (lo, hi) = p.bounds();
-    let target = -final_force;
-    let dl_level = target / (levels.max(2) - 1) as f64;
-    let mut pts: Vec<PathPoint> = Vec::new();
-    let make = |s: &State, level: usize, iters: u64, secs: f64| {
-        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+    let report = |x: &[f64], lambda: f64, f: f64, c: f64| {
         let pressure = p.pressure();
-        let volume = p.volume(&s.x);
+        let volume = p.volume(x);
         PathPoint {
-            level,
+            level: 0,
             displacement: h0 - c,
-            force: -s.lambda,
-            x: s.x.clone(),
+            force: -lambda,
+            x: x.to_vec(),
             energy: if pressure == 0.0 {
                 f
             } else {
@@ -259,11 +259,43 @@ pub fn follow_arclength_checked<P: PathProblem>(
             },
             pressure,
             volume,
-            negative_eigenvalues: negative_eigenvalues(p, &s.x, s.lambda, false),
+            negative_eigenvalues: None,
             event: None,
             height: c,
+            newton_iterations: 0,
+            seconds: 0.0,
+        }
+    };
+    follow_multiplier(p, -final_force, levels, settings, &report, check, on_level)
+}
+
+/// How a state of the curve is reported: from the unknowns, the multiplier λ, $f$ and $c$
+/// to the [`PathPoint`] (level, stability, event, iterations and time are filled in).
+type Report<'a> = dyn Fn(&[f64], f64, f64, f64) -> PathPoint + 'a;
+
+/// The arclength loop: the equilibria of $f - \lambda c$ on the (memoized) problem `p`
+/// from its start state at λ = 0 until λ reaches `target` (see [`follow_arclength`]), each
+/// state reported by `report`.
+fn follow_multiplier<P: PathProblem>(
+    p: &P,
+    target: f64,
+    levels: usize,
+    settings: &Settings,
+    report: &Report<'_>,
+    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    mut on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let (lo, hi) = p.bounds();
+    let dl_level = target / (levels.max(2) - 1) as f64;
+    let mut pts: Vec<PathPoint> = Vec::new();
+    let make = |s: &State, level: usize, iters: u64, secs: f64| {
+        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+        PathPoint {
+            level,
+            negative_eigenvalues: negative_eigenvalues(p, &s.x, s.lambda, false),
             newton_iterations: iters,
             seconds: secs,
+            ..report(&s.x, s.lambda, f, c)
         }
     };
     let fail = |pts: Vec<PathPoint>, level: usize, reason: String| PathOutcome {
@@ -432,8 +464,125 @@ pub fn follow_arclength_checked<P: PathProblem>(
     fail(
         pts,
         max_levels,
-        format!("the load {final_force:.6e} was not reached within {max_levels} arclength steps"),
+        format!(
+            "the load {:.6e} was not reached within {max_levels} arclength steps",
+            -target
+        ),
     )
+}
+
+/// Pseudo-arclength in the pressure with a constant compressive axial force `force`
+/// (scaled; 0: free ends, the isotonic test): the equilibria of $E^* + F h - p V$ followed
+/// in $p$ from 0 to `final_pressure` (scaled) through limit points of the pressure, like
+/// [`follow_arclength`] in the force. The constraint of the curve is the volume $V$, its
+/// multiplier the pressure (beyond the problem's own, which `control = "pressure"` does not
+/// have), and the height carries the load $-F$ ([`Selected`] on
+/// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
+/// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
+/// a prescribed pressure and force (no active constraint).
+pub fn follow_pressure_arclength<P: PressureLoad>(
+    p: &P,
+    final_pressure: f64,
+    force: f64,
+    levels: usize,
+    settings: &Settings,
+    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let start = if force == 0.0 {
+        p.start_state()
+    } else {
+        let loads: Vec<Load> = ramp(force, 11).into_iter().map(Load::Force).collect();
+        let pre = follow(p, &loads, settings, |_| {});
+        match (pre.failure, pre.points.last()) {
+            (None, Some(last)) => last.x.clone(),
+            (e, _) => {
+                return PathOutcome {
+                    points: Vec::new(),
+                    failure: Some(Error::NotConverged {
+                        level: 0,
+                        reason: format!(
+                            "the held axial force was not reached without pressure: {}",
+                            e.map_or("no level".into(), |e| e.to_string())
+                        ),
+                    }),
+                }
+            }
+        }
+    };
+    let h0 = p.reference_height();
+    let p0 = p.pressure();
+    let curve = Memo::new(Isotonic {
+        selected: Selected {
+            problem: p.with_volume(),
+            constraint: 1,
+            loads: vec![-force, 0.0],
+        },
+        start,
+        h0,
+    });
+    let report = |x: &[f64], lambda: f64, f: f64, volume: f64| {
+        let height = p.eval(x).map_or(f64::NAN, |v| v.1);
+        PathPoint {
+            level: 0,
+            displacement: h0 - height,
+            force,
+            x: x.to_vec(),
+            // f = E − p0 V + F h: the elastic energy is f − F h + p0 V.
+            energy: f - force * height + p0 * volume,
+            pressure: p0 + lambda,
+            volume,
+            negative_eigenvalues: None,
+            event: None,
+            height,
+            newton_iterations: 0,
+            seconds: 0.0,
+        }
+    };
+    follow_multiplier(
+        &curve,
+        final_pressure - p0,
+        levels,
+        settings,
+        &report,
+        check,
+        on_level,
+    )
+}
+
+/// The isotonic curve's problem: the volume as the constraint, the axial force as a load,
+/// started from `start`.
+struct Isotonic<Q> {
+    selected: Selected<Q>,
+    start: Vec<f64>,
+    h0: f64,
+}
+
+impl<Q: MultiConstrainedProblem> ConstrainedProblem for Isotonic<Q> {
+    fn dim(&self) -> usize {
+        self.selected.dim()
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        self.selected.bounds()
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.selected.eval(x)
+    }
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.selected.parts(x)
+    }
+    fn derivatives(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
+        self.selected.derivatives(x, nu)
+    }
+}
+
+impl<Q: MultiConstrainedProblem> PathProblem for Isotonic<Q> {
+    fn start_state(&self) -> Vec<f64> {
+        self.start.clone()
+    }
+    fn reference_height(&self) -> f64 {
+        self.h0
+    }
 }
 
 /// A bifurcation: the inertia changed between two levels (without a fold).

@@ -4,18 +4,22 @@
 //! the compressive force $F = -\lambda_h = dE^*/d\delta$; force control minimizes
 //! $E + F\\,(h - H_0)$ (Eq. 29, compression positive) and reports $\delta = H_0 - h$.
 //! A pressure-controlled path prescribes the pressure $p$ of the objective $E - pV$
-//! ([`PressureLoad`]) and holds either the height or the axial force ([`Axial`]).
+//! ([`PressureLoad`]) and holds either the height or the axial force ([`Axial`]); a
+//! volume-controlled one prescribes the change of the enclosed volume $V$ (a second
+//! equality constraint beside a held height, [`crate::solver::equalities`]) and reports
+//! its multiplier, the pressure.
 //! The predictor is a quadratic through the last three solutions on smooth stretches, a
 //! secant through the last two where the active set just changed (projected onto the
 //! bounds).
 
-use crate::assembly::{AtPressure, BraidProblem};
+use crate::assembly::{AtPressure, BraidProblem, WithVolume};
 use crate::error::Error;
 use crate::model::energy::EnergyDensity;
-use crate::path::stability::{event_at, negative_eigenvalues, Event};
+use crate::path::stability::{event_at, negative_eigenvalues, negative_eigenvalues_multi, Event};
 use crate::solver::{
-    active_set, solve_constrained_observed, solve_fixed_multiplier_observed, ConstrainedProblem,
-    Memo, Settings, Solution, Status, TrObservers,
+    active_set, solve_constrained_observed, solve_equalities_observed,
+    solve_fixed_multiplier_observed, ConstrainedProblem, Equality, Memo, MultiConstrainedProblem,
+    Settings, Solution, Status, TrObservers,
 };
 use std::time::Instant;
 
@@ -55,6 +59,13 @@ pub trait PressureLoad: PathProblem {
         Self: 'a;
     /// The problem under the pressure `p` (scaled), the rest unchanged.
     fn at_pressure(&self, p: f64) -> Self::At<'_>;
+    /// The problem with the height and the volume as its two constraints (in this order;
+    /// the objective unchanged): volume control.
+    type Volume<'a>: MultiConstrainedProblem
+    where
+        Self: 'a;
+    /// The problem with the height and the volume as constraints.
+    fn with_volume(&self) -> Self::Volume<'_>;
 }
 
 impl<W: EnergyDensity> PressureLoad for BraidProblem<W> {
@@ -67,6 +78,13 @@ impl<W: EnergyDensity> PressureLoad for BraidProblem<W> {
             problem: self,
             pressure: p,
         }
+    }
+    type Volume<'a>
+        = WithVolume<'a, W>
+    where
+        W: 'a;
+    fn with_volume(&self) -> WithVolume<'_, W> {
+        WithVolume { problem: self }
     }
 }
 
@@ -216,6 +234,15 @@ pub enum Load {
         /// What holds the top end.
         axial: Axial,
     },
+    /// Prescribed change of the enclosed volume (scaled, from the unpressurized state at
+    /// the axial condition), its multiplier the pressure, with an axial condition held
+    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    Volume {
+        /// $V - V_0$.
+        change: f64,
+        /// What holds the top end.
+        axial: Axial,
+    },
 }
 
 /// The axial condition of a pressure-controlled level.
@@ -228,11 +255,19 @@ pub enum Axial {
 }
 
 impl Load {
-    /// The ramped quantity: the displacement, the force or the pressure.
+    /// The ramped quantity: the displacement, the force, the pressure or the volume change.
     pub fn value(&self) -> f64 {
         match self {
             Load::Displacement(v) | Load::Force(v) => *v,
             Load::Pressure { pressure, .. } => *pressure,
+            Load::Volume { change, .. } => *change,
+        }
+    }
+    /// The axial condition of a pressure- or volume-controlled load.
+    pub fn axial(&self) -> Option<Axial> {
+        match self {
+            Load::Pressure { axial, .. } | Load::Volume { axial, .. } => Some(*axial),
+            _ => None,
         }
     }
     /// The same kind of load with the ramped quantity `v`.
@@ -244,19 +279,44 @@ impl Load {
                 pressure: v,
                 axial: *axial,
             },
+            Load::Volume { axial, .. } => Load::Volume {
+                change: v,
+                axial: *axial,
+            },
         }
     }
+}
+
+/// The start of a solve: unknowns, the height's multiplier and the pressure.
+#[derive(Clone, Debug)]
+struct Guess {
+    x: Vec<f64>,
+    lambda: f64,
+    pressure: f64,
+}
+
+/// A solved load: the solution (its multiplier that of the height) and the level's
+/// pressure (prescribed, or the volume's multiplier).
+struct Solved {
+    sol: Solution,
+    pressure: f64,
 }
 
 /// Polynomial predictor through the last points, projected on the bounds: quadratic
 /// through the last three when they share the same number of active bounds (a smooth
 /// stretch of the path), else the secant through the last two; falls back to the last
-/// point if the prediction is not admissible.
-fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -> (Vec<f64>, f64) {
+/// point if the prediction is not admissible. The multiplier and the pressure are
+/// extrapolated alike.
+fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -> Guess {
     let n = pts.len();
     let last = &pts[n - 1];
+    let stay = || Guess {
+        x: last.x.clone(),
+        lambda: -last.force,
+        pressure: last.pressure,
+    };
     if n < 2 {
-        return (last.x.clone(), -last.force);
+        return stay();
     }
     let (lo, hi) = p.bounds();
     let k = if n >= 3
@@ -274,7 +334,7 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
     for a in 0..k {
         for b in 0..a {
             if (nodes[a] - nodes[b]).abs() < f64::EPSILON {
-                return (last.x.clone(), -last.force);
+                return stay();
             }
         }
     }
@@ -294,15 +354,17 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
             v.clamp(lo[i], hi[i])
         })
         .collect();
-    let lambda = -used
-        .iter()
-        .zip(&w)
-        .map(|(pt, wa)| wa * pt.force)
-        .sum::<f64>();
+    let extrapolate = |f: &dyn Fn(&PathPoint) -> f64| -> f64 {
+        used.iter().zip(&w).map(|(pt, wa)| wa * f(pt)).sum::<f64>()
+    };
     if p.admissible(&x) {
-        (x, lambda)
+        Guess {
+            x,
+            lambda: -extrapolate(&|pt| pt.force),
+            pressure: extrapolate(&|pt| pt.pressure),
+        }
     } else {
-        (last.x.clone(), -last.force)
+        stay()
     }
 }
 
@@ -345,18 +407,15 @@ pub fn follow_observed<P: PathProblem>(
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
-    let h0 = p.reference_height();
-    let solve_at = |load: &Load, x0: &[f64], lambda0: f64| match load {
-        Load::Displacement(d) => {
-            solve_constrained_observed(p, x0, lambda0, h0 - d, settings, observers)
-        }
-        Load::Force(f) => solve_fixed_multiplier_observed(p, x0, -f, settings, observers),
-        Load::Pressure { .. } => Err(Status::Aborted(
-            "a pressure load needs a pressure-loaded problem (follow_pressure_observed)".into(),
-        )),
+    let solve_at = |load: &Load, g: &Guess| {
+        let sol = solve_axial(p, load, g, settings, observers)?;
+        Ok(Solved {
+            sol,
+            pressure: p.pressure(),
+        })
     };
-    let stability_at = |load: &Load, sol: &Solution| {
-        negative_eigenvalues(p, &sol.x, sol.lambda, is_constrained(load))
+    let stability_at = |load: &Load, s: &Solved| {
+        negative_eigenvalues(p, &s.sol.x, s.sol.lambda, is_constrained(load))
     };
     follow_core(
         p,
@@ -369,21 +428,43 @@ pub fn follow_observed<P: PathProblem>(
     )
 }
 
+/// The one solve of a displacement- or force-controlled load on `p` from the guess `g`
+/// (the solves every path shares); a pressure or volume load needs a pressure-loaded
+/// problem ([`follow_pressure_observed`]) and is refused.
+fn solve_axial<P: PathProblem>(
+    p: &P,
+    load: &Load,
+    g: &Guess,
+    settings: &Settings,
+    observers: &TrObservers,
+) -> Result<Solution, Status> {
+    let h0 = p.reference_height();
+    match load {
+        Load::Displacement(d) => {
+            solve_constrained_observed(p, &g.x, g.lambda, h0 - d, settings, observers)
+        }
+        Load::Force(f) => solve_fixed_multiplier_observed(p, &g.x, -f, settings, observers),
+        Load::Pressure { .. } | Load::Volume { .. } => Err(Status::Aborted(
+            "a pressure or volume load needs a pressure-loaded problem (follow_pressure_observed)"
+                .into(),
+        )),
+    }
+}
+
 /// Whether the height constraint is active under `load`.
 fn is_constrained(load: &Load) -> bool {
-    matches!(
-        load,
-        Load::Displacement(_)
-            | Load::Pressure {
-                axial: Axial::Height(_),
-                ..
-            }
-    )
+    matches!(load, Load::Displacement(_)) || matches!(load.axial(), Some(Axial::Height(_)))
 }
 
 /// [`follow_observed`] for a problem with a pressure load: levels of
-/// [`Load::Pressure`] are solved on [`PressureLoad::at_pressure`], the others on the
-/// problem itself.
+/// [`Load::Pressure`] are solved on [`PressureLoad::at_pressure`], levels of
+/// [`Load::Volume`] on [`PressureLoad::with_volume`] with the volume held at $V_0 +
+/// \Delta V$ ($V_0$ that of the path's first state, the unpressurized equilibrium under
+/// the axial condition), the others on the problem itself.
+///
+/// A held height away from $H_0$ (or a held force other than 0) is first reached by a
+/// hidden displacement- (force-) controlled ramp of 10 steps without pressure; the first
+/// level starts from there.
 pub fn follow_pressure_observed<P: PressureLoad>(
     p: &P,
     loads: &[Load],
@@ -394,43 +475,28 @@ pub fn follow_pressure_observed<P: PressureLoad>(
 ) -> PathOutcome {
     let base = &Memo::new(p);
     let h0 = p.reference_height();
-    let solve_at = |load: &Load, x0: &[f64], lambda0: f64| match load {
-        Load::Displacement(d) => {
-            solve_constrained_observed(base, x0, lambda0, h0 - d, settings, observers)
-        }
-        Load::Force(f) => solve_fixed_multiplier_observed(base, x0, -f, settings, observers),
-        Load::Pressure { pressure, axial } => {
-            let q = Memo::new(p.at_pressure(*pressure));
-            match axial {
-                Axial::Height(d) => {
-                    solve_constrained_observed(&q, x0, lambda0, h0 - d, settings, observers)
-                }
-                Axial::Force(f) => solve_fixed_multiplier_observed(&q, x0, -f, settings, observers),
-            }
-        }
+    let plain = |load: &Load, g: &Guess| {
+        Ok(Solved {
+            sol: solve_axial(base, load, g, settings, observers)?,
+            pressure: base.pressure(),
+        })
     };
-    let stability_at = |load: &Load, sol: &Solution| match load {
-        Load::Pressure { pressure, .. } => negative_eigenvalues(
-            &p.at_pressure(*pressure),
-            &sol.x,
-            sol.lambda,
-            is_constrained(load),
-        ),
-        _ => negative_eigenvalues(base, &sol.x, sol.lambda, is_constrained(load)),
+    let ramp_to = match loads.first().and_then(Load::axial) {
+        Some(Axial::Height(d)) if d != 0.0 => Some(Load::Displacement(d)),
+        Some(Axial::Force(f)) if f != 0.0 => Some(Load::Force(f)),
+        _ => None,
     };
-    // A held height away from H0 is first reached by a hidden displacement-controlled
-    // ramp (10 steps) without pressure: the first level starts from there.
-    let seed = match loads.first() {
-        Some(Load::Pressure {
-            axial: Axial::Height(d),
-            ..
-        }) if *d != 0.0 => {
-            let ramp_loads: Vec<Load> = ramp(*d, 11).into_iter().map(Load::Displacement).collect();
+    let seed = match ramp_to {
+        Some(last) => {
+            let ramp_loads: Vec<Load> = ramp(last.value(), 11)
+                .into_iter()
+                .map(|v| last.with_value(v))
+                .collect();
             let pre = follow_core(
                 base,
                 &ramp_loads,
                 None,
-                &solve_at,
+                &plain,
                 &|_, _| None,
                 &mut |_, _| None,
                 &mut |_| {},
@@ -440,13 +506,88 @@ pub fn follow_pressure_observed<P: PressureLoad>(
                     points: Vec::new(),
                     failure: Some(Error::NotConverged {
                         level: 0,
-                        reason: format!("the held height was not reached without pressure: {e}"),
+                        reason: format!(
+                            "the held axial condition was not reached without pressure: {e}"
+                        ),
                     }),
                 };
             }
             pre.points.last().cloned()
         }
-        _ => None,
+        None => None,
+    };
+    let v0 = seed
+        .as_ref()
+        .map_or_else(|| base.volume(&base.start_state()), |s| s.volume);
+    // The volume is met to the height's relative tolerance.
+    let volume_tol = settings.constraint_tol / h0 * v0.abs();
+    let with_volume = p.with_volume();
+    let volume_eqs = |change: f64, axial: &Axial| {
+        [
+            match axial {
+                Axial::Height(d) => Equality::Target {
+                    value: h0 - d,
+                    tol: settings.constraint_tol,
+                },
+                Axial::Force(f) => Equality::Load(-f),
+            },
+            Equality::Target {
+                value: v0 + change,
+                tol: volume_tol,
+            },
+        ]
+    };
+    let solve_at = |load: &Load, g: &Guess| match load {
+        Load::Pressure { pressure, axial } => {
+            let q = Memo::new(p.at_pressure(*pressure));
+            let sol = match axial {
+                Axial::Height(d) => {
+                    solve_constrained_observed(&q, &g.x, g.lambda, h0 - d, settings, observers)
+                }
+                Axial::Force(f) => {
+                    solve_fixed_multiplier_observed(&q, &g.x, -f, settings, observers)
+                }
+            }?;
+            Ok(Solved {
+                sol,
+                pressure: *pressure,
+            })
+        }
+        Load::Volume { change, axial } => {
+            let eqs = volume_eqs(*change, axial);
+            let lambda0 = [g.lambda, g.pressure - base.pressure()];
+            let m =
+                solve_equalities_observed(&with_volume, &g.x, &lambda0, &eqs, settings, observers)?;
+            Ok(Solved {
+                pressure: base.pressure() + m.lambda[1],
+                sol: Solution {
+                    x: m.x,
+                    lambda: m.lambda[0],
+                    f: m.f,
+                    c: m.c[0],
+                    newton_iterations: m.newton_iterations,
+                    outer_iterations: m.outer_iterations,
+                    projected_gradient: m.projected_gradient,
+                    constraint_violation: m.constraint_violation,
+                },
+            })
+        }
+        _ => plain(load, g),
+    };
+    let stability_at = |load: &Load, s: &Solved| match load {
+        Load::Pressure { pressure, .. } => negative_eigenvalues(
+            &p.at_pressure(*pressure),
+            &s.sol.x,
+            s.sol.lambda,
+            is_constrained(load),
+        ),
+        Load::Volume { .. } => negative_eigenvalues_multi(
+            &with_volume,
+            &s.sol.x,
+            &[s.sol.lambda, s.pressure - base.pressure()],
+            &[is_constrained(load), true],
+        ),
+        _ => negative_eigenvalues(base, &s.sol.x, s.sol.lambda, is_constrained(load)),
     };
     follow_core(
         base,
@@ -459,8 +600,8 @@ pub fn follow_pressure_observed<P: PressureLoad>(
     )
 }
 
-/// Solves a load from a start point and multiplier guess.
-type SolveAt<'a> = dyn Fn(&Load, &[f64], f64) -> Result<Solution, Status> + 'a;
+/// Solves a load from a guess.
+type SolveAt<'a> = dyn Fn(&Load, &Guess) -> Result<Solved, Status> + 'a;
 
 /// The level loop shared by [`follow_observed`] and [`follow_pressure_observed`].
 fn follow_core<P: PathProblem>(
@@ -468,7 +609,7 @@ fn follow_core<P: PathProblem>(
     loads: &[Load],
     seed: Option<PathPoint>,
     solve_at: &SolveAt<'_>,
-    stability_at: &dyn Fn(&Load, &Solution) -> Option<usize>,
+    stability_at: &dyn Fn(&Load, &Solved) -> Option<usize>,
     check: &mut dyn FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
     on_level: &mut dyn FnMut(&PathPoint),
 ) -> PathOutcome {
@@ -483,7 +624,7 @@ fn follow_core<P: PathProblem>(
     for (level, load) in loads.iter().enumerate() {
         let start = Instant::now();
         let solved = solve_level(p, &mut hist, &mut hist_loads, *load, solve_at, MAX_HALVINGS);
-        let sol = match solved {
+        let solved = match solved {
             Ok(s) => s,
             Err(e) => {
                 return PathOutcome {
@@ -498,9 +639,9 @@ fn follow_core<P: PathProblem>(
                 }
             }
         };
-        let mut pt = point(p, load, &sol);
+        let mut pt = point(p, load, &solved);
         pt.level = level;
-        pt.negative_eigenvalues = stability_at(load, &sol);
+        pt.negative_eigenvalues = stability_at(load, &solved);
         let mut ramped: Vec<f64> = pts.iter().map(|q| loads[q.level].value()).collect();
         ramped.push(load.value());
         let mut inertia: Vec<Option<usize>> = pts.iter().map(|q| q.negative_eigenvalues).collect();
@@ -510,6 +651,7 @@ fn follow_core<P: PathProblem>(
         let finite = pt.displacement.is_finite()
             && pt.force.is_finite()
             && pt.energy.is_finite()
+            && pt.pressure.is_finite()
             && pt.x.iter().all(|v| v.is_finite());
         let rejected = if finite {
             check(&pts, &pt)
@@ -537,9 +679,12 @@ fn follow_core<P: PathProblem>(
 }
 
 /// The path point of a solved load (level and time to be filled in).
-fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
+fn point<P: PathProblem>(p: &P, load: &Load, solved: &Solved) -> PathPoint {
+    let sol = &solved.sol;
     let h0 = p.reference_height();
-    let pressure = match load {
+    let pressure = solved.pressure;
+    // The pressure in the objective E − pV (a volume's multiplier is not in it).
+    let objective_pressure = match load {
         Load::Pressure { pressure, .. } => *pressure,
         _ => p.pressure(),
     };
@@ -560,10 +705,10 @@ fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
             _ => -sol.lambda,
         },
         // The objective is E − pV: the elastic energy is f + pV.
-        energy: if pressure == 0.0 {
+        energy: if objective_pressure == 0.0 {
             sol.f
         } else {
-            sol.f + pressure * volume
+            sol.f + objective_pressure * volume
         },
         pressure,
         volume,
@@ -589,14 +734,17 @@ fn solve_level<P: PathProblem>(
     load: Load,
     solve_at: &SolveAt<'_>,
     halvings: u32,
-) -> Result<Solution, Status> {
-    let (x0, lambda0) = if hist.is_empty() {
-        (p.start_state(), 0.0)
+) -> Result<Solved, Status> {
+    let guess = if hist.is_empty() {
+        Guess {
+            x: p.start_state(),
+            lambda: 0.0,
+            pressure: p.pressure(),
+        }
     } else {
         predict(p, hist, hist_loads, load.value())
     };
-    let sol = solve_at(&load, &x0, lambda0);
-    let err = match sol {
+    let err = match solve_at(&load, &guess) {
         Ok(s) => return Ok(s),
         Err(e) => e,
     };
@@ -608,11 +756,11 @@ fn solve_level<P: PathProblem>(
     let mid = load.with_value(mid_value);
     let m = solve_level(p, hist, hist_loads, mid, solve_at, halvings - 1)?;
     let mut hp = point(p, &mid, &m);
-    hp.force = -m.lambda;
+    hp.force = -m.sol.lambda;
     hist.push(hp);
     hist_loads.push(mid_value);
     let mut s = solve_level(p, hist, hist_loads, load, solve_at, halvings - 1)?;
-    s.newton_iterations += m.newton_iterations;
+    s.sol.newton_iterations += m.sol.newton_iterations;
     Ok(s)
 }
 

@@ -169,10 +169,7 @@ impl<W: EnergyDensity> BoundedObjective for HeightObjective<'_, W> {
         Some(Model {
             f,
             g,
-            h: ModelHessian {
-                base: h,
-                rank1: None,
-            },
+            h: ModelHessian::banded(h),
         })
     }
 }

@@ -10,14 +10,15 @@
 //! bordered matrix $\begin{bmatrix}K & a\\\\ a^\top & 0\end{bmatrix}$ has
 //! $n_-(K) + n_-(-a^\top K^{-1}a)$ negative eigenvalues, and also $n_-(Z^\top K Z) + 1$
 //! ($Z$ a basis of the tangent space), so
-//! $n_-(Z^\top K Z) = n_-(K) - [a^\top K^{-1}a < 0]$.
+//! $n_-(Z^\top K Z) = n_-(K) - [a^\top K^{-1}a < 0]$; with several active constraints
+//! (a held height and a held volume) $n_-(Z^\top K Z) = n_-(K) - n_-(A^\top K^{-1}A)$.
 //!
 //! Between two levels, a **fold** is a limit point of the load (its increments change
 //! sign) and a **bifurcation** a change of the inertia without a fold.
 
-use crate::solver::kkt::BandedKkt;
+use crate::solver::kkt::{BandedKkt, MultiKkt};
 use crate::solver::linalg::dot;
-use crate::solver::{active_set, ConstrainedProblem};
+use crate::solver::{active_set, ConstrainedProblem, MultiConstrainedProblem};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Number of negative eigenvalues of the Hessian of $f - \lambda c$ on the free unknowns
@@ -61,6 +62,69 @@ pub fn negative_eigenvalues<P: ConstrainedProblem>(
         }
     }
     let eig = SymmetricEigen::new(dense);
+    Some(
+        eig.eigenvalues
+            .iter()
+            .filter(|&&l| l < -1e-12 * scale)
+            .count(),
+    )
+}
+
+/// [`negative_eigenvalues`] of a problem with several constraints: the Hessian of
+/// $f - \sum_j\lambda_j c_j$ on the free unknowns at `x`, restricted to the tangent space
+/// of the constraints $j$ with `constrained[j]` (the others are loads, their multiplier in
+/// the Hessian only). `None` outside the domain. Where $K$ or the compliance matrix
+/// $A^\top K^{-1}A$ is singular, a dense eigen-decomposition of the projected Hessian
+/// decides.
+pub fn negative_eigenvalues_multi<P: MultiConstrainedProblem>(
+    p: &P,
+    x: &[f64],
+    lambda: &[f64],
+    constrained: &[bool],
+) -> Option<usize> {
+    let d = p.parts(x)?;
+    let (lo, hi) = p.bounds();
+    let free = active_set::free(x, lo, hi);
+    if free.is_empty() {
+        return Some(0);
+    }
+    let k = d.lagrangian_hessian(lambda).restrict(&free);
+    let a: Vec<Vec<f64>> = d
+        .constraints
+        .iter()
+        .zip(constrained)
+        .filter(|(_, on)| **on)
+        .map(|(c, _)| free.iter().map(|&i| c.grad[i]).collect())
+        .collect();
+    if let Some(kkt) = MultiKkt::new(&k, a.clone()) {
+        if a.is_empty() {
+            return Some(kkt.negative_eigenvalues());
+        }
+        if let Some(n) = kkt.tangent_negative_eigenvalues() {
+            return Some(n);
+        }
+    }
+    // Dense fallback: eigenvalues of PKP with P the projector on Aᵀu = 0.
+    let m = free.len();
+    let dense = DMatrix::<f64>::from_fn(m, m, |i, j| k.get(i, j));
+    let scale = dense.amax().max(f64::MIN_POSITIVE);
+    let proj = if a.is_empty() {
+        DMatrix::<f64>::identity(m, m)
+    } else {
+        let amat = DMatrix::<f64>::from_fn(m, a.len(), |i, j| a[j][i]);
+        let svd = amat.svd(true, false);
+        let u = svd.u?;
+        let smax = svd.singular_values.amax();
+        let mut p = DMatrix::<f64>::identity(m, m);
+        for (j, sv) in svd.singular_values.iter().enumerate() {
+            if *sv > 1e-12 * smax {
+                let col = u.column(j);
+                p -= col * col.transpose();
+            }
+        }
+        p
+    };
+    let eig = SymmetricEigen::new(&proj * dense * &proj);
     Some(
         eig.eigenvalues
             .iter()

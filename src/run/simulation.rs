@@ -10,7 +10,7 @@ use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::arclength::follow_arclength_checked;
+use crate::path::arclength::{follow_arclength_checked, follow_pressure_arclength};
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
 };
@@ -154,10 +154,17 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     Some(AxialHold::Height(d)) => Axial::Height(d / self.scales.length),
                     None => Axial::Height(0.0),
                 };
-                ramp(s.final_load / self.scales.pressure(), s.levels)
-                    .into_iter()
-                    .map(|pressure| Load::Pressure { pressure, axial })
-                    .collect()
+                if s.control == Control::Volume {
+                    ramp(s.final_load / self.scales.volume(), s.levels)
+                        .into_iter()
+                        .map(|change| Load::Volume { change, axial })
+                        .collect()
+                } else {
+                    ramp(s.final_load / self.scales.pressure(), s.levels)
+                        .into_iter()
+                        .map(|pressure| Load::Pressure { pressure, axial })
+                        .collect()
+                }
             }
         }
     }
@@ -278,8 +285,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// control the path is followed by pseudo-arclength through folds
     /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
     /// `continuation = "levels"`, level by level with a snap-through check
-    /// ([`crate::path::snap`]). Under pressure control each level solves the problem at its
-    /// pressure with the height or the axial force held.
+    /// ([`crate::path::snap`]). Under pressure control with a held axial force the path is
+    /// followed by pseudo-arclength in the pressure
+    /// ([`crate::path::arclength::follow_pressure_arclength`]), or level by level with
+    /// `continuation = "levels"`; with a held height each level solves the problem at its
+    /// pressure. Under volume control each level holds the volume (and the height, or the
+    /// axial force) and reports the pressure, its multiplier.
     pub fn solve_path(&self, on_level: impl FnMut(&PathPoint)) -> PathOutcome {
         self.solve_path_observed(&TrObservers::new(), on_level)
     }
@@ -360,6 +371,21 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     &self.settings,
                     observers,
                     |acc, new| snap.check(acc, new).or_else(|| self.rigid(new)),
+                    on_level,
+                )
+            }
+            Control::Pressure if self.scene.continuation == Continuation::Arclength => {
+                let force = match self.scene.axial {
+                    Some(AxialHold::Force(f)) => f / self.scales.force(),
+                    _ => 0.0,
+                };
+                follow_pressure_arclength(
+                    &self.problem,
+                    self.scene.final_load / self.scales.pressure(),
+                    force,
+                    self.scene.levels,
+                    &self.settings,
+                    |_, _| None,
                     on_level,
                 )
             }

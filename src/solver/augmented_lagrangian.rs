@@ -211,13 +211,17 @@ impl<P: ConstrainedProblem> BoundedObjective for Augmented<'_, P> {
             .zip(&d.grad_c)
             .map(|(gf, gc)| gf - nu * gc)
             .collect();
-        let rank1 = (self.mu > 0.0).then(|| (self.mu, d.grad_c.clone()));
+        let low_rank = if self.mu > 0.0 {
+            vec![(self.mu, d.grad_c.clone())]
+        } else {
+            Vec::new()
+        };
         Some(Model {
             f: d.f - self.lambda * r + 0.5 * self.mu * r * r,
             g,
             h: ModelHessian {
                 base: d.hess,
-                rank1,
+                low_rank,
             },
         })
     }

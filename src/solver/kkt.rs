@@ -120,6 +120,75 @@ impl Bordered {
     }
 }
 
+/// The bordered system of several constraints,
+/// $\begin{bmatrix}K & A\\\\ A^\top & 0\end{bmatrix}\begin{bmatrix}u\\\\ \mu\end{bmatrix}
+/// = \begin{bmatrix}b\\\\ s\end{bmatrix}$ with the columns $a_j$ of $A$, by a banded LDLᵀ
+/// of $K$: $Y = K^{-1}A$, the compliance matrix $S = A^\top Y$ (dense, $m \times m$),
+/// $\mu = S^{-1}(A^\top K^{-1}b - s)$, $u = K^{-1}b - Y\mu$. For one constraint this is
+/// [`BandedKkt`].
+#[derive(Clone, Debug)]
+pub struct MultiKkt {
+    factor: Ldlt,
+    a: Vec<Vec<f64>>,
+    y: Vec<Vec<f64>>,
+    s: DMatrix<f64>,
+}
+
+impl MultiKkt {
+    /// Factor $K$ and solve for $Y = K^{-1}A$; `None` if $K$ is singular or $Y$ is not
+    /// finite.
+    pub fn new(k: &SymBanded, a: Vec<Vec<f64>>) -> Option<Self> {
+        let factor = k.ldlt()?;
+        let y: Vec<Vec<f64>> = a.iter().map(|aj| factor.solve(aj)).collect();
+        if !y.iter().flatten().all(|v| v.is_finite()) {
+            return None;
+        }
+        let m = a.len();
+        let s = DMatrix::from_fn(m, m, |i, j| dot(&a[i], &y[j]));
+        Some(MultiKkt { factor, a, y, s })
+    }
+    /// $S = A^\top K^{-1} A$ (the compliance along the constraints).
+    pub fn compliance(&self) -> &DMatrix<f64> {
+        &self.s
+    }
+    /// Number of negative eigenvalues of $K$.
+    pub fn negative_eigenvalues(&self) -> usize {
+        self.factor.negative
+    }
+    /// Number of negative eigenvalues of the Hessian on the tangent space $A^\top u = 0$,
+    /// $n_-(K) - n_-(S)$ (Haynsworth: the bordered matrix has the inertia of $K$ plus
+    /// that of $-S$, and also that of the restricted Hessian plus $m$ of each sign);
+    /// `None` if $S$ is singular or not finite.
+    pub fn tangent_negative_eigenvalues(&self) -> Option<usize> {
+        if !self.s.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let eig = nalgebra::SymmetricEigen::new(self.s.clone()).eigenvalues;
+        let scale = eig.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if eig.iter().any(|v| v.abs() <= 1e-14 * scale) || scale == 0.0 {
+            return None;
+        }
+        let neg = eig.iter().filter(|&&v| v < 0.0).count();
+        self.factor.negative.checked_sub(neg)
+    }
+    /// $(u, \mu)$ of the bordered system for the right-hand side $(b, s)$; `None` if $S$
+    /// is singular or the result is not finite.
+    pub fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+        let kb = self.factor.solve(b);
+        let m = self.a.len();
+        let r = DVector::from_fn(m, |i, _| dot(&self.a[i], &kb) - s[i]);
+        let mu = self.s.clone().lu().solve(&r)?;
+        let mut u = kb;
+        for (yj, mj) in self.y.iter().zip(mu.iter()) {
+            for (ui, yi) in u.iter_mut().zip(yj) {
+                *ui -= mj * yi;
+            }
+        }
+        let mu: Vec<f64> = mu.iter().copied().collect();
+        (mu.iter().all(|v| v.is_finite()) && u.iter().all(|v| v.is_finite())).then_some((u, mu))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,5 +250,41 @@ mod tests {
     fn singular_bordered_system_is_none() {
         let k = tridiagonal(&[1.0, 0.0, 2.0], 0.0);
         assert!(Bordered::new(&k, vec![1.0, 0.0, 0.0]).is_none());
+    }
+
+    #[test]
+    fn multi_kkt_solves_the_bordered_system_and_counts_the_tangent_inertia() {
+        let k = tridiagonal(&[4.0, -3.0, 5.0, 6.0], 1.0);
+        let a = vec![vec![1.0, 2.0, -1.0, 0.5], vec![0.0, 1.0, 1.0, -2.0]];
+        let sys = MultiKkt::new(&k, a.clone()).unwrap();
+        let b = [0.3, -1.0, 2.0, 0.7];
+        let (u, mu) = sys.solve(&b, &[-1.5, 0.25]).unwrap();
+        let ku = k.matvec(&u);
+        for i in 0..4 {
+            let r = ku[i] + mu[0] * a[0][i] + mu[1] * a[1][i] - b[i];
+            assert!(r.abs() < 1e-12, "{r}");
+        }
+        assert!((dot(&a[0], &u) + 1.5).abs() < 1e-12);
+        assert!((dot(&a[1], &u) - 0.25).abs() < 1e-12);
+        // one constraint: the same as BandedKkt
+        let one = MultiKkt::new(&k, vec![a[0].clone()]).unwrap();
+        let (u1, m1) = one.solve(&b, &[-1.5]).unwrap();
+        let (u2, m2) = BandedKkt::new(&k, a[0].clone())
+            .unwrap()
+            .solve(&b, -1.5)
+            .unwrap();
+        assert!((m1[0] - m2).abs() < 1e-12);
+        for (x, y) in u1.iter().zip(&u2) {
+            assert!((x - y).abs() < 1e-12);
+        }
+        // the tangent inertia against the dense eigenvalues of the projected Hessian
+        let n = sys.tangent_negative_eigenvalues().unwrap();
+        let amat = DMatrix::from_fn(4, 2, |i, j| a[j][i]);
+        let q = amat.qr().q(); // 4×2 orthonormal basis of range(A)
+        let p = DMatrix::<f64>::identity(4, 4) - &q * q.transpose();
+        let kd = DMatrix::from_fn(4, 4, |i, j| k.get(i, j));
+        let eig = nalgebra::SymmetricEigen::new(&p * kd * &p).eigenvalues;
+        let dense = eig.iter().filter(|&&l| l < -1e-10).count();
+        assert_eq!(n, dense);
     }
 }

@@ -4,6 +4,8 @@
 //!   per-iteration key-value pairs for argmin's observers ([`StderrTrace`] prints them);
 //! - [`augmented_lagrangian`]: one equality constraint, structured results ([`Solution`],
 //!   [`Status`]);
+//! - [`equalities`]: several equality constraints (targets or loads) by an augmented
+//!   Lagrangian with one multiplier each;
 //! - [`memo`]: memoization of the last evaluation and assembly of any problem ([`Memo`]);
 //! - [`kkt`]: the bordered KKT solve with its dense fallback;
 //! - [`active_set`]: the one rule for "is this unknown at a bound";
@@ -11,6 +13,7 @@
 
 pub mod active_set;
 pub mod augmented_lagrangian;
+pub mod equalities;
 pub mod kkt;
 pub mod linalg;
 pub mod memo;
@@ -21,6 +24,10 @@ pub use augmented_lagrangian::{
     minimize_bounded, solve_constrained, solve_constrained_observed, solve_fixed_multiplier,
     solve_fixed_multiplier_observed, Minimum, Settings, Solution, Status, TrObservers,
 };
+pub use equalities::{solve_equalities_observed, Equality, MultiSolution};
 pub use memo::Memo;
-pub use problem::{ConstrainedProblem, Derivatives, Parts};
+pub use problem::{
+    ConstrainedProblem, ConstraintParts, Derivatives, MultiConstrainedProblem, MultiParts, Parts,
+    Selected,
+};
 pub use trust_region::StderrTrace;

@@ -3,8 +3,8 @@
 //!
 //! Each iteration (i) fixes the active set (variables on a bound whose gradient points
 //! out of the box, by the rule of [`crate::solver::active_set`]), (ii) solves the trust-region subproblem on the free variables exactly
-//! with the Moré–Sorensen iteration on LDLᵀ factorizations of the banded Hessian (plus a
-//! rank-one term by Sherman–Morrison), (iii) projects the trial point onto the box, and
+//! with the Moré–Sorensen iteration on LDLᵀ factorizations of the banded Hessian (plus
+//! low-rank terms by Sherman–Morrison–Woodbury), (iii) projects the trial point onto the box, and
 //! (iv) accepts or rejects it on the ratio of actual to predicted decrease. A trial point
 //! outside the objective's domain counts as a rejection; it is never evaluated to NaN.
 //!
@@ -22,20 +22,28 @@ use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
 };
 
-/// Model Hessian: a banded matrix plus an optional rank-one term $\mu a a^\top$, $\mu \ge 0$.
+/// Model Hessian: a banded matrix plus low-rank terms $\sum_j \mu_j a_j a_j^\top$, $\mu_j > 0$
+/// (one per penalized constraint of an augmented Lagrangian).
 #[derive(Clone, Debug)]
 pub struct ModelHessian {
     /// The banded part.
     pub base: SymBanded,
-    /// The rank-one term $(\mu, a)$, if any.
-    pub rank1: Option<(f64, Vec<f64>)>,
+    /// The rank-one terms $(\mu_j, a_j)$ (empty: none).
+    pub low_rank: Vec<(f64, Vec<f64>)>,
 }
 
 impl ModelHessian {
+    /// A banded Hessian without low-rank terms.
+    pub fn banded(base: SymBanded) -> Self {
+        ModelHessian {
+            base,
+            low_rank: Vec::new(),
+        }
+    }
     /// H s.
     pub fn apply(&self, s: &[f64]) -> Vec<f64> {
         let mut y = self.base.matvec(s);
-        if let Some((mu, a)) = &self.rank1 {
+        for (mu, a) in &self.low_rank {
             let t = mu * dot(a, s);
             for (yi, ai) in y.iter_mut().zip(a) {
                 *yi += t * ai;
@@ -46,15 +54,16 @@ impl ModelHessian {
     fn restrict(&self, keep: &[usize]) -> ModelHessian {
         ModelHessian {
             base: self.base.restrict(keep),
-            rank1: self
-                .rank1
-                .as_ref()
-                .map(|(mu, a)| (*mu, keep.iter().map(|&i| a[i]).collect())),
+            low_rank: self
+                .low_rank
+                .iter()
+                .map(|(mu, a)| (*mu, keep.iter().map(|&i| a[i]).collect()))
+                .collect(),
         }
     }
     fn norm_inf(&self) -> f64 {
         let mut n = self.base.norm_inf();
-        if let Some((mu, a)) = &self.rank1 {
+        for (mu, a) in &self.low_rank {
             let s: f64 = a.iter().map(|x| x.abs()).sum();
             let m = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             n += mu * s * m;
@@ -416,37 +425,102 @@ fn bounded_step(
         .unwrap_or_else(|| vec![0.0; n])
 }
 
-/// A factorization of $H + \sigma I$ (with the rank-one term by Sherman–Morrison).
+/// A factorization of $H + \sigma I$, the low-rank terms by Sherman–Morrison (one) or
+/// Woodbury (several).
 struct Shifted {
     f: Ldlt,
-    r1: Option<(f64, Vec<f64>, f64)>, // (mu, z = K⁻¹a, 1 + mu aᵀz), a kept by caller
+    low: LowRank,
+}
+
+/// The low-rank correction of a [`Shifted`] factorization of $K + \sum_j\mu_j a_j a_j^\top$.
+enum LowRank {
+    /// No low-rank term.
+    None,
+    /// One: $(\mu, z = K^{-1}a, 1 + \mu a^\top z)$ ($a$ kept by the caller).
+    One(f64, Vec<f64>, f64),
+    /// Several: $z_j = K^{-1}a_j$ and the LU of the capacitance matrix
+    /// $C = I + M A^\top Z$, $M = \mathrm{diag}(\mu_j)$.
+    Many(
+        Vec<Vec<f64>>,
+        nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    ),
 }
 
 impl Shifted {
     /// Factor and return it if $H + \sigma I$ is positive definite.
+    ///
+    /// With $k$ terms, $n_-(K + AMA^\top) = n_-(K) - n_-(C)$ for the capacitance matrix
+    /// $C$ (whose eigenvalues are those of the symmetric $I + M^{1/2}A^\top K^{-1}AM^{1/2}$),
+    /// so the sum is positive definite iff $n_-(K) = n_-(C)$ and $C$ is regular.
     fn new(h: &ModelHessian, sigma: f64) -> Option<Self> {
         let mut k = h.base.clone();
         k.add_diagonal(sigma);
         let f = k.ldlt()?;
-        match &h.rank1 {
-            None => (f.negative == 0).then_some(Shifted { f, r1: None }),
-            Some((mu, a)) => {
+        match h.low_rank.as_slice() {
+            [] => (f.negative == 0).then_some(Shifted {
+                f,
+                low: LowRank::None,
+            }),
+            [(mu, a)] => {
                 let z = f.solve(a);
                 let den = 1.0 + mu * dot(a, &z);
                 let pd = (f.negative == 0 && den > 0.0) || (f.negative == 1 && den < 0.0);
                 pd.then_some(Shifted {
                     f,
-                    r1: Some((*mu, z, den)),
+                    low: LowRank::One(*mu, z, den),
+                })
+            }
+            terms => {
+                let m = terms.len();
+                let z: Vec<Vec<f64>> = terms.iter().map(|(_, a)| f.solve(a)).collect();
+                let sym = nalgebra::DMatrix::<f64>::from_fn(m, m, |i, j| {
+                    let d = if i == j { 1.0 } else { 0.0 };
+                    d + (terms[i].0 * terms[j].0).sqrt() * dot(&terms[i].1, &z[j])
+                });
+                if !sym.iter().all(|v| v.is_finite()) {
+                    return None;
+                }
+                let neg = nalgebra::SymmetricEigen::new(sym)
+                    .eigenvalues
+                    .iter()
+                    .filter(|&&l| l < 0.0)
+                    .count();
+                let c = nalgebra::DMatrix::<f64>::from_fn(m, m, |i, j| {
+                    let d = if i == j { 1.0 } else { 0.0 };
+                    d + terms[i].0 * dot(&terms[i].1, &z[j])
+                });
+                let lu = c.lu();
+                (f.negative == neg && lu.is_invertible()).then_some(Shifted {
+                    f,
+                    low: LowRank::Many(z, lu),
                 })
             }
         }
     }
     fn solve(&self, h: &ModelHessian, b: &[f64]) -> Vec<f64> {
         let mut y = self.f.solve(b);
-        if let (Some((mu, z, den)), Some((_, a))) = (&self.r1, &h.rank1) {
-            let t = mu * dot(a, &y) / den;
-            for (yi, zi) in y.iter_mut().zip(z) {
-                *yi -= t * zi;
+        match &self.low {
+            LowRank::None => {}
+            LowRank::One(mu, z, den) => {
+                let a = &h.low_rank[0].1;
+                let t = mu * dot(a, &y) / den;
+                for (yi, zi) in y.iter_mut().zip(z) {
+                    *yi -= t * zi;
+                }
+            }
+            LowRank::Many(z, lu) => {
+                // (K + AMAᵀ)⁻¹b = K⁻¹b − Z C⁻¹ M Aᵀ K⁻¹b
+                let r = nalgebra::DVector::<f64>::from_iterator(
+                    z.len(),
+                    h.low_rank.iter().map(|(mu, a)| mu * dot(a, &y)),
+                );
+                if let Some(w) = lu.solve(&r) {
+                    for (zj, wj) in z.iter().zip(w.iter()) {
+                        for (yi, zi) in y.iter_mut().zip(zj) {
+                            *yi -= wj * zi;
+                        }
+                    }
+                }
             }
         }
         y
