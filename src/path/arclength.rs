@@ -522,7 +522,14 @@ pub fn follow_pressure_arclength<P: PressureLoad>(
         h0,
     });
     let report = |x: &[f64], lambda: f64, f: f64, volume: f64| {
-        let height = p.eval(x).map_or(f64::NAN, |v| v.1);
+        // The unloaded start is the reference state: its shortening is 0, not the
+        // round-off of the height's quadrature.
+        let unloaded = force == 0.0 && lambda == 0.0;
+        let height = if unloaded {
+            h0
+        } else {
+            p.eval(x).map_or(f64::NAN, |v| v.1)
+        };
         PathPoint {
             level: 0,
             displacement: h0 - height,

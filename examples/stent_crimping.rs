@@ -1,0 +1,211 @@
+//! A braided stent crimped by an external pressure (`examples/data/stent-crimping.toml`:
+//! a Wallstent-like Elgiloy braid, free ends, `control = "pressure"` down to −8 kPa with
+//! `axial = "force"`, `force_n = 0`, followed by pseudo-arclength in the pressure): the
+//! external pressure against the mid-height diameter, with two closed forms of the
+//! uniform helix beside it.
+//!
+//! **The model's loading.** The potential is $-pV$ with $V$ the volume between the end
+//! planes: the pressure acts on the lateral surface *and* on the end planes, as on a braid
+//! in a sealed sleeve. With the top end free of axial force ($F = 0$) the uniform helix
+//! (periodic ends) is in equilibrium where $F_\mathrm{helix}(h) + p\\,dV/dh = 0$, i.e.
+//! $$p_\mathrm{closed}(\theta) = -\frac{F_\mathrm{helix}(\theta)}{dV/dh},\qquad
+//! \frac{dV}{dh} = \frac{\pi R_0^2}{\cos^2\theta_0}\left(1 - 3\sin^2\theta\right),$$
+//! with $F_\mathrm{helix} = \frac{N_f\cos^2\theta_0}{R_0^2}\left[B_2\tan\theta(\cos\theta -
+//! \cos\theta_0) - B_3(\sin\theta - \sin\theta_0)\right]$ (`model::helix::uniform_force`),
+//! $\sin\theta = (h/H_0)\sin\theta_0$ and the diameter $D = 2R_0\cos\theta/\cos\theta_0$.
+//!
+//! **Jedwab and Clerc's stent.** Jedwab & Clerc (J. Appl. Biomater. 4 (1993) 77–85) model
+//! the braided stent's wires as helical springs (Wahl): inextensible wires of bending
+//! stiffness $EI$ and torsional stiffness $GI_p$ on a uniform helix, the stent open, its
+//! ends free of axial force, the pressure acting on the lateral surface only. In their
+//! constants $K_1 = \sin 2\theta_0/D_0$ (the wire's initial torsion), $K_2 = 2\cos^2\theta_0/D_0$
+//! (its initial curvature) and $K_3 = D_0/\cos\theta_0$ ($D = K_3\cos\theta$ by
+//! inextensibility), a wire has curvature $\kappa = 2\cos\theta/K_3$ and torsion
+//! $\tau = 2\sin\theta/K_3$. Derived here from the energy of $2n = N_f$ wires of length $L$,
+//! $U = n L\,[EI(\kappa - K_2)^2 + GI_p(\tau - K_1)^2]$, and the virtual work of an external
+//! pressure $P$ on the lateral surface, $dU = -P\\,\pi D l\\,dD/2$ ($l = L\sin\theta$ the
+//! stent length): $$P_\mathrm{JC}(\theta) = \frac{8n}{\pi K_3^3\sin^2\theta}\left[GI_p\left(
+//! \frac{2\sin\theta}{K_3} - K_1\right) - EI\tan\theta\left(\frac{2\cos\theta}{K_3} -
+//! K_2\right)\right] = -\frac{F_\mathrm{helix}(\theta)\cos^2\theta_0}{2\pi R_0^2\sin^2\theta},$$
+//! the same bracket (twist against bending) as their paper's pressure–diameter relation;
+//! the prefactor is this derivation's (I could not set it beside the printed equation).
+//! Here $B_2 = EI$ and $B_3 = GI_p$ ($G = E/(2(1 + \nu))$), so both closed forms share the
+//! wire mechanics and differ only in where the pressure acts:
+//! $$\frac{p_\mathrm{closed}}{-P_\mathrm{JC}} = \frac{2\sin^2\theta}{3\sin^2\theta - 1}.$$
+//! They agree only as θ → 90° (wires along the axis): at θ0 = 45° the sealed braid needs
+//! twice the pressure of the open stent to start crimping (the pressure on the end
+//! planes pushes the braid shorter, which widens it), 1.2 times at θ = 60°; below the
+//! magic angle θ = 35.26° the two would even have opposite signs.
+//!
+//! **Where the model stands.** This stent is only four diameters long and its ends are
+//! free: the ends narrow first (at 4 kPa they are at about 3 mm while the middle is at
+//! about 5 mm, the `end diameter` curve), so the pressure on the end planes, $p\pi
+//! r_\mathrm{end}^2$, is smaller than the uniform helix's $p\pi r^2$. The model's
+//! mid-height diameter therefore lies between the two closed forms (at 8.71 mm: 1.10 kPa,
+//! against 1.23 kPa for the uniform helix and 0.85 kPa for the open stent; at 6.98 mm:
+//! 2.13 against 2.34 and 1.96 kPa), and all three meet as the crimped wires turn towards
+//! the axis (at 2.97 mm: 8.00, 7.97 and 7.79 kPa; printed by the example). Neither
+//! closed form has the ends' bending boundary layer, nor the fiber bending along the
+//! stent that couples middle and ends.
+//!
+//! `cargo run --release --example stent_crimping` → `results/stent_crimping/`.
+
+mod common;
+
+use braidmesh::model::helix::uniform_force;
+use common::*;
+use std::f64::consts::PI;
+
+fn main() -> Res<()> {
+    init_fonts()?;
+    let dir = out_dir("stent_crimping")?;
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/data/stent-crimping.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let scene = braidmesh::Scene::from_toml(&text, &path.display().to_string())?;
+    let sim = braidmesh::Simulation::new(&scene.resolve()?)?;
+    let r = sim.run();
+    if let Some(e) = r.failure {
+        return Err(e.to_error().into());
+    }
+    let sc = sim.scene();
+    let (r0, t0) = (sc.radius(), sc.theta0());
+    let (b, nf) = (sc.stiffness(), sc.fibers() as f64);
+    let reference = braidmesh::model::geometry::Reference::new(r0, t0);
+    let p = sim.problem();
+    let h0 = p.disc.basis.length();
+    let mm = sim.scales().length * 1e3;
+    // The model: mid-height diameter and end diameter against the external pressure.
+    let diameter = |x: &[f64], v: f64| 2.0 * p.reference.radius(p.fields_at(x, v)[0]) * mm;
+    let mut rows = Vec::new();
+    let mut model = Vec::new();
+    let mut ends = Vec::new();
+    for (pt, row) in r.states.iter().zip(&r.rows) {
+        let d_mid = diameter(&pt.x, 0.5 * h0);
+        let d_end = diameter(&pt.x, 0.0);
+        model.push((d_mid, -row.pressure_kpa));
+        ends.push((d_end, -row.pressure_kpa));
+        let theta = (0.5 * d_mid * 1e-3 / r0 * t0.cos()).acos();
+        rows.push(vec![
+            -row.pressure_kpa,
+            d_mid,
+            d_end,
+            row.height_mm,
+            -closed(&reference, b, nf, r0, t0, theta) * 1e-3,
+            jedwab_clerc(&reference, b, nf, r0, t0, theta) * 1e-3,
+            row.negative_eigenvalues as f64,
+        ]);
+    }
+    // The closed forms on a θ grid over the model's range.
+    let theta_end = rows
+        .iter()
+        .map(|r| (0.5 * r[1] * 1e-3 / r0 * t0.cos()).acos())
+        .fold(t0, f64::max);
+    let grid: Vec<f64> = (0..=200)
+        .map(|k| t0 + (theta_end - t0) * k as f64 / 200.0)
+        .collect();
+    let d_of = |theta: f64| 2.0 * r0 * theta.cos() / t0.cos() * 1e3;
+    let helix: Vec<(f64, f64)> = grid
+        .iter()
+        .map(|&t| (d_of(t), -closed(&reference, b, nf, r0, t0, t) * 1e-3))
+        .collect();
+    let jc: Vec<(f64, f64)> = grid
+        .iter()
+        .map(|&t| (d_of(t), jedwab_clerc(&reference, b, nf, r0, t0, t) * 1e-3))
+        .collect();
+    let last = rows.last().cloned().unwrap_or_default();
+    println!(
+        "{}: {} levels (pseudo-arclength), {} unstable; at {:.3} kPa external the mid-height diameter is {:.3} mm \
+         (ends {:.3} mm, length {:.3} mm); the uniform helix of the same loading needs {:.3} kPa there, \
+         Jedwab & Clerc's open stent {:.3} kPa; {:.2} s",
+        sc.name(),
+        rows.len(),
+        r.rows.iter().filter(|r| r.negative_eigenvalues != 0).count(),
+        last[0],
+        last[1],
+        last[2],
+        last[3],
+        last[4],
+        last[5],
+        r.solve_seconds
+    );
+    for k in [rows.len() / 4, rows.len() / 2] {
+        let row = &rows[k];
+        println!(
+            "  level {k}: {:.3} kPa, D_mid {:.3} mm; uniform helix {:.3} kPa, Jedwab & Clerc {:.3} kPa",
+            row[0], row[1], row[4], row[5]
+        );
+    }
+    let mut plot = Plot::new(
+        "Braided stent crimped by external pressure (free ends, F = 0)",
+        "diameter D [mm]",
+        "external pressure −p [kPa]",
+    );
+    plot.series.push(Series::new(
+        "model, mid-height diameter",
+        model,
+        DARBOUX,
+        Kind::Markers,
+    ));
+    plot.series
+        .push(Series::new("model, end diameter", ends, SKY, Kind::Solid));
+    plot.series.push(Series::new(
+        "uniform helix, same loading (−pV)",
+        helix,
+        INK,
+        Kind::Dashed,
+    ));
+    plot.series.push(Series::new(
+        "Jedwab & Clerc, open stent (lateral pressure)",
+        jc,
+        PHI_FREE,
+        Kind::Dashed,
+    ));
+    plot.legend = Corner::UpperRight;
+    wrote(plot.save(&dir, "stent_crimping")?);
+    write_csv(
+        &dir,
+        "stent_crimping.csv",
+        "external_pressure_kPa,mid_diameter_mm,end_diameter_mm,length_mm,uniform_helix_kPa,jedwab_clerc_kPa,negative_eigenvalues",
+        &rows,
+    )?;
+    Ok(())
+}
+
+/// Pressure (Pa, internal positive) of the uniform helix at θ under $-pV$ with $F = 0$.
+fn closed(
+    reference: &braidmesh::model::geometry::Reference,
+    b: [f64; 3],
+    nf: f64,
+    r0: f64,
+    t0: f64,
+    theta: f64,
+) -> f64 {
+    let dv_dh = PI * r0 * r0 / t0.cos().powi(2) * (1.0 - 3.0 * theta.sin().powi(2));
+    -uniform_force(reference, b, nf, theta) / dv_dh
+}
+
+/// External pressure (Pa) of Jedwab & Clerc's open stent at θ (lateral pressure only).
+fn jedwab_clerc(
+    reference: &braidmesh::model::geometry::Reference,
+    b: [f64; 3],
+    nf: f64,
+    r0: f64,
+    t0: f64,
+    theta: f64,
+) -> f64 {
+    let (d0, n) = (2.0 * r0, 0.5 * nf);
+    let (k1, k2, k3) = (
+        (2.0 * t0).sin() / d0,
+        2.0 * t0.cos().powi(2) / d0,
+        d0 / t0.cos(),
+    );
+    let (ei, gip) = (b[1], b[2]);
+    let p = 8.0 * n / (PI * k3.powi(3) * theta.sin().powi(2))
+        * (gip * (2.0 * theta.sin() / k3 - k1) - ei * theta.tan() * (2.0 * theta.cos() / k3 - k2));
+    // the same as −F_helix cos²θ0 / (2π R0² sin²θ)
+    let alt = -uniform_force(reference, b, nf, theta) * t0.cos().powi(2)
+        / (2.0 * PI * r0 * r0 * theta.sin().powi(2));
+    debug_assert!((p - alt).abs() <= 1e-9 * p.abs().max(1e-12));
+    p
+}
