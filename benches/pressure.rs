@@ -82,3 +82,69 @@ fn displacement_path_same_levels(bencher: Bencher) {
         out.points.len()
     });
 }
+
+/// The plain paper path (φ ≡ 0, displacement control, 11 levels to 50 mm) without and with
+/// a held pressure of 2 kPa. The time per Newton step is this time over the Newton
+/// iterations of the path, printed once per variant.
+#[divan::bench(args = [false, true], sample_count = 10)]
+fn paper_path(bencher: Bencher, pressure: bool) {
+    let text = DARBOUX.replace(
+        "levels = 41",
+        if pressure {
+            "levels = 11\npressure_kpa = 2.0"
+        } else {
+            "levels = 11"
+        },
+    );
+    let s = sim(&text);
+    let loads = s.loads();
+    let iterations = |out: &braidmesh::path::continuation::PathOutcome| {
+        out.points.iter().map(|p| p.newton_iterations).sum::<u64>()
+    };
+    let once = follow(s.problem(), &loads, s.settings(), |_| {});
+    assert!(once.failure.is_none(), "{:?}", once.failure);
+    eprintln!(
+        "paper_path (pressure {pressure}): {} Newton iterations",
+        iterations(&once)
+    );
+    bencher.bench(|| {
+        let out = follow(s.problem(), &loads, s.settings(), |_| {});
+        assert!(out.failure.is_none());
+        iterations(&out)
+    });
+}
+
+/// The clamped φ-free paper mesh held 10 mm shorter, brought to 2 kPa: pressure control
+/// (one multiplier, the force) against volume control to the same final volume (two
+/// multipliers, the force and the pressure), 6 levels each.
+#[divan::bench(args = ["pressure", "volume"], sample_count = 10)]
+fn isometric_path(bencher: Bencher, control: &str) {
+    let base = PHIFREE.replace("coefficients = 43", "coefficients = 21");
+    let pressure = base.replace(
+        "control = \"displacement\"\nfinal_displacement_mm = 50.0\nlevels = 41",
+        "control = \"pressure\"\nfinal_pressure_kpa = 2.0\naxial = \"height\"\ndisplacement_mm = 10.0\nlevels = 6",
+    );
+    let text = if control == "pressure" {
+        pressure
+    } else {
+        let r = sim(&pressure).run();
+        assert!(r.failure.is_none(), "{:?}", r.failure);
+        let dv = r.rows.last().unwrap().volume_ml - r.rows[0].volume_ml;
+        base.replace(
+            "control = \"displacement\"\nfinal_displacement_mm = 50.0\nlevels = 41",
+            &format!("control = \"volume\"\nfinal_volume_change_ml = {dv}\naxial = \"height\"\ndisplacement_mm = 10.0\nlevels = 6"),
+        )
+    };
+    let s = sim(&text);
+    let first = s.solve_path(|_| {});
+    assert!(first.failure.is_none(), "{:?}", first.failure);
+    eprintln!(
+        "isometric_path ({control}): {} Newton iterations",
+        first.points.iter().map(|p| p.newton_iterations).sum::<u64>()
+    );
+    bencher.bench(|| {
+        let out = s.solve_path(|_| {});
+        assert!(out.failure.is_none());
+        out.points.len()
+    });
+}
