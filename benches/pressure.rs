@@ -140,7 +140,11 @@ fn isometric_path(bencher: Bencher, control: &str) {
     assert!(first.failure.is_none(), "{:?}", first.failure);
     eprintln!(
         "isometric_path ({control}): {} Newton iterations",
-        first.points.iter().map(|p| p.newton_iterations).sum::<u64>()
+        first
+            .points
+            .iter()
+            .map(|p| p.newton_iterations)
+            .sum::<u64>()
     );
     bencher.bench(|| {
         let out = s.solve_path(|_| {});

@@ -87,8 +87,9 @@ fn pipeline(text: &str) {
                 f.message
             );
         }
-        // Force control by pseudo-arclength adapts its steps: its rows are not the levels.
-        None if resolved.control() == braidmesh::Control::Force
+        // Force (and isotonic pressure) control by pseudo-arclength adapts its steps: its
+        // rows are not the levels.
+        None if resolved.control() != braidmesh::Control::Displacement
             && resolved.continuation() == braidmesh::io::scene::Continuation::Arclength =>
         {
             assert!(r.rows.len() >= 2, "{text}")
