@@ -266,7 +266,16 @@ pub fn follow_arclength_checked<P: PathProblem>(
             seconds: 0.0,
         }
     };
-    follow_multiplier(p, -final_force, levels, settings, &report, check, on_level)
+    follow_multiplier(
+        p,
+        -final_force,
+        final_force,
+        levels,
+        settings,
+        &report,
+        check,
+        on_level,
+    )
 }
 
 /// How a state of the curve is reported: from the unknowns, the multiplier λ, $f$ and $c$
@@ -275,10 +284,13 @@ type Report<'a> = dyn Fn(&[f64], f64, f64, f64) -> PathPoint + 'a;
 
 /// The arclength loop: the equilibria of $f - \lambda c$ on the (memoized) problem `p`
 /// from its start state at λ = 0 until λ reaches `target` (see [`follow_arclength`]), each
-/// state reported by `report`.
+/// state reported by `report`; `final_load` is the target as the caller names it (for the
+/// message of a path that does not reach it).
+#[allow(clippy::too_many_arguments)]
 fn follow_multiplier<P: PathProblem>(
     p: &P,
     target: f64,
+    final_load: f64,
     levels: usize,
     settings: &Settings,
     report: &Report<'_>,
@@ -464,10 +476,7 @@ fn follow_multiplier<P: PathProblem>(
     fail(
         pts,
         max_levels,
-        format!(
-            "the load {:.6e} was not reached within {max_levels} arclength steps",
-            -target
-        ),
+        format!("the load {final_load:.6e} was not reached within {max_levels} arclength steps"),
     )
 }
 
@@ -549,6 +558,7 @@ pub fn follow_pressure_arclength<P: PressureLoad>(
     follow_multiplier(
         &curve,
         final_pressure - p0,
+        final_pressure,
         levels,
         settings,
         &report,
@@ -697,6 +707,145 @@ mod tests {
         for pt in &out.points {
             let x0 = pt.x[0];
             assert!((x0.powi(3) - x0 + pt.force).abs() < 1e-8);
+            let k = 3.0 * x0 * x0 - 1.0;
+            if k.abs() > 0.05 {
+                assert_eq!(pt.negative_eigenvalues, Some(usize::from(k < 0.0)), "{x0}");
+            }
+        }
+    }
+
+    /// E = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², h = x₀ + x₁ + 1, V = 2x₀ + x₁: under a pressure
+    /// with free ends (F = 0) the equilibria are p = (x₀³ − x₀)/3, x₁ = x₀ + p, with folds
+    /// at x₀ = ±1/√3 and one negative eigenvalue between them.
+    struct Balloon {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+        pressure: f64,
+    }
+    impl Balloon {
+        fn energy(x: &[f64]) -> f64 {
+            x[0].powi(4) / 4.0 - x[0].powi(2) / 2.0 + 0.5 * (x[1] - x[0]).powi(2)
+        }
+        fn energy_parts(x: &[f64]) -> (Vec<f64>, SymBanded) {
+            let mut h = SymBanded::zeros(2, 1);
+            h.add(0, 0, 3.0 * x[0] * x[0]);
+            h.add(1, 1, 1.0);
+            h.add(1, 0, -1.0);
+            (vec![x[0].powi(3) - x[0] - (x[1] - x[0]), x[1] - x[0]], h)
+        }
+    }
+    impl ConstrainedProblem for Balloon {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+            let v = 2.0 * x[0] + x[1];
+            Some((Self::energy(x) - self.pressure * v, x[0] + x[1] + 1.0))
+        }
+        fn parts(&self, x: &[f64]) -> Option<Parts> {
+            let (f, c) = ConstrainedProblem::eval(self, x)?;
+            let (mut g, h) = Self::energy_parts(x);
+            g[0] -= 2.0 * self.pressure;
+            g[1] -= self.pressure;
+            Some(Parts {
+                f,
+                c,
+                grad_f: g,
+                grad_c: vec![1.0, 1.0],
+                hess_f: h,
+                hess_c: SymBanded::zeros(2, 1),
+            })
+        }
+    }
+    impl PathProblem for Balloon {
+        fn start_state(&self) -> Vec<f64> {
+            vec![-1.0, -1.0]
+        }
+        fn reference_height(&self) -> f64 {
+            -1.0
+        }
+        fn volume(&self, x: &[f64]) -> f64 {
+            2.0 * x[0] + x[1]
+        }
+        fn pressure(&self) -> f64 {
+            self.pressure
+        }
+    }
+    impl MultiConstrainedProblem for Balloon {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn constraints(&self) -> usize {
+            2
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+            Some((Self::energy(x), vec![x[0] + x[1] + 1.0, 2.0 * x[0] + x[1]]))
+        }
+        fn parts(&self, x: &[f64]) -> Option<crate::solver::MultiParts> {
+            let (g, h) = Self::energy_parts(x);
+            let c = |c: f64, grad: Vec<f64>| crate::solver::ConstraintParts {
+                c,
+                grad,
+                hess: SymBanded::zeros(2, 1),
+            };
+            Some(crate::solver::MultiParts {
+                f: Self::energy(x),
+                grad_f: g,
+                hess_f: h,
+                constraints: vec![
+                    c(x[0] + x[1] + 1.0, vec![1.0, 1.0]),
+                    c(2.0 * x[0] + x[1], vec![2.0, 1.0]),
+                ],
+            })
+        }
+    }
+    impl PressureLoad for Balloon {
+        type At<'a> = Balloon;
+        fn at_pressure(&self, p: f64) -> Balloon {
+            Balloon {
+                lo: self.lo.clone(),
+                hi: self.hi.clone(),
+                pressure: p,
+            }
+        }
+        type Volume<'a> = &'a Balloon;
+        fn with_volume(&self) -> &Balloon {
+            self
+        }
+    }
+
+    #[test]
+    fn pressure_arclength_passes_both_folds_of_a_pressure_s_curve() {
+        let b = Balloon {
+            lo: vec![-10.0; 2],
+            hi: vec![10.0; 2],
+            pressure: 0.0,
+        };
+        // p from 0 to 2: x₀ from −1 to 2, through the folds at p = ±0.128.
+        let out =
+            follow_pressure_arclength(&b, 2.0, 0.0, 41, &Settings::default(), |_, _| None, |_| {});
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        let last = out.points.last().unwrap();
+        assert!((last.pressure - 2.0).abs() < 1e-12);
+        assert!((last.x[0] - 2.0).abs() < 1e-8, "{:?}", last.x);
+        let folds = out
+            .points
+            .iter()
+            .filter(|pt| pt.event == Some(Event::Fold))
+            .count();
+        assert_eq!(folds, 2);
+        for pt in &out.points {
+            let x0 = pt.x[0];
+            assert!(((x0.powi(3) - x0) / 3.0 - pt.pressure).abs() < 1e-8);
+            assert!((pt.x[1] - x0 - pt.pressure).abs() < 1e-8);
+            assert_eq!(pt.force, 0.0);
+            assert!((pt.volume - (2.0 * x0 + pt.x[1])).abs() < 1e-12);
             let k = 3.0 * x0 * x0 - 1.0;
             if k.abs() > 0.05 {
                 assert_eq!(pt.negative_eigenvalues, Some(usize::from(k < 0.0)), "{x0}");
