@@ -271,7 +271,8 @@ pub struct Loading {
     /// Final pressure (kPa, internal positive) with `control = "pressure"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_pressure_kpa: Option<f64>,
-    /// Final change of the enclosed volume (ml) with `control = "volume"`.
+    /// Final change of the enclosed volume (ml) with `control = "volume"`, from the
+    /// unpressurized state under the axial condition; its multiplier is the pressure.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub final_volume_change_ml: Option<f64>,
     /// What holds the top end with `control = "pressure" | "volume"`; default `"height"`.
