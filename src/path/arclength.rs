@@ -19,10 +19,15 @@
 //! bound is redone with them released. A step that does not converge is halved.
 
 use crate::error::Error;
-use crate::path::continuation::{PathOutcome, PathPoint, PathProblem};
+use crate::path::continuation::{
+    follow, ramp, Load, PathOutcome, PathPoint, PathProblem, PressureLoad,
+};
 use crate::path::stability::{negative_eigenvalues, Event};
 use crate::solver::linalg::{dot, norm};
-use crate::solver::{active_set, ConstrainedProblem, Memo, Settings};
+use crate::solver::{
+    active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
+    Settings,
+};
 use nalgebra::{DMatrix, DVector};
 use std::time::Instant;
 
@@ -234,24 +239,19 @@ pub fn follow_arclength_checked<P: PathProblem>(
     final_force: f64,
     levels: usize,
     settings: &Settings,
-    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    mut on_level: impl FnMut(&PathPoint),
+    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
     let h0 = p.reference_height();
-    let (lo, hi) = p.bounds();
-    let target = -final_force;
-    let dl_level = target / (levels.max(2) - 1) as f64;
-    let mut pts: Vec<PathPoint> = Vec::new();
-    let make = |s: &State, level: usize, iters: u64, secs: f64| {
-        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+    let report = |x: &[f64], lambda: f64, f: f64, c: f64| {
         let pressure = p.pressure();
-        let volume = p.volume(&s.x);
+        let volume = p.volume(x);
         PathPoint {
-            level,
+            level: 0,
             displacement: h0 - c,
-            force: -s.lambda,
-            x: s.x.clone(),
+            force: -lambda,
+            x: x.to_vec(),
             energy: if pressure == 0.0 {
                 f
             } else {
@@ -259,11 +259,55 @@ pub fn follow_arclength_checked<P: PathProblem>(
             },
             pressure,
             volume,
-            negative_eigenvalues: negative_eigenvalues(p, &s.x, s.lambda, false),
+            negative_eigenvalues: None,
             event: None,
             height: c,
+            newton_iterations: 0,
+            seconds: 0.0,
+        }
+    };
+    follow_multiplier(
+        p,
+        -final_force,
+        final_force,
+        levels,
+        settings,
+        &report,
+        check,
+        on_level,
+    )
+}
+
+/// How a state of the curve is reported: from the unknowns, the multiplier λ, $f$ and $c$
+/// to the [`PathPoint`] (level, stability, event, iterations and time are filled in).
+type Report<'a> = dyn Fn(&[f64], f64, f64, f64) -> PathPoint + 'a;
+
+/// The arclength loop: the equilibria of $f - \lambda c$ on the (memoized) problem `p`
+/// from its start state at λ = 0 until λ reaches `target` (see [`follow_arclength`]), each
+/// state reported by `report`; `final_load` is the target as the caller names it (for the
+/// message of a path that does not reach it).
+#[allow(clippy::too_many_arguments)]
+fn follow_multiplier<P: PathProblem>(
+    p: &P,
+    target: f64,
+    final_load: f64,
+    levels: usize,
+    settings: &Settings,
+    report: &Report<'_>,
+    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    mut on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let (lo, hi) = p.bounds();
+    let dl_level = target / (levels.max(2) - 1) as f64;
+    let mut pts: Vec<PathPoint> = Vec::new();
+    let make = |s: &State, level: usize, iters: u64, secs: f64| {
+        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+        PathPoint {
+            level,
+            negative_eigenvalues: negative_eigenvalues(p, &s.x, s.lambda, false),
             newton_iterations: iters,
             seconds: secs,
+            ..report(&s.x, s.lambda, f, c)
         }
     };
     let fail = |pts: Vec<PathPoint>, level: usize, reason: String| PathOutcome {
@@ -432,8 +476,130 @@ pub fn follow_arclength_checked<P: PathProblem>(
     fail(
         pts,
         max_levels,
-        format!("the load {final_force:.6e} was not reached within {max_levels} arclength steps"),
+        format!("the load {final_load:.6e} was not reached within {max_levels} arclength steps"),
     )
+}
+
+/// Pseudo-arclength in the pressure with a constant compressive axial force `force`
+/// (scaled; 0: free ends, the isotonic test): the equilibria of $E^* + F h - p V$ followed
+/// in $p$ from 0 to `final_pressure` (scaled) through limit points of the pressure, like
+/// [`follow_arclength`] in the force. The constraint of the curve is the volume $V$, its
+/// multiplier the pressure (beyond the problem's own, which `control = "pressure"` does not
+/// have), and the height carries the load $-F$ ([`Selected`] on
+/// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
+/// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
+/// a prescribed pressure and force (no active constraint).
+pub fn follow_pressure_arclength<P: PressureLoad>(
+    p: &P,
+    final_pressure: f64,
+    force: f64,
+    levels: usize,
+    settings: &Settings,
+    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
+    on_level: impl FnMut(&PathPoint),
+) -> PathOutcome {
+    let start = if force == 0.0 {
+        p.start_state()
+    } else {
+        let loads: Vec<Load> = ramp(force, 11).into_iter().map(Load::Force).collect();
+        let pre = follow(p, &loads, settings, |_| {});
+        match (pre.failure, pre.points.last()) {
+            (None, Some(last)) => last.x.clone(),
+            (e, _) => {
+                return PathOutcome {
+                    points: Vec::new(),
+                    failure: Some(Error::NotConverged {
+                        level: 0,
+                        reason: format!(
+                            "the held axial force was not reached without pressure: {}",
+                            e.map_or("no level".into(), |e| e.to_string())
+                        ),
+                    }),
+                }
+            }
+        }
+    };
+    let h0 = p.reference_height();
+    let p0 = p.pressure();
+    let curve = Memo::new(Isotonic {
+        selected: Selected {
+            problem: p.with_volume(),
+            constraint: 1,
+            loads: vec![-force, 0.0],
+        },
+        start,
+        h0,
+    });
+    let report = |x: &[f64], lambda: f64, f: f64, volume: f64| {
+        // The unloaded start is the reference state: its shortening is 0, not the
+        // round-off of the height's quadrature.
+        let unloaded = force == 0.0 && lambda == 0.0;
+        let height = if unloaded {
+            h0
+        } else {
+            p.eval(x).map_or(f64::NAN, |v| v.1)
+        };
+        PathPoint {
+            level: 0,
+            displacement: h0 - height,
+            force,
+            x: x.to_vec(),
+            // f = E − p0 V + F h: the elastic energy is f − F h + p0 V.
+            energy: f - force * height + p0 * volume,
+            pressure: p0 + lambda,
+            volume,
+            negative_eigenvalues: None,
+            event: None,
+            height,
+            newton_iterations: 0,
+            seconds: 0.0,
+        }
+    };
+    follow_multiplier(
+        &curve,
+        final_pressure - p0,
+        final_pressure,
+        levels,
+        settings,
+        &report,
+        check,
+        on_level,
+    )
+}
+
+/// The isotonic curve's problem: the volume as the constraint, the axial force as a load,
+/// started from `start`.
+struct Isotonic<Q> {
+    selected: Selected<Q>,
+    start: Vec<f64>,
+    h0: f64,
+}
+
+impl<Q: MultiConstrainedProblem> ConstrainedProblem for Isotonic<Q> {
+    fn dim(&self) -> usize {
+        self.selected.dim()
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        self.selected.bounds()
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.selected.eval(x)
+    }
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.selected.parts(x)
+    }
+    fn derivatives(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
+        self.selected.derivatives(x, nu)
+    }
+}
+
+impl<Q: MultiConstrainedProblem> PathProblem for Isotonic<Q> {
+    fn start_state(&self) -> Vec<f64> {
+        self.start.clone()
+    }
+    fn reference_height(&self) -> f64 {
+        self.h0
+    }
 }
 
 /// A bifurcation: the inertia changed between two levels (without a fold).
@@ -541,6 +707,145 @@ mod tests {
         for pt in &out.points {
             let x0 = pt.x[0];
             assert!((x0.powi(3) - x0 + pt.force).abs() < 1e-8);
+            let k = 3.0 * x0 * x0 - 1.0;
+            if k.abs() > 0.05 {
+                assert_eq!(pt.negative_eigenvalues, Some(usize::from(k < 0.0)), "{x0}");
+            }
+        }
+    }
+
+    /// E = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², h = x₀ + x₁ + 1, V = 2x₀ + x₁: under a pressure
+    /// with free ends (F = 0) the equilibria are p = (x₀³ − x₀)/3, x₁ = x₀ + p, with folds
+    /// at x₀ = ±1/√3 and one negative eigenvalue between them.
+    struct Balloon {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+        pressure: f64,
+    }
+    impl Balloon {
+        fn energy(x: &[f64]) -> f64 {
+            x[0].powi(4) / 4.0 - x[0].powi(2) / 2.0 + 0.5 * (x[1] - x[0]).powi(2)
+        }
+        fn energy_parts(x: &[f64]) -> (Vec<f64>, SymBanded) {
+            let mut h = SymBanded::zeros(2, 1);
+            h.add(0, 0, 3.0 * x[0] * x[0]);
+            h.add(1, 1, 1.0);
+            h.add(1, 0, -1.0);
+            (vec![x[0].powi(3) - x[0] - (x[1] - x[0]), x[1] - x[0]], h)
+        }
+    }
+    impl ConstrainedProblem for Balloon {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+            let v = 2.0 * x[0] + x[1];
+            Some((Self::energy(x) - self.pressure * v, x[0] + x[1] + 1.0))
+        }
+        fn parts(&self, x: &[f64]) -> Option<Parts> {
+            let (f, c) = ConstrainedProblem::eval(self, x)?;
+            let (mut g, h) = Self::energy_parts(x);
+            g[0] -= 2.0 * self.pressure;
+            g[1] -= self.pressure;
+            Some(Parts {
+                f,
+                c,
+                grad_f: g,
+                grad_c: vec![1.0, 1.0],
+                hess_f: h,
+                hess_c: SymBanded::zeros(2, 1),
+            })
+        }
+    }
+    impl PathProblem for Balloon {
+        fn start_state(&self) -> Vec<f64> {
+            vec![-1.0, -1.0]
+        }
+        fn reference_height(&self) -> f64 {
+            -1.0
+        }
+        fn volume(&self, x: &[f64]) -> f64 {
+            2.0 * x[0] + x[1]
+        }
+        fn pressure(&self) -> f64 {
+            self.pressure
+        }
+    }
+    impl MultiConstrainedProblem for Balloon {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn constraints(&self) -> usize {
+            2
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+            Some((Self::energy(x), vec![x[0] + x[1] + 1.0, 2.0 * x[0] + x[1]]))
+        }
+        fn parts(&self, x: &[f64]) -> Option<crate::solver::MultiParts> {
+            let (g, h) = Self::energy_parts(x);
+            let c = |c: f64, grad: Vec<f64>| crate::solver::ConstraintParts {
+                c,
+                grad,
+                hess: SymBanded::zeros(2, 1),
+            };
+            Some(crate::solver::MultiParts {
+                f: Self::energy(x),
+                grad_f: g,
+                hess_f: h,
+                constraints: vec![
+                    c(x[0] + x[1] + 1.0, vec![1.0, 1.0]),
+                    c(2.0 * x[0] + x[1], vec![2.0, 1.0]),
+                ],
+            })
+        }
+    }
+    impl PressureLoad for Balloon {
+        type At<'a> = Balloon;
+        fn at_pressure(&self, p: f64) -> Balloon {
+            Balloon {
+                lo: self.lo.clone(),
+                hi: self.hi.clone(),
+                pressure: p,
+            }
+        }
+        type Volume<'a> = &'a Balloon;
+        fn with_volume(&self) -> &Balloon {
+            self
+        }
+    }
+
+    #[test]
+    fn pressure_arclength_passes_both_folds_of_a_pressure_s_curve() {
+        let b = Balloon {
+            lo: vec![-10.0; 2],
+            hi: vec![10.0; 2],
+            pressure: 0.0,
+        };
+        // p from 0 to 2: x₀ from −1 to 2, through the folds at p = ±0.128.
+        let out =
+            follow_pressure_arclength(&b, 2.0, 0.0, 41, &Settings::default(), |_, _| None, |_| {});
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        let last = out.points.last().unwrap();
+        assert!((last.pressure - 2.0).abs() < 1e-12);
+        assert!((last.x[0] - 2.0).abs() < 1e-8, "{:?}", last.x);
+        let folds = out
+            .points
+            .iter()
+            .filter(|pt| pt.event == Some(Event::Fold))
+            .count();
+        assert_eq!(folds, 2);
+        for pt in &out.points {
+            let x0 = pt.x[0];
+            assert!(((x0.powi(3) - x0) / 3.0 - pt.pressure).abs() < 1e-8);
+            assert!((pt.x[1] - x0 - pt.pressure).abs() < 1e-8);
+            assert_eq!(pt.force, 0.0);
+            assert!((pt.volume - (2.0 * x0 + pt.x[1])).abs() < 1e-12);
             let k = 3.0 * x0 * x0 - 1.0;
             if k.abs() > 0.05 {
                 assert_eq!(pt.negative_eigenvalues, Some(usize::from(k < 0.0)), "{x0}");
