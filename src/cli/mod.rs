@@ -216,9 +216,10 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
     match result.failure {
         Some(f) => match f.to_error() {
             // A failure stays one line on stderr; the hint is part of it (not where the
-            // reason already explains the failure: an end layer folding flat).
+            // reason already explains the failure: a load step too large; past the elastic
+            // limit the level is unreachable instead).
             crate::Error::NotConverged { level, reason }
-                if !reason.contains(crate::run::simulation::FOLDING) =>
+                if !reason.contains(crate::run::simulation::SMALLER_STEPS) =>
             {
                 Err(crate::Error::NotConverged {
                 level,

@@ -345,16 +345,7 @@ pub fn follow_observed<P: PathProblem>(
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
-    let h0 = p.reference_height();
-    let solve_at = |load: &Load, x0: &[f64], lambda0: f64| match load {
-        Load::Displacement(d) => {
-            solve_constrained_observed(p, x0, lambda0, h0 - d, settings, observers)
-        }
-        Load::Force(f) => solve_fixed_multiplier_observed(p, x0, -f, settings, observers),
-        Load::Pressure { .. } => Err(Status::Aborted(
-            "a pressure load needs a pressure-loaded problem (follow_pressure_observed)".into(),
-        )),
-    };
+    let solve_at = plain_solver(p, settings, observers);
     let stability_at = |load: &Load, sol: &Solution| {
         negative_eigenvalues(p, &sol.x, sol.lambda, is_constrained(load))
     };
@@ -367,6 +358,58 @@ pub fn follow_observed<P: PathProblem>(
         &mut check,
         &mut on_level,
     )
+}
+
+/// The solver of a displacement or force load on `p` (a pressure load needs
+/// [`follow_pressure_observed`]).
+fn plain_solver<'a, P: PathProblem>(
+    p: &'a P,
+    settings: &'a Settings,
+    observers: &'a TrObservers,
+) -> impl Fn(&Load, &[f64], f64) -> Result<Solution, Status> + 'a {
+    let h0 = p.reference_height();
+    move |load: &Load, x0: &[f64], lambda0: f64| match load {
+        Load::Displacement(d) => {
+            solve_constrained_observed(p, x0, lambda0, h0 - d, settings, observers)
+        }
+        Load::Force(f) => solve_fixed_multiplier_observed(p, x0, -f, settings, observers),
+        Load::Pressure { .. } => Err(Status::Aborted(
+            "a pressure load needs a pressure-loaded problem (follow_pressure_observed)".into(),
+        )),
+    }
+}
+
+/// One step of a path from a solved point: `from`, solved at the load `at`, to `load`
+/// (a displacement or a force), by the same test a level of [`follow_observed`] passes
+/// (warm started from `from`, the step halved up to [`MAX_HALVINGS`] times, a finite
+/// result). Returns the solved point (its level 1, its stability not computed), or the
+/// error a level failing there would report (its level 1).
+pub fn step_from<P: PathProblem>(
+    p: &P,
+    from: &PathPoint,
+    at: Load,
+    load: Load,
+    settings: &Settings,
+    observers: &TrObservers,
+) -> Result<PathPoint, Error> {
+    let p = &Memo::new(p);
+    let solve_at = plain_solver(p, settings, observers);
+    let mut out = follow_core(
+        p,
+        &[at, load],
+        Some(from.clone()),
+        &solve_at,
+        &|_, _| None,
+        &mut |_, _| None,
+        &mut |_| {},
+    );
+    match out.failure {
+        Some(e) => Err(e),
+        None => out.points.pop().ok_or_else(|| Error::NotConverged {
+            level: 1,
+            reason: "no point was solved".into(),
+        }),
+    }
 }
 
 /// Whether the height constraint is active under `load`.

@@ -13,7 +13,7 @@ pub mod result;
 pub mod simulation;
 
 pub use result::{FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
-pub use simulation::Simulation;
+pub use simulation::{ElasticLimit, Simulation};
 
 use crate::error::Result;
 use crate::io::scene::Scene;

@@ -137,6 +137,15 @@ pub struct ReachableRange {
     pub max_compression_mm: f64,
     /// Largest extension, max height − H0, in mm (0 where θmax = θ0).
     pub max_extension_mm: f64,
+    /// The elastic limit δ* of the compressive path in mm, when a level failed past it:
+    /// the largest shortening that converges, to the height tolerance, short of
+    /// `max_compression_mm` because the equilibrium's end layer folds flat there
+    /// ([`crate::run::ElasticLimit`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elastic_limit_mm: Option<f64>,
+    /// The height at the elastic limit, H0 − δ*, in mm.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub elastic_limit_height_mm: Option<f64>,
 }
 
 impl ReachableRange {
@@ -159,7 +168,10 @@ impl ReachableRange {
                 .filter(|e| e.abs() >= 5e-5)
                 .unwrap_or(0.0),
             self.max_compression_mm
-        )
+        ) + &self
+            .elastic_limit_mm
+            .map(|d| format!("; elastic limit δ* = {d:.6} mm (the end layer folds flat there)"))
+            .unwrap_or_default()
     }
 }
 

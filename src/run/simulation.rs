@@ -12,7 +12,7 @@ use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
 use crate::path::arclength::follow_arclength_checked;
 use crate::path::continuation::{
-    follow_observed, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint,
+    follow_observed, follow_pressure_observed, ramp, step_from, Axial, Load, PathOutcome, PathPoint,
 };
 use crate::path::fronts::{FrontTracker, LockFront};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
@@ -33,6 +33,32 @@ pub struct Simulation<W = Builtin> {
     settings: Settings,
     /// The reachable height range, computed at most once.
     reach: OnceLock<HeightRange>,
+    /// The elastic limit of the compressive path, located at most once (only when a level
+    /// fails where the end layer folds flat).
+    elastic: OnceLock<ElasticLimit>,
+}
+
+/// The elastic limit of a compressive path under displacement control (scaled units): the
+/// largest shortening whose level converges, located by bisection to the height tolerance
+/// where a level fails because the equilibrium's end layer folds flat
+/// ($z_{,v} \to 0$ with finite energy; see `Simulation::folding_note`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElasticLimit {
+    /// $\delta^*$: the largest shortening found to converge.
+    pub displacement: f64,
+    /// The least shortening found to fail; `failed - displacement` is at most the height
+    /// tolerance ([`Settings::constraint_tol`]).
+    pub failed: f64,
+    /// The height $h = H_0 - \delta^*$.
+    pub height: f64,
+    /// The compressive force at $\delta^*$.
+    pub force: f64,
+    /// The least embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ at $\delta^*$.
+    pub margin: f64,
+    /// Where that margin is least, $v$.
+    pub v: f64,
+    /// The trial levels solved by the bisection.
+    pub trials: usize,
 }
 
 impl<W> Simulation<W> {
@@ -57,6 +83,10 @@ impl<W> Simulation<W> {
 /// The words of a failed level's reason when the equilibrium's end layer folds flat
 /// (the solver is not at fault there, see `Simulation::folding_note`).
 pub(crate) const FOLDING: &str = "the equilibrium's end layer is folding flat";
+
+/// The words of a failed level's reason when the level converges in smaller steps (the
+/// solver is not at fault there either: the load step is too large).
+pub(crate) const SMALLER_STEPS: &str = "in smaller steps from the last solved level";
 
 impl Simulation<Builtin> {
     /// Build the problem of a resolved scene with its built-in density.
@@ -127,6 +157,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             problem,
             settings,
             reach: OnceLock::new(),
+            elastic: OnceLock::new(),
         })
     }
 
@@ -327,24 +358,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                     |_, _| None,
                     on_level,
                 );
-                if let Some(crate::Error::NotConverged { level, reason }) = &mut out.failure {
-                    if let Some(Load::Displacement(d)) = loads.get(*level) {
-                        let range = self.reachable();
-                        let h0 = self.problem.disc.basis.length();
-                        let above = h0 - d - range.min;
-                        if above < 0.1 * (h0 - range.min) {
-                            let mm = self.scales.length * 1e3;
-                            reason.push_str(&format!(
-                                "; the prescribed height is {:.4} mm above the lowest admissible height \
-                                 {:.6} mm",
-                                above * mm,
-                                range.min * mm
-                            ));
-                            if let Some(last) = out.points.last() {
-                                reason.push_str(&self.folding_note(last, *d));
-                            }
-                        }
-                    }
+                if let Some(e) = self.past_the_elastic_limit(&loads, &out, observers) {
+                    out.failure = Some(e);
                 }
                 if out.failure.is_none() {
                     out.failure = stop.map(|(_, e)| e);
@@ -413,36 +428,156 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         })
     }
 
-    /// Why a level past `last` may have no equilibrium in this model: the least
-    /// embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ of the last solved
-    /// level. Near the compressive limit of clamped or pinned ends the equilibrium's end
-    /// layers steepen until $z_{,v} \to 0$ at a maximum of $|\theta_{,v}|$, where
-    /// $\theta_{,vv} = 0$, so the energy stays finite there while $h$ falls with infinite
-    /// slope: the minimum of the energy at the prescribed height then lies on $z_{,v} = 0$
-    /// (the end layer folds flat), where the strains (which divide by $z_{,v}$) are
-    /// undefined. The heights between that level and the lowest admissible height are
-    /// admissible but have no equilibrium the model can represent.
-    fn folding_note(&self, last: &PathPoint, failed: f64) -> String {
+    /// The least embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ of the state
+    /// `x` over the quadrature points, and its $v$.
+    fn least_margin(&self, x: &[f64]) -> (f64, f64) {
         let p = &self.problem;
-        let (margin, v) = p
-            .fields_at_quadrature(&last.x)
+        p.fields_at_quadrature(x)
             .iter()
             .zip(&p.disc.quad)
             .map(|(f, q)| (p.reference.embed_margin(f[1]), q.v))
-            .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
-        if margin >= 0.05 {
-            return String::new();
+            .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a })
+    }
+
+    /// The error of a displacement-controlled path that failed short of the lowest
+    /// admissible height because the equilibrium's end layer folds flat: the failed level
+    /// is unreachable, past the elastic limit [`Simulation::elastic_limit`] (located here,
+    /// once). `None` for any other outcome.
+    ///
+    /// Near the compressive limit of clamped or pinned ends the equilibrium's end layers
+    /// steepen until $z_{,v} \to 0$ at a maximum of $|\theta_{,v}|$, where
+    /// $\theta_{,vv} = 0$, so the energy stays finite there while $h$ falls with infinite
+    /// slope: past that shortening the minimum of the energy at the prescribed height lies
+    /// on $z_{,v} = 0$ (the end layer folds flat), where the strains (which divide by
+    /// $z_{,v}$) are undefined. The heights between the elastic limit and the lowest
+    /// admissible height are admissible but have no equilibrium the model can represent.
+    /// The trigger: the failed level lies within 10% of the admissible shortening of the
+    /// infimum; the bisection runs then, and the failure is this one when the least
+    /// embeddability margin at the located limit is below 0.05. If no trial fails, the
+    /// level is reached in smaller steps, and the error (not converged) says so.
+    fn past_the_elastic_limit(
+        &self,
+        loads: &[Load],
+        out: &PathOutcome,
+        observers: &TrObservers,
+    ) -> Option<crate::Error> {
+        let Some(crate::Error::NotConverged { level, reason }) = &out.failure else {
+            return None;
+        };
+        let (Some(&Load::Displacement(failed)), Some(last)) =
+            (loads.get(*level), out.points.last())
+        else {
+            return None;
+        };
+        let Some(&Load::Displacement(solved)) = loads.get(last.level) else {
+            return None;
+        };
+        let range = self.reachable();
+        let h0 = self.problem.disc.basis.length();
+        if h0 - failed - range.min >= 0.1 * (h0 - range.min) {
+            return None;
         }
+        let limit = match self.elastic.get() {
+            Some(l) => l,
+            None => {
+                let l = self.locate_elastic_limit(last, solved, failed, observers);
+                let mm = self.scales.length * 1e3;
+                if l.failed == failed {
+                    // No trial failed: the level is reached in smaller steps.
+                    return Some(crate::Error::NotConverged {
+                        level: *level,
+                        reason: format!(
+                            "{reason}; {SMALLER_STEPS} (δ = {:.6} mm) it converges up to \
+                             {:.6} mm ({} trial levels, to the height tolerance): raise loading.levels",
+                            solved * mm,
+                            l.displacement * mm,
+                            l.trials
+                        ),
+                    });
+                }
+                if l.margin >= 0.05 {
+                    return None; // the failure is not the end layer folding flat
+                }
+                self.elastic.get_or_init(|| l)
+            }
+        };
         let mm = self.scales.length * 1e3;
-        format!(
-            "; at the last solved level (δ = {:.4} mm) the embeddability margin 1 − R0² tan²θ0 θ_v² is down to {margin:.2e} \
-             at v = {:.3} mm: {FOLDING} (z_v → 0, with finite energy), where the model's \
-             strains are undefined, so the elastic limit of this model lies between δ = {:.4} and {:.4} mm, short of the geometric one",
-            last.displacement * mm,
-            v * mm,
-            last.displacement * mm,
-            failed * mm,
-        )
+        Some(crate::Error::Unreachable {
+            level: *level,
+            reason: format!(
+                "unreachable: a shortening of {:.6} mm is past the elastic limit of this model, δ* = {:.6} mm \
+                 (height {:.6} mm, F = {:.6} N; located by bisection to the height tolerance {:.1e} mm in {} trial levels: \
+                 δ* + {:.1e} mm fails), \
+                 where {FOLDING}: z_v → 0 at v = {:.3} mm (embeddability margin 1 − R0² tan²θ0 θ_v² {:.2e}, with finite energy), \
+                 and the model's strains are undefined; the geometric limit, the lowest admissible height, is {:.6} mm \
+                 ({:.6} mm of shortening) (the level failed with: {reason})",
+                failed * mm,
+                limit.displacement * mm,
+                limit.height * mm,
+                limit.force * self.scales.force(),
+                self.settings.constraint_tol * mm,
+                limit.trials,
+                (limit.failed - limit.displacement) * mm,
+                limit.v * mm,
+                limit.margin,
+                range.min * mm,
+                (h0 - range.min) * mm,
+            ),
+        })
+    }
+
+    /// Bisection in the prescribed shortening between the solved level `last` (at
+    /// `solved`) and the failed shortening `failed`, to the height tolerance: each trial
+    /// is solved from the last converged state by [`step_from`], the test of a level.
+    fn locate_elastic_limit(
+        &self,
+        last: &PathPoint,
+        solved: f64,
+        failed: f64,
+        observers: &TrObservers,
+    ) -> ElasticLimit {
+        let (mut lo, mut hi) = (solved, failed);
+        let mut state = last.clone();
+        let mut trials = 0;
+        // Round-off bounds the bracket too (a tolerance below it would never end).
+        let tol = self
+            .settings
+            .constraint_tol
+            .max(1e-12 * self.problem.disc.basis.length());
+        while hi - lo > tol {
+            let mid = 0.5 * (lo + hi);
+            trials += 1;
+            match step_from(
+                &self.problem,
+                &state,
+                Load::Displacement(lo),
+                Load::Displacement(mid),
+                &self.settings,
+                observers,
+            ) {
+                Ok(pt) => {
+                    lo = mid;
+                    state = pt;
+                }
+                Err(_) => hi = mid,
+            }
+        }
+        let (margin, v) = self.least_margin(&state.x);
+        ElasticLimit {
+            displacement: lo,
+            failed: hi,
+            height: self.problem.disc.basis.length() - lo,
+            force: state.force,
+            margin,
+            v,
+            trials,
+        }
+    }
+
+    /// The elastic limit of the compressive path, if a run or [`Simulation::solve_path`]
+    /// located it (a level failed past it; see [`ElasticLimit`]).
+    pub fn elastic_limit(&self) -> Option<&ElasticLimit> {
+        self.elastic.get()
     }
 
     /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
@@ -471,6 +606,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             // exactly 0 (not the rounding of the extreme search, ~1e-14).
             max_compression_mm: exact_zero(h0 - r.min, h0) * mm,
             max_extension_mm: exact_zero(r.max - h0, h0) * mm,
+            elastic_limit_mm: self.elastic.get().map(|e| e.displacement * mm),
+            elastic_limit_height_mm: self.elastic.get().map(|e| e.height * mm),
         }
     }
 
