@@ -192,10 +192,11 @@ fn results_are_identical_bit_for_bit_from_run_to_run() {
 /// admissible height (the infimum of h, from the library, where the end layers reach
 /// z_v = 0; `tests/hard_cases.rs` checks it against the continuum closed form) is named in
 /// mm by a level just past it, which is unreachable. Short of it the elastic path ends
-/// first: at 62.0 mm (32 levels) every level converges; at 65.5 mm (inside the admissible
-/// range, 0.25 mm steps) the run stops where the equilibrium's end layer folds flat
-/// (z_v → 0 with finite energy), and the message says so and brackets the limit between
-/// the last solved level and the failed one.
+/// first: at 62.0 mm (32 levels) every level converges; at 65.0 mm (inside the admissible
+/// range, 2.5 mm steps) the level at 62.5 mm is unreachable past the elastic limit δ*,
+/// where the equilibrium's end layer folds flat (z_v → 0 with finite energy): the message
+/// names δ* (located by bisection to the height tolerance), the fold and the infimum, and
+/// `run.toml [reach]` holds δ* as a number.
 #[test]
 fn the_clamped_paper_case_at_its_compressive_limits() {
     let dir = scratch("limits");
@@ -230,19 +231,49 @@ fn the_clamped_paper_case_at_its_compressive_limits() {
     let toml = with(
         PAPER,
         &[
-            ("loading.final_displacement_mm", "65.5"),
-            ("loading.levels", "263"),
+            ("loading.final_displacement_mm", "65.0"),
+            ("loading.levels", "27"),
         ],
     );
     let rf = run(&dir, "folds", &toml);
-    let (solved, _) = failed(&rf, 250, &["did not converge", "folding flat", &inf]);
+    let (solved, meta) = failed(
+        &rf,
+        25,
+        &[
+            "unreachable",
+            "elastic limit",
+            "folding flat",
+            "z_v → 0 at v = ",
+            &inf,
+        ],
+    );
+    assert_eq!(solved, 25);
+    let reach = meta["reach"].as_table().unwrap();
+    let limit = reach["elastic_limit_mm"].as_float().unwrap();
+    let height = reach["elastic_limit_height_mm"].as_float().unwrap();
+    assert!((limit + height - 95.0).abs() < 1e-9, "{limit} {height}");
+    // between the last solved level (60 mm) and the failed one, short of the infimum
+    assert!(limit > 60.0 && limit < 62.5, "{limit}");
+    assert!(limit < reach["max_compression_mm"].as_float().unwrap());
     assert!(
         rf.stderr
-            .contains("elastic limit of this model lies between δ = 62.2500 and 62.5000 mm"),
+            .contains(&format!("δ* = {limit:.6} mm (height {height:.6} mm")),
         "{}",
         rf.stderr
     );
-    assert_eq!(solved, 250);
+    // the bracket: δ* + (at most one height tolerance, 9.5e-9 mm) fails
+    let tol = s.scene().height_tolerance() * 95.0;
+    let step: f64 = rf
+        .stderr
+        .split("δ* + ")
+        .nth(1)
+        .unwrap()
+        .split(" mm fails")
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(step > 0.0 && step <= tol * 1.05, "{step} {tol}");
     // the reason is known: no hint at a wrong derivative
     assert!(!rf.stderr.contains("hint"), "{}", rf.stderr);
 }

@@ -290,6 +290,71 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
     }
 }
 
+/// Past the elastic limit δ* (short of the geometric infimum: the equilibrium's end layer
+/// folds flat there, z_v → 0 with finite energy) a level is unreachable, and the error
+/// names δ*, located by bisection to the height tolerance between the last solved level
+/// and the failed one; the reachable range carries δ*. A path to a shortening just below
+/// δ* converges. "Just below" is 0.002 mm: the boundary of convergence itself depends on
+/// the steps taken to it by about 1e-3 mm (measured, docs/hard-cases.md), much more than
+/// the tolerance the bisection locates it to on its own steps.
+#[test]
+fn past_the_elastic_limit_a_level_is_unreachable_and_just_below_converges() {
+    for ends in ["clamped", "pinned"] {
+        let toml = with(
+            PAPER,
+            &[
+                ("model.ends", &format!("\"{ends}\"")),
+                ("loading.final_displacement_mm", "65.0"),
+                ("loading.levels", "14"),
+            ],
+        );
+        let s = sim(&toml);
+        let out = s.solve_path(|_| {});
+        let msg = expect_unreachable(&out, 13);
+        assert_good(&s, &out, 1e-7);
+        let l = s
+            .elastic_limit()
+            .expect("the elastic limit is located")
+            .clone();
+        let tol = s.settings().constraint_tol;
+        assert!(
+            l.failed > l.displacement && l.failed - l.displacement <= tol,
+            "{l:?}"
+        );
+        let last = out.points.last().unwrap().displacement;
+        assert!(l.displacement > last && l.failed < 65.0 / 4.0, "{l:?}");
+        let h0 = s.problem().disc.basis.length();
+        assert!((l.height - (h0 - l.displacement)).abs() < 1e-14);
+        assert!(l.margin > 0.0 && l.margin < 0.05 && l.force > 0.0, "{l:?}");
+        let r = s.reachable_range();
+        assert!(l.displacement * 4.0 < r.max_compression_mm);
+        assert_eq!(r.elastic_limit_mm, Some(l.displacement * 4.0));
+        for needle in [
+            format!("δ* = {:.6} mm", l.displacement * 4.0),
+            format!("v = {:.3} mm", l.v * 4.0),
+            format!("{:.6} mm", s.reachable().min * 4.0),
+            "folding flat".to_string(),
+        ] {
+            assert!(msg.contains(&needle), "{ends}: `{needle}` not in {msg}");
+        }
+        eprintln!("{ends}: δ* = {:.6} mm; {msg}", l.displacement * 4.0);
+        // just below δ*: converges
+        let below = sim(&with(
+            &toml,
+            &[
+                (
+                    "loading.final_displacement_mm",
+                    &mm(l.displacement * 4.0 - 0.002),
+                ),
+                ("loading.levels", "27"),
+            ],
+        ));
+        let ok = run_ok(&below);
+        assert_good(&below, &ok, 1e-7);
+        assert!(below.elastic_limit().is_none());
+    }
+}
+
 /// Path independence, not accuracy: the state at 50 mm is the same minimum whether it is
 /// reached in 2 steps or in 40.
 #[test]
