@@ -7,7 +7,8 @@
 //! - `cargo run --profile test --example reach_limit -- path FINAL_MM LEVELS FROM_MM`: the
 //!   clamped paper case along a displacement path to FINAL_MM in LEVELS levels, printing
 //!   from FROM_MM on δ, F, E and the least embeddability margin of each equilibrium (where
-//!   the end layer approaches z_v = 0), and the failure if the path stops.
+//!   the end layer approaches z_v = 0), and the failure if the path stops (past the elastic
+//!   limit: unreachable, naming δ*).
 use braidmesh::io::scene::Scene;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::PAPER_CASE;
@@ -51,12 +52,7 @@ fn range(ns: Vec<i64>) {
             let s = sim(&text, |s| s.discretization.coefficients = n);
             let t = std::time::Instant::now();
             let r = s.reachable();
-            let p = s.problem();
-            let margin = p
-                .fields_at_quadrature(&r.x_min)
-                .iter()
-                .map(|f| p.reference.embed_margin(f[1]))
-                .fold(f64::INFINITY, f64::min);
+            let (margin, _) = s.least_margin(&r.x_min);
             let mm = s.scales().length * 1e3;
             println!(
                 "{ends} n={n}: min {:.9} mm attained {} converged {} margin {margin:.3e} \
@@ -78,19 +74,13 @@ fn near_limit(final_mm: f64, levels: i64, from_mm: f64) {
         s.loading.final_displacement_mm = Some(final_mm);
         s.loading.levels = levels;
     });
-    let p = s.problem();
     let mm = s.scales().length * 1e3;
     let out = s.solve_path(|pt| {
         let d = pt.displacement * mm;
         if d < from_mm {
             return;
         }
-        let (margin, v) = p
-            .fields_at_quadrature(&pt.x)
-            .iter()
-            .zip(&p.disc.quad)
-            .map(|(f, q)| (p.reference.embed_margin(f[1]), q.v))
-            .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+        let (margin, v) = s.least_margin(&pt.x);
         println!(
             "δ {d:.4} mm F {:.6} N E {:.8} (scaled) margin {margin:.3e} at v = {:.3} mm, {} iterations",
             pt.force * s.scales().force(),

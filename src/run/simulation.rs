@@ -429,8 +429,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     }
 
     /// The least embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ of the state
-    /// `x` over the quadrature points, and its $v$.
-    fn least_margin(&self, x: &[f64]) -> (f64, f64) {
+    /// `x` over the quadrature points, and its $v$ (scaled): where the end layer approaches
+    /// $z_{,v} = 0$.
+    pub fn least_margin(&self, x: &[f64]) -> (f64, f64) {
         let p = &self.problem;
         p.fields_at_quadrature(x)
             .iter()
