@@ -743,4 +743,24 @@ mod tests {
             .unwrap();
         assert!(e.to_string().contains("height constraint violated"), "{e}");
     }
+
+    #[test]
+    fn a_step_from_a_solved_point_is_the_level_of_the_path() {
+        let p = Springs {
+            k: 3.0,
+            lo: vec![0.0; 2],
+            hi: vec![1.0; 2],
+        };
+        let s = Settings::default();
+        let loads: Vec<Load> = ramp(0.4, 5).into_iter().map(Load::Displacement).collect();
+        let out = follow(&p, &loads, &s, |_| {});
+        let obs = TrObservers::new();
+        let (at, to) = (loads[3], Load::Displacement(0.35));
+        let pt = step_from(&p, &out.points[3], at, to, &s, &obs).unwrap();
+        assert!((pt.displacement - 0.35).abs() < 1e-9, "{pt:?}");
+        assert!((pt.force - 0.5 * p.k * 0.35).abs() < 1e-8, "{pt:?}");
+        // past the bounds it fails as that level would
+        let far = step_from(&p, &pt, to, Load::Displacement(1.5), &s, &obs).unwrap_err();
+        assert!(matches!(far, Error::NotConverged { level: 1, .. }), "{far}");
+    }
 }
