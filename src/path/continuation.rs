@@ -451,6 +451,45 @@ fn solve_axial<P: PathProblem>(
     }
 }
 
+/// One step of a path from a solved point: `from`, solved at the load `at`, to `load`
+/// (a displacement or a force), by the same test a level of [`follow_observed`] passes
+/// (warm started from `from`, the step halved up to [`MAX_HALVINGS`] times, a finite
+/// result). Returns the solved point (its level 1, its stability not computed), or the
+/// error a level failing there would report (its level 1).
+pub fn step_from<P: PathProblem>(
+    p: &P,
+    from: &PathPoint,
+    at: Load,
+    load: Load,
+    settings: &Settings,
+    observers: &TrObservers,
+) -> Result<PathPoint, Error> {
+    let p = &Memo::new(p);
+    let solve_at = |load: &Load, g: &Guess| {
+        let sol = solve_axial(p, load, g, settings, observers)?;
+        Ok(Solved {
+            sol,
+            pressure: p.pressure(),
+        })
+    };
+    let mut out = follow_core(
+        p,
+        &[at, load],
+        Some(from.clone()),
+        &solve_at,
+        &|_, _| None,
+        &mut |_, _| None,
+        &mut |_| {},
+    );
+    match out.failure {
+        Some(e) => Err(e),
+        None => out.points.pop().ok_or_else(|| Error::NotConverged {
+            level: 1,
+            reason: "no point was solved".into(),
+        }),
+    }
+}
+
 /// Whether the height constraint is active under `load`.
 fn is_constrained(load: &Load) -> bool {
     matches!(load, Load::Displacement(_)) || matches!(load.axial(), Some(Axial::Height(_)))
@@ -863,5 +902,25 @@ mod tests {
             .failure
             .unwrap();
         assert!(e.to_string().contains("height constraint violated"), "{e}");
+    }
+
+    #[test]
+    fn a_step_from_a_solved_point_is_the_level_of_the_path() {
+        let p = Springs {
+            k: 3.0,
+            lo: vec![0.0; 2],
+            hi: vec![1.0; 2],
+        };
+        let s = Settings::default();
+        let loads: Vec<Load> = ramp(0.4, 5).into_iter().map(Load::Displacement).collect();
+        let out = follow(&p, &loads, &s, |_| {});
+        let obs = TrObservers::new();
+        let (at, to) = (loads[3], Load::Displacement(0.35));
+        let pt = step_from(&p, &out.points[3], at, to, &s, &obs).unwrap();
+        assert!((pt.displacement - 0.35).abs() < 1e-9, "{pt:?}");
+        assert!((pt.force - 0.5 * p.k * 0.35).abs() < 1e-8, "{pt:?}");
+        // past the bounds it fails as that level would
+        let far = step_from(&p, &pt, to, Load::Displacement(1.5), &s, &obs).unwrap_err();
+        assert!(matches!(far, Error::NotConverged { level: 1, .. }), "{far}");
     }
 }
