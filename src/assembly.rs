@@ -399,61 +399,86 @@ impl<W: EnergyDensity> BraidProblem<W> {
     /// fitted fronts.
     pub fn front_gradient(&self, x: &[f64], lambda: f64) -> Option<[f64; 2]> {
         use num_dual::Dual64;
-        let [a, b] = self.disc.fronts?;
-        let len = self.disc.basis.length();
-        let point = a == b;
-        let (ends, spans): (Vec<f64>, Vec<usize>) = if point {
-            let s = &self.disc.patch_spans;
-            (vec![0.0, a, len], vec![s[0], s[2]])
-        } else {
-            (vec![0.0, a, b, len], self.disc.patch_spans.clone())
-        };
+        let (ends, _) = self.patch_ends()?;
+        let point = ends.len() == 3;
         let tc = self.disc.theta_coefficients(x);
-        let pc = self.disc.phi.as_ref().map(|p| p.coefficients(x));
-        let q = self.disc.points_per_span;
-        let fronts = if point { 1 } else { 2 };
+        let pc = self.disc.phi_coefficients(x);
         let mut g = [0.0f64; 2];
-        for (k, gk) in g.iter_mut().enumerate().take(fronts) {
-            let e: Vec<Dual64> = ends
-                .iter()
-                .enumerate()
-                .map(|(r, v)| {
-                    let d = Dual64::from_re(*v);
-                    if r == k + 1 {
-                        d.derivative()
-                    } else {
-                        d
-                    }
-                })
-                .collect();
-            for (i, qp) in self.disc.quad.iter().enumerate() {
-                let s = i / q;
-                let (lo, hi) = self.disc.basis.span_bounds(s);
-                let (d, _, width) = Basis::eval_patched_at(&e, &spans, s, (qp.v - lo) / (hi - lo));
-                let idx = qp.basis.index;
-                let field = |c: &[f64], a: usize| -> Dual64 {
-                    (0..4).fold(Dual64::from_re(0.0), |acc, j| acc + d[a][j] * c[idx[j]])
-                };
-                let (phi, phi_v) = match &pc {
-                    Some(p) => (field(p, 0), field(p, 1)),
-                    None => (Dual64::from_re(0.0), Dual64::from_re(0.0)),
-                };
-                let l = Local {
-                    theta: field(&tc, 0),
-                    theta_v: field(&tc, 1),
-                    theta_vv: field(&tc, 2),
-                    phi,
-                    phi_v,
-                };
-                let w =
-                    self.energy_integrand(&l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda;
-                *gk += (w * width * (qp.weight / (hi - lo))).eps;
-            }
+        for (k, gk) in g.iter_mut().enumerate().take(ends.len() - 2) {
+            let e = lift_ends::<Dual64>(&ends, &[(k + 1, Dual64::from_re(0.0).derivative())]);
+            let lift = |c: &[f64]| c.iter().map(|v| Dual64::from_re(*v)).collect::<Vec<_>>();
+            *gk = self
+                .moved_integral(&e, &lift(&tc), &lift(&pc), |l| {
+                    Some(self.energy_integrand(l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda)
+                })?
+                .eps;
         }
         if point {
             g = [0.5 * g[0], 0.5 * g[0]];
         }
         Some(g)
+    }
+
+    /// The patch ends $(0, v_a, v_b, \tilde H_0)$ of a fitted discretization and the spans of
+    /// its patches; at a point contact ($v_a = v_b$) the two patches $(0, v_a, \tilde H_0)$.
+    /// `None` for a uniform discretization.
+    pub fn patch_ends(&self) -> Option<(Vec<f64>, Vec<usize>)> {
+        let [a, b] = self.disc.fronts?;
+        let len = self.disc.basis.length();
+        let s = &self.disc.patch_spans;
+        Some(if a == b {
+            (vec![0.0, a, len], vec![s[0], s[2]])
+        } else {
+            (vec![0.0, a, b, len], s.clone())
+        })
+    }
+
+    /// The basis at every quadrature point of a fitted discretization with its patch ends
+    /// ([`Self::patch_ends`]) moved to `ends`, generic so that num-dual differentiates in
+    /// them: the knots of each patch move with its ends ([`Basis::eval_patched_at`]), each
+    /// point keeps its place in its span and its Gauss weight relative to the span width.
+    /// For each point the values and derivatives $N_k^{(a)}$ of its four functions (the
+    /// coefficients `basis.index` of the point) and its weight. `None` unfitted.
+    pub fn moved_quadrature<D: DualNum<f64> + Copy>(
+        &self,
+        ends: &[D],
+    ) -> Option<Vec<([[D; 4]; 3], D)>> {
+        let (_, spans) = self.patch_ends()?;
+        let q = self.disc.points_per_span;
+        Some(
+            self.disc
+                .quad
+                .iter()
+                .enumerate()
+                .map(|(i, qp)| {
+                    let s = i / q;
+                    let (lo, hi) = self.disc.basis.span_bounds(s);
+                    let (d, _, width) =
+                        Basis::eval_patched_at(ends, &spans, s, (qp.v - lo) / (hi - lo));
+                    (d, width * (qp.weight / (hi - lo)))
+                })
+                .collect(),
+        )
+    }
+
+    /// $\int w\,dv$ over a fitted discretization with the patch ends moved to `ends`
+    /// ([`Self::moved_quadrature`]), the fields from the θ and φ coefficients `tc`, `pc` (all
+    /// of them, fixed ones included; φ zeros with φ ≡ 0), for a local integrand `w`,
+    /// generic in the ends, the coefficients and `w`. `None` unfitted or where `w` is.
+    pub fn moved_integral<D: DualNum<f64> + Copy>(
+        &self,
+        ends: &[D],
+        tc: &[D],
+        pc: &[D],
+        mut w: impl FnMut(&Local<D>) -> Option<D>,
+    ) -> Option<D> {
+        let mut out = D::from(0.0);
+        for (qp, (d, weight)) in self.disc.quad.iter().zip(self.moved_quadrature(ends)?) {
+            let idx = qp.basis.index;
+            let l = moved_local(&d, &idx.map(|j| tc[j]), &idx.map(|j| pc[j]));
+            out += w(&l)? * weight;
+        }
+        Some(out)
     }
 
     /// The smaller one-sided θ_vv at a point contact of a fitted discretization
@@ -581,6 +606,39 @@ impl FieldEvaluator<'_> {
             &self.theta,
             self.phi.as_deref(),
         )
+    }
+}
+
+/// The patch ends `ends` lifted to dual numbers, with the dual parts `parts` (end index,
+/// a dual number whose real part is added to the end) set.
+pub fn lift_ends<D: DualNum<f64> + Copy>(ends: &[f64], parts: &[(usize, D)]) -> Vec<D> {
+    ends.iter()
+        .enumerate()
+        .map(|(r, v)| {
+            parts
+                .iter()
+                .filter(|(k, _)| *k == r)
+                .fold(D::from(*v), |acc, (_, d)| acc + *d)
+        })
+        .collect()
+}
+
+/// The local inputs at a point from its basis `d` ($N_k^{(a)}$, a = 0, 1, 2) and the four θ
+/// and φ coefficients of the point (generic in both).
+pub fn moved_local<D: DualNum<f64> + Copy>(
+    d: &[[D; 4]; 3],
+    theta: &[D; 4],
+    phi: &[D; 4],
+) -> Local<D> {
+    let field = |c: &[D; 4], a: usize| -> D {
+        (0..4).fold(D::from(0.0), |acc, j| acc + d[a][j] * c[j])
+    };
+    Local {
+        theta: field(theta, 0),
+        theta_v: field(theta, 1),
+        theta_vv: field(theta, 2),
+        phi: field(phi, 0),
+        phi_v: field(phi, 1),
     }
 }
 

@@ -582,13 +582,17 @@ fn level_point<W: EnergyDensity>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::discretization::{Ends, PhiMode};
     use crate::model::energy::{Quadratic, Stiffness};
     use crate::model::geometry::Reference;
 
-    fn fitted_problem(phi: PhiMode, ends: Ends, fronts: [f64; 2]) -> BraidProblem<Quadratic> {
+    pub(crate) fn fitted_problem(
+        phi: PhiMode,
+        ends: Ends,
+        fronts: [f64; 2],
+    ) -> BraidProblem<Quadratic> {
         fitted_at(phi, ends, fronts, 19f64.to_radians())
     }
 
@@ -613,7 +617,7 @@ mod tests {
     }
 
     /// A state between the bounds with some φ.
-    fn state(p: &BraidProblem<Quadratic>) -> Vec<f64> {
+    pub(crate) fn state(p: &BraidProblem<Quadratic>) -> Vec<f64> {
         let mut x = vec![0.0; p.disc.ndof];
         let is_theta = p.disc.is_theta_dof();
         for (i, v) in x.iter_mut().enumerate() {

@@ -16,7 +16,7 @@
 //!
 //! The right-hand sides are exact, from num-dual through the same generic integrands as
 //! the assembly:
-//! - $\tilde H_0$: the open and periodic bases are uniform on $[0, \tilde H_0]$, so at fixed
+//! - $\tilde H_0$ (unfitted): the open and periodic bases are uniform on $[0, \tilde H_0]$, so at fixed
 //!   coefficients a longer mesh is the affine image of a shorter one: with $s = 1 + \varepsilon$
 //!   the quadrature weights scale by $s$, θ_v and φ_v by $1/s$, θ_vv by $1/s^2$ (and the
 //!   basis derivatives in the chain rule alike). A [`HyperDual64`] with $\varepsilon_1$ along
@@ -36,16 +36,30 @@
 //! $$\begin{bmatrix} H_L & L_{xf} & a\\\\ L_{fx} & L_{ff} & a_f\\\\ a^\top & a_f^\top & 0\end{bmatrix}
 //!   \begin{bmatrix} x_{,q} \\\\ f_{,q} \\\\ -\lambda_{,q}\end{bmatrix} =
 //!   -\begin{bmatrix} \partial_q\nabla_x L \\\\ \partial_q L_f \\\\ \partial_q h - \partial_q h_\star\end{bmatrix},$$
-//! factored densely with partial pivoting. A front moves the patches on either side: at
-//! fixed coefficients patch $r$ of width $w_r$ is stretched by $s_r = 1 + \varepsilon_r$ (as
-//! for $\tilde H_0$ above, patch by patch), $\partial/\partial v_a = \partial_{\varepsilon_0}/w_0 -
-//! \partial_{\varepsilon_1}/w_1$, $\partial/\partial v_b = \partial_{\varepsilon_1}/w_1 -
-//! \partial_{\varepsilon_2}/w_2$ (a point contact: $\partial_{\varepsilon_0}/w_0 - \partial_{\varepsilon_2}/w_2$);
-//! the second derivatives in $\varepsilon_r$ come from [`Dual2_64`] (no cross terms: each
-//! quadrature point lies in one patch). $\tilde H_0$ at fixed fronts stretches the last
-//! patch alone.
+//! factored densely with partial pivoting. Every front row is exact from num-dual in the
+//! patch ends, as [`BraidProblem::front_gradient`]: the patch ends $(0, v_a, v_b, \tilde H_0)$
+//! ($(0, v_a, \tilde H_0)$ at a point contact) are dual numbers, the knots of each patch
+//! move with them and every quadrature point keeps its place in its span
+//! ([`BraidProblem::moved_quadrature`]), so the basis functions, their derivatives and the
+//! weights are dual numbers in the ends, also the functions that straddle a junction (φ is
+//! joined C¹ by a double knot, so moving a front at fixed coefficients changes φ on both
+//! sides: it is not a patch-wise affine stretch). With [`HyperDual64`]:
+//! - $L_{xf}$ and $a_f$: $\varepsilon_2$ in the front, $\varepsilon_1$ in one local
+//!   coefficient slot at a time;
+//! - $L_{ff}$: $\varepsilon_1$, $\varepsilon_2$ in the two fronts;
+//! - $\tilde H_0$ at fixed fronts is the last patch end: its $\partial_q\nabla_x L$ and
+//!   $\partial_q h$ are those of $L_{xf}$, $a_f$ with the last end in place of a front, and
+//!   $\partial_q L_f$ the mixed second derivative in the front and the last end;
+//! - $b_i$, $c_j$: $\partial_q L_f$ is the [`Dual64`] derivative in the front of
+//!   $\frac{1}{\sin\theta_0}\int \partial W/\partial q\,dv$;
+//! - θ0: $\varepsilon_1$ in the front, $\varepsilon_2$ in θ0 (the reference and the held
+//!   coefficients).
+//!
+//! The same code serves φ ≡ 0 and φ free (with φ ≡ 0 the φ coefficients are zeros).
+//! [`front_rows`] gives $L_{xf}$, $L_{ff}$, $a_f$ (checked against finite differences of
+//! the rebuilt problem in a test).
 
-use crate::assembly::{local_fields, strain_energy, BraidProblem};
+use crate::assembly::{lift_ends, local_fields, moved_local, strain_energy, BraidProblem};
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::geometry::Reference;
@@ -54,7 +68,7 @@ use crate::path::sensitivity::{first_order, inadmissible, singular};
 use crate::solver::active_set;
 use crate::solver::problem::ConstrainedProblem;
 use nalgebra::{DMatrix, DVector};
-use num_dual::{Dual2_64, Dual64, DualNum, HyperDual64};
+use num_dual::{Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,7 +112,7 @@ fn local_of<D: Copy>(y: &[D; 5]) -> Local<D> {
 /// height multiplier `lambda` (= −F̃) of `p`, in scaled units (see the module
 /// documentation).
 ///
-/// Errors: a fitted discretization, a pressure load, a density that does not give a
+/// Errors: a pressure load, a density that does not give a
 /// needed derivative, a state that is not embeddable, or a singular bordered system.
 pub fn force_sensitivities<W: EnergyDensity>(
     p: &BraidProblem<W>,
@@ -113,8 +127,8 @@ pub fn force_sensitivities<W: EnergyDensity>(
     }
     let fo = first_order(p, x, lambda, None)?;
     let fields = p.fields_at_quadrature(x);
-    if let Some(fronts) = p.disc.fronts {
-        return fitted(p, x, lambda, fronts, &fo.frozen, &fo.keep, &fields, data);
+    if p.disc.fronts.is_some() {
+        return fitted(p, x, lambda, &fo.frozen, &fo.keep, &fields, data);
     }
     let n = p.dim();
     let mut out = Vec::with_capacity(data.len());
@@ -127,8 +141,7 @@ pub fn force_sensitivities<W: EnergyDensity>(
                 theta_max_rate,
             } => {
                 let motion = coefficient_motion(p, x, &fo.frozen, theta_min_rate, theta_max_rate);
-                let (r, dh, _) = braid_angle_rates(p, &fields, &motion, lambda, None)?;
-                (r, dh)
+                braid_angle_rates(p, &fields, &motion, lambda)?
             }
             Datum::Stiffness(i) => (
                 energy_rhs(p, &fields, &|du, k| {
@@ -209,65 +222,6 @@ fn energy_rhs<W: EnergyDensity>(
     Ok(r)
 }
 
-/// The patch (0, 1, 2) of a point at `v` of a fitted discretization with fronts `[a, b]`
-/// (as [`BraidProblem::front_gradient`] assigns them).
-fn patch_of(v: f64, [a, b]: [f64; 2]) -> usize {
-    if v < a {
-        0
-    } else if v < b {
-        1
-    } else {
-        2
-    }
-}
-
-/// Per-patch derivatives in the stretch $\varepsilon_r$ of patch $r$ at fixed coefficients.
-struct PatchDerivatives {
-    /// $\partial_{\varepsilon_r}\nabla_x L$.
-    grad: [Vec<f64>; 3],
-    /// $\partial_{\varepsilon_r} h$.
-    height: [f64; 3],
-    /// $\partial^2_{\varepsilon_r} L$.
-    second: [f64; 3],
-}
-
-fn patch_derivatives<W: EnergyDensity>(
-    p: &BraidProblem<W>,
-    fields: &[[f64; 5]],
-    lambda: f64,
-    fronts: [f64; 2],
-) -> Result<PatchDerivatives> {
-    let n = p.dim();
-    let nin = if p.has_phi() { 5 } else { 3 };
-    let mut out = PatchDerivatives {
-        grad: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-        height: [0.0; 3],
-        second: [0.0; 3],
-    };
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let r = patch_of(q.v, fronts);
-        let (local, dz) = stretch_gradient(p, f, nin, lambda)?;
-        p.disc
-            .chain(q)
-            .add_gradient::<5>(q.weight, &local, &mut out.grad[r]);
-        out.height[r] += q.weight * dz;
-        // d²/dε² [s L(l / s^k)] with s = 1 + ε
-        let s = Dual2_64::from_re(1.0).derivative();
-        let y: [Dual2_64; 5] = std::array::from_fn(|b| {
-            if b < nin {
-                s.powi(-(LENGTH_POWERS[b] as i32)) * f[b]
-            } else {
-                Dual2_64::from_re(0.0)
-            }
-        });
-        let l = local_of(&y);
-        let e = p.energy_integrand(&l).ok_or_else(inadmissible)?;
-        let z = p.reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
-        out.second[r] += q.weight * (s * (e - z * lambda)).v2;
-    }
-    Ok(out)
-}
-
 /// The local $\partial_\varepsilon$ of the chain-rule gradient of $L$ and $\partial_\varepsilon$
 /// of $s\,z_{,v}$ at one point under the stretch $s = 1 + \varepsilon$ (module documentation).
 fn stretch_gradient<W: EnergyDensity>(
@@ -306,36 +260,6 @@ fn stretch_gradient<W: EnergyDensity>(
     Ok((local, dz))
 }
 
-/// $\partial_{\varepsilon_r}$ of $\frac{1}{\sin\theta_0}\int w(\Delta u)\,dv$ over each patch, for a
-/// derivative `w` of the density (its front rows of the right-hand side).
-fn energy_patch_rates<W: EnergyDensity>(
-    p: &BraidProblem<W>,
-    fields: &[[f64; 5]],
-    fronts: [f64; 2],
-    w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
-) -> Result<[f64; 3]> {
-    let nin = if p.has_phi() { 5 } else { 3 };
-    let mut out = [0.0; 3];
-    let s = Dual64::from_re(1.0).derivative();
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let y: [Dual64; 5] = std::array::from_fn(|b| {
-            if b < nin {
-                s.powi(-(LENGTH_POWERS[b] as i32)) * f[b]
-            } else {
-                Dual64::from_re(0.0)
-            }
-        });
-        let u = p
-            .reference
-            .strains(&local_of(&y))
-            .ok_or_else(inadmissible)?;
-        let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
-        let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
-        out[patch_of(q.v, fronts)] += q.weight * (s * v).eps;
-    }
-    Ok(out)
-}
-
 fn missing<W: EnergyDensity>(p: &BraidProblem<W>) -> Error {
     Error::Inadmissible(format!(
         "parameter sensitivities: the density {} does not give the derivative needed",
@@ -343,36 +267,152 @@ fn missing<W: EnergyDensity>(p: &BraidProblem<W>) -> Error {
     ))
 }
 
+/// The Lagrangian integrand $W/\sin\theta_0 - \lambda z_{,v}$ at a point.
+fn lagrangian<W: EnergyDensity, D: DualNum<f64> + Copy>(
+    p: &BraidProblem<W>,
+    l: &Local<D>,
+    lambda: f64,
+) -> Option<D> {
+    Some(p.energy_integrand(l)? - p.reference.z_v(l.theta, l.theta_v)? * lambda)
+}
+
+/// The patch ends of a fitted discretization and the θ and φ coefficients of `x` as
+/// [`HyperDual64`] numbers.
+fn hyper_coefficients<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+) -> (Vec<HyperDual64>, Vec<HyperDual64>) {
+    let lift = |c: Vec<f64>| c.into_iter().map(HyperDual64::from_re).collect();
+    (
+        lift(p.disc.theta_coefficients(x)),
+        lift(p.disc.phi_coefficients(x)),
+    )
+}
+
+/// $\partial_e\nabla_x L$ and $\partial_e h$ in the patch end `end` of a fitted
+/// discretization (a front, or $\tilde H_0$ at fixed fronts) at fixed coefficients: a
+/// [`HyperDual64`] with $\varepsilon_2$ in the end ([`BraidProblem::moved_quadrature`]) and
+/// $\varepsilon_1$ in one local coefficient slot at a time.
+fn end_gradient<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+    ends: &[f64],
+    end: usize,
+) -> Result<(Vec<f64>, f64)> {
+    let e = lift_ends(ends, &[(end, HyperDual64::new(0.0, 0.0, 1.0, 0.0))]);
+    let pts = p.moved_quadrature(&e).ok_or_else(inadmissible)?;
+    let (tc, pc) = hyper_coefficients(p, x);
+    let mut r = vec![0.0; p.dim()];
+    let mut dh = 0.0;
+    for (qp, (d, w)) in p.disc.quad.iter().zip(&pts) {
+        let idx = qp.basis.index;
+        let (th, ph) = (idx.map(|j| tc[j]), idx.map(|j| pc[j]));
+        let l = moved_local(d, &th, &ph);
+        dh += (p.reference.z_v(l.theta, l.theta_v).ok_or_else(inadmissible)? * *w).eps2;
+        for (slot, dof) in p.disc.local_dofs(&qp.basis).iter().enumerate() {
+            let Some(i) = *dof else { continue };
+            let (mut th, mut ph) = (th, ph);
+            if slot < 4 {
+                th[slot].eps1 = 1.0;
+            } else {
+                ph[slot - 4].eps1 = 1.0;
+            }
+            let l = moved_local(d, &th, &ph);
+            r[i] += (lagrangian(p, &l, lambda).ok_or_else(inadmissible)? * *w).eps1eps2;
+        }
+    }
+    Ok((r, dh))
+}
+
+/// $\partial^2 L/\partial e_i\partial e_j$ in the patch ends `i`, `j` of a fitted
+/// discretization at fixed coefficients ([`HyperDual64`] in the ends).
+fn end_second<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+    ends: &[f64],
+    [i, j]: [usize; 2],
+) -> Result<f64> {
+    let e = lift_ends(
+        ends,
+        &[
+            (i, HyperDual64::new(0.0, 1.0, 0.0, 0.0)),
+            (j, HyperDual64::new(0.0, 0.0, 1.0, 0.0)),
+        ],
+    );
+    let (tc, pc) = hyper_coefficients(p, x);
+    let v = p
+        .moved_integral(&e, &tc, &pc, |l| lagrangian(p, l, lambda))
+        .ok_or_else(inadmissible)?;
+    Ok(v.eps1eps2)
+}
+
+/// The rows and columns of the lock fronts in the bordered system of a fitted
+/// discretization, exact at fixed coefficients through num-dual in the patch ends
+/// ([`BraidProblem::moved_quadrature`]).
+#[derive(Clone, Debug)]
+pub struct FrontRows {
+    /// $L_{xf}$: for each front, $\partial_f\nabla_x L$ over all unknowns.
+    pub lxf: Vec<Vec<f64>>,
+    /// $L_{ff}$: $\partial^2 L/\partial f_k\partial f_l$.
+    pub lff: Vec<Vec<f64>>,
+    /// $a_f$: $\partial h/\partial f_k$.
+    pub af: Vec<f64>,
+}
+
+/// The index of front `k` among the patch ends (`ends[k + 1]`), for the fronts of a fitted
+/// discretization (two, one at a point contact).
+fn front_ends(ends: &[f64]) -> std::ops::RangeInclusive<usize> {
+    1..=ends.len() - 2
+}
+
+/// [`FrontRows`] of a fitted discretization at the state `x` with height multiplier
+/// `lambda`. Errors: an unfitted discretization, a state that is not embeddable.
+pub fn front_rows<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+) -> Result<FrontRows> {
+    let (ends, _) = p
+        .patch_ends()
+        .ok_or_else(|| Error::Inadmissible("front rows: the discretization is not fitted".into()))?;
+    let mut out = FrontRows {
+        lxf: Vec::new(),
+        lff: Vec::new(),
+        af: Vec::new(),
+    };
+    for i in front_ends(&ends) {
+        let (g, a) = end_gradient(p, x, lambda, &ends, i)?;
+        out.lxf.push(g);
+        out.af.push(a);
+        out.lff.push(
+            front_ends(&ends)
+                .map(|j| end_second(p, x, lambda, &ends, [i, j]))
+                .collect::<Result<_>>()?,
+        );
+    }
+    Ok(out)
+}
+
 /// [`force_sensitivities`] on a fitted discretization: the fronts join the unknowns.
-#[allow(clippy::too_many_arguments)]
 fn fitted<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
-    fronts: [f64; 2],
     frozen: &[bool],
     keep: &[usize],
     fields: &[[f64; 5]],
     data: &[Datum],
 ) -> Result<Vec<f64>> {
-    let [a, b] = fronts;
-    let h0 = p.disc.basis.length();
-    let widths = [a, b - a, h0 - b];
-    // d/dfront_i = Σ_r t[i][r] ∂/∂ε_r
-    let t: Vec<[f64; 3]> = if a == b {
-        vec![[1.0 / widths[0], 0.0, -1.0 / widths[2]]]
-    } else {
-        vec![
-            [1.0 / widths[0], -1.0 / widths[1], 0.0],
-            [0.0, 1.0 / widths[1], -1.0 / widths[2]],
-        ]
-    };
-    let nf = t.len();
+    let (ends, _) = p.patch_ends().ok_or_else(inadmissible)?;
+    let last = ends.len() - 1;
+    let rows = front_rows(p, x, lambda)?;
+    let nf = rows.af.len();
     let der = p
         .assemble_parts_at(x, None)
         .ok_or_else(inadmissible)?
         .combine(lambda);
-    let pd = patch_derivatives(p, fields, lambda, fronts)?;
     let m = keep.len();
     let dim = m + nf + 1;
     let mut mat = DMatrix::<f64>::zeros(dim, dim);
@@ -382,19 +422,17 @@ fn fitted<W: EnergyDensity>(
         }
         mat[(j, m + nf)] = der.grad_c[kj];
         mat[(m + nf, j)] = der.grad_c[kj];
-        for (fi, ti) in t.iter().enumerate() {
-            let lxf: f64 = (0..3).map(|r| ti[r] * pd.grad[r][kj]).sum();
-            mat[(j, m + fi)] = lxf;
-            mat[(m + fi, j)] = lxf;
+        for (fi, g) in rows.lxf.iter().enumerate() {
+            mat[(j, m + fi)] = g[kj];
+            mat[(m + fi, j)] = g[kj];
         }
     }
-    for (fi, ti) in t.iter().enumerate() {
-        for (fj, tj) in t.iter().enumerate() {
-            mat[(m + fi, m + fj)] = (0..3).map(|r| ti[r] * tj[r] * pd.second[r]).sum();
+    for fi in 0..nf {
+        for fj in 0..nf {
+            mat[(m + fi, m + fj)] = rows.lff[fi][fj];
         }
-        let af: f64 = (0..3).map(|r| ti[r] * pd.height[r]).sum();
-        mat[(m + fi, m + nf)] = af;
-        mat[(m + nf, m + fi)] = af;
+        mat[(m + fi, m + nf)] = rows.af[fi];
+        mat[(m + nf, m + fi)] = rows.af[fi];
     }
     let lu = mat.lu();
     let mut out = Vec::with_capacity(data.len());
@@ -407,28 +445,26 @@ fn fitted<W: EnergyDensity>(
                 theta_max_rate,
             } => {
                 let motion = coefficient_motion(p, x, frozen, theta_min_rate, theta_max_rate);
-                let (rx, dh, rates) = braid_angle_rates(p, fields, &motion, lambda, Some(fronts))?;
-                let rf = t
-                    .iter()
-                    .map(|ti| (0..3).map(|r| ti[r] * rates[r]).sum())
-                    .collect();
+                let (rx, dh) = braid_angle_rates(p, fields, &motion, lambda)?;
+                let rf = braid_angle_front_rates(p, x, &motion, lambda, &ends)?;
                 (rx, rf, dh)
             }
             Datum::Height => {
-                // The last patch alone stretches: ∂/∂H̃0 = ∂/∂ε₂ / w₂.
-                let w2 = widths[2];
-                let rx = pd.grad[2].iter().map(|g| g / w2).collect();
-                let rf = t.iter().map(|ti| ti[2] * pd.second[2] / w2).collect();
-                (rx, rf, pd.height[2] / w2 - 1.0)
+                // H̃0 is the last patch end (the fronts held).
+                let (rx, dh) = end_gradient(p, x, lambda, &ends, last)?;
+                let rf = front_ends(&ends)
+                    .map(|i| end_second(p, x, lambda, &ends, [i, last]))
+                    .collect::<Result<_>>()?;
+                (rx, rf, dh - 1.0)
             }
             Datum::Stiffness(i) => {
                 let w = |du: [Dual64; 3], k: &Stiffness| p.density.stiffness_derivative(i, du, k);
-                let (rx, rf) = energy_rows(p, fields, fronts, &t, &w)?;
+                let (rx, rf) = energy_rows(p, x, fields, &ends, &w)?;
                 (rx, rf, 0.0)
             }
             Datum::Density(j) => {
                 let w = |du: [Dual64; 3], k: &Stiffness| p.density.parameter_derivative(j, du, k);
-                let (rx, rf) = energy_rows(p, fields, fronts, &t, &w)?;
+                let (rx, rf) = energy_rows(p, x, fields, &ends, &w)?;
                 (rx, rf, 0.0)
             }
         };
@@ -449,20 +485,40 @@ fn fitted<W: EnergyDensity>(
     Ok(out)
 }
 
-/// The coefficient and front rows of the right-hand side of a density derivative `w`.
+/// The coefficient and front rows of the right-hand side of a density derivative `w`:
+/// $\nabla_x$ and $\partial_f$ of $\frac{1}{\sin\theta_0}\int w(\Delta u)\,dv$ (the
+/// fronts through [`Dual64`] patch ends).
 fn energy_rows<W: EnergyDensity>(
     p: &BraidProblem<W>,
+    x: &[f64],
     fields: &[[f64; 5]],
-    fronts: [f64; 2],
-    t: &[[f64; 3]],
+    ends: &[f64],
     w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let rx = energy_rhs(p, fields, w)?;
-    let rates = energy_patch_rates(p, fields, fronts, w)?;
-    let rf = t
-        .iter()
-        .map(|ti| (0..3).map(|r| ti[r] * rates[r]).sum())
-        .collect();
+    let lift = |c: Vec<f64>| c.into_iter().map(Dual64::from_re).collect::<Vec<_>>();
+    let (tc, pc) = (
+        lift(p.disc.theta_coefficients(x)),
+        lift(p.disc.phi_coefficients(x)),
+    );
+    let rf = front_ends(ends)
+        .map(|i| {
+            let e = lift_ends(ends, &[(i, Dual64::from_re(0.0).derivative())]);
+            let mut lacking = false;
+            let v = p.moved_integral(&e, &tc, &pc, |l| {
+                let u = p.reference.strains(l)?;
+                let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
+                let v = w(du, &p.stiffness);
+                lacking |= v.is_none();
+                Some(v? / p.reference.sin0)
+            });
+            match v {
+                Some(v) => Ok(v.eps),
+                None if lacking => Err(missing(p)),
+                None => Err(inadmissible()),
+            }
+        })
+        .collect::<Result<_>>()?;
     Ok((rx, rf))
 }
 
@@ -495,34 +551,47 @@ fn coefficient_motion<W: EnergyDensity>(
         .collect()
 }
 
-/// The θ0 derivatives at fixed free unknowns, the held coefficients moving by `motion`:
-/// $d_{\theta_0}\nabla_x L$, $d_{\theta_0}h$ and, on a fitted discretization with
-/// `fronts`, the mixed $\partial_{\varepsilon_r}d_{\theta_0}L$ of each patch.
-/// θ0 is the $\varepsilon_2$ part of a [`HyperDual64`] in the reference geometry (sines,
-/// cosines, reference strains) and in the local inputs of the moving coefficients.
-fn braid_angle_rates<W: EnergyDensity>(
+/// The reference geometry with θ0 the $\varepsilon_2$ part of a [`HyperDual64`], and its
+/// reference strains.
+fn braid_angle_reference<W: EnergyDensity>(
     p: &BraidProblem<W>,
-    fields: &[[f64; 5]],
-    motion: &[f64],
-    lambda: f64,
-    fronts: Option<[f64; 2]>,
-) -> Result<(Vec<f64>, f64, [f64; 3])> {
-    let nin = if p.has_phi() { 5 } else { 3 };
+) -> (Reference<HyperDual64>, [HyperDual64; 3]) {
     let reference = Reference::new(
         HyperDual64::from_re(p.reference.r0),
         HyperDual64::new(p.reference.theta0, 0.0, 1.0, 0.0),
     );
     let u0 = reference.reference_strains();
-    let lag = |y: &[HyperDual64; 5]| -> Result<(HyperDual64, HyperDual64)> {
-        let l = local_of(y);
-        let u = reference.strains(&l).ok_or_else(inadmissible)?;
-        let e = strain_energy(&reference, u0, &p.density, &p.stiffness, u);
-        let z = reference.z_v(y[0], y[1]).ok_or_else(inadmissible)?;
-        Ok((e - z * lambda, z))
-    };
+    (reference, u0)
+}
+
+/// The Lagrangian integrand and $z_{,v}$ at a point with θ0 moving
+/// ([`braid_angle_reference`]).
+fn braid_angle_lagrangian<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    (reference, u0): &(Reference<HyperDual64>, [HyperDual64; 3]),
+    l: &Local<HyperDual64>,
+    lambda: f64,
+) -> Option<(HyperDual64, HyperDual64)> {
+    let u = reference.strains(l)?;
+    let e = strain_energy(reference, *u0, &p.density, &p.stiffness, u);
+    let z = reference.z_v(l.theta, l.theta_v)?;
+    Some((e - z * lambda, z))
+}
+
+/// The θ0 derivatives at fixed free unknowns, the held coefficients moving by `motion`:
+/// $d_{\theta_0}\nabla_x L$ and $d_{\theta_0}h$. θ0 is the $\varepsilon_2$ part of a
+/// [`HyperDual64`] in the reference geometry (sines, cosines, reference strains) and in the
+/// local inputs of the moving coefficients.
+fn braid_angle_rates<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    fields: &[[f64; 5]],
+    motion: &[f64],
+    lambda: f64,
+) -> Result<(Vec<f64>, f64)> {
+    let nin = if p.has_phi() { 5 } else { 3 };
+    let reference = braid_angle_reference(p);
     let mut r = vec![0.0; p.dim()];
     let mut dh = 0.0;
-    let mut rates = [0.0; 3];
     for (q, f) in p.disc.quad.iter().zip(fields) {
         let dl = local_fields(&q.basis, motion, None);
         let mut local = [0.0; 5];
@@ -535,27 +604,121 @@ fn braid_angle_rates<W: EnergyDensity>(
                     HyperDual64::from_re(0.0)
                 }
             });
-            let (l, z) = lag(&y)?;
+            let (l, z) =
+                braid_angle_lagrangian(p, &reference, &local_of(&y), lambda).ok_or_else(inadmissible)?;
             local[a] = l.eps1eps2;
             if a == 0 {
                 dh += q.weight * z.eps2;
             }
         }
         p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
-        if let Some(fr) = fronts {
-            // (l + ε₂ dl) / s^k with s = 1 + ε₁: ∂ε₁∂θ0 [s L]
-            let y: [HyperDual64; 5] = std::array::from_fn(|b| {
-                if b < nin {
-                    let k = LENGTH_POWERS[b];
-                    HyperDual64::new(f[b], -k * f[b], dl[b], -k * dl[b])
-                } else {
-                    HyperDual64::from_re(0.0)
+    }
+    Ok((r, dh))
+}
+
+/// $\partial_f d_{\theta_0}L$ for each front of a fitted discretization with patch ends
+/// `ends`: [`HyperDual64`] with $\varepsilon_1$ in the front
+/// ([`BraidProblem::moved_quadrature`]) and $\varepsilon_2$ in θ0 (the reference and the θ
+/// coefficients moving by `motion`).
+fn braid_angle_front_rates<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    motion: &[f64],
+    lambda: f64,
+    ends: &[f64],
+) -> Result<Vec<f64>> {
+    let reference = braid_angle_reference(p);
+    let tc: Vec<HyperDual64> = p
+        .disc
+        .theta_coefficients(x)
+        .iter()
+        .zip(motion)
+        .map(|(c, m)| HyperDual64::new(*c, 0.0, *m, 0.0))
+        .collect();
+    let pc: Vec<HyperDual64> = p
+        .disc
+        .phi_coefficients(x)
+        .into_iter()
+        .map(HyperDual64::from_re)
+        .collect();
+    front_ends(ends)
+        .map(|i| {
+            let e = lift_ends(ends, &[(i, HyperDual64::new(0.0, 1.0, 0.0, 0.0))]);
+            let v = p
+                .moved_integral(&e, &tc, &pc, |l| {
+                    Some(braid_angle_lagrangian(p, &reference, l, lambda)?.0)
+                })
+                .ok_or_else(inadmissible)?;
+            Ok(v.eps1eps2)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretization::{Ends, PhiMode};
+    use crate::path::fronts::tests::{fitted_problem, state};
+
+    /// The front rows of [`front_rows`] against central differences in the fronts of the
+    /// rebuilt problem (same spans): $L_{xf}$ of its assembled gradient, $L_{ff}$ of
+    /// [`BraidProblem::front_gradient`], $a_f$ of its height; φ ≡ 0 and φ free, an interval
+    /// and a point contact.
+    #[test]
+    fn front_rows_match_finite_differences() {
+        let lambda = 0.37;
+        let eps = 1e-5;
+        for phi in [PhiMode::Zero, PhiMode::Free] {
+            for f0 in [[7.0, 12.0], [9.0, 9.0]] {
+                let p = fitted_problem(phi, Ends::Free, f0);
+                let x = state(&p);
+                let rows = front_rows(&p, &x, lambda).unwrap();
+                let point = f0[0] == f0[1];
+                let nf = if point { 1 } else { 2 };
+                assert_eq!((rows.lxf.len(), rows.lff.len(), rows.af.len()), (nf, nf, nf));
+                let moved = |k: usize, dv: f64| {
+                    let mut f = f0;
+                    if point {
+                        f = [f0[0] + dv, f0[0] + dv];
+                    } else {
+                        f[k] += dv;
+                    }
+                    let q = fitted_problem(phi, Ends::Free, f);
+                    assert_eq!(q.disc.ndof, p.disc.ndof);
+                    let d = q.assemble_parts_at(&x, None).unwrap();
+                    let grad: Vec<f64> =
+                        d.grad_f.iter().zip(&d.grad_c).map(|(f, c)| f - lambda * c).collect();
+                    let g = q.front_gradient(&x, lambda).unwrap();
+                    let g = if point { vec![g[0] + g[1]] } else { g.to_vec() };
+                    (grad, g, d.c)
+                };
+                for k in 0..nf {
+                    let ((gp, fp, hp), (gm, fm, hm)) = (moved(k, eps), moved(k, -eps));
+                    let fd: Vec<f64> = gp.iter().zip(&gm).map(|(a, b)| (a - b) / (2.0 * eps)).collect();
+                    let scale = 1.0 + fd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    for (i, (e, d)) in rows.lxf[k].iter().zip(&fd).enumerate() {
+                        assert!(
+                            (e - d).abs() < 1e-6 * scale,
+                            "{phi:?} {f0:?} L_xf front {k} unknown {i}: {e} vs {d}"
+                        );
+                    }
+                    for l in 0..nf {
+                        let d = (fp[l] - fm[l]) / (2.0 * eps);
+                        let e = rows.lff[l][k];
+                        assert!(
+                            (e - d).abs() < 1e-6 * (1.0 + d.abs()),
+                            "{phi:?} {f0:?} L_ff {l} {k}: {e} vs {d}"
+                        );
+                    }
+                    let d = (hp - hm) / (2.0 * eps);
+                    let e = rows.af[k];
+                    assert!(
+                        (e - d).abs() < 1e-6 * (1.0 + d.abs()),
+                        "{phi:?} {f0:?} a_f {k}: {e} vs {d}"
+                    );
                 }
-            });
-            let s = HyperDual64::new(1.0, 1.0, 0.0, 0.0);
-            let (l, _) = lag(&y)?;
-            rates[patch_of(q.v, fr)] += q.weight * (s * l).eps1eps2;
+            }
         }
     }
-    Ok((r, dh, rates))
 }
+
