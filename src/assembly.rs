@@ -409,7 +409,10 @@ impl<W: EnergyDensity> BraidProblem<W> {
             let lift = |c: &[f64]| c.iter().map(|v| Dual64::from_re(*v)).collect::<Vec<_>>();
             *gk = self
                 .moved_integral(&e, &lift(&tc), &lift(&pc), |l| {
-                    Some(self.energy_integrand(l)? - self.reference.z_v(l.theta, l.theta_v)? * lambda)
+                    Some(
+                        self.energy_integrand(l)?
+                            - self.reference.z_v(l.theta, l.theta_v)? * lambda,
+                    )
                 })?
                 .eps;
         }
@@ -630,9 +633,8 @@ pub fn moved_local<D: DualNum<f64> + Copy>(
     theta: &[D; 4],
     phi: &[D; 4],
 ) -> Local<D> {
-    let field = |c: &[D; 4], a: usize| -> D {
-        (0..4).fold(D::from(0.0), |acc, j| acc + d[a][j] * c[j])
-    };
+    let field =
+        |c: &[D; 4], a: usize| -> D { (0..4).fold(D::from(0.0), |acc, j| acc + d[a][j] * c[j]) };
     Local {
         theta: field(theta, 0),
         theta_v: field(theta, 1),

@@ -364,6 +364,16 @@ bad!(
     ["solver.height_tolerance", "> 0"]
 );
 bad!(
+    front_tolerance_zero,
+    [("solver.front_tolerance", "0.0")],
+    ["solver.front_tolerance", "> 0"]
+);
+bad!(
+    front_tolerance_too_large,
+    [("solver.front_tolerance", "0.01")],
+    ["solver.front_tolerance", "at most"]
+);
+bad!(
     max_newton_zero,
     [("solver.max_newton_iterations", "0")],
     ["solver.max_newton_iterations", "≥ 1"]

@@ -10,7 +10,11 @@ use braidmesh::{run, RunResult, PAPER_CASE};
 
 /// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the
 /// lock onset lies between 32 and 40 mm), lock-front formulation `lock_front`, tight
-/// solver tolerances (the finite differences divide the solver's error by h).
+/// solver tolerances (the finite differences divide the solver's error by h). The fitted
+/// fronts are converged to 1e-12 H0: at the default 1e-9 the truncation of the front
+/// iteration is a smooth function of the data and biases the central difference of the
+/// braid angle at 40 mm (φ free) by 2.9e-8 N/deg at h = 1e-3 and 3e-3 alike, 1.8e-6 of the
+/// path's largest |dF/dp|; at 1e-12 the difference falls as h² (1.5e-10 at h = 1e-3).
 fn base(phi: &str, lock_front: &str, extra: &str) -> Scene {
     let text = PAPER_CASE
         .replace("phi = \"zero\"", &format!("phi = \"{phi}\""))
@@ -29,7 +33,7 @@ fn base(phi: &str, lock_front: &str, extra: &str) -> Scene {
             "profiles_at_mm = []",
         )
         + extra
-        + "\n[solver]\ngradient_tolerance = 1e-12\nheight_tolerance = 1e-13\n";
+        + "\n[solver]\ngradient_tolerance = 1e-12\nheight_tolerance = 1e-13\nfront_tolerance = 1e-12\n";
     Scene::from_toml(&text, "sensitivities").expect("the scene parses")
 }
 

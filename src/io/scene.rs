@@ -365,6 +365,13 @@ pub struct SolverSpec {
     /// Newton iterations allowed per inner solve.
     #[serde(default = "default_max_newton")]
     pub max_newton_iterations: i64,
+    /// With `lock_front = "fitted"`: the front iteration of a level stops at a front step
+    /// below this, relative to H0.
+    #[serde(default = "default_front_tol")]
+    pub front_tolerance: f64,
+}
+fn default_front_tol() -> f64 {
+    1e-9
 }
 fn default_gtol() -> f64 {
     1e-9
@@ -381,6 +388,7 @@ impl Default for SolverSpec {
             gradient_tolerance: default_gtol(),
             height_tolerance: default_htol(),
             max_newton_iterations: default_max_newton(),
+            front_tolerance: default_front_tol(),
         }
     }
 }
@@ -419,6 +427,7 @@ pub struct Resolved {
     pub(crate) gradient_tolerance: f64,
     pub(crate) height_tolerance: f64,
     pub(crate) max_newton: u64,
+    pub(crate) front_tolerance: f64,
     pub(crate) section: Option<[f64; 3]>,
     pub(crate) sensitivities: Vec<String>,
     /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$: −1 and 1 where the
@@ -537,6 +546,10 @@ impl Resolved {
     pub fn max_newton(&self) -> u64 {
         self.max_newton
     }
+    /// Front step tolerance of the fitted lock fronts, relative to $H_0$.
+    pub fn front_tolerance(&self) -> f64 {
+        self.front_tolerance
+    }
     /// The keys of `[output] sensitivities` (validated).
     pub fn sensitivities(&self) -> &[String] {
         &self.sensitivities
@@ -558,6 +571,9 @@ pub const MAX_COEFFICIENTS_PERIODIC: usize = 400;
 
 /// The largest `solver.height_tolerance` a scene may give (relative to H0).
 pub const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
+
+/// The largest `solver.front_tolerance` a scene may give (relative to H0).
+pub const MAX_FRONT_TOLERANCE: f64 = 1e-3;
 
 /// Check a name used as a folder name (a scene's, a sweep's or a design's): not empty,
 /// no `/`, backslash, leading `.` or control characters (newlines).
@@ -1078,6 +1094,15 @@ impl Scene {
                 format!("must be ≥ 1, got {}", s.max_newton_iterations),
             ));
         }
+        let front_tol = positive("solver.front_tolerance", s.front_tolerance)?;
+        if front_tol > MAX_FRONT_TOLERANCE {
+            return Err(Error::field(
+                "solver.front_tolerance",
+                format!(
+                    "must be at most {MAX_FRONT_TOLERANCE:e} (relative to H0: a larger one stops the lock fronts 0.1 % of H0 short), got {front_tol:e}"
+                ),
+            ));
+        }
         Ok(Resolved {
             name: self.name.clone(),
             radius,
@@ -1106,6 +1131,7 @@ impl Scene {
             gradient_tolerance: gtol,
             height_tolerance: htol,
             max_newton: s.max_newton_iterations as u64,
+            front_tolerance: front_tol,
             section: section_values,
             sensitivities: o.sensitivities.clone(),
             theta_bound_rates: [

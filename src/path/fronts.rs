@@ -202,7 +202,9 @@ pub struct FittedLevel<W> {
 pub const MAX_FRONT_ITERATIONS: usize = 30;
 
 /// Solve the level of height `target` with fitted lock fronts, starting from fronts
-/// `fronts0` and the state `x0` of problem `from` (multiplier guess `lambda0`). Fails with
+/// `fronts0` and the state `x0` of problem `from` (multiplier guess `lambda0`); the front
+/// iteration stops at a step below `front_tol` (relative to the length,
+/// `solver.front_tolerance`). Fails with
 /// the solver's status, or `None` when the locked interval vanishes or leaves the interior.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
@@ -214,6 +216,7 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
     fronts0: [f64; 2],
     target: f64,
     settings: &Settings,
+    front_tol: f64,
     jacobian0: Option<[[f64; 2]; 2]>,
 ) -> Result<Option<FittedLevel<SharedDensity<'a, W>>>, Status> {
     let len = template.disc.basis.length();
@@ -339,7 +342,7 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
         if it + 1 == MAX_FRONT_ITERATIONS {
             return Ok(None);
         }
-        if step[0].abs().max(step[1].abs()) < 1e-9 * len {
+        if step[0].abs().max(step[1].abs()) < front_tol * len {
             return Ok(Some(FittedLevel {
                 problem: p,
                 solution: sol,
@@ -370,6 +373,7 @@ pub struct FrontTracker<'a, W> {
     template: &'a BraidProblem<W>,
     coefficients: usize,
     settings: &'a Settings,
+    front_tol: f64,
     history: Vec<[f64; 2]>,
     last: Option<(BraidProblem<SharedDensity<'a, W>>, Vec<f64>, f64)>,
     jacobian: Option<[[f64; 2]; 2]>,
@@ -377,12 +381,19 @@ pub struct FrontTracker<'a, W> {
 
 impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
     /// A tracker for the path of `template` (the uniform problem of the scene, with
-    /// `coefficients` per field).
-    pub fn new(template: &'a BraidProblem<W>, coefficients: usize, settings: &'a Settings) -> Self {
+    /// `coefficients` per field), the front iterations stopping at `front_tol`
+    /// ([`solve_fitted`]).
+    pub fn new(
+        template: &'a BraidProblem<W>,
+        coefficients: usize,
+        settings: &'a Settings,
+        front_tol: f64,
+    ) -> Self {
         FrontTracker {
             template,
             coefficients,
             settings,
+            front_tol,
             history: Vec::new(),
             last: None,
             jacobian: None,
@@ -443,6 +454,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
                     f0,
                     target,
                     self.settings,
+                    self.front_tol,
                     jac,
                 ),
                 None => solve_fitted(
@@ -454,6 +466,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
                     f0,
                     target,
                     self.settings,
+                    self.front_tol,
                     jac,
                 ),
             };

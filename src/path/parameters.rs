@@ -309,7 +309,12 @@ fn end_gradient<W: EnergyDensity>(
         let idx = qp.basis.index;
         let (th, ph) = (idx.map(|j| tc[j]), idx.map(|j| pc[j]));
         let l = moved_local(d, &th, &ph);
-        dh += (p.reference.z_v(l.theta, l.theta_v).ok_or_else(inadmissible)? * *w).eps2;
+        dh += (p
+            .reference
+            .z_v(l.theta, l.theta_v)
+            .ok_or_else(inadmissible)?
+            * *w)
+            .eps2;
         for (slot, dof) in p.disc.local_dofs(&qp.basis).iter().enumerate() {
             let Some(i) = *dof else { continue };
             let (mut th, mut ph) = (th, ph);
@@ -374,9 +379,9 @@ pub fn front_rows<W: EnergyDensity>(
     x: &[f64],
     lambda: f64,
 ) -> Result<FrontRows> {
-    let (ends, _) = p
-        .patch_ends()
-        .ok_or_else(|| Error::Inadmissible("front rows: the discretization is not fitted".into()))?;
+    let (ends, _) = p.patch_ends().ok_or_else(|| {
+        Error::Inadmissible("front rows: the discretization is not fitted".into())
+    })?;
     let mut out = FrontRows {
         lxf: Vec::new(),
         lff: Vec::new(),
@@ -604,8 +609,8 @@ fn braid_angle_rates<W: EnergyDensity>(
                     HyperDual64::from_re(0.0)
                 }
             });
-            let (l, z) =
-                braid_angle_lagrangian(p, &reference, &local_of(&y), lambda).ok_or_else(inadmissible)?;
+            let (l, z) = braid_angle_lagrangian(p, &reference, &local_of(&y), lambda)
+                .ok_or_else(inadmissible)?;
             local[a] = l.eps1eps2;
             if a == 0 {
                 dh += q.weight * z.eps2;
@@ -675,7 +680,10 @@ mod tests {
                 let rows = front_rows(&p, &x, lambda).unwrap();
                 let point = f0[0] == f0[1];
                 let nf = if point { 1 } else { 2 };
-                assert_eq!((rows.lxf.len(), rows.lff.len(), rows.af.len()), (nf, nf, nf));
+                assert_eq!(
+                    (rows.lxf.len(), rows.lff.len(), rows.af.len()),
+                    (nf, nf, nf)
+                );
                 let moved = |k: usize, dv: f64| {
                     let mut f = f0;
                     if point {
@@ -686,15 +694,23 @@ mod tests {
                     let q = fitted_problem(phi, Ends::Free, f);
                     assert_eq!(q.disc.ndof, p.disc.ndof);
                     let d = q.assemble_parts_at(&x, None).unwrap();
-                    let grad: Vec<f64> =
-                        d.grad_f.iter().zip(&d.grad_c).map(|(f, c)| f - lambda * c).collect();
+                    let grad: Vec<f64> = d
+                        .grad_f
+                        .iter()
+                        .zip(&d.grad_c)
+                        .map(|(f, c)| f - lambda * c)
+                        .collect();
                     let g = q.front_gradient(&x, lambda).unwrap();
                     let g = if point { vec![g[0] + g[1]] } else { g.to_vec() };
                     (grad, g, d.c)
                 };
                 for k in 0..nf {
                     let ((gp, fp, hp), (gm, fm, hm)) = (moved(k, eps), moved(k, -eps));
-                    let fd: Vec<f64> = gp.iter().zip(&gm).map(|(a, b)| (a - b) / (2.0 * eps)).collect();
+                    let fd: Vec<f64> = gp
+                        .iter()
+                        .zip(&gm)
+                        .map(|(a, b)| (a - b) / (2.0 * eps))
+                        .collect();
                     let scale = 1.0 + fd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     for (i, (e, d)) in rows.lxf[k].iter().zip(&fd).enumerate() {
                         assert!(
@@ -721,4 +737,3 @@ mod tests {
         }
     }
 }
-

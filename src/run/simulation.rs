@@ -199,7 +199,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         // whose knots sit at the fronts (crate::path::fronts); its row, profile and state
         // are those of the fitted problem.
         let fit = self.fits_lock_fronts();
-        let mut tracker = FrontTracker::new(&self.problem, self.scene.coefficients, &self.settings);
+        let mut tracker = FrontTracker::new(
+            &self.problem,
+            self.scene.coefficients,
+            &self.settings,
+            self.scene.front_tolerance,
+        );
         let loads = self.loads();
         let h0 = self.problem.disc.basis.length();
         let mut fitted = Vec::new();
