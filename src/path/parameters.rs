@@ -276,8 +276,8 @@ fn lagrangian<W: EnergyDensity, D: DualNum<f64> + Copy>(
     Some(p.energy_integrand(l)? - p.reference.z_v(l.theta, l.theta_v)? * lambda)
 }
 
-/// The patch ends of a fitted discretization and the θ and φ coefficients of `x` as
-/// [`HyperDual64`] numbers.
+/// The θ and φ coefficients of `x` (all of them, φ zeros with φ ≡ 0) as [`HyperDual64`]
+/// numbers.
 fn hyper_coefficients<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
@@ -366,8 +366,8 @@ pub struct FrontRows {
     pub af: Vec<f64>,
 }
 
-/// The index of front `k` among the patch ends (`ends[k + 1]`), for the fronts of a fitted
-/// discretization (two, one at a point contact).
+/// The indices among the patch ends `ends` of the fronts of a fitted discretization (front
+/// `k` is `ends[k + 1]`: two fronts, one at a point contact).
 fn front_ends(ends: &[f64]) -> std::ops::RangeInclusive<usize> {
     1..=ends.len() - 2
 }
