@@ -141,21 +141,3 @@ fn paper_path(bencher: Bencher, phi_free: bool) {
         out.points.len()
     });
 }
-
-/// The whole 41-level paper path through the library's default pipeline
-/// (`Simulation::run_with`: fitted lock fronts, every row with its exact tangent
-/// stiffness, no profiles, no files), as `braidmesh run` solves it. `paper_path` above is
-/// the continuation alone, on the paper's discretization (coefficient bounds).
-#[divan::bench(args = [false, true], sample_count = 30)]
-fn paper_run(bencher: Bencher, phi_free: bool) {
-    let c = case(phi_free);
-    let options = braidmesh::RunOptions {
-        profiles: false,
-        ..braidmesh::RunOptions::default()
-    };
-    bencher.bench(|| {
-        let r = c.sim.run_with(&options, |_| {});
-        assert!(r.failure.is_none());
-        r.rows.len()
-    });
-}
