@@ -335,3 +335,26 @@ fn check_command_exits_zero_on_the_paper_case_and_reports() {
     assert!(text.contains("derivative check passed"), "{text}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A density's own parts on fitted levels too: in the locked regime the rows come from the
+/// fitted discretization, whose problem wraps the density (`path::fronts::SharedDensity`);
+/// the parts there are the density's (four for `Coupled`, with its coupling term) and sum
+/// to the energy.
+#[test]
+fn energy_parts_of_a_density_on_fitted_levels() {
+    let s = scene(PHIFREE, "clamped", 21, 5, 40.0);
+    let r = Simulation::with_density(&s, Coupled).unwrap().run();
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    let fitted: Vec<usize> = (0..r.rows.len())
+        .filter(|&i| r.fitted.get(i).is_some_and(|f| f.is_some()))
+        .collect();
+    assert!(!fitted.is_empty(), "no level was fitted");
+    for &i in &fitted {
+        let parts = &r.part_energies[i];
+        assert_eq!(parts.len(), 4, "level {i}: {parts:?}");
+        let sum: f64 = parts.iter().sum();
+        let e = r.rows[i].energy_j;
+        assert!((sum - e).abs() <= 1e-12 * e, "level {i}: {sum} vs {e}");
+        assert!(parts[3] != 0.0, "level {i}: no coupling part");
+    }
+}

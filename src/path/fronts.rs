@@ -77,6 +77,16 @@ impl<W: EnergyDensity> EnergyDensity for SharedDensity<'_, W> {
     fn name(&self) -> String {
         self.0.name()
     }
+    fn part_names(&self) -> Vec<String> {
+        self.0.part_names()
+    }
+    fn parts<D: num_dual::DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        k: &crate::model::energy::Stiffness,
+    ) -> Vec<D> {
+        self.0.parts(du, k)
+    }
     fn stiffness_derivative<D: num_dual::DualNum<f64> + Copy>(
         &self,
         i: usize,
