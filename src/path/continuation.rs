@@ -407,13 +407,7 @@ pub fn follow_observed<P: PathProblem>(
     mut on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
     let p = &Memo::new(p);
-    let solve_at = |load: &Load, g: &Guess| {
-        let sol = solve_axial(p, load, g, settings, observers)?;
-        Ok(Solved {
-            sol,
-            pressure: p.pressure(),
-        })
-    };
+    let solve_at = |load: &Load, g: &Guess| solve_plain(p, load, g, settings, observers);
     let stability_at = |load: &Load, s: &Solved| {
         negative_eigenvalues(p, &s.sol.x, s.sol.lambda, is_constrained(load))
     };
@@ -465,13 +459,7 @@ pub fn step_from<P: PathProblem>(
     observers: &TrObservers,
 ) -> Result<PathPoint, Error> {
     let p = &Memo::new(p);
-    let solve_at = |load: &Load, g: &Guess| {
-        let sol = solve_axial(p, load, g, settings, observers)?;
-        Ok(Solved {
-            sol,
-            pressure: p.pressure(),
-        })
-    };
+    let solve_at = |load: &Load, g: &Guess| solve_plain(p, load, g, settings, observers);
     let mut out = follow_core(
         p,
         &[at, load],
@@ -488,6 +476,21 @@ pub fn step_from<P: PathProblem>(
             reason: "no point was solved".into(),
         }),
     }
+}
+
+/// [`solve_axial`] as a solved load at the problem's own pressure (the solve of every
+/// displacement- or force-controlled level).
+fn solve_plain<P: PathProblem>(
+    p: &P,
+    load: &Load,
+    g: &Guess,
+    settings: &Settings,
+    observers: &TrObservers,
+) -> Result<Solved, Status> {
+    Ok(Solved {
+        sol: solve_axial(p, load, g, settings, observers)?,
+        pressure: p.pressure(),
+    })
 }
 
 /// Whether the height constraint is active under `load`.
@@ -514,12 +517,7 @@ pub fn follow_pressure_observed<P: PressureLoad>(
 ) -> PathOutcome {
     let base = &Memo::new(p);
     let h0 = p.reference_height();
-    let plain = |load: &Load, g: &Guess| {
-        Ok(Solved {
-            sol: solve_axial(base, load, g, settings, observers)?,
-            pressure: base.pressure(),
-        })
-    };
+    let plain = |load: &Load, g: &Guess| solve_plain(base, load, g, settings, observers);
     let ramp_to = match loads.first().and_then(Load::axial) {
         Some(Axial::Height(d)) if d != 0.0 => Some(Load::Displacement(d)),
         Some(Axial::Force(f)) if f != 0.0 => Some(Load::Force(f)),
