@@ -3,6 +3,8 @@
 //! closed form, agreement with pressure control at the same states, the stability column,
 //! the derivatives of the new constraint, and pressure control by arclength.
 
+mod pressure_common;
+
 use braidmesh::assembly::WithVolume;
 use braidmesh::io::scene::Scene;
 use braidmesh::model::helix::uniform_force;
@@ -11,40 +13,13 @@ use braidmesh::path::stability::negative_eigenvalues_multi;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::run::RunResult;
 use braidmesh::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
-use std::f64::consts::PI;
-
-/// A scene from the paper mesh with the given angles, `[model]`, coefficients and `[loading]`.
-fn scene(theta0: f64, tmin: f64, tmax: f64, model: &str, n: usize, loading: &str) -> Scene {
-    let text = format!(
-        "name = \"volume-test\"\n\
-         [mesh]\nradius_mm = 4.0\nheight_mm = 95.0\nfibers = 144\nbraid_angle_deg = {theta0}\n\
-         theta_min_deg = {tmin}\ntheta_max_deg = {tmax}\n\
-         [fiber]\ndiameter_mm = 0.275\nyoung_modulus_gpa = 4.0\npoisson_ratio = 0.43\n\
-         [model]\n{model}\n\
-         [discretization]\ncoefficients = {n}\n\
-         [loading]\n{loading}\n\
-         [output]\nprofiles_at_mm = []\n"
-    );
-    Scene::from_toml(&text, "test").expect("scene parses")
-}
-
-fn sim(s: &Scene) -> Simulation {
-    Simulation::new(&s.resolve().expect("scene resolves")).expect("problem builds")
-}
+use pressure_common::{helix_volume, scene, sim};
 
 fn run(s: &Scene) -> (Simulation, RunResult) {
     let sim = sim(s);
     let r = sim.run();
     assert!(r.failure.is_none(), "{:?}", r.failure);
     (sim, r)
-}
-
-/// V(h) of the uniform helix and dV/dh.
-fn helix_volume(r0: f64, h0: f64, t0: f64, h: f64) -> (f64, f64) {
-    let (s, c) = (t0.sin(), t0.cos());
-    let v = PI * r0 * r0 * h * (1.0 - h * h * s * s / (h0 * h0)) / (c * c);
-    let dv = PI * r0 * r0 * (1.0 - 3.0 * h * h * s * s / (h0 * h0)) / (c * c);
-    (v, dv)
 }
 
 #[test]
