@@ -8,13 +8,6 @@
 mod common;
 
 use common::*;
-use std::f64::consts::PI;
-
-/// Ideal McKibben tension (N) at height `h` (m): $-p\\,dV/dh$ of the uniform helix.
-fn ideal(p_pa: f64, r0: f64, h0: f64, t0: f64, h: f64) -> f64 {
-    let s = h / h0 * t0.sin(); // sin θ = cos α
-    p_pa * PI * r0 * r0 / t0.cos().powi(2) * (3.0 * s * s - 1.0)
-}
 
 fn main() -> Res<()> {
     init_fonts()?;
@@ -47,7 +40,7 @@ fn main() -> Res<()> {
             .map(|r| {
                 (
                     r.displacement_mm,
-                    ideal(p * 1e3, r0, h0, t0, r.height_mm * 1e-3),
+                    ideal_mckibben_tension(p * 1e3, r0, h0, t0, r.height_mm * 1e-3),
                 )
             })
             .collect();
@@ -80,14 +73,7 @@ fn main() -> Res<()> {
             plot.series.push(Series::new("", law, c, Kind::Dashed));
         }
     }
-    // One legend entry for the ideal law, in a neutral colour: each dashed line has the
-    // colour of its model series.
-    plot.series.push(Series::new(
-        "ideal law (dashed, same colour)",
-        Vec::new(),
-        GREY,
-        Kind::Dashed,
-    ));
+    plot.series.push(ideal_law_legend());
     plot.hlines.push((0.0, String::new(), GREY));
     plot.legend = Corner::UpperRight;
     plot.save(&dir, "force_contraction")?;

@@ -7,7 +7,6 @@
 mod common;
 
 use common::*;
-use std::f64::consts::PI;
 
 fn main() -> Res<()> {
     init_fonts()?;
@@ -32,8 +31,7 @@ fn main() -> Res<()> {
         let sc = run.sim.scene();
         let (r0, h0, t0) = (sc.radius(), sc.height(), sc.theta0());
         let h = h0 - d * 1e-3;
-        let s = h / h0 * t0.sin();
-        let slope = PI * r0 * r0 / t0.cos().powi(2) * (3.0 * s * s - 1.0); // N per Pa
+        let slope = ideal_mckibben_tension(1.0, r0, h0, t0, h); // N per Pa
         let model: Vec<(f64, f64)> = run
             .reports
             .iter()
@@ -70,14 +68,7 @@ fn main() -> Res<()> {
         ));
         plot.series.push(Series::new("", law, c, Kind::Dashed));
     }
-    // One legend entry for the ideal law, in a neutral colour: each dashed line has the
-    // colour of its model series.
-    plot.series.push(Series::new(
-        "ideal law (dashed, same colour)",
-        Vec::new(),
-        GREY,
-        Kind::Dashed,
-    ));
+    plot.series.push(ideal_law_legend());
     plot.legend = Corner::UpperLeft;
     plot.size = (COLUMN_PX, 560);
     plot.save(&dir, "isometric")?;

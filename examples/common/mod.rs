@@ -165,3 +165,23 @@ pub fn profile_colorbar() -> ColorBar {
         ticks: (0..=5).map(|k| 10.0 * k as f64).collect(),
     }
 }
+
+/// Ideal McKibben tension (N) at height `h` (m) under the pressure `p_pa` (Pa):
+/// $-p\,dV/dh$ of the uniform helix of radius `r0`, height `h0` and braid angle `t0`
+/// (no fiber stiffness), $\frac{\pi D_0^2}{4}p\,(3\cos^2\alpha - 1)$ with
+/// $\cos\alpha = \sin\theta = (h/h_0)\sin\theta_0$.
+pub fn ideal_mckibben_tension(p_pa: f64, r0: f64, h0: f64, t0: f64, h: f64) -> f64 {
+    let s = h / h0 * t0.sin(); // sin θ = cos α
+    p_pa * std::f64::consts::PI * r0 * r0 / t0.cos().powi(2) * (3.0 * s * s - 1.0)
+}
+
+/// The one legend entry of the ideal McKibben law, in a neutral colour: each dashed line
+/// has the colour of its model series.
+pub fn ideal_law_legend() -> Series {
+    Series::new(
+        "ideal law (dashed, same colour)",
+        Vec::new(),
+        GREY,
+        Kind::Dashed,
+    )
+}
