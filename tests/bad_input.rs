@@ -511,7 +511,7 @@ fn scene_path_is_a_directory() {
     let dir = scratch::scratch("bad", "scene_path_is_a_directory");
     let o = Command::new(BIN)
         .arg("run")
-        .arg(&dir)
+        .arg(&*dir)
         .arg("--out")
         .arg(dir.join("out"))
         .output()

@@ -5,9 +5,9 @@ mod scratch;
 
 use braidmesh::apps::sweep::{merge, run, Progress, Shard, Sweep};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn setup(name: &str) -> (PathBuf, Sweep) {
+fn setup(name: &str) -> (scratch::Scratch, Sweep) {
     let d = scratch::scratch("sweep", name);
     let base = include_str!("../paper_cases/paper-darboux-clamped.toml")
         .replace("coefficients = 43", "coefficients = 15")

@@ -9,12 +9,37 @@ use std::process::{Command, Output};
 pub const BIN: &str = env!("CARGO_BIN_EXE_braidmesh");
 
 /// An empty scratch folder `braidmesh-<suite>-<pid>-<tag>` in the system's temp folder
-/// (emptied first, so that a rerun starts clean).
-pub fn scratch(suite: &str, tag: &str) -> PathBuf {
+/// (emptied first, so that a rerun starts clean), removed when the returned guard is
+/// dropped, unless the test is failing (then it stays for a look).
+pub fn scratch(suite: &str, tag: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("braidmesh-{suite}-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
+}
+
+/// A scratch folder that removes itself on drop when the test passed (see [`scratch`]).
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// Write `text` to `dir/name`; the path.
