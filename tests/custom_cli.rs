@@ -71,6 +71,29 @@ fn run_and_check_both_densities() {
     }
 }
 
+/// The density the pipeline holds (`Builtin::Custom` around the registered one) reports
+/// the registered density's own parameters, by name and in the scene's SI value; the
+/// built-in quadratic has none.
+#[test]
+fn the_pipelines_density_reports_the_registered_parameters() {
+    use braidmesh::model::energy::EnergyDensity;
+    install();
+    let params = |text: &str| {
+        let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
+        Simulation::new(&r).unwrap().problem().density.parameters()
+    };
+    let coupled = small("coupled").replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 4.5e-7");
+    assert_eq!(params(&coupled), vec![("coupling_nm2".to_string(), 4.5e-7)]);
+    assert_eq!(
+        params(&small("cosh")),
+        vec![("kappa_m".to_string(), 2.0e-3)]
+    );
+    let quadratic = small("cosh")
+        .replace("energy = \"cosh\"", "")
+        .replace("[model.cosh]\nkappa_m = 2.0e-3", "");
+    assert_eq!(params(&quadratic), vec![]);
+}
+
 /// The parts of the registered densities sum to E, the coupling is a part of its own and
 /// changes the force, and cosh stiffens.
 #[test]
