@@ -58,6 +58,9 @@ mod tests {
     fn integrates_polynomials_exactly() {
         for q in 1..=MAX_POINTS {
             let (x, w) = gauss_legendre(q);
+            // the documented order: strictly ascending, inside (-1, 1)
+            assert!(x.windows(2).all(|p| p[0] < p[1]), "q={q}: {x:?}");
+            assert!(x[0] > -1.0 && x[q - 1] < 1.0, "q={q}: {x:?}");
             for deg in 0..(2 * q) {
                 let num: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg as i32)).sum();
                 let exact = if deg % 2 == 1 {
@@ -70,6 +73,20 @@ mod tests {
                     "q={q} deg={deg}: {num} vs {exact}"
                 );
             }
+        }
+    }
+
+    /// The 3-point rule (the default) against its closed form: nodes $0, \pm\sqrt{3/5}$,
+    /// weights $8/9, 5/9$.
+    #[test]
+    fn three_point_rule_is_the_closed_form() {
+        let (x, w) = gauss_legendre(3);
+        let r = (0.6f64).sqrt();
+        for (a, b) in x.iter().zip([-r, 0.0, r]) {
+            assert!((a - b).abs() < 1e-15, "{x:?}");
+        }
+        for (a, b) in w.iter().zip([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0]) {
+            assert!((a - b).abs() < 1e-15, "{w:?}");
         }
     }
 }
