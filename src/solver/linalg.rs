@@ -228,4 +228,119 @@ mod tests {
         assert_eq!(sub.get(2, 3), 0.0);
         assert_eq!(sub.get(4, 3), a.get(8, 7));
     }
+
+    /// A 9 × 9 matrix of half-bandwidth 2 with entries that differ everywhere in the band,
+    /// and the same matrix dense.
+    fn sample() -> (SymBanded, Vec<Vec<f64>>) {
+        let n = 9;
+        let mut a = SymBanded::zeros(n, 2);
+        let mut d = vec![vec![0.0; n]; n];
+        for i in 0..n {
+            for j in i.saturating_sub(2)..=i {
+                let v = if i == j {
+                    3.0 + i as f64 * 0.7 - if i == 4 { 9.0 } else { 0.0 }
+                } else {
+                    ((i * 7 + j * 3) as f64).sin()
+                };
+                a.add(i, j, v);
+                d[i][j] += v;
+                if i != j {
+                    d[j][i] += v;
+                }
+            }
+        }
+        (a, d)
+    }
+
+    /// Every operation of the band storage against the same operation on the dense matrix.
+    #[test]
+    fn band_operations_match_the_dense_matrix() {
+        let (a, d) = sample();
+        let n = a.dim();
+        assert_eq!((n, a.bandwidth()), (9, 2));
+        assert_eq!(a.to_dense(), d);
+        assert_eq!(SymBanded::zeros(3, 10).bandwidth(), 2);
+        // matvec
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).cos() + 0.2).collect();
+        let y = a.matvec(&x);
+        for i in 0..n {
+            let want: f64 = (0..n).map(|j| d[i][j] * x[j]).sum();
+            assert!((y[i] - want).abs() < 1e-14, "row {i}");
+        }
+        // the largest absolute row sum
+        let want = (0..n)
+            .map(|i| d[i].iter().map(|v| v.abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        assert!((a.norm_inf() - want).abs() < 1e-14);
+        // add_diagonal, add_scaled
+        let mut b = a.clone();
+        b.add_diagonal(0.25);
+        b.add_scaled(-2.0, &a);
+        for i in 0..n {
+            for j in 0..n {
+                let want = -d[i][j] + if i == j { 0.25 } else { 0.0 };
+                assert!((b.get(i, j) - want).abs() < 1e-14, "({i}, {j})");
+            }
+        }
+        // restrict: the principal submatrix, zero where the kept indices lie beyond the band
+        let keep = [0, 1, 3, 4, 7, 8];
+        let r = a.restrict(&keep);
+        for (p, &i) in keep.iter().enumerate() {
+            for (q, &j) in keep.iter().enumerate() {
+                let want = if i.abs_diff(j) <= 2 && p.abs_diff(q) <= 2 {
+                    d[i][j]
+                } else {
+                    0.0
+                };
+                assert_eq!(r.get(p, q), want, "({p}, {q}) from ({i}, {j})");
+            }
+        }
+        assert_eq!(dot(&x, &y), (0..n).map(|i| x[i] * y[i]).sum::<f64>());
+        assert!((norm(&[3.0, -4.0]) - 5.0).abs() < 1e-15);
+    }
+
+    /// The count of negative pivots is the count of negative eigenvalues (Sylvester's law
+    /// of inertia, against nalgebra's symmetric eigenvalues), the factors solve, and a
+    /// singular matrix has no factorization.
+    #[test]
+    fn ldlt_inertia_is_the_count_of_negative_eigenvalues() {
+        let (a, d) = sample();
+        let n = a.dim();
+        for shift in [0.0, -2.5, -6.0, -20.0] {
+            let mut s = a.clone();
+            s.add_diagonal(shift);
+            let m =
+                nalgebra::DMatrix::from_fn(n, n, |i, j| d[i][j] + if i == j { shift } else { 0.0 });
+            let neg = m
+                .symmetric_eigenvalues()
+                .iter()
+                .filter(|&&e| e < 0.0)
+                .count();
+            let f = s.ldlt().expect("regular");
+            assert_eq!(f.negative, neg, "shift {shift}");
+            let b: Vec<f64> = (0..n).map(|i| 1.0 + i as f64).collect();
+            let x = f.solve(&b);
+            let r = s.matvec(&x);
+            let scale = s.norm_inf() * x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in 0..n {
+                assert!(
+                    (r[i] - b[i]).abs() < 1e-12 * scale,
+                    "shift {shift}, row {i}"
+                );
+            }
+        }
+        // a zero row and column: the pivot vanishes
+        let mut z = SymBanded::zeros(4, 1);
+        for i in [0, 1, 3] {
+            z.add(i, i, 1.0);
+        }
+        assert!(z.ldlt().is_none());
+        // a pivot at the size of rounding relative to the matrix: treated as singular
+        let mut t = SymBanded::zeros(2, 1);
+        t.add(0, 0, 1.0);
+        t.add(1, 1, 1e-15);
+        assert!(t.ldlt().is_none());
+        t.add(1, 1, 1e-12);
+        assert!(t.ldlt().is_some());
+    }
 }
