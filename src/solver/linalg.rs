@@ -335,12 +335,17 @@ mod tests {
             z.add(i, i, 1.0);
         }
         assert!(z.ldlt().is_none());
-        // a pivot at the size of rounding relative to the matrix: treated as singular
-        let mut t = SymBanded::zeros(2, 1);
-        t.add(0, 0, 1.0);
-        t.add(1, 1, 1e-15);
-        assert!(t.ldlt().is_none());
-        t.add(1, 1, 1e-12);
-        assert!(t.ldlt().is_some());
+        // a pivot below 1e-14 of the matrix's row-sum norm (100 here) is treated as
+        // vanishing, one above it is not
+        let pivots = |small: f64| {
+            let mut t = SymBanded::zeros(2, 1);
+            t.add(0, 0, 100.0);
+            t.add(1, 1, small);
+            t.ldlt().map(|f| f.negative)
+        };
+        assert_eq!(pivots(1e-13), None);
+        assert_eq!(pivots(-1e-13), None);
+        assert_eq!(pivots(1e-11), Some(0));
+        assert_eq!(pivots(-1e-11), Some(1));
     }
 }
