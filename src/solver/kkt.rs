@@ -287,4 +287,68 @@ mod tests {
         let dense = eig.iter().filter(|&&l| l < -1e-10).count();
         assert_eq!(n, dense);
     }
+
+    /// The banded pieces: $y = K^{-1}a$, $K^{-1}b$ and the inertia of $K$, by their
+    /// residuals; and, with several constraints, the inertia of $K$ and of the tangent
+    /// Hessian when both have negative eigenvalues.
+    #[test]
+    fn banded_pieces_and_the_inertia_with_two_negative_eigenvalues() {
+        let k = tridiagonal(&[4.0, -3.0, -5.0, 6.0], 1.0);
+        let kd = DMatrix::from_fn(4, 4, |i, j| k.get(i, j));
+        let neg_k = kd
+            .clone()
+            .symmetric_eigenvalues()
+            .iter()
+            .filter(|&&l| l < 0.0)
+            .count();
+        assert_eq!(neg_k, 2);
+        let a = vec![1.0, 2.0, -1.0, 0.5];
+        let bk = BandedKkt::new(&k, a.clone()).unwrap();
+        let ky = k.matvec(bk.constraint_direction());
+        let b = [0.3, -1.0, 2.0, 0.7];
+        let kx = k.matvec(&bk.solve_hessian(&b));
+        for i in 0..4 {
+            assert!((ky[i] - a[i]).abs() < 1e-12, "K y = a, row {i}");
+            assert!((kx[i] - b[i]).abs() < 1e-12, "K x = b, row {i}");
+        }
+        assert_eq!(bk.negative_eigenvalues(), 2);
+        // one constraint along the first unknown: the tangent Hessian is K without its
+        // first row and column
+        let e0 = vec![1.0, 0.0, 0.0, 0.0];
+        let multi = MultiKkt::new(&k, vec![e0, a]).unwrap();
+        assert_eq!(multi.negative_eigenvalues(), 2);
+        let one = MultiKkt::new(&k, vec![vec![1.0, 0.0, 0.0, 0.0]]).unwrap();
+        let sub = DMatrix::from_fn(3, 3, |i, j| k.get(i + 1, j + 1));
+        let want = sub
+            .symmetric_eigenvalues()
+            .iter()
+            .filter(|&&l| l < 0.0)
+            .count();
+        assert!(want > 0);
+        assert_eq!(one.tangent_negative_eigenvalues(), Some(want));
+    }
+
+    /// A solution that overflows is refused even when the multiplier is finite:
+    /// $K = \mathrm{diag}(1, 10^{-10})$, $a = (1, 10^{-5})$ give $y = (1, 10^{5})$,
+    /// $a^\top y = 2$, and $b = (10^{308}, 0)$ gives $\mu = 5\cdot10^{307}$ and
+    /// $u_2 = -\mu y_2 = -5\cdot10^{312}$.
+    #[test]
+    fn an_overflowing_solution_is_none() {
+        let mut k = SymBanded::zeros(2, 1);
+        k.add(0, 0, 1.0);
+        k.add(1, 1, 1e-10);
+        let a = vec![1.0, 1e-5];
+        let b = [1e308, 0.0];
+        let banded = BandedKkt::new(&k, a.clone()).unwrap();
+        assert!((banded.compliance() - 2.0).abs() < 1e-15);
+        assert!(banded.solve(&b, 0.0).is_none());
+        assert!(Bordered::Banded(banded).solve(&b, 0.0).is_none());
+        // the same for the dense LU (its u₂ overflows too)
+        assert!(Bordered::dense(&k, &a).unwrap().solve(&b, 0.0).is_none());
+        // and a finite one is returned
+        assert!(Bordered::dense(&k, &a)
+            .unwrap()
+            .solve(&[2.0, 0.0], 0.0)
+            .is_some());
+    }
 }
