@@ -351,4 +351,22 @@ mod tests {
             .solve(&[2.0, 0.0], 0.0)
             .is_some());
     }
+
+    /// The tangent inertia is unknown (`None`) where the compliance matrix $S = A^\top
+    /// K^{-1} A$ is singular, or nearly so relative to its largest eigenvalue: two equal
+    /// constraints, and two within $10^{-7}$ of each other with $K = I/100$ ($S$ has the
+    /// eigenvalues ≈ 200 and ≈ $5\cdot10^{-13}$, below $10^{-14}$ of 200); two independent
+    /// ones give a count.
+    #[test]
+    fn tangent_inertia_of_a_singular_compliance_is_unknown() {
+        let mut k = SymBanded::zeros(4, 1);
+        k.add_diagonal(0.01);
+        let a0 = vec![1.0, 0.0, 0.0, 0.0];
+        let same = MultiKkt::new(&k, vec![a0.clone(), a0.clone()]).unwrap();
+        assert_eq!(same.tangent_negative_eigenvalues(), None);
+        let near = MultiKkt::new(&k, vec![a0.clone(), vec![1.0, 1e-7, 0.0, 0.0]]).unwrap();
+        assert_eq!(near.tangent_negative_eigenvalues(), None);
+        let apart = MultiKkt::new(&k, vec![a0, vec![1.0, 1e-3, 0.0, 0.0]]).unwrap();
+        assert_eq!(apart.tangent_negative_eigenvalues(), Some(0));
+    }
 }
