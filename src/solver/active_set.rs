@@ -109,6 +109,10 @@ mod tests {
         assert_eq!(side(1e300, f64::NEG_INFINITY, f64::INFINITY), None);
         assert!(!on(1.0, f64::INFINITY));
         assert!(on(1.0 + 1e-12, 1.0) && !on(1.1, 1.0));
+        // the tolerance is relative to 1 + |b|: 4e-10 at b = ±3, 1e-10 at b = 0
+        assert!(on(3.0 + 3.5e-10, 3.0) && on(-3.0 - 3.5e-10, -3.0));
+        assert!(!on(3.0 + 4.5e-10, 3.0) && !on(3.0 - 4.5e-10, 3.0));
+        assert!(on(5e-11, 0.0) && on(-5e-11, 0.0) && !on(1.5e-10, 0.0));
     }
 
     #[test]

@@ -345,6 +345,10 @@ mod tests {
         assert!(Bordered::Banded(banded).solve(&b, 0.0).is_none());
         // the same for the dense LU (its u₂ overflows too)
         assert!(Bordered::dense(&k, &a).unwrap().solve(&b, 0.0).is_none());
+        // the same with the several-constraint solver
+        let multi = MultiKkt::new(&k, vec![a.clone()]).unwrap();
+        assert!(multi.solve(&b, &[0.0]).is_none());
+        assert!(multi.solve(&[2.0, 0.0], &[0.0]).is_some());
         // and a finite one is returned
         assert!(Bordered::dense(&k, &a)
             .unwrap()
