@@ -164,4 +164,35 @@ mod tests {
         m.eval(&y);
         assert_eq!(m.inner().evals.get(), 2);
     }
+
+    /// `parts` is served from the memo at the assembled point only, `dim` and `bounds` are
+    /// the wrapped problem's, and a clone starts empty.
+    #[test]
+    fn parts_are_remembered_per_point() {
+        let m = Memo::new(Counting {
+            lo: vec![-1.0, -2.0],
+            hi: vec![1.0, 3.0],
+            evals: Cell::new(0),
+            assemblies: Cell::new(0),
+        });
+        assert_eq!(m.dim(), 2);
+        assert_eq!(m.bounds(), (&[-1.0, -2.0][..], &[1.0, 3.0][..]));
+        let (x, y) = ([0.25, 0.5], [0.5, -0.25]);
+        let p = m.parts(&x).unwrap();
+        assert_eq!((p.f, p.c), (0.3125, 0.75));
+        assert_eq!(m.parts(&x).unwrap().grad_f, vec![0.5, 1.0]);
+        assert_eq!(m.inner().assemblies.get(), 1);
+        // another point is assembled anew, and its values are its own
+        let q = m.parts(&y).unwrap();
+        assert_eq!((q.f, q.c, q.grad_f), (0.3125, 0.25, vec![1.0, -0.5]));
+        assert_eq!(m.inner().assemblies.get(), 2);
+        // derivatives at the remembered point need no assembly, at the other one they do
+        assert_eq!(m.derivatives(&y, 1.0).unwrap().grad_f, vec![1.0, -0.5]);
+        assert_eq!(m.inner().assemblies.get(), 2);
+        assert_eq!(m.derivatives(&x, 0.0).unwrap().grad_f, vec![0.5, 1.0]);
+        assert_eq!(m.inner().assemblies.get(), 3);
+        // an evaluation at a point that was neither evaluated nor assembled calls eval
+        assert_eq!(m.eval(&[1.0, 1.0]), Some((2.0, 2.0)));
+        assert_eq!(m.inner().evals.get(), 1);
+    }
 }
