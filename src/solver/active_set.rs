@@ -124,8 +124,8 @@ mod tests {
         assert!(!held(0.0, lo, hi, 5e-8, DEGENERATE_MULTIPLIER));
         assert!(held(1.0, lo, hi, -1e-3, 0.0));
         assert!(!held(1.0, lo, hi, 0.0, 0.0)); // degenerate on the upper bound too
-        assert!(!held(1.0, lo, hi, -DEGENERATE_MULTIPLIER, DEGENERATE_MULTIPLIER));
-        assert!(!held(0.0, lo, hi, DEGENERATE_MULTIPLIER, DEGENERATE_MULTIPLIER));
+        let t = DEGENERATE_MULTIPLIER;
+        assert!(!held(1.0, lo, hi, -t, t) && !held(0.0, lo, hi, t, t)); // equal to it
         assert!(!held(0.5, lo, hi, 1e3, 0.0)); // off the bounds
         let x = [0.0, 0.5, 1.0, 1.0];
         let g = [1.0, 1.0, 1.0, -1.0];
