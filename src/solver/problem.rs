@@ -237,3 +237,147 @@ impl<P: MultiConstrainedProblem> ConstrainedProblem for Selected<P> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// $f = x_0^2 + 2x_1^2$, $c_0 = x_0 + x_1$, $c_1 = x_0 x_1$ on $[-1, 2] \times [-3, 4]$.
+    struct Toy {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    }
+
+    impl MultiConstrainedProblem for Toy {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&self.lo, &self.hi)
+        }
+        fn constraints(&self) -> usize {
+            2
+        }
+        fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+            let p = self.parts(x)?;
+            Some((p.f, p.values()))
+        }
+        fn parts(&self, x: &[f64]) -> Option<MultiParts> {
+            let mut hf = SymBanded::zeros(2, 1);
+            hf.add(0, 0, 2.0);
+            hf.add(1, 1, 4.0);
+            let mut h1 = SymBanded::zeros(2, 1);
+            h1.add(1, 0, 1.0);
+            Some(MultiParts {
+                f: x[0] * x[0] + 2.0 * x[1] * x[1],
+                grad_f: vec![2.0 * x[0], 4.0 * x[1]],
+                hess_f: hf,
+                constraints: vec![
+                    ConstraintParts {
+                        c: x[0] + x[1],
+                        grad: vec![1.0, 1.0],
+                        hess: SymBanded::zeros(2, 1),
+                    },
+                    ConstraintParts {
+                        c: x[0] * x[1],
+                        grad: vec![x[1], x[0]],
+                        hess: h1,
+                    },
+                ],
+            })
+        }
+    }
+
+    /// Dimension, upper bounds, values, parts and derivatives.
+    type Answers = (usize, Vec<f64>, Option<(f64, f64)>, Parts, Derivatives);
+    /// Dimension, upper bounds, constraint count, values and parts.
+    type MultiAnswers = (usize, Vec<f64>, usize, Option<(f64, Vec<f64>)>, MultiParts);
+
+    /// Everything a solver asks of a problem, asked of `P` (here a reference).
+    fn through_a_reference<P: ConstrainedProblem>(p: P, x: &[f64], nu: f64) -> Answers {
+        (
+            p.dim(),
+            p.bounds().1.to_vec(),
+            p.eval(x),
+            p.parts(x).unwrap(),
+            p.derivatives(x, nu).unwrap(),
+        )
+    }
+
+    /// The same for several constraints.
+    fn multi_through_a_reference<P: MultiConstrainedProblem>(p: P, x: &[f64]) -> MultiAnswers {
+        (
+            p.dim(),
+            p.bounds().1.to_vec(),
+            p.constraints(),
+            p.eval(x),
+            p.parts(x).unwrap(),
+        )
+    }
+
+    fn toy() -> Toy {
+        Toy {
+            lo: vec![-1.0, -3.0],
+            hi: vec![2.0, 4.0],
+        }
+    }
+
+    /// The Lagrangian's gradient and Hessian of several constraints, by hand at
+    /// x = (0.5, −1.5), ν = (2, −3).
+    #[test]
+    fn multi_parts_lagrangian_by_hand() {
+        let p = toy().parts(&[0.5, -1.5]).unwrap();
+        let nu = [2.0, -3.0];
+        // ∇f − 2 (1, 1) + 3 (x1, x0) = (1 − 2 − 4.5, −6 − 2 + 1.5)
+        assert_eq!(p.lagrangian_gradient(&nu), vec![-5.5, -6.5]);
+        let h = p.lagrangian_hessian(&nu);
+        assert_eq!((h.get(0, 0), h.get(1, 0), h.get(1, 1)), (2.0, 3.0, 4.0));
+        assert_eq!(p.values(), vec![-1.0, -0.75]);
+        // a zero multiplier leaves the objective's Hessian
+        assert_eq!(p.lagrangian_hessian(&[5.0, 0.0]).get(1, 0), 0.0);
+    }
+
+    /// `Selected` keeps one constraint and loads the objective with the others:
+    /// f − λ₀ c₀ with c₁ kept, and f − λ₁ c₁ with c₀ kept (the kept entry of the loads is
+    /// ignored); through a reference too.
+    #[test]
+    fn selected_keeps_one_constraint_and_loads_the_others() {
+        let x = [0.5, -1.5];
+        let (f, c) = toy().eval(&x).unwrap();
+        assert_eq!((f, c.clone()), (4.75, vec![-1.0, -0.75]));
+        let keep1 = Selected {
+            problem: toy(),
+            constraint: 1,
+            loads: vec![2.0, 99.0],
+        };
+        assert_eq!(keep1.dim(), 2);
+        assert_eq!(keep1.bounds(), (&[-1.0, -3.0][..], &[2.0, 4.0][..]));
+        assert_eq!(keep1.eval(&x), Some((4.75 + 2.0, -0.75)));
+        let p = keep1.parts(&x).unwrap();
+        assert_eq!((p.f, p.c), (6.75, -0.75));
+        assert_eq!(p.grad_f, vec![1.0 - 2.0, -6.0 - 2.0]);
+        assert_eq!(p.grad_c, vec![-1.5, 0.5]);
+        assert_eq!((p.hess_f.get(1, 0), p.hess_c.get(1, 0)), (0.0, 1.0));
+        let keep0 = Selected {
+            problem: toy(),
+            constraint: 0,
+            loads: vec![99.0, -3.0],
+        };
+        // through a reference (the `&P` impls)
+        let (dim, hi, values, p, d) = through_a_reference(&keep0, &x, 2.0);
+        assert_eq!((dim, hi), (2, vec![2.0, 4.0]));
+        assert_eq!((p.f, p.c), (4.75 - 3.0 * 0.75, -1.0));
+        assert_eq!(values, Some((p.f, p.c)));
+        assert_eq!(p.grad_f, vec![1.0 - 4.5, -6.0 + 1.5]);
+        assert_eq!(p.grad_c, vec![1.0, 1.0]);
+        assert_eq!(p.hess_f.get(1, 0), 3.0);
+        // the Lagrangian of the kept constraint (ν c₀ has no Hessian)
+        assert_eq!((d.f, d.c, d.grad_f), (p.f, p.c, p.grad_f));
+        assert_eq!(d.hess.get(1, 0), 3.0);
+        let t = toy();
+        let (dim, hi, m, values, mp) = multi_through_a_reference(&t, &x);
+        assert_eq!((dim, hi, m), (2, vec![2.0, 4.0], 2));
+        assert_eq!(values, Some((4.75, c)));
+        assert_eq!(mp.values(), vec![-1.0, -0.75]);
+    }
+}
