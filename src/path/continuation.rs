@@ -169,11 +169,20 @@ impl<P: PathProblem> PathProblem for Memo<P> {
     }
 }
 
-/// A solver status worded for a load path: the constraint is the height.
-pub(crate) fn describe(status: &Status) -> String {
+/// A solver status worded for a load path: the constraints are the height, and under
+/// volume control the volume (with the height where it is held).
+pub(crate) fn describe(status: &Status, load: &Load) -> String {
     match status {
         Status::ConstraintNotMet { violation, .. } => {
-            format!("height constraint violated by {violation:.3e} after all multiplier updates")
+            let what = match load {
+                Load::Volume {
+                    axial: Axial::Height(_),
+                    ..
+                } => "height or volume constraint",
+                Load::Volume { .. } => "volume constraint",
+                _ => "height constraint",
+            };
+            format!("{what} violated by {violation:.3e} after all multiplier updates")
         }
         Status::InfeasibleStart => "starting point outside the admissible set".into(),
         other => other.to_string(),
@@ -670,7 +679,7 @@ fn follow_core<P: PathProblem>(
                         level,
                         reason: format!(
                             "{} (also with the load step halved {MAX_HALVINGS} times)",
-                            describe(&e)
+                            describe(&e, load)
                         ),
                     }),
                 }
@@ -900,6 +909,53 @@ mod tests {
             .failure
             .unwrap();
         assert!(e.to_string().contains("height constraint violated"), "{e}");
+    }
+
+    /// A constraint not met is named after the constraints of the load: the height, the
+    /// volume, or either where both are held.
+    #[test]
+    fn a_constraint_not_met_names_the_constraints_of_the_load() {
+        let e = Status::ConstraintNotMet {
+            violation: 2.5e-7,
+            projected_gradient: 0.0,
+        };
+        let held = Axial::Height(0.1);
+        let free = Axial::Force(0.0);
+        let cases = [
+            (
+                Load::Displacement(0.1),
+                "height constraint violated by 2.500e-7",
+            ),
+            (
+                Load::Pressure {
+                    pressure: 1.0,
+                    axial: held,
+                },
+                "height constraint violated",
+            ),
+            (
+                Load::Volume {
+                    change: 0.2,
+                    axial: held,
+                },
+                "height or volume constraint violated",
+            ),
+            (
+                Load::Volume {
+                    change: 0.2,
+                    axial: free,
+                },
+                "volume constraint violated",
+            ),
+        ];
+        for (load, want) in cases {
+            let got = describe(&e, &load);
+            assert!(got.starts_with(want), "{load:?}: {got}");
+        }
+        assert_eq!(
+            describe(&Status::InfeasibleStart, &Load::Force(1.0)),
+            "starting point outside the admissible set"
+        );
     }
 
     #[test]

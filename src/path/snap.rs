@@ -18,7 +18,7 @@
 //! A failure of 2. (or of its solves) stops the path with [`Error::Snap`] naming the level.
 
 use crate::error::Error;
-use crate::path::continuation::{describe, PathPoint, PathProblem};
+use crate::path::continuation::{describe, Load, PathPoint, PathProblem};
 use crate::solver::kkt::BandedKkt;
 use crate::solver::{active_set, solve_constrained, ConstrainedProblem, Memo, Settings};
 use crate::units::Scales;
@@ -140,7 +140,7 @@ impl<'a, P: PathProblem> SnapCheck<'a, P> {
                              and the displacement-controlled path between could not be followed at δ = {:.4} mm ({e})",
                             dd * mm,
                             dj * mm,
-                            e = describe(&e)
+                            e = describe(&e, &Load::Displacement(dj))
                         ));
                         break;
                     }
