@@ -36,7 +36,6 @@ fn run_bad(tag: &str, toml: &str) -> String {
     );
     assert!(err.starts_with("error: "), "{tag}: {err}");
     assert!(!out.exists(), "{tag}: output folder was created");
-    let _ = std::fs::remove_dir_all(&dir);
     err.trim_end().to_string()
 }
 

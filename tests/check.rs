@@ -333,7 +333,6 @@ fn check_command_exits_zero_on_the_paper_case_and_reports() {
     assert!(out.status.success(), "{text}");
     assert!(text.contains("density check of W = quadratic") && text.contains("Hess E"));
     assert!(text.contains("derivative check passed"), "{text}");
-    let _ = std::fs::remove_dir_all(&d);
 }
 
 /// A density's own parts on fitted levels too: in the locked regime the rows come from the

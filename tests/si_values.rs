@@ -307,7 +307,6 @@ fn run_binary(
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     let mut rd = csv::Reader::from_path(out.join("profiles.csv")).unwrap();
     let profiles = rd.deserialize().map(|r| r.unwrap()).collect();
-    let _ = std::fs::remove_dir_all(&dir);
     (rows, metrics, profiles)
 }
 
