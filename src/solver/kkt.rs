@@ -294,14 +294,13 @@ mod tests {
     #[test]
     fn banded_pieces_and_the_inertia_with_two_negative_eigenvalues() {
         let k = tridiagonal(&[4.0, -3.0, -5.0, 6.0], 1.0);
-        let kd = DMatrix::from_fn(4, 4, |i, j| k.get(i, j));
-        let neg_k = kd
-            .clone()
-            .symmetric_eigenvalues()
-            .iter()
-            .filter(|&&l| l < 0.0)
-            .count();
-        assert_eq!(neg_k, 2);
+        let negatives = |m: DMatrix<f64>| {
+            m.symmetric_eigenvalues()
+                .iter()
+                .filter(|&&l| l < 0.0)
+                .count()
+        };
+        assert_eq!(negatives(DMatrix::from_fn(4, 4, |i, j| k.get(i, j))), 2);
         let a = vec![1.0, 2.0, -1.0, 0.5];
         let bk = BandedKkt::new(&k, a.clone()).unwrap();
         let ky = k.matvec(bk.constraint_direction());
@@ -315,15 +314,10 @@ mod tests {
         // one constraint along the first unknown: the tangent Hessian is K without its
         // first row and column
         let e0 = vec![1.0, 0.0, 0.0, 0.0];
-        let multi = MultiKkt::new(&k, vec![e0, a]).unwrap();
+        let multi = MultiKkt::new(&k, vec![e0.clone(), a]).unwrap();
         assert_eq!(multi.negative_eigenvalues(), 2);
-        let one = MultiKkt::new(&k, vec![vec![1.0, 0.0, 0.0, 0.0]]).unwrap();
-        let sub = DMatrix::from_fn(3, 3, |i, j| k.get(i + 1, j + 1));
-        let want = sub
-            .symmetric_eigenvalues()
-            .iter()
-            .filter(|&&l| l < 0.0)
-            .count();
+        let one = MultiKkt::new(&k, vec![e0]).unwrap();
+        let want = negatives(DMatrix::from_fn(3, 3, |i, j| k.get(i + 1, j + 1)));
         assert!(want > 0);
         assert_eq!(one.tangent_negative_eigenvalues(), Some(want));
     }
@@ -348,8 +342,8 @@ mod tests {
         // the same with the several-constraint solver
         let multi = MultiKkt::new(&k, vec![a.clone()]).unwrap();
         assert!(multi.solve(&b, &[0.0]).is_none());
+        // and a finite solution is returned
         assert!(multi.solve(&[2.0, 0.0], &[0.0]).is_some());
-        // and a finite one is returned
         assert!(Bordered::dense(&k, &a)
             .unwrap()
             .solve(&[2.0, 0.0], 0.0)
