@@ -165,8 +165,8 @@ mod tests {
         assert_eq!(m.inner().evals.get(), 2);
     }
 
-    /// `parts` is served from the memo at the assembled point only, `dim` and `bounds` are
-    /// the wrapped problem's, and a clone starts empty.
+    /// `parts` is served from the memo at the assembled point only, and `dim` and `bounds`
+    /// are the wrapped problem's.
     #[test]
     fn parts_are_remembered_per_point() {
         let m = Memo::new(Counting {
