@@ -4,7 +4,7 @@
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
 use braidmesh::assembly::{to_local, BraidProblem};
-use braidmesh::io::scene::Scene;
+use braidmesh::scene::Scene;
 use braidmesh::model::energy::Builtin;
 use braidmesh::path::continuation::PathPoint;
 use braidmesh::run::simulation::Simulation;

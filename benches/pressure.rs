@@ -5,7 +5,7 @@
 //!
 //! Run with `cargo bench --bench pressure`.
 
-use braidmesh::io::scene::Scene;
+use braidmesh::scene::Scene;
 use braidmesh::path::arclength::follow_arclength;
 use braidmesh::path::continuation::{follow, Load, PathPoint};
 use braidmesh::run::simulation::Simulation;

@@ -9,7 +9,7 @@
 //!   from FROM_MM on δ, F, E and the least embeddability margin of each equilibrium (where
 //!   the end layer approaches z_v = 0), and the failure if the path stops (past the elastic
 //!   limit: unreachable, naming δ*).
-use braidmesh::io::scene::Scene;
+use braidmesh::scene::Scene;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::PAPER_CASE;
 

@@ -53,7 +53,7 @@
 //! $\tan\beta_0 = h/(\pi D)$, so that reading α as the helix angle is mine. What is
 //! checked independently is the identity with the uniform helix's force (the last form of
 //! $P_\mathrm{JC}$ above, asserted in `jedwab_clerc`), whose closed form the model
-//! reproduces with periodic ends (tests/pressure.rs). No source gives a pressure or force
+//! reproduces with periodic ends (tests/suite/pressure.rs). No source gives a pressure or force
 //! at a diameter for this stent to compare with.
 //!
 //! **Where the two loadings differ.** Here $B_2 = EI$ and $B_3 = GI_p$ ($G = E/(2(1 +

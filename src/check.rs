@@ -541,7 +541,7 @@ pub fn derivatives_with<W: EnergyDensity>(
                 })
                 .collect()
         };
-    let hess_cands = |ad: &crate::solver::linalg::SymBanded,
+    let hess_cands = |ad: &crate::linalg::SymBanded,
                       fd: &[Vec<Option<Vec<f64>>>],
                       m: &[f64]|
      -> Vec<Candidate> {

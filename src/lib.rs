@@ -51,18 +51,20 @@ pub mod check;
 pub mod cli;
 pub mod discretization;
 pub mod error;
-pub mod io;
+pub mod linalg;
+pub mod output;
 pub mod model;
 pub mod path;
 #[cfg(feature = "plots")]
 pub mod plot;
 pub mod run;
+pub mod scene;
 pub mod solver;
 pub mod units;
 
 pub use discretization::{Ends, PhiMode};
 pub use error::{Error, Result};
-pub use io::scene::{Control, EnergyChoice, Resolved, Scene};
+pub use scene::{Control, EnergyChoice, Resolved, Scene};
 pub use model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};

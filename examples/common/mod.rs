@@ -72,7 +72,7 @@ impl Run {
     pub fn lock_onset(&self) -> Option<usize> {
         (0..self.points.len()).find(|&i| self.locked(i))
     }
-    /// First level where the locked length (θ within `report::LOCK_TOL` of θmin) is > 0.
+    /// First level where the locked length (θ within `assembly::LOCK_TOL` of θmin) is > 0.
     pub fn visible_lock(&self) -> Option<usize> {
         self.reports.iter().position(|r| r.locked_length_mm > 0.0)
     }
@@ -97,7 +97,7 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
     let path = paper_case(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
-    scene.discretization.lock_front = braidmesh::path::fronts::LockFront::CoefficientBounds;
+    scene.discretization.lock_front = braidmesh::discretization::LockFront::CoefficientBounds;
     if let Some(n) = levels {
         scene.loading.levels = n as i64;
     }
@@ -120,8 +120,8 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
 
 /// Write a CSV file (header line + rows) through the library's writer.
 pub fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Res<()> {
-    let text = braidmesh::io::output::csv_text(header, rows)?;
-    braidmesh::io::output::write_atomic(dir, name, &text)?;
+    let text = braidmesh::output::csv_text(header, rows)?;
+    braidmesh::output::write_atomic(dir, name, &text)?;
     Ok(())
 }
 

@@ -61,7 +61,7 @@ def test_paper_case_force_at_50_mm():
     assert r.levels_requested == 41 and len(r.path["level"]) == 41
     assert r.path["level"].dtype == np.int64 and r.path["force_N"].dtype == np.float64
     assert r.path["displacement_mm"][-1] == pytest.approx(50.0, abs=1e-12)
-    # the paper case's force at 50 mm, as tests/pipeline.rs pins it
+    # the paper case's force at 50 mm, as tests/suite/pipeline.rs pins it
     assert r.path["force_N"][-1] == pytest.approx(4.27870, rel=2e-6)
     assert r.metrics["final_force_n"] == r.path["force_N"][-1]
     assert r.metrics["plateau_mean_force_n"] == pytest.approx(1.2467, rel=5e-5)

@@ -35,7 +35,7 @@ use super::spec::{
     get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
 };
 use crate::error::{Error, Result};
-use crate::io::scene::Scene;
+use crate::scene::Scene;
 use crate::model::registry::BUILTIN_NAMES;
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
@@ -620,7 +620,7 @@ pub fn log_csv(design: &Design) -> Result<String> {
         ]
         .map(String::from),
     );
-    let mut s = crate::io::output::csv_header(&cols)?;
+    let mut s = crate::output::csv_header(&cols)?;
     s.push('\n');
     let log = design.log.lock().unwrap_or_else(|e| e.into_inner());
     for (i, e) in log.iter().enumerate() {
@@ -636,7 +636,7 @@ pub fn log_csv(design: &Design) -> Result<String> {
             lock_onset_mm: m.and_then(|m| m.lock_onset_mm),
             message: &e.message,
         };
-        s.push_str(&crate::io::output::csv_row(&row)?);
+        s.push_str(&crate::output::csv_row(&row)?);
         s.push('\n');
     }
     Ok(s)

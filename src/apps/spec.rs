@@ -3,7 +3,7 @@
 //! metrics of one scene through the one pipeline.
 
 use crate::error::{Error, Result};
-use crate::io::scene::Scene;
+use crate::scene::Scene;
 use crate::run::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use crate::run::{RunOptions, Simulation};
 use serde::Deserialize;

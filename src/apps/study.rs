@@ -17,8 +17,8 @@
 //! the ratio of the defaults (1e-9, 1e-10).
 
 use crate::error::{Error, Result};
-use crate::io::scene::Resolved;
-use crate::path::fronts::LockFront;
+use crate::scene::Resolved;
+use crate::discretization::LockFront;
 use crate::run::{RunOptions, Simulation};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -851,7 +851,7 @@ impl Study {
                 unfitted_levels: r.unfitted.len(),
             })
             .collect();
-        crate::io::output::csv_text(
+        crate::output::csv_text(
             "n,q,tol,force_error_free,force_error_locked,energy_error,locked_length_error_mm,seconds,newton_iterations,scene_default,failure,lock_front,unfitted_levels",
             &rows,
         )
@@ -1193,8 +1193,8 @@ impl Study {
     /// (created).
     pub fn write(&self, out: &Path) -> Result<()> {
         std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-        crate::io::output::write_atomic(out, "accuracy.md", &self.markdown())?;
-        crate::io::output::write_atomic(out, "accuracy.csv", &self.csv()?)?;
+        crate::output::write_atomic(out, "accuracy.md", &self.markdown())?;
+        crate::output::write_atomic(out, "accuracy.csv", &self.csv()?)?;
         #[cfg(feature = "plots")]
         crate::plot::write_figure(out, "accuracy", &self.svg(&out.join("accuracy.svg"))?)?;
         Ok(())
@@ -1204,7 +1204,7 @@ impl Study {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::scene::Scene;
+    use crate::scene::Scene;
 
     #[test]
     fn pareto_front_and_slope() {

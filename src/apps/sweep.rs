@@ -23,8 +23,8 @@
 
 use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
-use crate::io::output::{csv_header, csv_row};
-use crate::io::scene::Scene;
+use crate::output::{csv_header, csv_row};
+use crate::scene::Scene;
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -155,7 +155,7 @@ impl Sweep {
                 "must be in (0, 1)",
             ));
         }
-        crate::io::scene::check_folder_name("name", &spec.name)?;
+        crate::scene::check_folder_name("name", &spec.name)?;
         let axes = spec
             .grid
             .iter()
@@ -563,8 +563,8 @@ pub fn run(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let file = dir.join(shard.file_name());
     let _lock =
-        crate::io::run_folder::lock(&dir.join(format!(".{}.lock", shard.file_name())), &file)?;
-    crate::io::run_folder::write_file(dir, "sweep.toml", &sweep.text)?;
+        crate::output::run_folder::lock(&dir.join(format!(".{}.lock", shard.file_name())), &file)?;
+    crate::output::run_folder::write_file(dir, "sweep.toml", &sweep.text)?;
     let header = sweep.header();
     let old = read_rows(&file, &header)?;
     check_hashes(sweep, &file, &old.rows)?;
@@ -703,6 +703,6 @@ pub fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<PathBuf> {
     if !replace && dir.join("points.csv").exists() {
         return Err(Error::OutputExists(dir.join("points.csv")));
     }
-    crate::io::output::write_atomic(dir, "points.csv", &text)?;
+    crate::output::write_atomic(dir, "points.csv", &text)?;
     Ok(dir.join("points.csv"))
 }

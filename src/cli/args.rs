@@ -7,7 +7,7 @@
 use super::RunFlags;
 use crate::apps::sweep::Shard;
 use crate::error::Result;
-use crate::io::scene::Scene;
+use crate::scene::Scene;
 use crate::model::registry::Registry;
 use crate::PAPER_CASE;
 use clap::{Parser, Subcommand};

@@ -1,7 +1,7 @@
 //! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
 //! `design` and `study accuracy` print, their progress bars, and where their results go.
 //! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
-//! [`crate::io::output`]. The argument parsing is [`main_with`], which `src/main.rs` calls.
+//! [`crate::output`]. The argument parsing is [`main_with`], which `src/main.rs` calls.
 
 mod args;
 pub use args::{main_with, main_with_args};
@@ -10,9 +10,9 @@ use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
-use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
-use crate::io::run_folder::RunFolder;
-use crate::io::scene::Scene;
+use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
+use crate::output::run_folder::RunFolder;
+use crate::scene::Scene;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
 use std::path::{Path, PathBuf};
@@ -336,7 +336,7 @@ pub fn sweep_command(
 /// `braidmesh design`: the plateau design search, then the best design's full run.
 pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
     let design = Design::from_file(file)?;
-    crate::io::scene::check_folder_name("name", &design.spec.name)?;
+    crate::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(
         &dir,
@@ -405,7 +405,7 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
 /// `braidmesh study accuracy`: run the study with a progress bar and write
 /// `accuracy.md`, `accuracy.csv` and `accuracy.svg` (with `.png` and `.pdf`) into `out`.
 pub fn study_accuracy_command(
-    base: &crate::io::scene::Resolved,
+    base: &crate::scene::Resolved,
     out: &Path,
     design: crate::apps::study::Design,
 ) -> Result<Study> {

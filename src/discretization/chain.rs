@@ -16,7 +16,7 @@
 
 use crate::discretization::bspline::LocalBasis;
 use crate::discretization::{Discretization, QuadPoint};
-use crate::solver::linalg::SymBanded;
+use crate::linalg::SymBanded;
 
 /// The map from the eight local coefficient slots of one point to the local inputs and the
 /// unknowns (see the module docs).

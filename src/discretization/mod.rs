@@ -7,4 +7,4 @@ pub mod chain;
 pub mod quadrature;
 pub mod unknowns;
 
-pub use unknowns::{Discretization, Ends, FieldMap, PhiMode, QuadPoint};
+pub use unknowns::{Discretization, Ends, FieldMap, LockFront, PhiMode, QuadPoint};

@@ -457,3 +457,26 @@ fn interleave(
     });
     (theta, phi, ndof)
 }
+
+/// How the lock fronts are discretized (`[discretization] lock_front`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LockFront {
+    /// Knots fitted to the lock fronts (`crate::path::fronts`).
+    #[default]
+    Fitted,
+    /// Bounds on the B-spline coefficients of uniform knots (the paper's formulation).
+    CoefficientBounds,
+}
+
+impl LockFront {
+    /// The name used in scene files.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            LockFront::Fitted => "fitted",
+            LockFront::CoefficientBounds => "coefficient_bounds",
+        }
+    }
+}
+
+

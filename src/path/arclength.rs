@@ -34,7 +34,7 @@ use crate::path::continuation::{
     PressureLoad,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
-use crate::solver::linalg::{dot, norm, SymBanded};
+use crate::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, TrObservers,
@@ -968,7 +968,7 @@ fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::Parts;
 
     /// f = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², c = x₀ + 1: equilibria λ = x₀³ − x₀ with folds at

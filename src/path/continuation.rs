@@ -836,7 +836,7 @@ pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::Parts;
 
     /// Two independent springs: f = ½k Σ(x_i − ½)², "height" c = Σ x_i, H0 = 1.

@@ -36,28 +36,8 @@ use crate::model::energy::EnergyDensity;
 use crate::solver::{
     solve_constrained_observed, ConstrainedProblem, Settings, Solution, Status, TrObservers,
 };
-use serde::{Deserialize, Serialize};
-
-/// How the lock fronts are discretized (`[discretization] lock_front`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum LockFront {
-    /// Knots fitted to the lock fronts (this module).
-    #[default]
-    Fitted,
-    /// Bounds on the B-spline coefficients of uniform knots (the paper's formulation).
-    CoefficientBounds,
-}
-
-impl LockFront {
-    /// The name used in scene files.
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            LockFront::Fitted => "fitted",
-            LockFront::CoefficientBounds => "coefficient_bounds",
-        }
-    }
-}
+#[cfg(doc)]
+use crate::discretization::LockFront;
 
 /// A borrowed energy density, so that the fitted problems of a path share the scene's
 /// density (which need not be `Clone`).
@@ -608,7 +588,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
             &TrObservers::new(),
         )
         .ok()?;
-        let ext = crate::run::report::field_extremes(&free, &s.x);
+        let ext = crate::assembly::field_extremes(&free, &s.x);
         if ext.min_theta < tmin {
             return None;
         }

@@ -26,12 +26,12 @@
 //! infimum exact to O(μ²) for the last weight μ. Measured on the paper mesh
 //! (`cargo run --profile test --example reach_limit`): it changes by less than 1e-10 mm over
 //! the last weight for n = 23 … 323 coefficients, and converges to the continuum closed form
-//! at order about 1 (`tests/hard_cases.rs`).
+//! at order about 1 (`tests/suite/hard_cases.rs`).
 
 use crate::assembly::BraidProblem;
 use crate::discretization::chain::LocalChain;
 use crate::model::energy::EnergyDensity;
-use crate::solver::linalg::SymBanded;
+use crate::linalg::SymBanded;
 use crate::solver::trust_region::{
     BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState,
 };

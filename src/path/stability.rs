@@ -17,7 +17,7 @@
 //! sign) and a **bifurcation** a change of the inertia without a fold.
 
 use crate::solver::kkt::{BandedKkt, MultiKkt};
-use crate::solver::linalg::dot;
+use crate::linalg::dot;
 use crate::solver::{active_set, ConstrainedProblem, MultiConstrainedProblem};
 use nalgebra::{DMatrix, SymmetricEigen};
 

@@ -10,13 +10,14 @@
 //! - **mean plateau force**: $\frac{1}{\text{width}}\int F\\,d\delta$ over the plateau
 //!   (trapezoids on the levels, with F interpolated at the ends);
 //! - **flatness**: max F / min F over the levels inside the plateau (1 = perfectly flat);
-//! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::run::report::LOCK_TOL`]),
+//! - **lock onset**: the first δ at which θ reaches θmin (within [`crate::assembly::LOCK_TOL`]),
 //!   interpolated from `min_theta_deg` between levels;
 //! - **final force**: F at the last level.
 //!
 //! Quantities that do not exist (no plateau, no locking) are `None` (`null` in JSON).
 
-use super::report::{LevelRow, LOCK_TOL};
+use super::report::LevelRow;
+use crate::assembly::LOCK_TOL;
 use serde::{Deserialize, Serialize};
 
 /// Default plateau threshold: tangent stiffness below 10 % of the initial one.

@@ -6,7 +6,7 @@ use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunR
 use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
+use crate::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
@@ -16,7 +16,8 @@ use crate::path::arclength::{
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, step_from, Axial, Load, PathOutcome, PathPoint,
 };
-use crate::path::fronts::{lower_bound_active, FrontTracker, LockFront};
+use crate::discretization::LockFront;
+use crate::path::fronts::{lower_bound_active, FrontTracker};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
@@ -375,7 +376,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         pt: &PathPoint,
     ) -> Result<Vec<f64>> {
         use crate::model::energy::EnergyDensity;
-        use crate::run::sensitivities::{registered_parameter, seeded, Chain};
+        use crate::run::sensitivities::{seeded, Chain};
+        use crate::scene::keys::registered_parameter;
         let inputs = inputs_of(&self.scene);
         let chains: Vec<Chain> = keys
             .iter()

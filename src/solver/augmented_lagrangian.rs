@@ -502,7 +502,7 @@ pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::problem::Parts;
     use argmin::core::observers::Observe;
     use argmin::core::KV;

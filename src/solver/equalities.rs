@@ -339,7 +339,7 @@ fn polish<P: MultiConstrainedProblem>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::problem::ConstraintParts;
 
     /// f = ½ Σ (x_i − i)², c₀ = Σ x_i, c₁ = Σ i x_i² / 2, bounds [0, 10]: no braid in it.

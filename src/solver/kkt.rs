@@ -11,7 +11,7 @@
 //! (with φ free the stiffness changes sign and $a^\top K^{-1}a$ passes through ±∞),
 //! [`Bordered`] factors the whole bordered matrix densely with partial pivoting.
 
-use crate::solver::linalg::{dot, Ldlt, SymBanded};
+use crate::linalg::{dot, Ldlt, SymBanded};
 use nalgebra::{DMatrix, DVector, Dyn, LU};
 
 /// A banded LDLᵀ factorization of $K$ with $y = K^{-1}a$ and $a^\top y$.

@@ -98,7 +98,7 @@ impl<P: ConstrainedProblem> ConstrainedProblem for Memo<P> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use std::cell::Cell;
 
     /// f = Σ x², c = Σ x, counting calls.

@@ -9,13 +9,12 @@
 //! - [`memo`]: memoization of the last evaluation and assembly of any problem ([`Memo`]);
 //! - [`kkt`]: the bordered KKT solve with its dense fallback;
 //! - [`active_set`]: the one rule for "is this unknown at a bound";
-//! - [`linalg`]: symmetric banded matrices and LDLᵀ.
+//! - the banded linear algebra they use lives below them, in [`crate::linalg`].
 
 pub mod active_set;
 pub mod augmented_lagrangian;
 pub mod equalities;
 pub mod kkt;
-pub mod linalg;
 pub mod memo;
 pub mod problem;
 pub mod trust_region;

@@ -6,7 +6,7 @@
 //! then one banded update away ([`Parts::combine`]), which lets [`crate::solver::Memo`]
 //! serve every multiplier from one assembly.
 
-use crate::solver::linalg::SymBanded;
+use crate::linalg::SymBanded;
 
 /// Values and derivatives at a point, with the Hessian of the Lagrangian part for one ν.
 #[derive(Clone, Debug)]

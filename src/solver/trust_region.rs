@@ -16,7 +16,7 @@
 //! `rho` (actual / predicted decrease) and `accept`; [`StderrTrace`] prints them.
 
 use crate::solver::active_set;
-use crate::solver::linalg::{dot, norm, Ldlt, SymBanded};
+use crate::linalg::{dot, norm, Ldlt, SymBanded};
 use argmin::core::observers::Observe;
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,

@@ -1,0 +1,794 @@
+//! The discrete braid problem: energy and height as sums over quadrature points, with
+//! exact gradients and banded Hessians from num-dual.
+//!
+//! At each Gauss point the integrand is a function of the five local inputs
+//! $(\theta, \theta_{,v}, \theta_{,vv}, \varphi, \varphi_{,v})$ (three with φ ≡ 0). num-dual
+//! differentiates it to second order; the local gradient and Hessian are then chained
+//! through the B-spline basis, $\partial(\cdot)/\partial c_k = \sum_a g_a N_k^{(a)}$
+//! ([`crate::discretization::chain`]), and summed into the banded global matrix.
+//!
+//! Scaled energy: $\tilde E = \frac{1}{\sin\theta_0}\int_0^{H_0} W(u - u_0)\\,dv$ (Eq. 29 without
+//! the load term), height $h = \int_0^{H_0} z_{,v}\\,dv$.
+//!
+//! Under a pressure $p$ (internal positive, [`BraidProblem::pressure`]) the objective is
+//! $E^* = \tilde E - p\\,V$ with the enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$;
+//! without a pressure the volume is not part of the problem at all.
+
+pub mod extremes;
+
+pub use extremes::{field_extremes, FieldExtremes, LOCK_TOL};
+
+use crate::discretization::bspline::Basis;
+use crate::discretization::Discretization;
+use crate::model::energy::{EnergyDensity, Stiffness};
+use crate::model::geometry::{Reference, WithData};
+use crate::model::strains::Local;
+use crate::linalg::SymBanded;
+use crate::solver::problem::{ConstrainedProblem, Derivatives, Parts};
+use nalgebra::{Const, SMatrix, SVector, U1};
+use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
+
+/// The discretized mechanics of one braided mesh in scaled units.
+#[derive(Clone, Debug)]
+pub struct BraidProblem<W> {
+    /// Reference geometry (R0, θ0, H0, …).
+    pub reference: Reference,
+    /// Rod stiffnesses (scaled).
+    pub stiffness: Stiffness,
+    /// Rod strains of the reference state.
+    pub u0: [f64; 3],
+    /// Energy density W.
+    pub density: W,
+    /// Discretization of θ and φ.
+    pub disc: Discretization,
+    /// Bounds on θ (rad).
+    pub theta_bounds: (f64, f64),
+    /// Pressure $p$ (scaled, internal positive): the objective is $\tilde E - pV$. `None`:
+    /// no pressure load (the volume is not computed).
+    pub pressure: Option<f64>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+/// A three-input second-order dual number embedded in five inputs (the first three).
+fn lift(d: &Dual2SVec64<3>) -> Dual2SVec64<5> {
+    let g = d.v1.unwrap_generic(U1, Const::<3>);
+    let h = d.v2.unwrap_generic(Const::<3>, Const::<3>);
+    let mut g5 = SMatrix::<f64, 1, 5>::zeros();
+    let mut h5 = SMatrix::<f64, 5, 5>::zeros();
+    for a in 0..3 {
+        g5[(0, a)] = g[(0, a)];
+        for b in 0..3 {
+            h5[(a, b)] = h[(a, b)];
+        }
+    }
+    Dual2SVec64::new(d.re, Derivative::some(g5), Derivative::some(h5))
+}
+
+/// Value, gradient and Hessian of a second-order dual number in `N` inputs, padded to 5.
+fn extract<const N: usize>(w: Dual2SVec64<N>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
+    let g = w.v1.unwrap_generic(U1, Const::<N>);
+    let h = w.v2.unwrap_generic(Const::<N>, Const::<N>);
+    let mut g5 = [0.0; 5];
+    let mut h5 = [[0.0; 5]; 5];
+    for a in 0..N {
+        g5[a] = g[(0, a)];
+        for b in 0..N {
+            h5[a][b] = h[(a, b)];
+        }
+    }
+    (w.re, g5, h5)
+}
+
+/// Field values at one point: θ, θ_v, θ_vv, φ, φ_v.
+pub type Fields = [f64; 5];
+
+impl<W: EnergyDensity> BraidProblem<W> {
+    /// Assemble a problem; `theta_bounds` = (θmin, θmax) in rad are applied to every θ
+    /// coefficient. Errors name the bound that is not admissible: the bounds must satisfy
+    /// $0 < \theta_\mathrm{min} \le \theta_0 \le \theta_\mathrm{max} < \pi/2$, so that the
+    /// reference state is feasible.
+    pub fn new(
+        reference: Reference,
+        stiffness: Stiffness,
+        density: W,
+        disc: Discretization,
+        theta_bounds: (f64, f64),
+    ) -> crate::Result<Self> {
+        let (tmin, tmax) = theta_bounds;
+        let t0 = reference.theta0;
+        if !(tmin.is_finite() && tmin > 0.0 && tmin <= t0) {
+            return Err(crate::Error::field(
+                "mesh.theta_min_deg",
+                format!(
+                    "must be in (0, braid_angle_deg = {}] degrees, got {}",
+                    t0.to_degrees(),
+                    tmin.to_degrees()
+                ),
+            ));
+        }
+        if !(tmax.is_finite() && tmax >= t0 && tmax < std::f64::consts::FRAC_PI_2) {
+            return Err(crate::Error::field(
+                "mesh.theta_max_deg",
+                format!(
+                    "must be in [braid_angle_deg = {}, 90) degrees, got {}",
+                    t0.to_degrees(),
+                    tmax.to_degrees()
+                ),
+            ));
+        }
+        let is_theta = disc.is_theta_dof();
+        let lower = is_theta
+            .iter()
+            .map(|&t| if t { theta_bounds.0 } else { f64::NEG_INFINITY })
+            .collect();
+        let upper = is_theta
+            .iter()
+            .map(|&t| if t { theta_bounds.1 } else { f64::INFINITY })
+            .collect();
+        Ok(BraidProblem {
+            u0: reference.reference_strains(),
+            reference,
+            stiffness,
+            density,
+            disc,
+            theta_bounds,
+            pressure: None,
+            lower,
+            upper,
+        })
+    }
+
+    /// The same problem under the pressure `p` (scaled; `None`: no pressure load).
+    pub fn with_pressure(mut self, p: Option<f64>) -> Self {
+        self.pressure = p;
+        self
+    }
+
+    /// The pressure of the objective (0 without a pressure load).
+    pub fn pressure_value(&self) -> f64 {
+        self.pressure.unwrap_or(0.0)
+    }
+
+    /// Objective integrand $W(u - u_0)/\sin\theta_0 - p\\,\pi r^2 z_{,v}$ at a point, generic
+    /// over dual numbers (the energy integrand when there is no pressure).
+    pub fn objective_integrand<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<D> {
+        let e = self.energy_integrand(x)?;
+        match self.pressure {
+            None => Some(e),
+            Some(p) => Some(e - self.reference.volume_rate(x.theta, x.theta_v)? * p),
+        }
+    }
+
+    /// Whether φ is a field of the problem.
+    pub fn has_phi(&self) -> bool {
+        self.disc.phi.is_some()
+    }
+
+    /// Energy integrand $W(u - u_0)/\sin\theta_0$ at a point, generic over dual numbers.
+    pub fn energy_integrand<D: DualNum<f64> + Copy>(&self, x: &Local<D>) -> Option<D> {
+        let u = self.reference.strains(x)?;
+        Some(self.energy_of_strains(u))
+    }
+
+    /// $W(u - u_0)/\sin\theta_0$ for given rod strains $u$.
+    pub fn energy_of_strains<D: DualNum<f64> + Copy>(&self, u: [D; 3]) -> D {
+        strain_energy(&self.reference, self.u0, &self.density, &self.stiffness, u)
+    }
+
+    /// Field values at every quadrature point.
+    pub fn fields_at_quadrature(&self, x: &[f64]) -> Vec<Fields> {
+        let tc = self.disc.theta_coefficients(x);
+        let pc = self.disc.phi.as_ref().map(|p| p.coefficients(x));
+        self.disc
+            .quad
+            .iter()
+            .map(|q| local_fields(&q.basis, &tc, pc.as_deref()))
+            .collect()
+    }
+
+    /// An evaluator of the fields of state `x` at arbitrary `v` (coefficients computed once).
+    pub fn evaluator(&self, x: &[f64]) -> FieldEvaluator<'_> {
+        FieldEvaluator {
+            basis: &self.disc.basis,
+            theta: self.disc.theta_coefficients(x),
+            phi: self.disc.phi.as_ref().map(|p| p.coefficients(x)),
+        }
+    }
+
+    /// Field values at an arbitrary height coordinate `v`.
+    pub fn fields_at(&self, x: &[f64], v: f64) -> Fields {
+        let tc = self.disc.theta_coefficients(x);
+        let pc = self.disc.phi.as_ref().map(|p| p.coefficients(x));
+        local_fields(&self.disc.basis.eval(v), &tc, pc.as_deref())
+    }
+
+    /// Scaled energy and height; `None` if the state is not embeddable anywhere.
+    pub fn energy_and_height(&self, x: &[f64]) -> Option<(f64, f64)> {
+        let mut e = 0.0;
+        let mut h = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let l = to_local(&f);
+            e += q.weight * self.energy_integrand(&l)?;
+            h += q.weight * self.reference.z_v(l.theta, l.theta_v)?;
+        }
+        Some((e, h))
+    }
+
+    /// Objective $\tilde E - pV$ and height (= [`Self::energy_and_height`] without a pressure).
+    pub fn objective_and_height(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.objective_and_height_at(x, self.pressure)
+    }
+
+    /// [`Self::objective_and_height`] under the pressure `pressure` instead of [`Self::pressure`].
+    pub fn objective_and_height_at(&self, x: &[f64], pressure: Option<f64>) -> Option<(f64, f64)> {
+        let (e, h) = self.energy_and_height(x)?;
+        match pressure {
+            None => Some((e, h)),
+            Some(p) => Some((e - p * self.volume(x)?, h)),
+        }
+    }
+
+    /// Scaled enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$ (by $R_0^3$).
+    pub fn volume(&self, x: &[f64]) -> Option<f64> {
+        let mut v = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            v += q.weight * self.reference.volume_rate(f[0], f[1])?;
+        }
+        Some(v)
+    }
+
+    /// The volume with its gradient and banded Hessian in the unknowns (num-dual at each
+    /// point, chained through the basis like the height).
+    pub fn volume_parts(&self, x: &[f64]) -> Option<(f64, Vec<f64>, SymBanded)> {
+        let n = self.disc.ndof;
+        let mut g = vec![0.0; n];
+        let mut hb = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut v = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let t: [Dual2SVec64<2>; 2] =
+                std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
+            let (vv, gv, hv) = extract(self.reference.volume_rate(t[0], t[1])?);
+            let chain = self.disc.chain(q);
+            v += q.weight * vv;
+            chain.add_gradient::<2>(q.weight, &gv, &mut g);
+            chain.add_hessian::<2>(q.weight, &hv, &mut hb);
+        }
+        Some((v, g, hb))
+    }
+
+    /// Scaled energy parts of the density, $\frac{1}{\sin\theta_0}\int W_j\\,dv$ for the
+    /// parts $W_j$ of [`EnergyDensity::parts`] (by default bend 1, bend 2, twist), in the
+    /// order of [`EnergyDensity::part_names`]; they sum to the energy.
+    pub fn energy_parts(&self, x: &[f64]) -> Option<Vec<f64>> {
+        let mut parts = vec![0.0; self.density.part_names().len()];
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let u = self.reference.strains(&to_local(&f))?;
+            let du = [u[0] - self.u0[0], u[1] - self.u0[1], u[2] - self.u0[2]];
+            let p = self.density.parts(du, &self.stiffness);
+            for (acc, pi) in parts.iter_mut().zip(p) {
+                *acc += q.weight * pi / self.reference.sin0;
+            }
+        }
+        Some(parts)
+    }
+
+    /// Local value, gradient and Hessian of the objective integrand
+    /// ([`Self::objective_integrand`]: the energy integrand minus the pressure term) in the local inputs
+    /// (3 inputs with φ ≡ 0, else 5), padded to 5.
+    ///
+    /// The Darboux strains $y$ depend on $(\theta, \theta_{,v}, \theta_{,vv})$ only, so they are
+    /// differentiated in those three inputs; with φ free they are then embedded in five
+    /// inputs for the rotation by φ (Eq. 19) and the density. Exact, like differentiating
+    /// [`Self::energy_integrand`] in all five inputs, at about half the cost.
+    pub fn local_energy_hessian(&self, f: &Fields) -> Option<(f64, [f64; 5], [[f64; 5]; 5])> {
+        Some(self.local_hessians(f)?.0)
+    }
+
+    /// [`Self::local_energy_hessian`] (with the pressure term) and [`Self::local_height_hessian`] from one evaluation
+    /// ($z_{,v}$ is part of the strains).
+    #[allow(clippy::type_complexity)]
+    pub fn local_hessians(
+        &self,
+        f: &Fields,
+    ) -> Option<(
+        (f64, [f64; 5], [[f64; 5]; 5]),
+        (f64, [f64; 2], [[f64; 2]; 2]),
+    )> {
+        self.local_hessians_at(f, self.pressure)
+    }
+
+    /// [`Self::local_hessians`] under the pressure `pressure` instead of [`Self::pressure`].
+    #[allow(clippy::type_complexity)]
+    pub fn local_hessians_at(
+        &self,
+        f: &Fields,
+        pressure: Option<f64>,
+    ) -> Option<(
+        (f64, [f64; 5], [[f64; 5]; 5]),
+        (f64, [f64; 2], [[f64; 2]; 2]),
+    )> {
+        let t: [Dual2SVec64<3>; 3] =
+            std::array::from_fn(|a| Dual2SVec64::from_re(f[a]).derivative(a));
+        let zv = self.reference.z_v(t[0], t[1])?;
+        let y = self.reference.darboux_strains_at(t[0], t[1], t[2], zv);
+        let mut energy = if self.has_phi() {
+            let y5 = [lift(&y[0]), lift(&y[1]), lift(&y[2])];
+            let phi = Dual2SVec64::<5>::from_re(f[3]).derivative(3);
+            let phi_v = Dual2SVec64::<5>::from_re(f[4]).derivative(4);
+            let u = self.reference.rotate_strains(y5, phi, phi_v);
+            extract(self.energy_of_strains(u))
+        } else {
+            // φ ≡ 0: the rod strains are the Darboux strains (Eq. 19 with φ = 0).
+            extract(self.energy_of_strains(y))
+        };
+        if let Some(p) = pressure {
+            // −p π r² z_v, a function of (θ, θ_v): added to the first two inputs.
+            let (vv, gv, hv) = extract(self.reference.area(t[0]) * zv);
+            energy.0 -= p * vv;
+            for a in 0..2 {
+                energy.1[a] -= p * gv[a];
+                for b in 0..2 {
+                    energy.2[a][b] -= p * hv[a][b];
+                }
+            }
+        }
+        let (vh, gh, hh) = extract(zv);
+        Some((
+            energy,
+            (
+                vh,
+                [gh[0], gh[1]],
+                [[hh[0][0], hh[0][1]], [hh[1][0], hh[1][1]]],
+            ),
+        ))
+    }
+
+    /// Local value, gradient and Hessian of the objective integrand by differentiating
+    /// [`Self::objective_integrand`] in all its inputs at once (the reference for
+    /// [`Self::local_energy_hessian`]).
+    pub fn local_energy_hessian_direct(
+        &self,
+        f: &Fields,
+    ) -> Option<(f64, [f64; 5], [[f64; 5]; 5])> {
+        let x = SVector::<f64, 5>::from(*f);
+        let nin = if self.has_phi() { 5 } else { 3 };
+        let (v, g, h) = hessian(
+            |y: SVector<Dual2SVec64<5>, 5>| {
+                self.objective_integrand(&Local {
+                    theta: y[0],
+                    theta_v: y[1],
+                    theta_vv: y[2],
+                    phi: y[3],
+                    phi_v: y[4],
+                })
+            },
+            &x,
+        )?;
+        let mut g5 = [0.0; 5];
+        let mut h5 = [[0.0; 5]; 5];
+        for a in 0..nin {
+            g5[a] = g[a];
+            for b in 0..nin {
+                h5[a][b] = h[(a, b)];
+            }
+        }
+        Some((v, g5, h5))
+    }
+
+    /// Local value, gradient and Hessian of $z_{,v}(\theta, \theta_{,v})$.
+    pub fn local_height_hessian(&self, f: &Fields) -> Option<(f64, [f64; 2], [[f64; 2]; 2])> {
+        let x = SVector::<f64, 2>::new(f[0], f[1]);
+        let (v, g, h) = hessian(
+            |y: SVector<Dual2SVec64<2>, 2>| self.reference.z_v(y[0], y[1]),
+            &x,
+        )?;
+        Some((
+            v,
+            [g[0], g[1]],
+            [[h[(0, 0)], h[(0, 1)]], [h[(1, 0)], h[(1, 1)]]],
+        ))
+    }
+
+    /// The derivatives of the Lagrangian $E - \lambda h$ with respect to the lock fronts
+    /// $(v_a, v_b)$ of a fitted discretization, at fixed coefficients; `None` for a uniform
+    /// discretization or outside the domain. At a point contact ($v_a = v_b$) both entries
+    /// are half the derivative in the contact point.
+    ///
+    /// The knots of each patch move with its ends ([`Basis::eval_patched_at`]): the
+    /// quadrature points and weights, and the basis functions with their derivatives
+    /// (also those that straddle a C¹ junction) are num-dual numbers in the front. At the
+    /// minimizer over the coefficients (and the multiplier λ of the height) this is the
+    /// derivative of the reduced energy in the fronts (envelope theorem), zero at the
+    /// fitted fronts.
+    pub fn front_gradient(&self, x: &[f64], lambda: f64) -> Option<[f64; 2]> {
+        use num_dual::Dual64;
+        let (ends, _) = self.patch_ends()?;
+        let point = ends.len() == 3;
+        let tc = self.disc.theta_coefficients(x);
+        let pc = self.disc.phi_coefficients(x);
+        let mut g = [0.0f64; 2];
+        for (k, gk) in g.iter_mut().enumerate().take(ends.len() - 2) {
+            let e = lift_ends::<Dual64>(&ends, &[(k + 1, Dual64::from_re(0.0).derivative())]);
+            let lift = |c: &[f64]| c.iter().map(|v| Dual64::from_re(*v)).collect::<Vec<_>>();
+            *gk = self
+                .moved_integral(&e, &lift(&tc), &lift(&pc), |l| {
+                    Some(
+                        self.energy_integrand(l)?
+                            - self.reference.z_v(l.theta, l.theta_v)? * lambda,
+                    )
+                })?
+                .eps;
+        }
+        if point {
+            g = [0.5 * g[0], 0.5 * g[0]];
+        }
+        Some(g)
+    }
+
+    /// The patch ends $(0, v_a, v_b, \tilde H_0)$ of a fitted discretization and the spans of
+    /// its patches; at a point contact ($v_a = v_b$) the two patches $(0, v_a, \tilde H_0)$.
+    /// `None` for a uniform discretization.
+    pub fn patch_ends(&self) -> Option<(Vec<f64>, Vec<usize>)> {
+        let [a, b] = self.disc.fronts?;
+        let len = self.disc.basis.length();
+        let s = &self.disc.patch_spans;
+        Some(if a == b {
+            (vec![0.0, a, len], vec![s[0], s[2]])
+        } else {
+            (vec![0.0, a, b, len], s.clone())
+        })
+    }
+
+    /// The basis at every quadrature point of a fitted discretization with its patch ends
+    /// ([`Self::patch_ends`]) moved to `ends`, generic so that num-dual differentiates in
+    /// them: the knots of each patch move with its ends ([`Basis::eval_patched_at`]), each
+    /// point keeps its place in its span and its Gauss weight relative to the span width.
+    /// For each point the values and derivatives $N_k^{(a)}$ of its four functions (the
+    /// coefficients `basis.index` of the point) and its weight. `None` unfitted.
+    pub fn moved_quadrature<D: DualNum<f64> + Copy>(
+        &self,
+        ends: &[D],
+    ) -> Option<Vec<([[D; 4]; 3], D)>> {
+        let (_, spans) = self.patch_ends()?;
+        let q = self.disc.points_per_span;
+        let place = |i: usize, qp: &crate::discretization::QuadPoint| {
+            let (lo, hi) = self.disc.basis.span_bounds(i / q);
+            (i / q, (qp.v - lo) / (hi - lo), qp.weight / (hi - lo))
+        };
+        let at = self.disc.quad.iter().enumerate().map(|(i, qp)| {
+            let (s, t, _) = place(i, qp);
+            (s, t)
+        });
+        let evaluated = Basis::eval_patched_many(ends, &spans, at);
+        Some(
+            self.disc
+                .quad
+                .iter()
+                .enumerate()
+                .zip(evaluated)
+                .map(|((i, qp), (d, _, width))| (d, width * place(i, qp).2))
+                .collect(),
+        )
+    }
+
+    /// $\int w\,dv$ over a fitted discretization with the patch ends moved to `ends`
+    /// ([`Self::moved_quadrature`]), the fields from the θ and φ coefficients `tc`, `pc` (all
+    /// of them, fixed ones included; φ zeros with φ ≡ 0), for a local integrand `w`,
+    /// generic in the ends, the coefficients and `w`. `None` unfitted or where `w` is.
+    pub fn moved_integral<D: DualNum<f64> + Copy>(
+        &self,
+        ends: &[D],
+        tc: &[D],
+        pc: &[D],
+        mut w: impl FnMut(&Local<D>) -> Option<D>,
+    ) -> Option<D> {
+        let mut out = D::from(0.0);
+        for (qp, (d, weight)) in self.disc.quad.iter().zip(self.moved_quadrature(ends)?) {
+            let idx = qp.basis.index;
+            let l = moved_local(&d, &idx.map(|j| tc[j]), &idx.map(|j| pc[j]));
+            out += w(&l)? * weight;
+        }
+        Some(out)
+    }
+
+    /// The smaller one-sided θ_vv at a point contact of a fitted discretization
+    /// ($v_a = v_b$), `None` otherwise: negative when θ would dip below θmin next to the
+    /// contact point (an interval of contact must open).
+    pub fn contact_curvature(&self, x: &[f64]) -> Option<f64> {
+        let [a, b] = self.disc.fronts?;
+        if a != b {
+            return None;
+        }
+        let ev = self.evaluator(x);
+        let basis = &self.disc.basis;
+        let s = basis.span_of(a);
+        let right = ev.at_in_span(s, a)[2];
+        let left = ev.at_in_span(s.saturating_sub(1), a)[2];
+        Some(left.min(right))
+    }
+
+    /// The derivative of the Lagrangian $E - \lambda h$ in the obstacle θmin at fixed
+    /// unknowns: every θ coefficient fixed to θmin moves with it (exact, through the local
+    /// gradients). Positive when the contact pushes (lowering the obstacle would lower the
+    /// energy), negative when the state would lift off. `None` without fixed θmin
+    /// coefficients or outside the domain.
+    pub fn obstacle_derivative(&self, x: &[f64], lambda: f64) -> Option<f64> {
+        let tmin = self.theta_bounds.0;
+        let contact: Vec<bool> = self
+            .disc
+            .theta
+            .dof
+            .iter()
+            .zip(&self.disc.theta.fixed)
+            .map(|(d, v)| d.is_none() && *v == tmin)
+            .collect();
+        if !contact.iter().any(|c| *c) {
+            return None;
+        }
+        let mut out = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let ((_, ge, _), (_, gh, _)) = self.local_hessians(&f)?;
+            for (k, &idx) in q.basis.index.iter().enumerate() {
+                if contact[idx] {
+                    for a in 0..3 {
+                        let g = ge[a] - if a < 2 { lambda * gh[a] } else { 0.0 };
+                        out += q.weight * g * q.basis.d[a][k];
+                    }
+                }
+            }
+        }
+        Some(out)
+    }
+
+    /// Objective ($\tilde E - pV$), height, their gradients and the banded Hessian of $E^* - \nu h$.
+    pub fn assemble(&self, x: &[f64], nu: f64) -> Option<Derivatives> {
+        Some(self.assemble_parts(x)?.combine(nu))
+    }
+
+    /// Objective ($\tilde E - pV$, the energy without a pressure) and height with their
+    /// gradients and banded Hessians, separately.
+    pub fn assemble_parts(&self, x: &[f64]) -> Option<Parts> {
+        self.assemble_parts_at(x, self.pressure)
+    }
+
+    /// [`Self::assemble_parts`] under the pressure `pressure` instead of [`Self::pressure`].
+    pub fn assemble_parts_at(&self, x: &[f64], pressure: Option<f64>) -> Option<Parts> {
+        let n = self.disc.ndof;
+        let mut grad_e = vec![0.0; n];
+        let mut grad_h = vec![0.0; n];
+        let mut hess_e = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut hess_h = SymBanded::zeros(n, self.disc.bandwidth);
+        let mut e = 0.0;
+        let mut hgt = 0.0;
+        let phi = self.has_phi();
+        for (q, f) in self.disc.quad.iter().zip(self.fields_at_quadrature(x)) {
+            let ((ve, ge, he), (vh, gh, hh)) = self.local_hessians_at(&f, pressure)?;
+            let w = q.weight;
+            e += w * ve;
+            hgt += w * vh;
+            // Chain through the basis (discretization::chain).
+            let chain = self.disc.chain(q);
+            if phi {
+                chain.add_gradient::<5>(w, &ge, &mut grad_e);
+                chain.add_hessian::<5>(w, &he, &mut hess_e);
+            } else {
+                chain.add_gradient::<3>(w, &ge, &mut grad_e);
+                chain.add_hessian::<3>(w, &he, &mut hess_e);
+            }
+            let gh5 = [gh[0], gh[1], 0.0, 0.0, 0.0];
+            let mut hh5 = [[0.0; 5]; 5];
+            hh5[0][0] = hh[0][0];
+            hh5[0][1] = hh[0][1];
+            hh5[1][0] = hh[1][0];
+            hh5[1][1] = hh[1][1];
+            chain.add_gradient::<2>(w, &gh5, &mut grad_h);
+            chain.add_hessian::<2>(w, &hh5, &mut hess_h);
+        }
+        Some(Parts {
+            f: e,
+            c: hgt,
+            grad_f: grad_e,
+            grad_c: grad_h,
+            hess_f: hess_e,
+            hess_c: hess_h,
+        })
+    }
+}
+
+/// Evaluates θ, θ_v, θ_vv, φ, φ_v of one state at any v (see [`BraidProblem::evaluator`]).
+pub struct FieldEvaluator<'a> {
+    basis: &'a crate::discretization::bspline::Basis,
+    theta: Vec<f64>,
+    phi: Option<Vec<f64>>,
+}
+
+impl FieldEvaluator<'_> {
+    /// Field values at `v`.
+    pub fn at(&self, v: f64) -> Fields {
+        local_fields(&self.basis.eval(v), &self.theta, self.phi.as_deref())
+    }
+
+    /// Field values at `v` from the polynomial piece of span `s` (one-sided at the ends of
+    /// the span).
+    pub fn at_in_span(&self, s: usize, v: f64) -> Fields {
+        local_fields(
+            &self.basis.eval_in_span(s, v),
+            &self.theta,
+            self.phi.as_deref(),
+        )
+    }
+}
+
+/// The patch ends `ends` lifted to dual numbers, with the dual parts `parts` (end index,
+/// a dual number whose real part is added to the end) set.
+pub fn lift_ends<D: DualNum<f64> + Copy>(ends: &[f64], parts: &[(usize, D)]) -> Vec<D> {
+    ends.iter()
+        .enumerate()
+        .map(|(r, v)| {
+            parts
+                .iter()
+                .filter(|(k, _)| *k == r)
+                .fold(D::from(*v), |acc, (_, d)| acc + *d)
+        })
+        .collect()
+}
+
+/// The local inputs at a point from its basis `d` ($N_k^{(a)}$, a = 0, 1, 2) and the four θ
+/// and φ coefficients of the point (generic in both).
+pub fn moved_local<D: DualNum<f64> + Copy>(
+    d: &[[D; 4]; 3],
+    theta: &[D; 4],
+    phi: &[D; 4],
+) -> Local<D> {
+    let field =
+        |c: &[D; 4], a: usize| -> D { (0..4).fold(D::from(0.0), |acc, j| acc + d[a][j] * c[j]) };
+    Local {
+        theta: field(theta, 0),
+        theta_v: field(theta, 1),
+        theta_vv: field(theta, 2),
+        phi: field(phi, 0),
+        phi_v: field(phi, 1),
+    }
+}
+
+/// $W(u - u_0)/\sin\theta_0$ for rod strains `u`, reference strains `u0` and a reference of
+/// any number type `T` ([`BraidProblem::energy_of_strains`] with `T = f64`; the sensitivity
+/// to the braid angle evaluates it with θ0 a dual number, [`crate::path::parameters`]).
+pub fn strain_energy<T, D, W>(
+    reference: &Reference<T>,
+    u0: [T; 3],
+    density: &W,
+    stiffness: &Stiffness,
+    u: [D; 3],
+) -> D
+where
+    T: DualNum<f64> + Copy,
+    D: DualNum<f64> + Copy + WithData<T>,
+    W: EnergyDensity,
+{
+    let du = [u[0] - u0[0], u[1] - u0[1], u[2] - u0[2]];
+    density.density(du, stiffness) / reference.sin0
+}
+
+/// θ, θ_v, θ_vv, φ, φ_v from the coefficients at one local basis.
+pub(crate) fn local_fields(
+    b: &crate::discretization::bspline::LocalBasis,
+    tc: &[f64],
+    pc: Option<&[f64]>,
+) -> Fields {
+    let mut f = [0.0; 5];
+    for k in 0..4 {
+        let i = b.index[k];
+        for a in 0..3 {
+            f[a] += tc[i] * b.d[a][k];
+        }
+        if let Some(pc) = pc {
+            f[3] += pc[i] * b.d[0][k];
+            f[4] += pc[i] * b.d[1][k];
+        }
+    }
+    f
+}
+
+/// The field values of a point as the strains' [`Local`] inputs.
+pub fn to_local(f: &Fields) -> Local<f64> {
+    Local {
+        theta: f[0],
+        theta_v: f[1],
+        theta_vv: f[2],
+        phi: f[3],
+        phi_v: f[4],
+    }
+}
+
+/// The braid problem as the solver sees it: $f = \tilde E - pV$, $c = h$, bounds on θ. It
+/// keeps no memo; wrap it in [`crate::solver::Memo`] for repeated solves.
+impl<W: EnergyDensity> ConstrainedProblem for BraidProblem<W> {
+    fn dim(&self) -> usize {
+        self.disc.ndof
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.lower, &self.upper)
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.objective_and_height(x)
+    }
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.assemble_parts(x)
+    }
+}
+
+/// A braid problem seen under another pressure (scaled, internal positive): the objective
+/// is $\tilde E - p\\,V$ with this `pressure` in place of [`BraidProblem::pressure`]. A
+/// pressure-controlled path solves each level on one of these, without copying the problem.
+#[derive(Clone, Copy, Debug)]
+pub struct AtPressure<'a, W> {
+    /// The problem.
+    pub problem: &'a BraidProblem<W>,
+    /// The pressure of the objective (scaled).
+    pub pressure: f64,
+}
+
+impl<W: EnergyDensity> ConstrainedProblem for AtPressure<'_, W> {
+    fn dim(&self) -> usize {
+        self.problem.disc.ndof
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.problem.lower, &self.problem.upper)
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, f64)> {
+        self.problem.objective_and_height_at(x, Some(self.pressure))
+    }
+    fn parts(&self, x: &[f64]) -> Option<Parts> {
+        self.problem.assemble_parts_at(x, Some(self.pressure))
+    }
+}
+
+/// A braid problem with its enclosed volume as a second constraint (volume control, a
+/// syringe pump): the objective is the problem's ([`BraidProblem::objective_and_height`]),
+/// the constraints are the height $h$ and the volume $V$ (in this order), so that the
+/// multipliers are the negative force $-F$ and the pressure $p$ added by the volume
+/// constraint ($\nabla E^* = \lambda_h\nabla h + p\\,\nabla V$ on the free unknowns).
+#[derive(Clone, Copy, Debug)]
+pub struct WithVolume<'a, W> {
+    /// The problem.
+    pub problem: &'a BraidProblem<W>,
+}
+
+impl<W: EnergyDensity> crate::solver::MultiConstrainedProblem for WithVolume<'_, W> {
+    fn dim(&self) -> usize {
+        self.problem.disc.ndof
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.problem.lower, &self.problem.upper)
+    }
+    fn constraints(&self) -> usize {
+        2
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (f, h) = self.problem.objective_and_height(x)?;
+        Some((f, vec![h, self.problem.volume(x)?]))
+    }
+    fn parts(&self, x: &[f64]) -> Option<crate::solver::MultiParts> {
+        let p = self.problem.assemble_parts(x)?;
+        let (v, gv, hv) = self.problem.volume_parts(x)?;
+        Some(crate::solver::MultiParts {
+            f: p.f,
+            grad_f: p.grad_f,
+            hess_f: p.hess_f,
+            constraints: vec![
+                crate::solver::ConstraintParts {
+                    c: p.c,
+                    grad: p.grad_c,
+                    hess: p.hess_c,
+                },
+                crate::solver::ConstraintParts {
+                    c: v,
+                    grad: gv,
+                    hess: hv,
+                },
+            ],
+        })
+    }
+}

@@ -1,0 +1,310 @@
+//! The one writer of result files: every CSV, TOML and JSON file braidmesh writes goes
+//! through serde here ([`csv_text`], [`toml_text`], [`json_text`]) and [`write_atomic`].
+//!
+//! A run's folder holds `path.csv`, `profiles.csv`, the resolved `scene.toml`, `run.toml`
+//! (metadata) and `metrics.json` (plateau metrics), written by [`write_run`] from one
+//! [`RunResult`]. Files are written to a temporary name and renamed, so no file is ever
+//! half-written; an existing folder is only replaced when the caller allows it.
+
+pub mod run_folder;
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+use crate::model::energy::DEFAULT_PARTS;
+use crate::run::report::{path_columns, LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
+use crate::run::{ReachableRange, RunResult};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The files a run writes.
+pub const RUN_FILES: &[&str] = &[
+    "path.csv",
+    "profiles.csv",
+    "scene.toml",
+    "run.toml",
+    "metrics.json",
+];
+
+/// What may happen to an existing, non-empty output folder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Overwrite {
+    /// Refuse (the default for `--out DIR`).
+    Never,
+    /// Replace whatever run files are there (`--force`).
+    Force,
+    /// Replace it only if it holds nothing but an earlier run's files.
+    OwnOutput,
+}
+
+/// Make sure `dir` can receive a run. Returns true if earlier output will be replaced.
+pub fn prepare_dir(dir: &Path, policy: Overwrite) -> Result<bool> {
+    let entries: Vec<PathBuf> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd.filter_map(|e| e.ok().map(|e| e.path())).collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) => return Err(Error::io(dir, e)),
+    };
+    let replacing = !entries.is_empty();
+    if replacing {
+        match policy {
+            Overwrite::Force => {}
+            Overwrite::Never => return Err(Error::OutputExists(dir.to_path_buf())),
+            Overwrite::OwnOutput => {
+                let own = entries.iter().all(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| RUN_FILES.contains(&n))
+                });
+                if !own {
+                    return Err(Error::OutputExists(dir.to_path_buf()));
+                }
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    // Probe writability now, before any solving.
+    let probe = dir.join(".braidmesh-write-test");
+    std::fs::write(&probe, b"").map_err(|e| Error::io(dir, e))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(replacing)
+}
+
+/// Remove the run files of an earlier run in `dir` (before writing a new one).
+pub fn clear_run_files(dir: &Path) -> Result<()> {
+    for f in RUN_FILES {
+        let p = dir.join(f);
+        match std::fs::remove_file(&p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(p, e)),
+        }
+    }
+    Ok(())
+}
+
+/// Check that every data field of a CSV text (all lines after the header) is a finite
+/// number or an integer; the error names the file, line and column.
+pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
+    let header: Vec<&str> = contents.lines().next().unwrap_or("").split(',').collect();
+    for (k, line) in contents.lines().enumerate().skip(1) {
+        for (c, field) in line.split(',').enumerate() {
+            // Text columns (`event`) hold a word or nothing.
+            let text = header
+                .get(c)
+                .is_some_and(|h| crate::run::report::PATH_TEXT_COLUMNS.contains(h));
+            let ok = if text {
+                field.chars().all(|ch| ch.is_ascii_alphabetic())
+            } else {
+                field.trim().parse::<f64>().is_ok_and(f64::is_finite)
+            };
+            if !ok {
+                return Err(Error::NonFinite {
+                    file: name.to_string(),
+                    line: k + 1,
+                    column: header.get(c).unwrap_or(&"?").to_string(),
+                    value: field.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The all-numeric result tables of a run, checked by [`write_atomic`].
+pub const NUMERIC_CSV: &[&str] = &["path.csv", "profiles.csv"];
+
+/// Write `contents` to `dir/name` atomically (temporary file, then rename). The result
+/// tables of a run ([`NUMERIC_CSV`]) are checked first: a non-finite value is never
+/// written into them.
+pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
+    if NUMERIC_CSV.contains(&name) {
+        ensure_finite_csv(name, contents)?;
+    }
+    write_unchecked(dir, name, contents)
+}
+
+/// [`write_atomic`] for contents already checked.
+fn write_unchecked(dir: &Path, name: &str, contents: &str) -> Result<()> {
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let dst = dir.join(name);
+    std::fs::write(&tmp, contents).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, &dst).map_err(|e| Error::io(&dst, e))
+}
+
+/// A CSV writer into memory that writes no header of its own (headers are written as
+/// records, so that a table without rows still has one).
+fn csv_writer(capacity: usize) -> csv::Writer<Vec<u8>> {
+    csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(Vec::with_capacity(capacity))
+}
+
+fn csv_error(e: impl std::fmt::Display) -> Error {
+    Error::Inadmissible(format!("CSV serialization: {e}"))
+}
+
+/// The CSV record of the given fields (quoted where needed), without a line end.
+pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
+    let mut w = csv_writer(0);
+    w.write_record(fields.iter().map(|f| f.as_ref()))
+        .map_err(csv_error)?;
+    finish(w)
+}
+
+/// One serde-serialized CSV row (fields in declaration order; nested structs and
+/// sequences are flattened into the row), without a line end.
+pub fn csv_row<T: Serialize>(row: &T) -> Result<String> {
+    let mut w = csv_writer(0);
+    w.serialize(row).map_err(csv_error)?;
+    finish(w)
+}
+
+fn finish(w: csv::Writer<Vec<u8>>) -> Result<String> {
+    let bytes = w.into_inner().map_err(csv_error)?;
+    let mut s = String::from_utf8(bytes).map_err(csv_error)?;
+    while s.ends_with(['\n', '\r']) {
+        s.pop();
+    }
+    Ok(s)
+}
+
+/// CSV text of `rows` under the header `columns` (comma-separated names; written even
+/// when there are no rows), one serde-serialized row per line.
+pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
+    let mut w = csv_writer(64 * (rows.len() + 1));
+    w.write_record(columns.split(',')).map_err(csv_error)?;
+    for r in rows {
+        w.serialize(r).map_err(csv_error)?;
+    }
+    let bytes = w.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(csv_error)
+}
+
+/// TOML text of a value.
+pub fn toml_text<T: Serialize>(value: &T) -> Result<String> {
+    toml::to_string(value).map_err(|e| Error::Inadmissible(format!("TOML serialization: {e}")))
+}
+
+/// Pretty JSON text of a value, with a final newline.
+pub fn json_text<T: Serialize>(value: &T) -> Result<String> {
+    serde_json::to_string_pretty(value)
+        .map(|s| s + "\n")
+        .map_err(|e| Error::Inadmissible(format!("JSON serialization: {e}")))
+}
+
+/// The contents of `run.toml`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunMeta {
+    /// The braidmesh version that wrote the folder.
+    pub braidmesh_version: String,
+    /// The scene's name.
+    pub scene: String,
+    /// `"complete"` or `"failed"`.
+    pub status: String,
+    /// Levels the scene asks for.
+    pub levels_requested: usize,
+    /// Levels solved (rows of `path.csv`).
+    pub levels_solved: usize,
+    /// Newton iterations over the path.
+    pub newton_iterations: u64,
+    /// Wall time of the path's solves, in s.
+    pub solve_seconds: f64,
+    /// Wall time of the whole run (solves and reports), in s.
+    pub total_seconds: f64,
+    /// The problem's size and the effects simulated.
+    pub problem: String,
+    /// The failure message, if the path stopped early.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+    /// The level that failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure_level: Option<usize>,
+    /// The reachable range, when the run computed it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reach: Option<ReachableRange>,
+}
+
+impl RunMeta {
+    /// The metadata of a run.
+    pub fn of(result: &RunResult) -> Self {
+        RunMeta {
+            braidmesh_version: env!("CARGO_PKG_VERSION").to_string(),
+            scene: result.scene.clone(),
+            status: if result.failure.is_some() {
+                "failed"
+            } else {
+                "complete"
+            }
+            .to_string(),
+            levels_requested: result.levels_requested,
+            levels_solved: result.rows.len(),
+            newton_iterations: result.newton_iterations,
+            solve_seconds: result.solve_seconds,
+            total_seconds: result.total_seconds,
+            problem: result.description.clone(),
+            failure: result.failure.as_ref().map(|f| f.message.clone()),
+            failure_level: result.failure.as_ref().map(|f| f.level),
+            reach: result.reach,
+        }
+    }
+}
+
+/// The text of `path.csv`: one row per level under [`PATH_COLUMNS`] for a density with
+/// the default energy parts, else with the three part columns replaced by
+/// `energy_<name>_J` for each of the density's parts
+/// ([`crate::run::report::path_columns`]).
+pub fn path_csv(result: &RunResult) -> Result<String> {
+    let default: Vec<String> = DEFAULT_PARTS.iter().map(|s| s.to_string()).collect();
+    if result.part_names == default && result.sensitivity_keys.is_empty() {
+        return csv_text::<LevelRow>(PATH_COLUMNS, &result.rows);
+    }
+    let mut columns = path_columns(&result.part_names);
+    columns.extend(
+        result
+            .sensitivity_keys
+            .iter()
+            .map(|k| crate::run::sensitivities::column_of(k)),
+    );
+    let first = PATH_COLUMNS
+        .split(',')
+        .position(|c| c == "energy_bend1_J")
+        .unwrap_or(0);
+    let mut w = csv_writer(64 * (result.rows.len() + 1));
+    w.write_record(&columns).map_err(csv_error)?;
+    for (i, (r, parts)) in result.rows.iter().zip(&result.part_energies).enumerate() {
+        // The serde row (numbers only, no quoting), with the parts spliced in and the
+        // sensitivities appended.
+        let line = csv_row(r)?;
+        let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
+        fields.splice(first..first + 3, parts.iter().map(|v| format!("{v:e}")));
+        if let Some(s) = result.sensitivities.get(i) {
+            fields.extend(s.iter().map(|v| format!("{v:e}")));
+        }
+        w.write_record(&fields).map_err(csv_error)?;
+    }
+    let bytes = w.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(csv_error)
+}
+
+/// Write the result folder of a run into `dir` (which [`prepare_dir`] made ready):
+/// `scene.toml` (the scene with every default written out), `path.csv`, `profiles.csv`,
+/// `metrics.json` (when the run has metrics) and `run.toml`, each atomically, after
+/// removing the run files of an earlier run. The numeric tables are checked first: a
+/// non-finite value is an error and nothing is replaced.
+pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
+    let scene_text = toml_text(&scene.with_defaults()?)?;
+    let path = path_csv(result)?;
+    ensure_finite_csv("path.csv", &path)?;
+    let points: Vec<&ProfilePoint> = result.profiles.iter().flat_map(|p| &p.points).collect();
+    let profiles = csv_text(PROFILE_COLUMNS, &points)?;
+    ensure_finite_csv("profiles.csv", &profiles)?;
+    let metrics = result.metrics.as_ref().map(json_text).transpose()?;
+    let meta = toml_text(&RunMeta::of(result))?;
+    clear_run_files(dir)?;
+    write_unchecked(dir, "scene.toml", &scene_text)?;
+    write_unchecked(dir, "path.csv", &path)?;
+    write_unchecked(dir, "profiles.csv", &profiles)?;
+    if let Some(m) = metrics {
+        write_unchecked(dir, "metrics.json", &m)?;
+    }
+    write_unchecked(dir, "run.toml", &meta)
+}

@@ -1,0 +1,1161 @@
+//! Scene files (TOML): what to simulate, in user units (mm, N, GPa, degrees).
+//!
+//! Unknown keys are errors. [`Scene::resolve`] checks every field and produces a
+//! [`Resolved`] scene in SI units and radians, with all defaults filled in.
+
+pub mod input_errors;
+pub mod keys;
+
+use crate::discretization::{Ends, PhiMode};
+use crate::error::{Error, Result};
+use crate::discretization::LockFront;
+use serde::{Deserialize, Serialize};
+
+/// A scene as written in the TOML file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Scene name, also the default output folder name (required; non-empty, no `/`, `\`
+    /// or leading `.`).
+    pub name: String,
+    /// `[mesh]`: geometry of the undeformed tube (required).
+    pub mesh: Mesh,
+    /// `[fiber]`: the fiber section or its stiffnesses B1 = B2, B3 (required).
+    pub fiber: Fiber,
+    /// `[model]`: frame hypothesis, end conditions and energy density (all defaulted, see
+    /// [`Model`]).
+    #[serde(default)]
+    pub model: Model,
+    /// `[discretization]`: B-spline coefficients and quadrature (all defaulted, see
+    /// [`DiscretizationSpec`]).
+    #[serde(default)]
+    pub discretization: DiscretizationSpec,
+    /// `[loading]`: load control, final load and number of levels (all defaulted, see
+    /// [`Loading`]).
+    #[serde(default)]
+    pub loading: Loading,
+    /// `[output]`: θ probe position and profiles (all defaulted, see [`Output`]).
+    #[serde(default)]
+    pub output: Output,
+    /// `[solver]`: tolerances and iteration limits (all defaulted, see [`SolverSpec`]).
+    #[serde(default)]
+    pub solver: SolverSpec,
+}
+
+/// `[mesh]`: geometry of the undeformed tube.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Mesh {
+    /// Initial radius R0 (mm).
+    pub radius_mm: f64,
+    /// Free length H0 (mm).
+    pub height_mm: f64,
+    /// Number of fibers Nf (even: pairs of opposite chirality).
+    pub fibers: i64,
+    /// Initial braiding angle θ0 (deg), measured from the parallels.
+    pub braid_angle_deg: f64,
+    /// Locking angle θmin (deg); default 90° − θ0 (the paper's choice).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_min_deg: Option<f64>,
+    /// Largest braiding angle θmax (deg); default θ0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta_max_deg: Option<f64>,
+}
+
+/// `[fiber]`: either the section (diameter, Young's modulus, Poisson ratio) or the
+/// stiffnesses directly.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Fiber {
+    /// Fiber diameter d in mm (section form, with `young_modulus_gpa` and
+    /// `poisson_ratio`): B1 = B2 = E π d⁴ / 64 and B3 = B1 / (1 + ν). No default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_mm: Option<f64>,
+    /// Young's modulus E of the fiber in GPa (section form). No default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub young_modulus_gpa: Option<f64>,
+    /// Poisson ratio ν of the fiber, in (−1, 0.5) (section form). No default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson_ratio: Option<f64>,
+    /// B1 = B2 (N m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bending_stiffness_nm2: Option<f64>,
+    /// B3 (N m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torsional_stiffness_nm2: Option<f64>,
+}
+
+/// `[model]`.
+///
+/// Unknown keys are errors here too, from [`Scene::resolve`]: the only other key allowed
+/// is the table `[model.<name>]` of a registered density named by `energy`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Model {
+    /// Whether the misalignment φ is a field ([`PhiMode`]); default `"zero"` (φ ≡ 0, the
+    /// paper's Darboux hypothesis).
+    #[serde(default = "default_phi")]
+    pub phi: PhiMode,
+    /// End conditions at v = 0 and v = H0 ([`Ends`]); default `"clamped"`.
+    #[serde(default = "default_ends")]
+    pub ends: Ends,
+    /// The energy density W: `"quadratic"` (the paper's) or `"superquadratic"` (then
+    /// `[model.superquadratic]`).
+    #[serde(default = "default_energy")]
+    pub energy: EnergyChoice,
+    /// `[model.superquadratic]`: the quartic coefficients; required with
+    /// `energy = "superquadratic"` and not allowed otherwise. No default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub superquadratic: Option<SuperquadraticSpec>,
+    /// `[model.<name>]`: the parameters (SI units) of the registered density named by
+    /// `energy` ([`crate::model::registry::Registry`]); any other key here is an error.
+    #[serde(flatten, default, skip_serializing_if = "toml::Table::is_empty")]
+    pub tables: toml::Table,
+}
+
+/// `[model.superquadratic]`: W = Σ ½ Bᵢ Δuᵢ² + ¼ Cᵢ Δuᵢ⁴.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SuperquadraticSpec {
+    /// Quartic coefficients [C1, C2, C3] in N m⁴.
+    pub quartic_nm4: [f64; 3],
+}
+
+fn default_phi() -> PhiMode {
+    PhiMode::Zero
+}
+fn default_ends() -> Ends {
+    Ends::Clamped
+}
+fn default_energy() -> EnergyChoice {
+    EnergyChoice::Quadratic
+}
+
+/// `[model] energy`: the density a scene names, a built-in one or one registered by name
+/// ([`crate::model::registry::Registry`]; checked by [`Scene::resolve`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(from = "String", into = "String")]
+pub enum EnergyChoice {
+    /// `"quadratic"`: the paper's quadratic W ([`crate::model::energy::Quadratic`]).
+    Quadratic,
+    /// `"superquadratic"`: quadratic plus quartic terms
+    /// ([`crate::model::energy::Superquadratic`]).
+    Superquadratic,
+    /// Any other name: a registered density, with its parameters in `[model.<name>]`.
+    Custom(String),
+}
+
+impl From<String> for EnergyChoice {
+    fn from(s: String) -> Self {
+        match s.as_str() {
+            "quadratic" => EnergyChoice::Quadratic,
+            "superquadratic" => EnergyChoice::Superquadratic,
+            _ => EnergyChoice::Custom(s),
+        }
+    }
+}
+
+impl From<EnergyChoice> for String {
+    fn from(e: EnergyChoice) -> Self {
+        match e {
+            EnergyChoice::Quadratic => "quadratic".into(),
+            EnergyChoice::Superquadratic => "superquadratic".into(),
+            EnergyChoice::Custom(s) => s,
+        }
+    }
+}
+
+impl Default for Model {
+    fn default() -> Self {
+        Model {
+            phi: default_phi(),
+            ends: default_ends(),
+            energy: default_energy(),
+            superquadratic: None,
+            tables: toml::Table::new(),
+        }
+    }
+}
+
+/// `[discretization]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DiscretizationSpec {
+    /// B-spline coefficients per field (default 43).
+    #[serde(default = "default_coefficients")]
+    pub coefficients: i64,
+    /// Gauss–Legendre points per knot span (default 3).
+    #[serde(default = "default_quadrature")]
+    pub quadrature_points: i64,
+    /// How the lock fronts are discretized: `"fitted"` (knots at the fronts, the default)
+    /// or `"coefficient_bounds"` (bounds on the coefficients of uniform knots, the paper's).
+    #[serde(default)]
+    pub lock_front: LockFront,
+}
+fn default_coefficients() -> i64 {
+    43
+}
+fn default_quadrature() -> i64 {
+    3
+}
+impl Default for DiscretizationSpec {
+    fn default() -> Self {
+        DiscretizationSpec {
+            coefficients: default_coefficients(),
+            quadrature_points: default_quadrature(),
+            lock_front: LockFront::default(),
+        }
+    }
+}
+
+/// Load control.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Control {
+    /// Prescribed top-base displacement (Eq. 30); the force is the multiplier.
+    Displacement,
+    /// Prescribed axial force (Eq. 29); the displacement is the output.
+    Force,
+    /// Prescribed pressure ramp (`final_pressure_kpa`), the top end held by `axial`.
+    Pressure,
+    /// Prescribed volume change (`final_volume_change_ml`, a syringe pump), the top end
+    /// held by `axial`; the pressure is its multiplier.
+    Volume,
+}
+
+/// How a force- or pressure-controlled path is followed (`loading.continuation`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Continuation {
+    /// Pseudo-arclength in the load: passes folds and follows unstable branches (the
+    /// default for `control = "force"` and `control = "pressure"`, with either axial
+    /// condition). `control = "volume"` is followed level by level: a prescribed volume
+    /// passes the limit points of the pressure (its multiplier) as a prescribed height
+    /// passes those of the force, and the volume itself is monotone along the paths of
+    /// this physics.
+    Arclength,
+    /// One solve per prescribed load level; a snap-through stops the path (the default
+    /// otherwise).
+    Levels,
+}
+
+/// What holds the top end under pressure or volume control (`loading.axial`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AxialKind {
+    /// The height is held at $H_0$ − `displacement_mm` (the isometric test).
+    Height,
+    /// A constant axial force `force_n` (0: free, the isotonic test).
+    Force,
+}
+
+/// The resolved axial condition of a pressure- or volume-controlled path, in SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AxialHold {
+    /// The height is held at $H_0 - \delta$ (δ in m).
+    Height(f64),
+    /// A constant compressive force (N).
+    Force(f64),
+}
+
+/// `[loading]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Loading {
+    /// What the path prescribes ([`Control`]); default `"displacement"`.
+    #[serde(default = "default_control")]
+    pub control: Control,
+    /// Final shortening in mm (negative: extension); default 50 under displacement control.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_displacement_mm: Option<f64>,
+    /// Final compressive force (N) under force control.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_force_n: Option<f64>,
+    /// Pressure (kPa, internal positive) held along a displacement- or force-controlled
+    /// path; default 0 (no pressure load).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_kpa: Option<f64>,
+    /// Final pressure (kPa, internal positive) with `control = "pressure"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_pressure_kpa: Option<f64>,
+    /// Final change of the enclosed volume (ml) with `control = "volume"`, from the
+    /// unpressurized state under the axial condition; its multiplier is the pressure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_volume_change_ml: Option<f64>,
+    /// What holds the top end with `control = "pressure" | "volume"`; default `"height"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axial: Option<AxialKind>,
+    /// Held shortening (mm) with `axial = "height"`; default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub displacement_mm: Option<f64>,
+    /// Held compressive force (N) with `axial = "force"`; default 0 (free ends).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_n: Option<f64>,
+    /// `"arclength"` (default with `control = "force"`, and with `control = "pressure"`
+    /// and `axial = "force"`: through folds) or `"levels"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub continuation: Option<Continuation>,
+    /// Number of levels, including the unloaded one (default 41).
+    #[serde(default = "default_levels")]
+    pub levels: i64,
+}
+fn default_control() -> Control {
+    Control::Displacement
+}
+fn default_levels() -> i64 {
+    41
+}
+impl Default for Loading {
+    fn default() -> Self {
+        Loading {
+            control: default_control(),
+            final_displacement_mm: None,
+            final_force_n: None,
+            pressure_kpa: None,
+            final_pressure_kpa: None,
+            final_volume_change_ml: None,
+            axial: None,
+            displacement_mm: None,
+            force_n: None,
+            continuation: None,
+            levels: default_levels(),
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// θ is reported at v = probe_v_fraction · H0 (default 0.36, where the paper measures).
+    #[serde(default = "default_probe")]
+    pub probe_v_fraction: f64,
+    /// Displacements (mm) at which profiles are written (nearest level).
+    #[serde(default = "default_profiles")]
+    pub profiles_at_mm: Vec<f64>,
+    /// Points per profile (default 201).
+    #[serde(default = "default_profile_points")]
+    pub profile_points: i64,
+    /// Design parameters whose exact force sensitivities $dF/dp$ are written as the
+    /// `path.csv` columns `dforce_d_<key>` (default none; the keys of
+    /// [`crate::run::sensitivities::SENSITIVITY_KEYS`], and `model.<name>.<parameter>` of a
+    /// registered density that gives [`crate::EnergyDensity::parametric_density`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sensitivities: Vec<String>,
+}
+fn default_probe() -> f64 {
+    0.36
+}
+fn default_profiles() -> Vec<f64> {
+    vec![0.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+}
+fn default_profile_points() -> i64 {
+    201
+}
+impl Default for Output {
+    fn default() -> Self {
+        Output {
+            probe_v_fraction: default_probe(),
+            profiles_at_mm: default_profiles(),
+            profile_points: default_profile_points(),
+            sensitivities: Vec::new(),
+        }
+    }
+}
+
+/// `[solver]`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Projected-gradient tolerance, scaled units (energy / (N_f B₁/R₀) per radian).
+    #[serde(default = "default_gtol")]
+    pub gradient_tolerance: f64,
+    /// Height tolerance relative to H0.
+    #[serde(default = "default_htol")]
+    pub height_tolerance: f64,
+    /// Newton iterations allowed per inner solve.
+    #[serde(default = "default_max_newton")]
+    pub max_newton_iterations: i64,
+    /// With `lock_front = "fitted"`: the front iteration of a level stops at a front step
+    /// below this, relative to H0.
+    #[serde(default = "default_front_tol")]
+    pub front_tolerance: f64,
+}
+fn default_front_tol() -> f64 {
+    1e-9
+}
+fn default_gtol() -> f64 {
+    1e-9
+}
+fn default_htol() -> f64 {
+    1e-10
+}
+fn default_max_newton() -> i64 {
+    200
+}
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            gradient_tolerance: default_gtol(),
+            height_tolerance: default_htol(),
+            max_newton_iterations: default_max_newton(),
+            front_tolerance: default_front_tol(),
+        }
+    }
+}
+
+/// A checked scene in SI units and radians, with every default filled in.
+///
+/// Only [`Scene::resolve`] makes one, so every value in it has passed validation: the
+/// fields are read through methods of the same name and cannot be changed. To change a
+/// setting, edit the [`Scene`] (in the file's units) and resolve it again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resolved {
+    pub(crate) name: String,
+    pub(crate) radius: f64,
+    pub(crate) height: f64,
+    pub(crate) fibers: usize,
+    pub(crate) theta0: f64,
+    pub(crate) theta_min: f64,
+    pub(crate) theta_max: f64,
+    pub(crate) stiffness: [f64; 3],
+    pub(crate) quartic: Option<[f64; 3]>,
+    pub(crate) custom: Option<crate::model::registry::Custom>,
+    pub(crate) phi: PhiMode,
+    pub(crate) ends: Ends,
+    pub(crate) coefficients: usize,
+    pub(crate) quadrature_points: usize,
+    pub(crate) lock_front: LockFront,
+    pub(crate) control: Control,
+    pub(crate) final_load: f64,
+    pub(crate) pressure: f64,
+    pub(crate) axial: Option<AxialHold>,
+    pub(crate) continuation: Continuation,
+    pub(crate) levels: usize,
+    pub(crate) probe_v_fraction: f64,
+    pub(crate) profiles_at: Vec<f64>,
+    pub(crate) profile_points: usize,
+    pub(crate) gradient_tolerance: f64,
+    pub(crate) height_tolerance: f64,
+    pub(crate) max_newton: u64,
+    pub(crate) front_tolerance: f64,
+    pub(crate) section: Option<[f64; 3]>,
+    pub(crate) sensitivities: Vec<String>,
+    /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$: −1 and 1 where the
+    /// bounds are the defaults 90° − θ0 and θ0, 0 where the scene gives them.
+    pub(crate) theta_bound_rates: [f64; 2],
+}
+
+impl Resolved {
+    /// Scene name (also the default output folder name).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Initial radius $R_0$ in m.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+    /// Free length $H_0$ in m.
+    pub fn height(&self) -> f64 {
+        self.height
+    }
+    /// Number of fibers $N_f$ (even).
+    pub fn fibers(&self) -> usize {
+        self.fibers
+    }
+    /// Initial braiding angle $\theta_0$ in rad.
+    pub fn theta0(&self) -> f64 {
+        self.theta0
+    }
+    /// Locking angle $\theta_\mathrm{min}$ in rad ($0 < \theta_\mathrm{min} < \theta_0$).
+    pub fn theta_min(&self) -> f64 {
+        self.theta_min
+    }
+    /// Largest braiding angle $\theta_\mathrm{max}$ in rad ($\theta_0 \le \theta_\mathrm{max} < \pi/2$).
+    pub fn theta_max(&self) -> f64 {
+        self.theta_max
+    }
+    /// Rod stiffnesses $B_1, B_2, B_3$ in N m².
+    pub fn stiffness(&self) -> [f64; 3] {
+        self.stiffness
+    }
+    /// Quartic coefficients $C_1, C_2, C_3$ in N m⁴ when the density is superquadratic.
+    pub fn quartic(&self) -> Option<[f64; 3]> {
+        self.quartic
+    }
+    /// The registered density the scene names, built from its `[model.<name>]` table
+    /// (SI units); `None` for the built-in ones.
+    pub fn custom_density(&self) -> Option<&crate::model::registry::Custom> {
+        self.custom.as_ref()
+    }
+    /// Whether φ is a field ([`PhiMode`]).
+    pub fn phi(&self) -> PhiMode {
+        self.phi
+    }
+    /// End conditions ([`Ends`]).
+    pub fn ends(&self) -> Ends {
+        self.ends
+    }
+    /// B-spline coefficients per field.
+    pub fn coefficients(&self) -> usize {
+        self.coefficients
+    }
+    /// Gauss–Legendre points per knot span.
+    pub fn quadrature_points(&self) -> usize {
+        self.quadrature_points
+    }
+    /// How the lock fronts are discretized (`discretization.lock_front`).
+    pub fn lock_front(&self) -> LockFront {
+        self.lock_front
+    }
+    /// What the path prescribes ([`Control`]).
+    pub fn control(&self) -> Control {
+        self.control
+    }
+    /// Final displacement in m (displacement control), final force in N (force control),
+    /// final pressure in Pa (pressure control) or final volume change in m³ (volume control).
+    pub fn final_load(&self) -> f64 {
+        self.final_load
+    }
+    /// Pressure in Pa held along a displacement- or force-controlled path (0: none).
+    pub fn pressure(&self) -> f64 {
+        self.pressure
+    }
+    /// How the path is followed ([`Continuation`]).
+    pub fn continuation(&self) -> Continuation {
+        self.continuation
+    }
+    /// The axial condition under pressure or volume control (`None` otherwise).
+    pub fn axial(&self) -> Option<AxialHold> {
+        self.axial
+    }
+    /// Number of load levels, including the unloaded one.
+    pub fn levels(&self) -> usize {
+        self.levels
+    }
+    /// Where θ is probed, as a fraction of $H_0$.
+    pub fn probe_v_fraction(&self) -> f64 {
+        self.probe_v_fraction
+    }
+    /// Displacements (m) at which profiles are reported (nearest level).
+    pub fn profiles_at(&self) -> &[f64] {
+        &self.profiles_at
+    }
+    /// Points per profile.
+    pub fn profile_points(&self) -> usize {
+        self.profile_points
+    }
+    /// Projected-gradient tolerance (scaled units).
+    pub fn gradient_tolerance(&self) -> f64 {
+        self.gradient_tolerance
+    }
+    /// Height tolerance relative to $H_0$.
+    pub fn height_tolerance(&self) -> f64 {
+        self.height_tolerance
+    }
+    /// Newton iterations allowed per inner solve.
+    pub fn max_newton(&self) -> u64 {
+        self.max_newton
+    }
+    /// Front step tolerance of the fitted lock fronts, relative to $H_0$.
+    pub fn front_tolerance(&self) -> f64 {
+        self.front_tolerance
+    }
+    /// The keys of `[output] sensitivities` (validated).
+    pub fn sensitivities(&self) -> &[String] {
+        &self.sensitivities
+    }
+    /// The fiber section (diameter in m, Young's modulus in Pa, Poisson ratio) when the
+    /// scene gives it (rather than the stiffnesses).
+    pub fn section(&self) -> Option<[f64; 3]> {
+        self.section
+    }
+}
+
+/// The most B-spline coefficients per field (clamped, pinned and free ends): the paper
+/// case converges at n = 1000 with the default tolerances and fails from n ≈ 1400.
+pub const MAX_COEFFICIENTS: usize = 1000;
+
+/// The most B-spline coefficients per field with periodic ends (whose Hessian is dense in
+/// its corners: a level at n = 400 takes seconds, at n = 1000 minutes).
+pub const MAX_COEFFICIENTS_PERIODIC: usize = 400;
+
+/// The largest `solver.height_tolerance` a scene may give (relative to H0).
+pub const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
+
+/// The largest `solver.front_tolerance` a scene may give (relative to H0).
+pub const MAX_FRONT_TOLERANCE: f64 = 1e-3;
+
+/// Check a name used as a folder name (a scene's, a sweep's or a design's): not empty,
+/// no `/`, backslash, leading `.` or control characters (newlines).
+pub fn check_folder_name(field: &str, name: &str) -> Result<()> {
+    if name.trim().is_empty() {
+        return Err(Error::field(field, "must not be empty"));
+    }
+    if name.contains(['/', '\\']) || name.starts_with('.') || name.chars().any(char::is_control) {
+        return Err(Error::field(
+            field,
+            "is used as a folder name: no '/', '\\', leading '.' or control characters (newlines, tabs)",
+        ));
+    }
+    Ok(())
+}
+
+fn finite(field: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::field(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+fn positive(field: &str, v: f64) -> Result<f64> {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::field(field, format!("must be > 0, got {v}")))
+    }
+}
+
+impl Scene {
+    /// Parse a scene from TOML text; `origin` names the file in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Scene> {
+        toml::from_str(text).map_err(|e| Error::SceneParse {
+            path: origin.to_string(),
+            message: crate::scene::input_errors::describe(text, e.message(), e.span()),
+        })
+    }
+
+    /// Read and parse a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Scene::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The scene with every default written out (what `scene.toml` in a result folder holds).
+    pub fn with_defaults(&self) -> Result<Scene> {
+        let r = self.resolve()?;
+        let mut s = self.clone();
+        s.mesh.theta_min_deg = Some(r.theta_min.to_degrees());
+        s.mesh.theta_max_deg = Some(r.theta_max.to_degrees());
+        match r.control {
+            Control::Displacement => s.loading.final_displacement_mm = Some(r.final_load * 1e3),
+            Control::Force => s.loading.final_force_n = Some(r.final_load),
+            Control::Pressure => s.loading.final_pressure_kpa = Some(r.final_load * 1e-3),
+            Control::Volume => s.loading.final_volume_change_ml = Some(r.final_load * 1e6),
+        }
+        if r.control == Control::Force
+            || (r.control == Control::Pressure && matches!(r.axial, Some(AxialHold::Force(_))))
+        {
+            s.loading.continuation = Some(r.continuation);
+        }
+        match r.axial {
+            Some(AxialHold::Height(d)) => {
+                s.loading.axial = Some(AxialKind::Height);
+                s.loading.displacement_mm = Some(d * 1e3);
+            }
+            Some(AxialHold::Force(f)) => {
+                s.loading.axial = Some(AxialKind::Force);
+                s.loading.force_n = Some(f);
+            }
+            None => {}
+        }
+        Ok(s)
+    }
+
+    /// Serialize to TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The registered density named by `[model] energy`, built from `[model.<name>]` with
+    /// the installed registry ([`crate::model::registry::Registry::install`]); checks that
+    /// `[model]` holds no other key.
+    fn custom_density(&self) -> Result<Option<crate::model::registry::Custom>> {
+        let own = match &self.model.energy {
+            EnergyChoice::Custom(name) => Some(name.as_str()),
+            _ => None,
+        };
+        let registry = crate::model::registry::Registry::installed();
+        if let Some(name) = own {
+            if !registry.names().iter().any(|n| n == name) {
+                return registry.build(name, &toml::Table::new()).map(Some);
+            }
+        }
+        for (key, value) in &self.model.tables {
+            if Some(key.as_str()) != own {
+                let reason = if value.is_table() {
+                    match own {
+                        Some(n) => format!("unknown table: model.energy is \"{n}\", whose parameters go in [model.{n}]"),
+                        None => "unknown table: only a registered density named by model.energy has a [model.<name>] table".to_string(),
+                    }
+                } else {
+                    "unknown field, expected one of `phi`, `ends`, `energy`, `superquadratic` or the table of a registered density".to_string()
+                };
+                return Err(Error::field(format!("model.{key}"), reason));
+            }
+        }
+        let Some(name) = own else { return Ok(None) };
+        let table = match self.model.tables.get(name) {
+            None => toml::Table::new(),
+            Some(toml::Value::Table(t)) => t.clone(),
+            Some(_) => {
+                return Err(Error::field(
+                    format!("model.{name}"),
+                    "must be a table of the density's parameters",
+                ))
+            }
+        };
+        registry.build(name, &table).map(Some)
+    }
+
+    /// Check every field and convert to SI units.
+    pub fn resolve(&self) -> Result<Resolved> {
+        let m = &self.mesh;
+        check_folder_name("name", &self.name)?;
+        let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
+        let height = positive("mesh.height_mm", m.height_mm)? * 1e-3;
+        if m.fibers < 2 || m.fibers % 2 != 0 {
+            return Err(Error::field(
+                "mesh.fibers",
+                format!(
+                    "must be an even number ≥ 2 (pairs of opposite chirality), got {}",
+                    m.fibers
+                ),
+            ));
+        }
+        let t0 = finite("mesh.braid_angle_deg", m.braid_angle_deg)?;
+        if !(t0 > 0.0 && t0 < 90.0) {
+            return Err(Error::field(
+                "mesh.braid_angle_deg",
+                format!("must be in (0, 90) degrees, got {t0}"),
+            ));
+        }
+        let tmin = match m.theta_min_deg {
+            Some(v) => finite("mesh.theta_min_deg", v)?,
+            None if t0 > 45.0 => 90.0 - t0,
+            None => {
+                return Err(Error::field(
+                    "mesh.theta_min_deg",
+                    format!(
+                        "the default 90° − θ0 = {} is not below θ0 = {t0}°: set it explicitly",
+                        90.0 - t0
+                    ),
+                ))
+            }
+        };
+        if !(tmin > 0.0 && tmin < t0) {
+            return Err(Error::field(
+                "mesh.theta_min_deg",
+                format!("must be in (0, braid_angle_deg = {t0}) degrees, got {tmin}"),
+            ));
+        }
+        let tmax = match m.theta_max_deg {
+            Some(v) => finite("mesh.theta_max_deg", v)?,
+            None => t0,
+        };
+        if !(tmax >= t0 && tmax < 90.0) {
+            return Err(Error::field(
+                "mesh.theta_max_deg",
+                format!("must be in [braid_angle_deg = {t0}, 90) degrees, got {tmax}"),
+            ));
+        }
+        let f = &self.fiber;
+        let section =
+            f.diameter_mm.is_some() || f.young_modulus_gpa.is_some() || f.poisson_ratio.is_some();
+        let direct = f.bending_stiffness_nm2.is_some() || f.torsional_stiffness_nm2.is_some();
+        let mut section_values = None;
+        let stiffness = match (section, direct) {
+            (true, true) => {
+                return Err(Error::field(
+                    "fiber",
+                    "give either diameter_mm, young_modulus_gpa, poisson_ratio or bending_stiffness_nm2, torsional_stiffness_nm2, not both",
+                ))
+            }
+            (false, false) => {
+                return Err(Error::field(
+                    "fiber",
+                    "missing: give diameter_mm, young_modulus_gpa and poisson_ratio (or bending_stiffness_nm2 and torsional_stiffness_nm2)",
+                ))
+            }
+            (true, false) => {
+                let need = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| Error::field(format!("fiber.{name}"), "missing (needed with the fiber section)"))
+                };
+                let d = positive("fiber.diameter_mm", need("diameter_mm", f.diameter_mm)?)? * 1e-3;
+                let e = positive("fiber.young_modulus_gpa", need("young_modulus_gpa", f.young_modulus_gpa)?)? * 1e9;
+                let nu = finite("fiber.poisson_ratio", need("poisson_ratio", f.poisson_ratio)?)?;
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err(Error::field("fiber.poisson_ratio", format!("must be in (-1, 0.5), got {nu}")));
+                }
+                if !e.is_finite() {
+                    return Err(Error::field(
+                        "fiber.young_modulus_gpa",
+                        format!("{e:e} Pa is outside double precision: use a physical value"),
+                    ));
+                }
+                section_values = Some([d, e, nu]);
+                crate::model::energy::section_stiffness(d, e, nu)
+            }
+            (false, true) => {
+                let b = positive(
+                    "fiber.bending_stiffness_nm2",
+                    f.bending_stiffness_nm2
+                        .ok_or_else(|| Error::field("fiber.bending_stiffness_nm2", "missing"))?,
+                )?;
+                let t = positive(
+                    "fiber.torsional_stiffness_nm2",
+                    f.torsional_stiffness_nm2
+                        .ok_or_else(|| Error::field("fiber.torsional_stiffness_nm2", "missing"))?,
+                )?;
+                [b, b, t]
+            }
+        };
+        // Products of huge or tiny inputs must stay within double precision.
+        let section_field = if section {
+            "fiber.diameter_mm"
+        } else {
+            "fiber.bending_stiffness_nm2"
+        };
+        for (i, b) in stiffness.iter().enumerate() {
+            if !(b.is_normal() && b.is_finite()) {
+                let what = if section {
+                    "with fiber.young_modulus_gpa, E π d⁴/64"
+                } else {
+                    "the stiffness"
+                };
+                return Err(Error::field(
+                    if section || i < 2 { section_field } else { "fiber.torsional_stiffness_nm2" },
+                    format!("{what} = {b:e} N m² is outside double precision (overflow or underflow): use a physical value"),
+                ));
+            }
+        }
+        // The solver's force and energy scales, Nf B1 / R0² and Nf B1 / R0.
+        let force_scale = m.fibers as f64 * stiffness[0] / (radius * radius);
+        if !(force_scale.is_normal() && (stiffness[0] / radius).is_normal()) {
+            return Err(Error::field(
+                "mesh.radius_mm",
+                format!(
+                    "with the fiber stiffness {:e} N m², the force scale Nf B1 / R0² = {force_scale:e} N is outside double precision: use a physical radius",
+                    stiffness[0]
+                ),
+            ));
+        }
+        let quartic =
+            match (&self.model.energy, &self.model.superquadratic) {
+                (EnergyChoice::Custom(_), None) => None,
+                (EnergyChoice::Custom(_), Some(_)) => {
+                    return Err(Error::field(
+                        "model.superquadratic",
+                        "given, but model.energy is not \"superquadratic\"",
+                    ))
+                }
+                (EnergyChoice::Quadratic, None) => None,
+                (EnergyChoice::Quadratic, Some(_)) => return Err(Error::field(
+                    "model.superquadratic",
+                    "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
+                )),
+                (EnergyChoice::Superquadratic, Some(s)) => {
+                    for (i, c) in s.quartic_nm4.iter().enumerate() {
+                        let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                        finite(&name, *c)?;
+                        if *c < 0.0 {
+                            return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                        }
+                    }
+                    Some(s.quartic_nm4)
+                }
+                (EnergyChoice::Superquadratic, None) => {
+                    return Err(Error::field(
+                        "model.superquadratic",
+                        "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+                    ))
+                }
+            };
+        let custom = self.custom_density()?;
+        let d = &self.discretization;
+        let min_n = self.model.ends.min_coefficients() as i64;
+        let max_n = if self.model.ends == Ends::Periodic {
+            MAX_COEFFICIENTS_PERIODIC
+        } else {
+            MAX_COEFFICIENTS
+        } as i64;
+        if d.coefficients < min_n || d.coefficients > max_n {
+            return Err(Error::field(
+                "discretization.coefficients",
+                format!(
+                    "must be in {min_n}..={max_n} for {} ends, got {} (above {max_n} the Newton solves no longer \
+                     converge reliably, or in reasonable time, at double precision: the bending Hessian's condition \
+                     number grows like n⁴{})",
+                    self.model.ends.as_str(),
+                    d.coefficients,
+                    if max_n == MAX_COEFFICIENTS_PERIODIC as i64 {
+                        ", and the periodic Hessian is not banded"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
+        let qmax = crate::discretization::quadrature::MAX_POINTS as i64;
+        if !(1..=qmax).contains(&d.quadrature_points) {
+            return Err(Error::field(
+                "discretization.quadrature_points",
+                format!("must be in 1..={qmax}, got {}", d.quadrature_points),
+            ));
+        }
+        let l = &self.loading;
+        if l.levels < 2 || l.levels > 1_000_000 {
+            return Err(Error::field(
+                "loading.levels",
+                format!("must be in 2..=1000000, got {}", l.levels),
+            ));
+        }
+        let only = |key: &str, set: bool, allowed: &str| -> Result<()> {
+            if set {
+                Err(Error::field(
+                    format!("loading.{key}"),
+                    format!("only allowed with {allowed}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let ramped = matches!(l.control, Control::Pressure | Control::Volume);
+        let pv = "control = \"pressure\" or \"volume\"";
+        if !ramped {
+            only("axial", l.axial.is_some(), pv)?;
+            only("displacement_mm", l.displacement_mm.is_some(), pv)?;
+            only("force_n", l.force_n.is_some(), pv)?;
+        } else {
+            only(
+                "pressure_kpa",
+                l.pressure_kpa.is_some(),
+                "control = \"displacement\" or \"force\" (the pressure is ramped or the multiplier)",
+            )?;
+        }
+        if l.control != Control::Pressure {
+            only(
+                "final_pressure_kpa",
+                l.final_pressure_kpa.is_some(),
+                "control = \"pressure\"",
+            )?;
+        }
+        if l.control != Control::Volume {
+            only(
+                "final_volume_change_ml",
+                l.final_volume_change_ml.is_some(),
+                "control = \"volume\"",
+            )?;
+        }
+        let pressure = finite("loading.pressure_kpa", l.pressure_kpa.unwrap_or(0.0))? * 1e3;
+        let axial = if ramped {
+            Some(match l.axial.unwrap_or(AxialKind::Height) {
+                AxialKind::Height => {
+                    only("force_n", l.force_n.is_some(), "axial = \"force\"")?;
+                    let d = finite("loading.displacement_mm", l.displacement_mm.unwrap_or(0.0))?;
+                    if d >= m.height_mm {
+                        return Err(Error::field(
+                            "loading.displacement_mm",
+                            format!("must be below the height {} mm, got {d}", m.height_mm),
+                        ));
+                    }
+                    AxialHold::Height(d * 1e-3)
+                }
+                AxialKind::Force => {
+                    only(
+                        "displacement_mm",
+                        l.displacement_mm.is_some(),
+                        "axial = \"height\"",
+                    )?;
+                    AxialHold::Force(finite("loading.force_n", l.force_n.unwrap_or(0.0))?)
+                }
+            })
+        } else {
+            None
+        };
+        if ramped {
+            only(
+                "final_displacement_mm",
+                l.final_displacement_mm.is_some(),
+                "control = \"displacement\" (use displacement_mm with axial = \"height\")",
+            )?;
+            only(
+                "final_force_n",
+                l.final_force_n.is_some(),
+                "control = \"force\" (use force_n with axial = \"force\")",
+            )?;
+        }
+        let continuation = match (l.control, l.continuation) {
+            (Control::Force | Control::Pressure, c) => c.unwrap_or(Continuation::Arclength),
+            (_, None | Some(Continuation::Levels)) => Continuation::Levels,
+            (_, Some(Continuation::Arclength)) => {
+                return Err(Error::field(
+                    "loading.continuation",
+                    "\"arclength\" is available with control = \"force\" and control = \"pressure\" only \
+                     (a prescribed volume passes the folds of the pressure level by level)",
+                ))
+            }
+        };
+        let final_load = match l.control {
+            Control::Pressure => {
+                finite(
+                    "loading.final_pressure_kpa",
+                    l.final_pressure_kpa.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_pressure_kpa",
+                            "missing (needed with control = \"pressure\")",
+                        )
+                    })?,
+                )? * 1e3
+            }
+            Control::Volume => {
+                finite(
+                    "loading.final_volume_change_ml",
+                    l.final_volume_change_ml.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_volume_change_ml",
+                            "missing (needed with control = \"volume\")",
+                        )
+                    })?,
+                )? * 1e-6
+            }
+            Control::Displacement => {
+                if l.final_force_n.is_some() {
+                    return Err(Error::field(
+                        "loading.final_force_n",
+                        "only allowed with control = \"force\"",
+                    ));
+                }
+                let dmm = finite(
+                    "loading.final_displacement_mm",
+                    l.final_displacement_mm.unwrap_or(50.0),
+                )?;
+                if dmm >= m.height_mm {
+                    return Err(Error::field(
+                        "loading.final_displacement_mm",
+                        format!("must be below the height {} mm, got {dmm}", m.height_mm),
+                    ));
+                }
+                dmm * 1e-3
+            }
+            Control::Force => {
+                if l.final_displacement_mm.is_some() {
+                    return Err(Error::field(
+                        "loading.final_displacement_mm",
+                        "only allowed with control = \"displacement\"",
+                    ));
+                }
+                finite(
+                    "loading.final_force_n",
+                    l.final_force_n.ok_or_else(|| {
+                        Error::field(
+                            "loading.final_force_n",
+                            "missing (needed with control = \"force\")",
+                        )
+                    })?,
+                )?
+            }
+        };
+        let o = &self.output;
+        let p = finite("output.probe_v_fraction", o.probe_v_fraction)?;
+        if !(0.0..=1.0).contains(&p) {
+            return Err(Error::field(
+                "output.probe_v_fraction",
+                format!("must be in [0, 1], got {p}"),
+            ));
+        }
+        let mut profiles_at = Vec::new();
+        for (i, v) in o.profiles_at_mm.iter().enumerate() {
+            profiles_at.push(finite(&format!("output.profiles_at_mm[{i}]"), *v)? * 1e-3);
+        }
+        if o.profile_points < 2 || o.profile_points > 1_000_000 {
+            return Err(Error::field(
+                "output.profile_points",
+                format!("must be in 2..=1000000, got {}", o.profile_points),
+            ));
+        }
+        keys::check_keys(
+            &o.sensitivities,
+            &keys::KeyContext {
+                section: section_values.is_some(),
+                superquadratic: quartic.is_some(),
+                custom: custom
+                    .as_ref()
+                    .map(|c| keys::Registered {
+                        name: c.registered_name(),
+                        parameters: crate::EnergyDensity::parameters(c)
+                            .into_iter()
+                            .map(|(n, _)| n)
+                            .collect(),
+                        parametric: c.parametric(),
+                    }),
+                displacement_control: l.control == Control::Displacement,
+            },
+        )?;
+        let s = &self.solver;
+        let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
+        let htol = positive("solver.height_tolerance", s.height_tolerance)?;
+        if htol > MAX_HEIGHT_TOLERANCE {
+            return Err(Error::field(
+                "solver.height_tolerance",
+                format!(
+                    "must be at most {MAX_HEIGHT_TOLERANCE:e} (relative to H0: a larger one lets each level's height miss its target by more than 0.1 %), got {htol:e}"
+                ),
+            ));
+        }
+        if s.max_newton_iterations < 1 {
+            return Err(Error::field(
+                "solver.max_newton_iterations",
+                format!("must be ≥ 1, got {}", s.max_newton_iterations),
+            ));
+        }
+        let front_tol = positive("solver.front_tolerance", s.front_tolerance)?;
+        if front_tol > MAX_FRONT_TOLERANCE {
+            return Err(Error::field(
+                "solver.front_tolerance",
+                format!(
+                    "must be at most {MAX_FRONT_TOLERANCE:e} (relative to H0: a larger one stops the lock fronts 0.1 % of H0 short), got {front_tol:e}"
+                ),
+            ));
+        }
+        Ok(Resolved {
+            name: self.name.clone(),
+            radius,
+            height,
+            fibers: m.fibers as usize,
+            theta0: t0.to_radians(),
+            theta_min: tmin.to_radians(),
+            theta_max: tmax.to_radians(),
+            stiffness,
+            quartic,
+            custom,
+            phi: self.model.phi,
+            ends: self.model.ends,
+            coefficients: d.coefficients as usize,
+            quadrature_points: d.quadrature_points as usize,
+            lock_front: d.lock_front,
+            control: l.control,
+            final_load,
+            pressure,
+            axial,
+            continuation,
+            levels: l.levels as usize,
+            probe_v_fraction: p,
+            profiles_at,
+            profile_points: o.profile_points as usize,
+            gradient_tolerance: gtol,
+            height_tolerance: htol,
+            max_newton: s.max_newton_iterations as u64,
+            front_tolerance: front_tol,
+            section: section_values,
+            sensitivities: o.sensitivities.clone(),
+            theta_bound_rates: [
+                if m.theta_min_deg.is_none() { -1.0 } else { 0.0 },
+                if m.theta_max_deg.is_none() { 1.0 } else { 0.0 },
+            ],
+        })
+    }
+}
