@@ -4,10 +4,10 @@
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
 use braidmesh::assembly::{to_local, BraidProblem};
-use braidmesh::scene::Scene;
 use braidmesh::model::energy::Builtin;
 use braidmesh::path::continuation::PathPoint;
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 use braidmesh::solver::augmented_lagrangian::Augmented;
 use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
 use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};

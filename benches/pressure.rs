@@ -5,10 +5,10 @@
 //!
 //! Run with `cargo bench --bench pressure`.
 
-use braidmesh::scene::Scene;
 use braidmesh::path::arclength::follow_arclength;
 use braidmesh::path::continuation::{follow, Load, PathPoint};
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 

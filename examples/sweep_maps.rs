@@ -9,8 +9,8 @@
 
 mod common;
 use braidmesh::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
-use braidmesh::plot::plotters::prelude::*;
 use common::*;
+use plotters::prelude::*;
 use std::path::Path;
 
 const SPEC: &str = r#"

@@ -129,8 +129,8 @@ pub fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Res
 // Plots: the library's one style (`braidmesh::plot`), with the colours of the two φ cases.
 // ---------------------------------------------------------------------------------------
 
-pub use braidmesh::plot::plotters::style::RGBColor;
 pub use braidmesh::plot::*;
+pub use plotters::style::RGBColor;
 
 /// Colour of the φ ≡ 0 (Darboux) case in every figure.
 pub const DARBOUX: RGBColor = BLUE;

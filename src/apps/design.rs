@@ -35,11 +35,11 @@ use super::spec::{
     get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
 };
 use crate::error::{Error, Result};
-use crate::scene::Scene;
 use crate::model::registry::BUILTIN_NAMES;
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
 use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
+use crate::scene::Scene;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DMatrix;

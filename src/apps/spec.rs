@@ -3,9 +3,9 @@
 //! metrics of one scene through the one pipeline.
 
 use crate::error::{Error, Result};
-use crate::scene::Scene;
 use crate::run::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use crate::run::{RunOptions, Simulation};
+use crate::scene::Scene;
 use serde::Deserialize;
 use std::path::Path;
 

@@ -16,10 +16,10 @@
 //! tolerance is tied to the gradient tolerance as `height = gradient / 10` (relative to H0),
 //! the ratio of the defaults (1e-9, 1e-10).
 
-use crate::error::{Error, Result};
-use crate::scene::Resolved;
 use crate::discretization::LockFront;
+use crate::error::{Error, Result};
 use crate::run::{RunOptions, Simulation};
+use crate::scene::Resolved;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;

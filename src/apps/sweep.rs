@@ -24,8 +24,8 @@
 use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
 use crate::output::{csv_header, csv_row};
-use crate::scene::Scene;
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
+use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::io::Write;

@@ -120,7 +120,10 @@ pub fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Field
 }
 
 /// [`field_extremes`] of the state whose fields `ev` evaluates.
-pub(crate) fn extremes_of<W: EnergyDensity>(p: &BraidProblem<W>, ev: &FieldEvaluator<'_>) -> FieldExtremes {
+pub(crate) fn extremes_of<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    ev: &FieldEvaluator<'_>,
+) -> FieldExtremes {
     let basis = &p.disc.basis;
     let spans = basis.spans();
     let thr = p.theta_bounds.0 + LOCK_TOL;

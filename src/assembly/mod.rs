@@ -20,10 +20,10 @@ pub use extremes::{field_extremes, FieldExtremes, LOCK_TOL};
 
 use crate::discretization::bspline::Basis;
 use crate::discretization::Discretization;
+use crate::linalg::SymBanded;
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::geometry::{Reference, WithData};
 use crate::model::strains::Local;
-use crate::linalg::SymBanded;
 use crate::solver::problem::{ConstrainedProblem, Derivatives, Parts};
 use nalgebra::{Const, SMatrix, SVector, U1};
 use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};

@@ -7,8 +7,8 @@
 use super::RunFlags;
 use crate::apps::sweep::Shard;
 use crate::error::Result;
-use crate::scene::Scene;
 use crate::model::registry::Registry;
+use crate::scene::Scene;
 use crate::PAPER_CASE;
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;

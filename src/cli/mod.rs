@@ -10,11 +10,11 @@ use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
-use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::output::run_folder::RunFolder;
-use crate::scene::Scene;
+use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
+use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

@@ -478,5 +478,3 @@ impl LockFront {
         }
     }
 }
-
-

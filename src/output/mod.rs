@@ -9,10 +9,10 @@
 pub mod run_folder;
 
 use crate::error::{Error, Result};
-use crate::scene::Scene;
 use crate::model::energy::DEFAULT_PARTS;
 use crate::run::report::{path_columns, LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
 use crate::run::{ReachableRange, RunResult};
+use crate::scene::Scene;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 

@@ -20,9 +20,9 @@ use crate::error::{Error, Result};
 use crate::output::{
     csv_row, csv_text, ensure_finite_csv, json_text, toml_text, Overwrite, RunMeta, RUN_FILES,
 };
-use crate::scene::Scene;
 use crate::run::report::{LevelRow, ProfilePoint, PATH_COLUMNS, PROFILE_COLUMNS};
 use crate::run::RunResult;
+use crate::scene::Scene;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Component, Path, PathBuf};

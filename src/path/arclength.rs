@@ -29,12 +29,12 @@
 //! bound is redone with them released. A step that does not converge is halved.
 
 use crate::error::Error;
+use crate::linalg::{dot, norm, SymBanded};
 use crate::path::continuation::{
     follow, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint, PathProblem,
     PressureLoad,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
-use crate::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, TrObservers,

@@ -31,13 +31,13 @@
 use crate::assembly::BraidProblem;
 #[cfg(doc)]
 use crate::discretization::bspline::Basis;
+#[cfg(doc)]
+use crate::discretization::LockFront;
 use crate::discretization::{Discretization, FieldMap};
 use crate::model::energy::EnergyDensity;
 use crate::solver::{
     solve_constrained_observed, ConstrainedProblem, Settings, Solution, Status, TrObservers,
 };
-#[cfg(doc)]
-use crate::discretization::LockFront;
 
 /// A borrowed energy density, so that the fitted problems of a path share the scene's
 /// density (which need not be `Clone`).

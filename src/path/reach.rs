@@ -30,8 +30,8 @@
 
 use crate::assembly::BraidProblem;
 use crate::discretization::chain::LocalChain;
-use crate::model::energy::EnergyDensity;
 use crate::linalg::SymBanded;
+use crate::model::energy::EnergyDensity;
 use crate::solver::trust_region::{
     BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState,
 };

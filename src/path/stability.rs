@@ -16,8 +16,8 @@
 //! Between two levels, a **fold** is a limit point of the load (its increments change
 //! sign) and a **bifurcation** a change of the inertia without a fold.
 
-use crate::solver::kkt::{BandedKkt, MultiKkt};
 use crate::linalg::dot;
+use crate::solver::kkt::{BandedKkt, MultiKkt};
 use crate::solver::{active_set, ConstrainedProblem, MultiConstrainedProblem};
 use nalgebra::{DMatrix, SymmetricEigen};
 

@@ -4,9 +4,9 @@ use super::metrics::PlateauMetrics;
 use super::report::{level_row_and_parts, nearest_levels, profile, LevelRow};
 use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 use crate::assembly::BraidProblem;
+use crate::discretization::LockFront;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
@@ -16,10 +16,10 @@ use crate::path::arclength::{
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, step_from, Axial, Load, PathOutcome, PathPoint,
 };
-use crate::discretization::LockFront;
 use crate::path::fronts::{lower_bound_active, FrontTracker};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
+use crate::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::solver::Settings;
 use crate::solver::{StderrTrace, TrObservers};
 use crate::units::{Inputs, Scales};

@@ -162,4 +162,3 @@ pub(crate) fn check_keys(keys: &[String], ctx: &KeyContext) -> Result<()> {
     }
     Ok(())
 }
-

@@ -6,9 +6,9 @@
 pub mod input_errors;
 pub mod keys;
 
+use crate::discretization::LockFront;
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
-use crate::discretization::LockFront;
 use serde::{Deserialize, Serialize};
 
 /// A scene as written in the TOML file.
@@ -1082,16 +1082,14 @@ impl Scene {
             &keys::KeyContext {
                 section: section_values.is_some(),
                 superquadratic: quartic.is_some(),
-                custom: custom
-                    .as_ref()
-                    .map(|c| keys::Registered {
-                        name: c.registered_name(),
-                        parameters: crate::EnergyDensity::parameters(c)
-                            .into_iter()
-                            .map(|(n, _)| n)
-                            .collect(),
-                        parametric: c.parametric(),
-                    }),
+                custom: custom.as_ref().map(|c| keys::Registered {
+                    name: c.registered_name(),
+                    parameters: crate::EnergyDensity::parameters(c)
+                        .into_iter()
+                        .map(|(n, _)| n)
+                        .collect(),
+                    parametric: c.parametric(),
+                }),
                 displacement_control: l.control == Control::Displacement,
             },
         )?;

@@ -15,8 +15,8 @@
 //! (trust-region radius of the step), `step` ($\\|s\\|$), `pred` (predicted decrease),
 //! `rho` (actual / predicted decrease) and `accept`; [`StderrTrace`] prints them.
 
-use crate::solver::active_set;
 use crate::linalg::{dot, norm, Ldlt, SymBanded};
+use crate::solver::active_set;
 use argmin::core::observers::Observe;
 use argmin::core::{
     Error, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,

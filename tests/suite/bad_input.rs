@@ -3,8 +3,8 @@
 //! field (or file) and what is allowed, leaving no output. The scene reader is fuzzed.
 
 use crate::hc_common;
-use braidmesh::scene::Scene;
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 use hc_common::*;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};

@@ -3,11 +3,11 @@
 //! is checked to be the same at every stencil point), and against the uniform-helix closed
 //! form with periodic ends.
 
-use braidmesh::scene::Scene;
 use braidmesh::model::helix::{initial_stiffness, uniform_force};
 use braidmesh::path::continuation::{follow, Load, PathPoint};
 use braidmesh::path::sensitivity::{tangent, Tangent};
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 
 fn sim_of(file: &str, edit: impl Fn(String) -> String) -> Simulation {
     let path = format!("{}/paper_cases/{file}", env!("CARGO_MANIFEST_DIR"));

@@ -2,10 +2,10 @@
 //! output, or stops with an error naming the level and the reason, keeping solved levels.
 
 use crate::hc_common;
-use braidmesh::scene::Scene;
 use braidmesh::model::helix::uniform_force;
 use braidmesh::path::continuation::{follow, Load, PathOutcome};
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 use braidmesh::Error;
 use hc_common::*;
 

@@ -6,12 +6,12 @@
 use crate::pressure_common;
 
 use braidmesh::assembly::WithVolume;
-use braidmesh::scene::Scene;
 use braidmesh::model::helix::uniform_force;
 use braidmesh::path::continuation::{follow_pressure_observed, Axial, Load, PathProblem};
 use braidmesh::path::stability::negative_eigenvalues_multi;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::run::RunResult;
+use braidmesh::scene::Scene;
 use braidmesh::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
 use pressure_common::{helix_volume, scene, sim};
 

@@ -3,9 +3,9 @@
 
 use braidmesh::assembly::BraidProblem;
 use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::scene::Scene;
 use braidmesh::model::energy::Builtin;
 use braidmesh::run::simulation::Simulation;
+use braidmesh::scene::Scene;
 
 pub const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");
 
