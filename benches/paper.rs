@@ -3,14 +3,14 @@
 //!
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
-use braidmesh::assembly::{to_local, BraidProblem};
-use braidmesh::model::energy::Builtin;
-use braidmesh::path::continuation::PathPoint;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
-use braidmesh::solver::augmented_lagrangian::Augmented;
-use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
-use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};
+use braidmesh::internals::assembly::{to_local, BraidProblem};
+use braidmesh::internals::model::energy::Builtin;
+use braidmesh::internals::path::continuation::PathPoint;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
+use braidmesh::internals::solver::augmented_lagrangian::Augmented;
+use braidmesh::internals::solver::trust_region::{trust_region_step, BoundedObjective};
+use braidmesh::internals::solver::{solve_constrained, ConstrainedProblem, Memo};
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 

@@ -5,10 +5,10 @@
 //!
 //! Run with `cargo bench --bench pressure`.
 
-use braidmesh::path::arclength::follow_arclength;
-use braidmesh::path::continuation::{follow, Load, PathPoint};
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::path::arclength::follow_arclength;
+use braidmesh::internals::path::continuation::{follow, Load, PathPoint};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 
@@ -98,7 +98,7 @@ fn paper_path(bencher: Bencher, pressure: bool) {
     );
     let s = sim(&text);
     let loads = s.loads();
-    let iterations = |out: &braidmesh::path::continuation::PathOutcome| {
+    let iterations = |out: &braidmesh::internals::path::continuation::PathOutcome| {
         out.points.iter().map(|p| p.newton_iterations).sum::<u64>()
     };
     let once = follow(s.problem(), &loads, s.settings(), |_| {});

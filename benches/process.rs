@@ -14,7 +14,7 @@
 //! `run.toml` (`solve_seconds`: the same solves, cold, inside the whole run). The ratios
 //! whole / solve are the figures issue 9 asks to keep at most 1.3.
 
-use braidmesh::apps::sweep::Sweep;
+use braidmesh::internals::apps::sweep::Sweep;
 use braidmesh::{Scene, Simulation};
 use std::path::{Path, PathBuf};
 use std::process::Command;

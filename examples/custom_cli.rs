@@ -16,7 +16,7 @@
 //! Run: `cargo run --release --example custom_cli -- run paper_cases/custom-cosh.toml`
 //! (or `check`, `sweep`, `design`, `study accuracy` with their files).
 
-use braidmesh::model::registry::Registry;
+use braidmesh::internals::model::registry::Registry;
 use braidmesh::{EnergyDensity, Error, Stiffness};
 use num_dual::DualNum;
 use serde::Deserialize;

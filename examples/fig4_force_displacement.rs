@@ -1,6 +1,6 @@
 //! Paper Fig. 4: axial force against top-base displacement for φ ≡ 0 (Darboux hypothesis)
 //! and φ free, with the plateau and the lock onsets marked, the tangent stiffness
-//! (exact, `braidmesh::path::sensitivity`), and the equilibrium meridian profiles r(z) at 11
+//! (exact, `braidmesh::internals::path::sensitivity`), and the equilibrium meridian profiles r(z) at 11
 //! compression levels (the figure's insets).
 //!
 //! `cargo run --release --example fig4_force_displacement` → `results/fig4_force_displacement/`.

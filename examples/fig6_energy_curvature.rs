@@ -1,6 +1,6 @@
 //! Paper Fig. 6: second derivatives of the bending, torsional and total elastic energies
 //! with respect to the top-base displacement, (a) φ ≡ 0 and (b) φ free. Computed exactly
-//! from the sensitivity of the equilibrium (`braidmesh::path::sensitivity`), not by finite
+//! from the sensitivity of the equilibrium (`braidmesh::internals::path::sensitivity`), not by finite
 //! differences; the total equals the tangent stiffness dF/dδ (checked here).
 //!
 //! `cargo run --release --example fig6_energy_curvature` → `results/fig6_energy_curvature/`.
@@ -13,7 +13,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     let t = run.tangents()?;
     let s = run.n_per_mm();
     let dmm: Vec<f64> = run.reports.iter().map(|r| r.displacement_mm).collect();
-    let col = |f: &dyn Fn(&braidmesh::path::sensitivity::Tangent) -> f64| -> Vec<(f64, f64)> {
+    let col = |f: &dyn Fn(&braidmesh::internals::path::sensitivity::Tangent) -> f64| -> Vec<(f64, f64)> {
         dmm.iter().zip(&t).map(|(d, t)| (*d, f(t) * s)).collect()
     };
     let mut plot = Plot::new(title, "top-base displacement δ [mm]", "d²E/dδ² [N/mm]");
@@ -88,7 +88,7 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
 
     // Headline numbers (before the lock onset unless said otherwise).
     let end = run.lock_onset().unwrap_or(t.len());
-    let first_neg = |f: &dyn Fn(&braidmesh::path::sensitivity::Tangent) -> f64| {
+    let first_neg = |f: &dyn Fn(&braidmesh::internals::path::sensitivity::Tangent) -> f64| {
         (0..end).find(|&i| f(&t[i]) < 0.0).map(|i| dmm[i])
     };
     let fmt = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.2} mm"));

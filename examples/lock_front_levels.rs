@@ -7,7 +7,7 @@
 //! ```sh
 //! cargo run --profile test --example lock_front_levels -- paper_cases/paper-phifree-clamped.toml [clamped|pinned|free] [n,n,…] [fitted|coefficient_bounds] [tol]
 //! ```
-use braidmesh::discretization::LockFront;
+use braidmesh::internals::discretization::LockFront;
 use braidmesh::{Ends, RunResult, Scene, Simulation};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -15,7 +15,7 @@
 
 mod common;
 
-use braidmesh::run::report::ProfilePoint;
+use braidmesh::internals::run::report::ProfilePoint;
 use common::*;
 use std::fmt::Write as _;
 

@@ -9,8 +9,8 @@
 //!   from FROM_MM on δ, F, E and the least embeddability margin of each equilibrium (where
 //!   the end layer approaches z_v = 0), and the failure if the path stops (past the elastic
 //!   limit: unreachable, naming δ*).
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use braidmesh::PAPER_CASE;
 
 fn sim(text: &str, edit: impl FnOnce(&mut Scene)) -> Simulation {

@@ -79,7 +79,7 @@
 
 mod common;
 
-use braidmesh::model::helix::uniform_force;
+use braidmesh::internals::model::helix::uniform_force;
 use common::*;
 use std::f64::consts::PI;
 
@@ -98,7 +98,7 @@ fn main() -> Res<()> {
     let sc = sim.scene();
     let (r0, t0) = (sc.radius(), sc.theta0());
     let (b, nf) = (sc.stiffness(), sc.fibers() as f64);
-    let reference = braidmesh::model::geometry::Reference::new(r0, t0);
+    let reference = braidmesh::internals::model::geometry::Reference::new(r0, t0);
     let p = sim.problem();
     let h0 = p.disc.basis.length();
     let mm = sim.scales().length * 1e3;
@@ -221,7 +221,7 @@ fn main() -> Res<()> {
 
 /// Pressure (Pa, internal positive) of the uniform helix at θ under $-pV$ with $F = 0$.
 fn closed(
-    reference: &braidmesh::model::geometry::Reference,
+    reference: &braidmesh::internals::model::geometry::Reference,
     b: [f64; 3],
     nf: f64,
     r0: f64,
@@ -234,7 +234,7 @@ fn closed(
 
 /// External pressure (Pa) of Jedwab & Clerc's open stent at θ (lateral pressure only).
 fn jedwab_clerc(
-    reference: &braidmesh::model::geometry::Reference,
+    reference: &braidmesh::internals::model::geometry::Reference,
     b: [f64; 3],
     nf: f64,
     r0: f64,

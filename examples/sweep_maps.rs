@@ -1,14 +1,14 @@
 //! Heat maps of the plateau over two design parameters: braid angle θ0 × fiber diameter.
 //!
 //! Runs (or resumes) a 13 × 11 sweep of the paper mesh (φ ≡ 0, clamped ends, θmin = 90° − θ0,
-//! θmax = θ0) with `braidmesh::apps::sweep`, then draws the mean plateau force and the plateau
+//! θmax = θ0) with `braidmesh::internals::apps::sweep`, then draws the mean plateau force and the plateau
 //! width as heat maps (SVG, PNG and PDF) under `results/sweep_maps/`; a grey cell with a
 //! cross has no plateau (the stiffness never falls below 10% of its initial value).
 //!
 //! `cargo run --release --example sweep_maps`
 
 mod common;
-use braidmesh::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
+use braidmesh::internals::apps::sweep::{run, Progress, Shard, Sweep, SweepSpec};
 use common::*;
 use plotters::prelude::*;
 use std::path::Path;
@@ -105,7 +105,7 @@ fn read_cells(path: &Path) -> Res<Vec<Cell>> {
     let col = |n: &str| {
         header
             .iter()
-            .position(|c| braidmesh::run::metrics::current_column_name(c) == n)
+            .position(|c| braidmesh::internals::run::metrics::current_column_name(c) == n)
             .ok_or(format!("no column {n}"))
     };
     let (ia, id) = (col("mesh.braid_angle_deg")?, col("fiber.diameter_mm")?);

@@ -59,33 +59,38 @@
 
 #![warn(missing_docs)]
 
-pub mod apps;
-pub mod assembly;
+mod apps;
+mod assembly;
 pub mod check;
 #[cfg(feature = "cli")]
 pub mod cli;
-pub mod discretization;
-pub mod error;
-pub mod linalg;
-pub mod model;
-pub mod output;
-pub mod path;
+mod discretization;
+mod error;
+#[doc(hidden)]
+pub mod internals;
+mod linalg;
+mod model;
+mod output;
+mod path;
 #[cfg(feature = "plots")]
 pub mod plot;
-pub mod run;
-pub mod scene;
-pub mod solver;
-pub mod units;
+mod run;
+mod scene;
+mod solver;
+mod units;
 
-pub use discretization::{Ends, PhiMode};
+// The façade: what a user of the library needs.
+pub use discretization::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
-pub use model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
+pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
+pub use model::registry::Registry;
+pub use model::energy::Builtin;
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{
     run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, Simulation,
 };
-pub use scene::{Control, EnergyChoice, Resolved, Scene};
+pub use scene::{AxialKind, Continuation, Control, EnergyChoice, Resolved, Scene};
 
 /// The built-in paper case (`paper_cases/paper-darboux-clamped.toml`: Darboux hypothesis
 /// φ ≡ 0, clamped ends, 41 levels to δ = 50 mm), which `braidmesh` runs with no command.

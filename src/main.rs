@@ -2,5 +2,5 @@
 //! command are in the library ([`braidmesh::cli::main_with`]).
 
 fn main() {
-    braidmesh::cli::main_with(braidmesh::model::registry::Registry::new());
+    braidmesh::cli::main_with(braidmesh::Registry::new());
 }

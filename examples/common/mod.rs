@@ -2,9 +2,9 @@
 //! CSV output; the plots come from `braidmesh::plot` (one style; SVG, PNG and PDF).
 #![allow(dead_code)]
 
-use braidmesh::path::continuation::PathPoint;
-use braidmesh::path::sensitivity::{tangent, Tangent};
-use braidmesh::run::report::{nearest_index, profile};
+use braidmesh::internals::path::continuation::PathPoint;
+use braidmesh::internals::path::sensitivity::{tangent, Tangent};
+use braidmesh::internals::run::report::{nearest_index, profile};
 use braidmesh::{LevelRow, ProfilePoint, RunOptions, Scene, Simulation};
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -66,7 +66,7 @@ impl Run {
         pr.disc
             .theta_coefficients(&self.points[i].x)
             .iter()
-            .any(|&t| braidmesh::solver::active_set::on_lower(t, pr.theta_bounds.0))
+            .any(|&t| braidmesh::internals::solver::active_set::on_lower(t, pr.theta_bounds.0))
     }
     /// Lock onset: the first level with a θ coefficient on θmin, if any.
     pub fn lock_onset(&self) -> Option<usize> {
@@ -97,7 +97,7 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
     let path = paper_case(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
-    scene.discretization.lock_front = braidmesh::discretization::LockFront::CoefficientBounds;
+    scene.discretization.lock_front = braidmesh::internals::discretization::LockFront::CoefficientBounds;
     if let Some(n) = levels {
         scene.loading.levels = n as i64;
     }
@@ -120,8 +120,8 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
 
 /// Write a CSV file (header line + rows) through the library's writer.
 pub fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Res<()> {
-    let text = braidmesh::output::csv_text(header, rows)?;
-    braidmesh::output::write_atomic(dir, name, &text)?;
+    let text = braidmesh::internals::output::csv_text(header, rows)?;
+    braidmesh::internals::output::write_atomic(dir, name, &text)?;
     Ok(())
 }
 

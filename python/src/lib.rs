@@ -2,8 +2,8 @@
 //! braidmesh library crate; this file only converts between Python objects and the
 //! library's types, and releases the GIL around the solves.
 
-use braidmesh::apps::sweep::{run_in_memory, Sweep};
-use braidmesh::run::report::PATH_COLUMNS;
+use braidmesh::internals::apps::sweep::{run_in_memory, Sweep};
+use braidmesh::internals::run::report::PATH_COLUMNS;
 use braidmesh::{Error, Reach, RunOptions, Simulation};
 use numpy::PyArray1;
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
@@ -331,7 +331,7 @@ fn convert(py: Python<'_>, r: braidmesh::RunResult) -> PyResult<RunResult> {
     let path = PyDict::new(py);
     for name in PATH_COLUMNS.split(',') {
         let cells = rows.iter().map(|row| &row[name]);
-        if braidmesh::run::report::PATH_TEXT_COLUMNS.contains(&name) {
+        if braidmesh::internals::run::report::PATH_TEXT_COLUMNS.contains(&name) {
             // a text column (`event`: "fold", "bifurcation" or empty): a numpy array of str
             let v: Vec<&str> = cells.map(|c| c.as_str().unwrap_or("")).collect();
             let array = py
@@ -481,7 +481,7 @@ fn sweep_columns(py: Python<'_>, path: PathBuf, jobs: usize) -> PyResult<Py<PyDi
         .iter()
         .map(|p| to_json(&p.metrics))
         .collect::<PyResult<_>>()?;
-    for name in braidmesh::run::metrics::METRIC_COLUMNS.split(',') {
+    for name in braidmesh::internals::run::metrics::METRIC_COLUMNS.split(',') {
         let cells = metrics.iter().map(|m| &m[name]);
         if name == "plateau_open" {
             let v: Vec<bool> = cells.map(|c| c.as_bool().unwrap_or(false)).collect();

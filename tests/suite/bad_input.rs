@@ -3,8 +3,8 @@
 //! field (or file) and what is allowed, leaving no output. The scene reader is fuzzed.
 
 use crate::hc_common;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use hc_common::*;
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -589,7 +589,7 @@ fn writers_refuse_non_finite_values() {
     let dir = scratch::scratch("bad", "writers_refuse_non_finite_values");
     for bad in ["NaN", "inf", "-inf", ""] {
         let csv = format!("a,b\n1,2\n3,{bad}\n");
-        let e = braidmesh::output::write_atomic(&dir, "path.csv", &csv).unwrap_err();
+        let e = braidmesh::internals::output::write_atomic(&dir, "path.csv", &csv).unwrap_err();
         assert!(
             e.to_string().contains("path.csv") && e.to_string().contains("column b"),
             "{e}"
@@ -597,7 +597,7 @@ fn writers_refuse_non_finite_values() {
         assert!(!dir.join("path.csv").exists());
         assert!(!dir.join(".path.csv.tmp").exists());
     }
-    braidmesh::output::write_atomic(&dir, "path.csv", "a,b\n1,2.5e-3\n").unwrap();
+    braidmesh::internals::output::write_atomic(&dir, "path.csv", "a,b\n1,2.5e-3\n").unwrap();
     assert!(dir.join("path.csv").exists());
 }
 

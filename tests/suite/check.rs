@@ -5,7 +5,7 @@
 use crate::scratch;
 
 use braidmesh::check::{self, SceneCheck};
-use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use braidmesh::internals::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use braidmesh::{Ends, Scene, Simulation};
 use num_dual::DualNum;
 
@@ -270,14 +270,14 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
             ],
             r.part_energies.last().unwrap()[..]
         );
-        let csv = braidmesh::output::path_csv(&r).unwrap();
-        assert!(csv.starts_with(braidmesh::run::report::PATH_COLUMNS));
+        let csv = braidmesh::internals::output::path_csv(&r).unwrap();
+        assert!(csv.starts_with(braidmesh::internals::run::report::PATH_COLUMNS));
     }
     // The quadratic density's parts are ½Bᵢ Δuᵢ², the superquadratic's larger.
     let c = Simulation::with_density(&s, Coupled).unwrap().run();
     sum_ok(&c);
     assert!(c.part_energies.last().unwrap()[3] != 0.0);
-    let csv = braidmesh::output::path_csv(&c).unwrap();
+    let csv = braidmesh::internals::output::path_csv(&c).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert_eq!(
         &header[4..9],
@@ -302,7 +302,7 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
     // The sensitivity's part curvatures use the same parts and sum to the total.
     let sim = Simulation::with_density(&s, Coupled).unwrap();
     let pt = c.states.last().unwrap();
-    let t = braidmesh::path::sensitivity::tangent(sim.problem(), &pt.x, -pt.force).unwrap();
+    let t = braidmesh::internals::path::sensitivity::tangent(sim.problem(), &pt.x, -pt.force).unwrap();
     assert_eq!(t.part_names.len(), 4);
     let sum: f64 = t.part_curvatures.iter().sum();
     assert!((sum - t.energy_curvature).abs() <= 1e-9 * t.energy_curvature.abs());

@@ -1,13 +1,13 @@
-//! Exact tangent stiffness and energy curvatures (`braidmesh::path::sensitivity`) against finite
+//! Exact tangent stiffness and energy curvatures (`braidmesh::internals::path::sensitivity`) against finite
 //! differences of a finely stepped equilibrium path, away from lock onsets (the active set
 //! is checked to be the same at every stencil point), and against the uniform-helix closed
 //! form with periodic ends.
 
-use braidmesh::model::helix::{initial_stiffness, uniform_force};
-use braidmesh::path::continuation::{follow, Load, PathPoint};
-use braidmesh::path::sensitivity::{tangent, Tangent};
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::model::helix::{initial_stiffness, uniform_force};
+use braidmesh::internals::path::continuation::{follow, Load, PathPoint};
+use braidmesh::internals::path::sensitivity::{tangent, Tangent};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 
 fn sim_of(file: &str, edit: impl Fn(String) -> String) -> Simulation {
     let path = format!("{}/paper_cases/{file}", env!("CARGO_MANIFEST_DIR"));

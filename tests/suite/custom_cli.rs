@@ -74,7 +74,7 @@ fn run_and_check_both_densities() {
 /// built-in quadratic has none.
 #[test]
 fn the_pipelines_density_reports_the_registered_parameters() {
-    use braidmesh::model::energy::EnergyDensity;
+    use braidmesh::internals::model::energy::EnergyDensity;
     install();
     let params = |text: &str| {
         let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
@@ -221,7 +221,7 @@ fn study_with_a_registered_density() {
         .unwrap()
         .resolve()
         .unwrap();
-    let design = braidmesh::apps::study::Design {
+    let design = braidmesh::internals::apps::study::Design {
         ns: vec![5, 11],
         qs: vec![2, 3],
         tols: vec![1e-6, 1e-8],

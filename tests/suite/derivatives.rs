@@ -2,7 +2,7 @@
 //! differences, at random admissible states, for every end condition and both φ modes.
 
 use crate::common;
-use braidmesh::discretization::{Ends, PhiMode};
+use braidmesh::internals::discretization::{Ends, PhiMode};
 use common::*;
 
 const ENDS: [Ends; 4] = [Ends::Clamped, Ends::Pinned, Ends::Free, Ends::Periodic];

@@ -2,7 +2,7 @@
 
 use crate::scratch;
 
-use braidmesh::apps::design::Design;
+use braidmesh::internals::apps::design::Design;
 
 /// The search, not the metrics: the target is the metrics of a design evaluated by the
 /// same code (θ0 = 70°, d = 0.3 mm), and the search from elsewhere must find a design that

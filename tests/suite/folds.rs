@@ -2,9 +2,9 @@
 //! coincides with the displacement-controlled path, with one negative eigenvalue exactly
 //! where dF/dδ < 0.
 
-use braidmesh::path::continuation::{follow, Load};
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::path::continuation::{follow, Load};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 
 const PHIFREE: &str = include_str!("../../paper_cases/paper-phifree-clamped.toml");
 

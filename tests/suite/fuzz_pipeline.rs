@@ -90,7 +90,7 @@ fn pipeline(text: &str) {
         // Force (and isotonic pressure) control by pseudo-arclength adapts its steps: its
         // rows are not the levels.
         None if resolved.control() != braidmesh::Control::Displacement
-            && resolved.continuation() == braidmesh::scene::Continuation::Arclength =>
+            && resolved.continuation() == braidmesh::internals::scene::Continuation::Arclength =>
         {
             assert!(r.rows.len() >= 2, "{text}")
         }

@@ -2,10 +2,10 @@
 //! output, or stops with an error naming the level and the reason, keeping solved levels.
 
 use crate::hc_common;
-use braidmesh::model::helix::uniform_force;
-use braidmesh::path::continuation::{follow, Load, PathOutcome};
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::model::helix::uniform_force;
+use braidmesh::internals::path::continuation::{follow, Load, PathOutcome};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use braidmesh::Error;
 use hc_common::*;
 
@@ -146,7 +146,7 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         assert!((last.height - r.min).abs() < 1e-9 * h0);
         // Fully locked: the reported force is the least that holds the state; with periodic
         // ends that is the closed-form helix force at θmin.
-        assert!(braidmesh::path::locking::locked_multipliers(s.problem(), &last.x).is_some());
+        assert!(braidmesh::internals::path::locking::locked_multipliers(s.problem(), &last.x).is_some());
         if ends == "periodic" {
             let p = s.problem();
             let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene().theta_min());
@@ -652,11 +652,11 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
 fn custom_density_runs_through_with_density() {
     #[derive(Clone, Copy)]
     struct Soft;
-    impl braidmesh::model::energy::EnergyDensity for Soft {
+    impl braidmesh::internals::model::energy::EnergyDensity for Soft {
         fn density<D: num_dual::DualNum<f64> + Copy>(
             &self,
             du: [D; 3],
-            k: &braidmesh::model::energy::Stiffness,
+            k: &braidmesh::internals::model::energy::Stiffness,
         ) -> D {
             (du[0] * du[0] * k.b[0] + du[1] * du[1] * k.b[1] + du[2] * du[2] * k.b[2]) * 0.25
         }
@@ -682,7 +682,7 @@ fn custom_density_runs_through_with_density() {
 /// loaded machine; φ free and periodic ends at their limit are in the ignored test below.
 #[test]
 fn the_largest_accepted_coefficient_count_converges_phi_zero() {
-    largest_n_converges(PAPER, braidmesh::scene::MAX_COEFFICIENTS, true);
+    largest_n_converges(PAPER, braidmesh::internals::scene::MAX_COEFFICIENTS, true);
 }
 
 /// φ free at n = 1000 and periodic ends at n = 400 (their limit), each at 0, 20 and 40 mm
@@ -691,11 +691,11 @@ fn the_largest_accepted_coefficient_count_converges_phi_zero() {
 #[test]
 #[ignore]
 fn the_largest_accepted_coefficient_counts_converge_phi_free_and_periodic() {
-    largest_n_converges(PHIFREE, braidmesh::scene::MAX_COEFFICIENTS, true);
+    largest_n_converges(PHIFREE, braidmesh::internals::scene::MAX_COEFFICIENTS, true);
     // periodic ends stay a uniform helix, unlocked until 62.29 mm
     largest_n_converges(
         &set(PAPER, "model.ends", "\"periodic\""),
-        braidmesh::scene::MAX_COEFFICIENTS_PERIODIC,
+        braidmesh::internals::scene::MAX_COEFFICIENTS_PERIODIC,
         false,
     );
 }

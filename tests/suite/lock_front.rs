@@ -1,7 +1,7 @@
 //! `[discretization] lock_front`: the fitted lock fronts against the coefficient bounds on
 //! the paper case, both φ modes, clamped and pinned ends.
 
-use braidmesh::discretization::LockFront;
+use braidmesh::internals::discretization::LockFront;
 use braidmesh::{run, RunResult, Scene, PAPER_CASE};
 
 fn scene(lock_front: &str, ends: &str, phi: &str, n: usize) -> Scene {

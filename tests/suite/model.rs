@@ -2,10 +2,10 @@
 //! and strains from the actual 3D fiber curve and its director frame.
 
 use crate::common;
-use braidmesh::discretization::quadrature::gauss_legendre;
-use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::model::geometry::Reference;
-use braidmesh::model::strains::Local;
+use braidmesh::internals::discretization::quadrature::gauss_legendre;
+use braidmesh::internals::discretization::{Ends, PhiMode};
+use braidmesh::internals::model::geometry::Reference;
+use braidmesh::internals::model::strains::Local;
 use common::*;
 
 #[test]
@@ -303,14 +303,14 @@ fn the_embeddability_bound_is_the_zero_of_the_margin_and_z_v_is_positive() {
 /// term is told apart, and the parts (also `quadratic_parts`) are the three terms.
 #[test]
 fn quadratic_density_with_every_stiffness_other_than_one() {
-    use braidmesh::model::energy::{EnergyDensity, Quadratic, Stiffness};
+    use braidmesh::internals::model::energy::{EnergyDensity, Quadratic, Stiffness};
     let k = Stiffness { b: [2.0, 3.0, 0.5] };
     let du = [0.3, -0.7, 1.1];
     let terms = [0.5 * 2.0 * 0.09, 0.5 * 3.0 * 0.49, 0.5 * 0.5 * 1.21];
     let w = Quadratic.density(du, &k);
     assert!((w - terms.iter().sum::<f64>()).abs() < 1e-15, "W = {w}");
     let parts = Quadratic.parts(du, &k);
-    let helper = braidmesh::model::energy::quadratic_parts(du, &k);
+    let helper = braidmesh::internals::model::energy::quadratic_parts(du, &k);
     for i in 0..3 {
         assert!(
             (helper[i] - terms[i]).abs() < 1e-15,

@@ -2,11 +2,11 @@
 //! symmetry about mid-height, and force = dE/dδ.
 
 use crate::common;
-use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::model::helix::{initial_stiffness, uniform_energy, uniform_force};
-use braidmesh::path::continuation::{follow, Load};
-use braidmesh::path::sensitivity::tangent;
-use braidmesh::solver::solve_constrained;
+use braidmesh::internals::discretization::{Ends, PhiMode};
+use braidmesh::internals::model::helix::{initial_stiffness, uniform_energy, uniform_force};
+use braidmesh::internals::path::continuation::{follow, Load};
+use braidmesh::internals::path::sensitivity::tangent;
+use braidmesh::internals::solver::solve_constrained;
 use common::*;
 
 #[test]
@@ -214,7 +214,7 @@ fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
     let onset = locked(&pts[first].x);
     assert!(onset[100], "locking starts at mid-height");
     let count =
-        |q: &braidmesh::path::continuation::PathPoint| locked(&q.x).iter().filter(|&&l| l).count();
+        |q: &braidmesh::internals::path::continuation::PathPoint| locked(&q.x).iter().filter(|&&l| l).count();
     for w in pts[first..].windows(2) {
         assert!(count(&w[1]) >= count(&w[0]), "the locked core grows");
     }

@@ -1,9 +1,9 @@
 //! The one pipeline as a library user sees it: SI results, the written files equal to the
 //! result, the reachable range only when needed, failures as values, no panic paths.
 
-use braidmesh::assembly::BraidProblem;
-use braidmesh::discretization::Discretization;
-use braidmesh::model::geometry::Reference;
+use braidmesh::internals::assembly::BraidProblem;
+use braidmesh::internals::discretization::Discretization;
+use braidmesh::internals::model::geometry::Reference;
 use braidmesh::{
     run, Ends, FailureKind, LevelRow, PhiMode, Quadratic, Reach, RunOptions, Scene, Simulation,
     Stiffness, PAPER_CASE,
@@ -105,8 +105,8 @@ fn written_files_equal_the_result() {
     let mut s = paper();
     s.loading.levels = 11;
     let r = run(&s).unwrap();
-    braidmesh::output::prepare_dir(&dir, braidmesh::output::Overwrite::Never).unwrap();
-    braidmesh::output::write_run(&dir, &s, &r).unwrap();
+    braidmesh::internals::output::prepare_dir(&dir, braidmesh::internals::output::Overwrite::Never).unwrap();
+    braidmesh::internals::output::write_run(&dir, &s, &r).unwrap();
     let mut rd = csv::Reader::from_path(dir.join("path.csv")).unwrap();
     let rows: Vec<LevelRow> = rd.deserialize().map(|x| x.unwrap()).collect();
     assert_eq!(rows, r.rows);

@@ -3,14 +3,14 @@
 
 use crate::pressure_common;
 
-use braidmesh::model::helix::uniform_force;
-use braidmesh::path::continuation::PathProblem;
-use braidmesh::solver::ConstrainedProblem;
+use braidmesh::internals::model::helix::uniform_force;
+use braidmesh::internals::path::continuation::PathProblem;
+use braidmesh::internals::solver::ConstrainedProblem;
 use pressure_common::{helix_volume, scene, sim};
 use std::f64::consts::PI;
 
 /// A smooth non-uniform state inside the bounds.
-fn wavy(p: &braidmesh::assembly::BraidProblem<braidmesh::Builtin>, amp: f64) -> Vec<f64> {
+fn wavy(p: &braidmesh::internals::assembly::BraidProblem<braidmesh::Builtin>, amp: f64) -> Vec<f64> {
     let mut x = p.start_state();
     for (i, v) in x.iter_mut().enumerate() {
         *v += amp * (0.7 * i as f64).sin();
@@ -91,7 +91,7 @@ fn periodic_ends_under_pressure_reproduce_the_helix_closed_form() {
         let sc = sim.scene();
         let (r0, h0, th0) = (sc.radius(), sc.height(), sc.theta0());
         let b = sc.stiffness();
-        let reference = braidmesh::model::geometry::Reference::new(r0, th0);
+        let reference = braidmesh::internals::model::geometry::Reference::new(r0, th0);
         for row in &r.rows {
             let h = row.height_mm * 1e-3;
             let theta = (h / h0 * th0.sin()).asin();
@@ -237,7 +237,7 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
     );
     // The states below are read on the uniform discretization of `sim.problem()`.
     let mut s = s;
-    s.discretization.lock_front = braidmesh::discretization::LockFront::CoefficientBounds;
+    s.discretization.lock_front = braidmesh::internals::discretization::LockFront::CoefficientBounds;
     let sim = sim(&s);
     let r = sim.run();
     assert!(r.failure.is_none(), "{:?}", r.failure);
@@ -249,7 +249,7 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
     let mut unconstrained = Vec::new();
     for (pt, row) in r.states.iter().zip(&r.rows) {
         let n =
-            braidmesh::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false).unwrap();
+            braidmesh::internals::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false).unwrap();
         unconstrained.push((row.stiffness_n_per_mm, n));
     }
     assert!(
@@ -282,7 +282,7 @@ fn pressure_arclength_at_a_held_height_meets_the_closed_form_and_the_level_by_le
         let sc = sim.scene();
         let (r0, h0, th0) = (sc.radius(), sc.height(), sc.theta0());
         let b = sc.stiffness();
-        let reference = braidmesh::model::geometry::Reference::new(r0, th0);
+        let reference = braidmesh::internals::model::geometry::Reference::new(r0, th0);
         let last = r.rows.last().unwrap();
         assert!((last.pressure_kpa - p_kpa).abs() < 1e-9 * p_kpa);
         for row in &r.rows {
@@ -413,8 +413,8 @@ fn negative_eigenvalues_column_is_the_count_or_minus_one_when_unknown() {
     assert!(r.failure.is_none(), "{:?}", r.failure);
     let mut pt = r.states.last().expect("a solved level").clone();
     let frac = sim.scene().probe_v_fraction();
-    let row = |pt: &braidmesh::path::continuation::PathPoint| {
-        braidmesh::run::report::level_row(sim.problem(), sim.scales(), frac, pt)
+    let row = |pt: &braidmesh::internals::path::continuation::PathPoint| {
+        braidmesh::internals::run::report::level_row(sim.problem(), sim.scales(), frac, pt)
     };
     assert_eq!(row(&pt).negative_eigenvalues, 0);
     pt.negative_eigenvalues = None;

@@ -7,8 +7,8 @@ use crate::scratch;
 
 use crate::custom_cli_example as custom_cli;
 
-use braidmesh::run::sensitivities::column_of;
-use braidmesh::scene::Scene;
+use braidmesh::internals::run::sensitivities::column_of;
+use braidmesh::internals::scene::Scene;
 use braidmesh::{run, RunResult, PAPER_CASE};
 
 /// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the
@@ -242,7 +242,7 @@ fn braid_angle_matches_finite_differences() {
 fn only_computed_when_requested() {
     let r = solved(&base("zero", "fitted", ""));
     assert!(r.sensitivity_keys.is_empty() && r.sensitivities.is_empty());
-    let csv = braidmesh::output::path_csv(&r).unwrap();
+    let csv = braidmesh::internals::output::path_csv(&r).unwrap();
     assert!(!csv.contains("dforce_d_"));
 }
 

@@ -615,9 +615,9 @@ fn paper_case_in_si_units_against_the_fine_reference_through_the_binary() {
 /// (R0 = 1, Nf = 1), E = H0/sinθ0 · (½ b2 Δu2² + ½ b3 Δu3²).
 #[test]
 fn uniform_helix_energy_with_b2_different_from_b1() {
-    use braidmesh::assembly::BraidProblem;
-    use braidmesh::discretization::Discretization;
-    use braidmesh::model::geometry::Reference;
+    use braidmesh::internals::assembly::BraidProblem;
+    use braidmesh::internals::discretization::Discretization;
+    use braidmesh::internals::model::geometry::Reference;
     use braidmesh::{Ends, PhiMode, Quadratic, Stiffness};
     let t0 = 71f64.to_radians();
     let h0 = 95.0 / 4.0;

@@ -3,9 +3,9 @@
 //! quadratic one along the paper path.
 
 use crate::hc_common;
-use braidmesh::assembly::BraidProblem;
-use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
-use braidmesh::run::simulation::Simulation;
+use braidmesh::internals::assembly::BraidProblem;
+use braidmesh::internals::model::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
+use braidmesh::internals::run::simulation::Simulation;
 use hc_common::*;
 use rand::{Rng, SeedableRng};
 

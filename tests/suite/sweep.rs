@@ -3,7 +3,7 @@
 
 use crate::scratch;
 
-use braidmesh::apps::sweep::{merge, run, Progress, Shard, Sweep};
+use braidmesh::internals::apps::sweep::{merge, run, Progress, Shard, Sweep};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -141,7 +141,7 @@ fn a_sweep_in_memory_equals_its_points_csv() {
     let (d, s) = setup("memory");
     let out = d.join("out");
     run(&s, &out, Shard::ALL, 2, &quiet).unwrap();
-    let mem = braidmesh::apps::sweep::run_in_memory(&s, 2).unwrap();
+    let mem = braidmesh::internals::apps::sweep::run_in_memory(&s, 2).unwrap();
     assert_eq!(mem.len(), 6);
     let text = std::fs::read_to_string(out.join("points.csv")).unwrap();
     let mut lines = text.lines();

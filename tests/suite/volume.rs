@@ -5,14 +5,14 @@
 
 use crate::pressure_common;
 
-use braidmesh::assembly::WithVolume;
-use braidmesh::model::helix::uniform_force;
-use braidmesh::path::continuation::{follow_pressure_observed, Axial, Load, PathProblem};
-use braidmesh::path::stability::negative_eigenvalues_multi;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::run::RunResult;
-use braidmesh::scene::Scene;
-use braidmesh::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
+use braidmesh::internals::assembly::WithVolume;
+use braidmesh::internals::model::helix::uniform_force;
+use braidmesh::internals::path::continuation::{follow_pressure_observed, Axial, Load, PathProblem};
+use braidmesh::internals::path::stability::negative_eigenvalues_multi;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::run::RunResult;
+use braidmesh::internals::scene::Scene;
+use braidmesh::internals::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
 use pressure_common::{helix_volume, scene, sim};
 
 fn run(s: &Scene) -> (Simulation, RunResult) {
@@ -34,7 +34,7 @@ fn a_prescribed_volume_change_gives_the_height_and_pressure_of_the_helix_closed_
         let (sim, r) = run(&scene(t0, 10.0, 85.0, "ends = \"periodic\"", 6, &loading));
         let sc = sim.scene();
         let (r0, h0, th0) = (sc.radius(), sc.height(), sc.theta0());
-        let reference = braidmesh::model::geometry::Reference::new(r0, th0);
+        let reference = braidmesh::internals::model::geometry::Reference::new(r0, th0);
         let v0 = helix_volume(r0, h0, th0, h0).0;
         for (k, row) in r.rows.iter().enumerate() {
             let h = row.height_mm * 1e-3;
@@ -299,7 +299,7 @@ fn pressure_control_by_arclength_agrees_with_level_by_level_on_a_monotone_path()
     }
     // `continuation = "levels"` keeps the requested levels
     let mut s2 = s.clone();
-    s2.loading.continuation = Some(braidmesh::scene::Continuation::Levels);
+    s2.loading.continuation = Some(braidmesh::internals::scene::Continuation::Levels);
     let (_, r2) = run(&s2);
     assert_eq!(r2.rows.len(), 16);
 }

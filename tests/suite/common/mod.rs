@@ -1,11 +1,11 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use braidmesh::assembly::BraidProblem;
-use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::model::energy::Builtin;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::assembly::BraidProblem;
+use braidmesh::internals::discretization::{Ends, PhiMode};
+use braidmesh::internals::model::energy::Builtin;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 
 pub const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");
 
@@ -72,7 +72,7 @@ impl Rng {
 }
 
 /// A random admissible state: smooth random θ inside the bounds and embeddable, random φ.
-pub fn random_state<W: braidmesh::model::energy::EnergyDensity>(
+pub fn random_state<W: braidmesh::internals::model::energy::EnergyDensity>(
     p: &BraidProblem<W>,
     rng: &mut Rng,
 ) -> Vec<f64> {

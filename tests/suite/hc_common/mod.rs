@@ -1,10 +1,10 @@
 //! Scene builders shared by the integration tests.
 #![allow(dead_code)]
 
-use braidmesh::model::energy::EnergyDensity;
-use braidmesh::path::continuation::{PathOutcome, PathPoint};
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::{Resolved, Scene};
+use braidmesh::internals::model::energy::EnergyDensity;
+use braidmesh::internals::path::continuation::{PathOutcome, PathPoint};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::{Resolved, Scene};
 
 /// The paper's case (Darboux hypothesis, clamped ends, 43 coefficients, 41 levels).
 pub const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");

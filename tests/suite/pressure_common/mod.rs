@@ -2,8 +2,8 @@
 //! angles, model and loading, its simulation, and the uniform helix's enclosed volume.
 #![allow(dead_code)]
 
-use braidmesh::run::simulation::Simulation;
-use braidmesh::scene::Scene;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use std::f64::consts::PI;
 
 /// A scene from the paper mesh with the given `[mesh]` angles, `[model]` and `[loading]`.
