@@ -86,7 +86,7 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p: &BraidProblem<Builtin> = c.sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
     let obj = Augmented {
         problem: p,
@@ -123,7 +123,7 @@ fn predicted(c: &Case, k: usize) -> (Vec<f64>, f64, f64) {
 fn one_level(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p = c.sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let (x0, lambda0, d) = predicted(c, LEVEL);
     bencher.bench(|| {
         let m = Memo::new(p);

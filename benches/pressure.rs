@@ -49,7 +49,7 @@ fn assembly_phifree(bencher: Bencher, pressure: bool) {
 #[divan::bench(args = [false, true])]
 fn assembly_darboux(bencher: Bencher, pressure: bool) {
     let s = sim(DARBOUX);
-    let x = s.problem().disc.uniform_state(s.scene().theta0());
+    let x = s.problem().disc().uniform_state(s.scene().theta0());
     let p = pressure.then(|| 2e3 / s.scales().pressure());
     bencher.bench(|| s.problem().assemble_parts_at(black_box(&x), p));
 }

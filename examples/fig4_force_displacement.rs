@@ -219,7 +219,7 @@ fn main() -> Res<()> {
     // its δ, a gap of GAP mm between neighbours, a scale bar instead of an x axis.
     const GAP: f64 = 5.0;
     let targets: Vec<f64> = (0..11).map(|k| 5.0 * k as f64).collect();
-    let theta_min = d.sim.problem().theta_bounds.0.to_degrees();
+    let theta_min = d.sim.problem().theta_bounds().0.to_degrees();
     let mut shapes = Plot::new(
         "Equilibrium shapes, φ ≡ 0, clamped (paper Fig. 4 insets)",
         "",
@@ -325,7 +325,7 @@ fn main() -> Res<()> {
         }
         println!(
             "        41 paper levels ({} unknowns) solved in {:.1} ms (min of {TIMING_REPEATS}; median {:.1} ms; {} Newton iterations); the paper: 4.71 s",
-            r41.sim.problem().disc.ndof,
+            r41.sim.problem().disc().ndof(),
             tm.0 * 1e3,
             tm.1 * 1e3,
             r41.points.iter().map(|p| p.newton_iterations).sum::<u64>()

@@ -13,7 +13,7 @@ fn main() -> Res<()> {
     let dir = out_dir("fig5a_theta_profiles")?;
     let same = |s: String| s;
     let d = run_case("paper-darboux-clamped.toml", None, &same)?;
-    let theta_min = d.sim.problem().theta_bounds.0.to_degrees();
+    let theta_min = d.sim.problem().theta_bounds().0.to_degrees();
     let h0_mm = d.sim.scene().height() * 1e3;
 
     let mut plot = Plot::new(

@@ -41,7 +41,7 @@ fn main() -> Res<()> {
         GREY,
         Kind::Dots,
     ));
-    let tmin = d.sim.problem().theta_bounds.0.to_degrees();
+    let tmin = d.sim.problem().theta_bounds().0.to_degrees();
     plot.hlines.push((tmin, format!("θmin = {tmin:.0}°"), GREY));
     plot.x_range = Some((0.0, 50.0));
     plot.hline_labels_below = true;

@@ -13,9 +13,10 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     let t = run.tangents()?;
     let s = run.n_per_mm();
     let dmm: Vec<f64> = run.reports.iter().map(|r| r.displacement_mm).collect();
-    let col = |f: &dyn Fn(&braidmesh::internals::path::sensitivity::Tangent) -> f64| -> Vec<(f64, f64)> {
-        dmm.iter().zip(&t).map(|(d, t)| (*d, f(t) * s)).collect()
-    };
+    let col =
+        |f: &dyn Fn(&braidmesh::internals::path::sensitivity::Tangent) -> f64| -> Vec<(f64, f64)> {
+            dmm.iter().zip(&t).map(|(d, t)| (*d, f(t) * s)).collect()
+        };
     let mut plot = Plot::new(title, "top-base displacement δ [mm]", "d²E/dδ² [N/mm]");
     plot.series.push(Series::new(
         "bending (1 + 2)",

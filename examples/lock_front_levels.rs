@@ -65,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let width = |o: &RunResult, k: usize| {
         o.fitted[k]
             .as_ref()
-            .and_then(|d| d.fronts)
+            .and_then(|d| d.fronts())
             .map(|f| (f[1] - f[0]) * mm)
     };
     println!("level δ[mm] | per n: F rel. err, locked err [mm], front width err [mm], fitted | reference F [N], locked [mm], fitted");
@@ -101,17 +101,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let o = &runs[0];
     for k in 0..o.rows.len() {
         let Some(d) = &o.fitted[k] else { continue };
-        let (Some(f), Some(_)) = (d.fronts, &d.phi) else {
+        let (Some(f), Some(_)) = (d.fronts(), &d.phi()) else {
             continue;
         };
         let pc = d.phi_coefficients(&o.states[k].x);
         let side = |s: usize, v: f64| {
-            let l = d.basis.eval_in_span(s, v);
+            let l = d.basis().eval_in_span(s, v);
             (0..4).map(|j| l.d[1][j] * pc[l.index[j]]).sum::<f64>()
         };
         let mut line = format!("{k:2} φ_v (scaled) left | right of each front:");
         for v in f {
-            let s = d.basis.span_of(v - 1e-9 * v.abs().max(1.0));
+            let s = d.basis().span_of(v - 1e-9 * v.abs().max(1.0));
             line += &format!(" [{:+.4e} | {:+.4e}]", side(s, v), side(s + 1, v));
         }
         println!("{line}");

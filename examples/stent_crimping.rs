@@ -100,10 +100,10 @@ fn main() -> Res<()> {
     let (b, nf) = (sc.stiffness(), sc.fibers() as f64);
     let reference = braidmesh::internals::model::geometry::Reference::new(r0, t0);
     let p = sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let mm = sim.scales().length * 1e3;
     // The model: mid-height diameter and end diameter against the external pressure.
-    let diameter = |x: &[f64], v: f64| 2.0 * p.reference.radius(p.fields_at(x, v)[0]) * mm;
+    let diameter = |x: &[f64], v: f64| 2.0 * p.reference().radius(p.fields_at(x, v)[0]) * mm;
     let mut rows = Vec::new();
     let mut model = Vec::new();
     let mut ends = Vec::new();

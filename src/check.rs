@@ -7,7 +7,7 @@
 //!   at 0 symmetric positive definite, the energy parts summing to W, and at sample
 //!   strains the value in `f64` equal to the
 //!   value in dual numbers, and the first, second and third derivatives (the third ones
-//!   feed the exact stiffness and the energy curvatures of [`crate::path::sensitivity`])
+//!   feed the exact stiffness and the energy curvatures of `crate::path::sensitivity`)
 //!   against central differences of the next lower order.
 //! - **The assembled problem** ([`derivatives`]): the energy E and the height h as the
 //!   solver sees them (values from the `f64` path against the dual path; gradients against

@@ -8,38 +8,43 @@
 pub mod apps {
     /// Items of `crate::apps::design`.
     pub mod design {
-        pub use crate::apps::design::{Design, log_csv};
+        pub use crate::apps::design::{log_csv, Design};
     }
+    #[cfg(feature = "cli")]
     /// Items of `crate::apps::study`.
     pub mod study {
-        pub use crate::apps::study::{Design};
+        pub use crate::apps::study::Design;
     }
     /// Items of `crate::apps::sweep`.
     pub mod sweep {
-        pub use crate::apps::sweep::{Progress, Shard, Sweep, SweepSpec, merge, run, run_in_memory};
+        pub use crate::apps::sweep::{
+            merge, run, run_in_memory, Progress, Shard, Sweep, SweepSpec,
+        };
     }
 }
 /// Items of `crate::assembly`.
 pub mod assembly {
-    pub use crate::assembly::{BraidProblem, WithVolume, to_local};
+    pub use crate::assembly::{to_local, BraidProblem, WithVolume};
 }
 /// Items of `crate::discretization`.
 pub mod discretization {
-    pub use crate::discretization::{Discretization, Ends, LockFront, PhiMode};
+    pub use crate::discretization::unknowns::{Discretization, Ends, LockFront, PhiMode};
     /// Items of `crate::discretization::quadrature`.
     pub mod quadrature {
-        pub use crate::discretization::quadrature::{gauss_legendre};
+        pub use crate::discretization::quadrature::gauss_legendre;
     }
 }
 /// Items of `crate::model`.
 pub mod model {
     /// Items of `crate::model::energy`.
     pub mod energy {
-        pub use crate::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic, quadratic_parts};
+        pub use crate::model::energy::{
+            quadratic_parts, Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic,
+        };
     }
     /// Items of `crate::model::geometry`.
     pub mod geometry {
-        pub use crate::model::geometry::{Reference};
+        pub use crate::model::geometry::Reference;
     }
     /// Items of `crate::model::helix`.
     pub mod helix {
@@ -47,34 +52,36 @@ pub mod model {
     }
     /// Items of `crate::model::registry`.
     pub mod registry {
-        pub use crate::model::registry::{Registry};
+        pub use crate::model::registry::Registry;
     }
     /// Items of `crate::model::strains`.
     pub mod strains {
-        pub use crate::model::strains::{Local};
+        pub use crate::model::strains::Local;
     }
 }
 /// Items of `crate::output`.
 pub mod output {
-    pub use crate::output::{Overwrite, csv_text, path_csv, prepare_dir, write_atomic, write_run};
+    pub use crate::output::{csv_text, path_csv, prepare_dir, write_atomic, write_run, Overwrite};
 }
 /// Items of `crate::path`.
 pub mod path {
     /// Items of `crate::path::arclength`.
     pub mod arclength {
-        pub use crate::path::arclength::{follow_arclength};
+        pub use crate::path::arclength::follow_arclength;
     }
     /// Items of `crate::path::continuation`.
     pub mod continuation {
-        pub use crate::path::continuation::{Axial, Load, PathOutcome, PathPoint, PathProblem, follow, follow_pressure_observed};
+        pub use crate::path::continuation::{
+            follow, follow_pressure_observed, Axial, Load, PathOutcome, PathPoint, PathProblem,
+        };
     }
     /// Items of `crate::path::locking`.
     pub mod locking {
-        pub use crate::path::locking::{locked_multipliers};
+        pub use crate::path::locking::locked_multipliers;
     }
     /// Items of `crate::path::sensitivity`.
     pub mod sensitivity {
-        pub use crate::path::sensitivity::{Tangent, tangent};
+        pub use crate::path::sensitivity::{tangent, Tangent};
     }
     /// Items of `crate::path::stability`.
     pub mod stability {
@@ -83,41 +90,47 @@ pub mod path {
 }
 /// Items of `crate::run`.
 pub mod run {
-    pub use crate::run::{RunResult};
+    pub use crate::run::RunResult;
     /// Items of `crate::run::metrics`.
     pub mod metrics {
-        pub use crate::run::metrics::{METRIC_COLUMNS, MetricColumns, current_column_name};
+        pub use crate::run::metrics::{current_column_name, MetricColumns, METRIC_COLUMNS};
     }
     /// Items of `crate::run::report`.
     pub mod report {
-        pub use crate::run::report::{PATH_COLUMNS, PATH_TEXT_COLUMNS, ProfilePoint, level_row, nearest_index, profile};
+        pub use crate::run::report::{
+            level_row, nearest_index, profile, ProfilePoint, PATH_COLUMNS, PATH_TEXT_COLUMNS,
+        };
     }
     /// Items of `crate::run::sensitivities`.
     pub mod sensitivities {
-        pub use crate::run::sensitivities::{column_of};
+        pub use crate::run::sensitivities::column_of;
     }
     /// Items of `crate::run::simulation`.
     pub mod simulation {
-        pub use crate::run::simulation::{Simulation};
+        pub use crate::run::simulation::Simulation;
     }
 }
 /// Items of `crate::scene`.
 pub mod scene {
-    pub use crate::scene::{Continuation, MAX_COEFFICIENTS, MAX_COEFFICIENTS_PERIODIC, Resolved, Scene};
+    pub use crate::scene::{
+        Continuation, Resolved, Scene, MAX_COEFFICIENTS, MAX_COEFFICIENTS_PERIODIC,
+    };
 }
 /// Items of `crate::solver`.
 pub mod solver {
-    pub use crate::solver::{ConstrainedProblem, Memo, MultiConstrainedProblem, Selected, TrObservers, solve_constrained};
+    pub use crate::solver::augmented_lagrangian::{solve_constrained, TrObservers};
+    pub use crate::solver::memo::Memo;
+    pub use crate::solver::problem::{ConstrainedProblem, MultiConstrainedProblem, Selected};
     /// Items of `crate::solver::active_set`.
     pub mod active_set {
-        pub use crate::solver::active_set::{on_lower};
+        pub use crate::solver::active_set::on_lower;
     }
     /// Items of `crate::solver::augmented_lagrangian`.
     pub mod augmented_lagrangian {
-        pub use crate::solver::augmented_lagrangian::{Augmented};
+        pub use crate::solver::augmented_lagrangian::Augmented;
     }
     /// Items of `crate::solver::trust_region`.
     pub mod trust_region {
-        pub use crate::solver::trust_region::{BoundedObjective, trust_region_step};
+        pub use crate::solver::trust_region::{trust_region_step, BoundedObjective};
     }
 }

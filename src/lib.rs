@@ -23,33 +23,33 @@
 //! Each module imports only modules of its own layer or below (`.ci/layers.py` checks the
 //! `crate::` names of every file against this order and fails on one that goes up):
 //!
-//! 1. [`error`], [`units`]: the error type, the SI ↔ scaled conversions.
-//! 2. [`linalg`]: symmetric banded matrices, LDLᵀ with inertia.
-//! 3. [`model`]: kinematics (Eq. 16), strains (Eqs. 19, 24–28), energy densities W, helix
+//! 1. `error`, `units`: the error type, the SI ↔ scaled conversions.
+//! 2. `linalg`: symmetric banded matrices, LDLᵀ with inertia.
+//! 3. `model`: kinematics (Eq. 16), strains (Eqs. 19, 24–28), energy densities W, helix
 //!    closed forms, the registry of densities; written once, generic over num-dual's
 //!    `DualNum<f64>`.
-//! 4. [`discretization`]: cubic B-splines, Gauss–Legendre quadrature, unknowns and ends,
+//! 4. `discretization`: cubic B-splines, Gauss–Legendre quadrature, unknowns and ends,
 //!    the lock-front option.
-//! 5. [`solver`]: bound-constrained trust-region Newton (an argmin `Solver`) and the
+//! 5. `solver`: bound-constrained trust-region Newton (an argmin `Solver`) and the
 //!    augmented Lagrangian; it knows nothing of braids.
-//! 6. [`assembly`]: the discrete problem (energy E, height h, volume V with exact
+//! 6. `assembly`: the discrete problem (energy E, height h, volume V with exact
 //!    gradients and banded Hessians from num-dual), the exact field extremes.
-//! 7. [`path`]: continuation, exact sensitivities, locking, fitted fronts, reachable range,
+//! 7. `path`: continuation, exact sensitivities, locking, fitted fronts, reachable range,
 //!    arclength, stability.
-//! 8. [`scene`]: scene files, their keys and their resolution to SI.
-//! 9. [`run`](mod@run): the one pipeline from a resolved scene to SI results ([`RunResult`]).
-//! 10. [`output`]: the one writer of result files, run folders and their locks.
+//! 8. `scene`: scene files, their keys and their resolution to SI.
+//! 9. `run`: the one pipeline from a resolved scene to SI results ([`RunResult`]).
+//! 10. `output`: the one writer of result files, run folders and their locks.
 //! 11. `plot` (feature `plots`): the one figure style; SVG, and PNG and PDF rendered from it.
 //! 12. [`check`]: derivative and density checks.
-//! 13. [`apps`]: sweeps, the plateau design search, the accuracy study.
+//! 13. `apps`: sweeps, the plateau design search, the accuracy study.
 //! 14. `cli` (feature `cli`): what the command line prints.
 //!
 //! Where a change goes: a new energy density is an [`EnergyDensity`] (registered by name
 //! in a [`model::registry::Registry`]); a new load is a control of the path layer; a new
 //! effect is a term of the assembly plus a scene key; a new output is a column of
-//! [`run`](mod@run) and a writer in [`output`]. `docs/architecture.md` says more.
+//! `run` and a writer in `output`. `docs/architecture.md` says more.
 //!
-//! Internally lengths are scaled by $R_0$ and energies by $N_f B_1/R_0$ ([`units`]), so
+//! Internally lengths are scaled by $R_0$ and energies by $N_f B_1/R_0$ (`units`), so
 //! that tolerances mean the same for any mesh; results are reported in SI units.
 //!
 //! ## Features
@@ -58,6 +58,7 @@
 //! none of them depends with `default-features = false`.
 
 #![warn(missing_docs)]
+#![warn(unreachable_pub)]
 
 mod apps;
 mod assembly;
@@ -80,11 +81,11 @@ mod solver;
 mod units;
 
 // The façade: what a user of the library needs.
-pub use discretization::{Ends, LockFront, PhiMode};
+pub use discretization::unknowns::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
+pub use model::energy::Builtin;
 pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 pub use model::registry::Registry;
-pub use model::energy::Builtin;
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{

@@ -40,20 +40,20 @@ impl Scales {
 /// The force scale $N_f B_\mathrm{ref}/R_0^2$ (N), generic over dual numbers so that the
 /// sensitivities to the design parameters differentiate the same expression
 /// ([`crate::run::sensitivities`]).
-pub fn force_scale<D: DualNum<f64> + Copy>(fibers: D, stiffness: D, length: D) -> D {
+pub(crate) fn force_scale<D: DualNum<f64> + Copy>(fibers: D, stiffness: D, length: D) -> D {
     fibers * stiffness / length / length
 }
 
 /// The pressure scale $N_f B_\mathrm{ref}/R_0^4$ (Pa), energy per volume $R_0^3$, generic over
 /// dual numbers like [`force_scale`].
-pub fn pressure_scale<D: DualNum<f64> + Copy>(fibers: D, stiffness: D, length: D) -> D {
+pub(crate) fn pressure_scale<D: DualNum<f64> + Copy>(fibers: D, stiffness: D, length: D) -> D {
     fibers * stiffness / length / length.powi(3)
 }
 
 /// The SI data of a scene that the scaled problem depends on, generic over dual numbers
 /// (a design parameter carried as a dual number moves them).
 #[derive(Clone, Copy, Debug)]
-pub struct Inputs<D> {
+pub(crate) struct Inputs<D> {
     /// $R_0$ (m): the length scale.
     pub radius: D,
     /// $H_0$ (m).
@@ -68,7 +68,7 @@ pub struct Inputs<D> {
 
 /// The scaled problem data of [`Inputs`].
 #[derive(Clone, Copy, Debug)]
-pub struct ScaledData<D> {
+pub(crate) struct ScaledData<D> {
     /// Force scale $N_f B_1/R_0^2$ (N).
     pub force: D,
     /// $\tilde H_0 = H_0/R_0$.
@@ -81,7 +81,7 @@ pub struct ScaledData<D> {
 
 impl<D: DualNum<f64> + Copy> Inputs<D> {
     /// The scaled data: the one place where the scene's SI data are nondimensionalized.
-    pub fn scaled(&self) -> ScaledData<D> {
+    pub(crate) fn scaled(&self) -> ScaledData<D> {
         let b1 = self.stiffness[0];
         let c = b1 * self.radius * self.radius;
         ScaledData {
@@ -92,7 +92,7 @@ impl<D: DualNum<f64> + Copy> Inputs<D> {
         }
     }
     /// A shortening `delta` (m) in units of $R_0$.
-    pub fn scaled_length(&self, delta: f64) -> D {
+    pub(crate) fn scaled_length(&self, delta: f64) -> D {
         self.radius.recip() * delta
     }
 }

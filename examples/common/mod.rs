@@ -63,10 +63,10 @@ impl Run {
     /// reached where the core locks).
     pub fn locked(&self, i: usize) -> bool {
         let pr = self.sim.problem();
-        pr.disc
+        pr.disc()
             .theta_coefficients(&self.points[i].x)
             .iter()
-            .any(|&t| braidmesh::internals::solver::active_set::on_lower(t, pr.theta_bounds.0))
+            .any(|&t| braidmesh::internals::solver::active_set::on_lower(t, pr.theta_bounds().0))
     }
     /// Lock onset: the first level with a θ coefficient on θmin, if any.
     pub fn lock_onset(&self) -> Option<usize> {
@@ -97,7 +97,8 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
     let path = paper_case(file);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut scene = Scene::from_toml(&edit(text), &path.display().to_string())?;
-    scene.discretization.lock_front = braidmesh::internals::discretization::LockFront::CoefficientBounds;
+    scene.discretization.lock_front =
+        braidmesh::internals::discretization::LockFront::CoefficientBounds;
     if let Some(n) = levels {
         scene.loading.levels = n as i64;
     }

@@ -38,7 +38,7 @@ use crate::error::{Error, Result};
 use crate::model::registry::BUILTIN_NAMES;
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
-use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
+use crate::scene::keys::{column_of, SENSITIVITY_KEYS};
 use crate::scene::Scene;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
@@ -103,7 +103,7 @@ pub struct Search {
 /// The gradient search stops once a step moves no parameter by more than this fraction of
 /// its range: the plateau width jumps where the lock onset moves from level to level, and
 /// steps this small only probe that jump.
-pub const MIN_STEP: f64 = 1e-6;
+pub(crate) const MIN_STEP: f64 = 1e-6;
 
 /// `[search] method`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -116,7 +116,7 @@ pub enum Method {
     /// two residuals of the misfit, with their Jacobian from the exact force sensitivities
     /// of each evaluated path ([`crate::run::metrics::plateau_derivatives`]): one path
     /// solve per step tried. Every `[vary]` key needs exact sensitivities
-    /// ([`crate::run::sensitivities::SENSITIVITY_KEYS`], or the own parameter
+    /// ([`crate::scene::keys::SENSITIVITY_KEYS`], or the own parameter
     /// `model.<name>.<key>` of a registered density that gives them).
     Gradient,
 }
@@ -644,7 +644,8 @@ pub fn log_csv(design: &Design) -> Result<String> {
 
 /// The contents of `design.toml`: the search's outcome.
 #[derive(Clone, Debug, serde::Serialize)]
-pub struct DesignSummary {
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
+pub(crate) struct DesignSummary {
     /// The design's name.
     pub design: String,
     /// Designs evaluated.
@@ -665,9 +666,10 @@ pub struct DesignSummary {
     pub parameters: toml::Table,
 }
 
+#[cfg_attr(not(feature = "cli"), allow(dead_code))] // written by the command line only
 impl DesignSummary {
     /// The summary of a finished search with best evaluation `best`.
-    pub fn new(design: &Design, best: &Evaluation) -> Self {
+    pub(crate) fn new(design: &Design, best: &Evaluation) -> Self {
         let t = design.spec.target;
         let evaluations = design.log.lock().map(|l| l.len()).unwrap_or(0);
         DesignSummary {

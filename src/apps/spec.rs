@@ -10,7 +10,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// Remove a dotted key from a TOML table; error if it is not there.
-pub fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
+pub(crate) fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
     let parts: Vec<&str> = key.split('.').collect();
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
@@ -47,7 +47,7 @@ impl Default for MetricsSpec {
 }
 
 /// Set a dotted key (`mesh.braid_angle_deg`) in a TOML table, creating sub-tables.
-pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
+pub(crate) fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(Error::field(
@@ -72,7 +72,7 @@ pub fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result
 }
 
 /// Parse a TOML file into `T`; errors name the file.
-pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String)> {
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String)> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let value = toml::from_str(&text).map_err(|e| Error::SceneParse {
         path: path.display().to_string(),
@@ -83,7 +83,7 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, Stri
 
 /// The base scene of a sweep or design as a TOML table, with the `unset` keys removed.
 /// The file itself must be a valid scene.
-pub fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
+pub(crate) fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
     let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
     Scene::from_toml(&text, &base_path.display().to_string())?.resolve()?;
     for k in unset {
@@ -93,7 +93,7 @@ pub fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
 }
 
 /// A TOML integer or float as f64.
-pub fn toml_number(v: &toml::Value) -> Option<f64> {
+pub(crate) fn toml_number(v: &toml::Value) -> Option<f64> {
     match v {
         toml::Value::Float(x) => Some(*x),
         toml::Value::Integer(i) => Some(*i as f64),
@@ -102,7 +102,7 @@ pub fn toml_number(v: &toml::Value) -> Option<f64> {
 }
 
 /// The value at a dotted key of a TOML table.
-pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+pub(crate) fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
     let mut t = table;
     let parts: Vec<&str> = key.split('.').collect();
     for p in &parts[..parts.len() - 1] {
@@ -114,7 +114,10 @@ pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value>
 /// The plateau metrics of a scene's whole path (no profiles, no output files), the number
 /// of levels solved, and the failure that stopped the path early, if any: one call of the
 /// pipeline ([`Simulation::run_with`]).
-pub fn plateau_of(scene: &Scene, fraction: f64) -> Result<(PlateauMetrics, usize, Option<String>)> {
+pub(crate) fn plateau_of(
+    scene: &Scene,
+    fraction: f64,
+) -> Result<(PlateauMetrics, usize, Option<String>)> {
     let r = run_for_metrics(scene, fraction)?;
     let (m, failure) = metrics_of(&r)?;
     Ok((m, r.rows.len(), failure))
@@ -122,7 +125,7 @@ pub fn plateau_of(scene: &Scene, fraction: f64) -> Result<(PlateauMetrics, usize
 
 /// The run of [`plateau_of`]: the pipeline without profiles, with the plateau metrics at
 /// threshold `fraction`.
-pub fn run_for_metrics(scene: &Scene, fraction: f64) -> Result<crate::run::RunResult> {
+pub(crate) fn run_for_metrics(scene: &Scene, fraction: f64) -> Result<crate::run::RunResult> {
     let sim = Simulation::new(&scene.resolve()?)?;
     let options = RunOptions {
         profiles: false,
@@ -133,7 +136,7 @@ pub fn run_for_metrics(scene: &Scene, fraction: f64) -> Result<crate::run::RunRe
 }
 
 /// The metrics of a run and its failure message; an error if it has no metrics.
-pub fn metrics_of(r: &crate::run::RunResult) -> Result<(PlateauMetrics, Option<String>)> {
+pub(crate) fn metrics_of(r: &crate::run::RunResult) -> Result<(PlateauMetrics, Option<String>)> {
     let m = r.metrics.clone().ok_or_else(|| Error::NotConverged {
         level: 0,
         reason: r

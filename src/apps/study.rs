@@ -200,7 +200,7 @@ impl Errors {
 }
 
 /// Run one setting of a scene: path, SI results, fastest wall time of the repeats.
-pub fn run_setting(
+pub(crate) fn run_setting(
     base: &Resolved,
     s: Setting,
     is_scene_default: bool,
@@ -250,7 +250,7 @@ pub fn run_setting(
 }
 
 /// Errors of `run` against `reference` at the common levels.
-pub fn errors(run: &SettingRun, reference: &SettingRun) -> Errors {
+pub(crate) fn errors(run: &SettingRun, reference: &SettingRun) -> Errors {
     let mut e = Errors::default();
     let fscale = reference.force.iter().fold(0.0f64, |m, f| m.max(f.abs()));
     let escale = reference.energy.iter().fold(0.0f64, |m, f| m.max(f.abs()));
@@ -286,7 +286,7 @@ pub fn errors(run: &SettingRun, reference: &SettingRun) -> Errors {
 /// (value, gradient, banded Hessian) at a realistic state (the middle level of the path,
 /// solved first), the trust-region step (banded LDLᵀ) and the trial value; fastest of
 /// repeats filling `min_seconds`. `None` if the path fails before the middle level.
-pub fn newton_step_seconds(
+pub(crate) fn newton_step_seconds(
     base: &Resolved,
     n: usize,
     q: usize,
@@ -338,7 +338,7 @@ pub fn newton_step_seconds(
 }
 
 /// Least-squares slope of log y against log x.
-pub fn loglog_slope(pts: &[(f64, f64)]) -> f64 {
+pub(crate) fn loglog_slope(pts: &[(f64, f64)]) -> f64 {
     let m = pts.len() as f64;
     let lx: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
     let ly: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
@@ -351,7 +351,7 @@ pub fn loglog_slope(pts: &[(f64, f64)]) -> f64 {
 
 /// Indices of the Pareto-optimal runs (no other run is both faster and more accurate),
 /// sorted by time.
-pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
+pub(crate) fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..points.len())
         .filter(|&i| points[i].0.is_finite() && points[i].1.is_finite())
         .collect();

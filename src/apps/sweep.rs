@@ -47,20 +47,20 @@ pub struct SweepSpec {
     #[serde(default)]
     pub unset: Vec<String>,
     /// `[metrics]`: the plateau threshold `plateau_fraction`, in (0, 1) (default 0.1,
-    /// [`crate::run::metrics::DEFAULT_FRACTION`]).
+    /// `crate::run::metrics::DEFAULT_FRACTION`).
     #[serde(default)]
     pub metrics: MetricsSpec,
 }
 
 /// The most points a sweep may have.
-pub const MAX_POINTS: usize = 10_000_000;
+pub(crate) const MAX_POINTS: usize = 10_000_000;
 
 /// The most worker threads `--jobs` may ask for.
-pub const MAX_JOBS: usize = 1024;
+pub(crate) const MAX_JOBS: usize = 1024;
 
 /// The column of `points.csv` that identifies the computation behind a row: a hash of
 /// the point's resolved scene and of the metric settings ([`Sweep::point_hash`]).
-pub const HASH_COLUMN: &str = "scene_hash";
+pub(crate) const HASH_COLUMN: &str = "scene_hash";
 
 /// One axis of the grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -541,7 +541,7 @@ fn check_hashes(sweep: &Sweep, file: &Path, rows: &[(usize, String, String)]) ->
 }
 
 /// Run (or resume) shard `shard` of a sweep into `dir`, with `jobs` threads (0 = all
-/// cores, at most [`MAX_JOBS`]). `progress` is told the number of points to do, then
+/// cores, at most `MAX_JOBS`). `progress` is told the number of points to do, then
 /// each finished point.
 ///
 /// A resumed sweep keeps a row only if its point's [`Sweep::point_hash`] is unchanged,
@@ -650,14 +650,14 @@ pub enum Progress {
 
 /// Merge the shard files of `dir` into `points.csv`, sorted by index. Fails, naming the
 /// missing points, if the shards do not cover the grid, and refuses an existing
-/// `points.csv` ([`merge_with`] can replace it).
+/// `points.csv` (`merge_with` can replace it).
 pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
     merge_with(sweep, dir, false)
 }
 
 /// [`merge`]; `replace`: replace an existing `points.csv` (`--merge --force`). The shard
 /// files are never removed, and their rows must carry the points' current scene hashes.
-pub fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<PathBuf> {
+pub(crate) fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<PathBuf> {
     let header = sweep.header();
     let mut rows: std::collections::BTreeMap<usize, String> = Default::default();
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;

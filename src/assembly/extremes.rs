@@ -7,7 +7,7 @@ use super::{BraidProblem, FieldEvaluator};
 use crate::model::energy::EnergyDensity;
 
 /// Tolerance for "locked": θ within this of θmin (rad).
-pub const LOCK_TOL: f64 = 1e-3;
+pub(crate) const LOCK_TOL: f64 = 1e-3;
 
 /// A cubic $a + bt + ct^2 + dt^3$ on $t \in [0, 1]$.
 #[derive(Clone, Copy, Debug)]
@@ -105,7 +105,7 @@ impl Cubic {
 
 /// Per-level extremes of the fields, exact for the discrete state (scaled lengths).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FieldExtremes {
+pub(crate) struct FieldExtremes {
     /// Smallest θ (rad).
     pub min_theta: f64,
     /// Largest |φ| (rad).
@@ -115,7 +115,7 @@ pub struct FieldExtremes {
 }
 
 /// Min θ, max |φ| and the locked length of state `x`, span by span (see the module docs).
-pub fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> FieldExtremes {
+pub(crate) fn field_extremes<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> FieldExtremes {
     extremes_of(p, &p.evaluator(x))
 }
 

@@ -14,9 +14,9 @@
 //! $E^* = \tilde E - p\\,V$ with the enclosed volume $V = \int_0^{H_0}\pi r^2 z_{,v}\\,dv$;
 //! without a pressure the volume is not part of the problem at all.
 
-pub mod extremes;
+pub(crate) mod extremes;
 
-pub use extremes::{field_extremes, FieldExtremes, LOCK_TOL};
+pub(crate) use extremes::{field_extremes, LOCK_TOL};
 
 use crate::discretization::bspline::Basis;
 use crate::discretization::Discretization;
@@ -32,20 +32,20 @@ use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
 #[derive(Clone, Debug)]
 pub struct BraidProblem<W> {
     /// Reference geometry (R0, θ0, H0, …).
-    pub reference: Reference,
+    pub(crate) reference: Reference,
     /// Rod stiffnesses (scaled).
-    pub stiffness: Stiffness,
+    pub(crate) stiffness: Stiffness,
     /// Rod strains of the reference state.
-    pub u0: [f64; 3],
+    pub(crate) u0: [f64; 3],
     /// Energy density W.
-    pub density: W,
+    pub(crate) density: W,
     /// Discretization of θ and φ.
-    pub disc: Discretization,
+    pub(crate) disc: Discretization,
     /// Bounds on θ (rad).
-    pub theta_bounds: (f64, f64),
+    pub(crate) theta_bounds: (f64, f64),
     /// Pressure $p$ (scaled, internal positive): the objective is $\tilde E - pV$. `None`:
     /// no pressure load (the volume is not computed).
-    pub pressure: Option<f64>,
+    pub(crate) pressure: Option<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
 }
@@ -81,7 +81,38 @@ fn extract<const N: usize>(w: Dual2SVec64<N>) -> (f64, [f64; 5], [[f64; 5]; 5]) 
 }
 
 /// Field values at one point: θ, θ_v, θ_vv, φ, φ_v.
-pub type Fields = [f64; 5];
+pub(crate) type Fields = [f64; 5];
+
+impl<W> BraidProblem<W> {
+    /// Reference geometry (R0, θ0, H0, …).
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+    /// Rod stiffnesses (scaled).
+    pub fn stiffness(&self) -> &Stiffness {
+        &self.stiffness
+    }
+    /// Rod strains of the reference state.
+    pub fn u0(&self) -> [f64; 3] {
+        self.u0
+    }
+    /// Energy density W.
+    pub fn density(&self) -> &W {
+        &self.density
+    }
+    /// Discretization of θ and φ.
+    pub fn disc(&self) -> &Discretization {
+        &self.disc
+    }
+    /// Bounds on θ (rad).
+    pub fn theta_bounds(&self) -> (f64, f64) {
+        self.theta_bounds
+    }
+    /// Pressure $p$ (scaled, internal positive), `None` without a pressure load.
+    pub fn pressure(&self) -> Option<f64> {
+        self.pressure
+    }
+}
 
 impl<W: EnergyDensity> BraidProblem<W> {
     /// Assemble a problem; `theta_bounds` = (θmin, θmax) in rad are applied to every θ
@@ -622,7 +653,7 @@ impl FieldEvaluator<'_> {
 
 /// The patch ends `ends` lifted to dual numbers, with the dual parts `parts` (end index,
 /// a dual number whose real part is added to the end) set.
-pub fn lift_ends<D: DualNum<f64> + Copy>(ends: &[f64], parts: &[(usize, D)]) -> Vec<D> {
+pub(crate) fn lift_ends<D: DualNum<f64> + Copy>(ends: &[f64], parts: &[(usize, D)]) -> Vec<D> {
     ends.iter()
         .enumerate()
         .map(|(r, v)| {
@@ -636,7 +667,7 @@ pub fn lift_ends<D: DualNum<f64> + Copy>(ends: &[f64], parts: &[(usize, D)]) -> 
 
 /// The local inputs at a point from its basis `d` ($N_k^{(a)}$, a = 0, 1, 2) and the four θ
 /// and φ coefficients of the point (generic in both).
-pub fn moved_local<D: DualNum<f64> + Copy>(
+pub(crate) fn moved_local<D: DualNum<f64> + Copy>(
     d: &[[D; 4]; 3],
     theta: &[D; 4],
     phi: &[D; 4],
@@ -655,7 +686,7 @@ pub fn moved_local<D: DualNum<f64> + Copy>(
 /// $W(u - u_0)/\sin\theta_0$ for rod strains `u`, reference strains `u0` and a reference of
 /// any number type `T` ([`BraidProblem::energy_of_strains`] with `T = f64`; the sensitivity
 /// to the braid angle evaluates it with θ0 a dual number, [`crate::path::parameters`]).
-pub fn strain_energy<T, D, W>(
+pub(crate) fn strain_energy<T, D, W>(
     reference: &Reference<T>,
     u0: [T; 3],
     density: &W,

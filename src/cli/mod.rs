@@ -1,7 +1,7 @@
 //! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
 //! `design` and `study accuracy` print, their progress bars, and where their results go.
-//! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
-//! [`crate::output`]. The argument parsing is [`main_with`], which `src/main.rs` calls.
+//! The computing is done by `crate::run` and `crate::apps`; the files are written by
+//! `crate::output`. The argument parsing is [`main_with`], which `src/main.rs` calls.
 
 mod args;
 pub use args::{main_with, main_with_args};
@@ -52,7 +52,7 @@ macro_rules! say {
 pub const RESERVED_FOLDERS: &[&str] = &["sweeps", "designs", "studies"];
 
 /// `braidmesh run`: solve a scene's path, print one line per level, write the result
-/// folder (`out`, default `results/<scene name>/`) as a unit ([`RunFolder`]); see
+/// folder (`out`, default `results/<scene name>/`) as a unit (`RunFolder`); see
 /// [`RunFlags`]. Returns the failure of a path that stopped early as the error (after
 /// writing the levels solved).
 pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Result<()> {

@@ -7,7 +7,7 @@
 use num_dual::DualNum;
 
 /// Spline degree (cubic: C² fields, square-integrable θ_vv).
-pub const DEGREE: usize = 3;
+pub(crate) const DEGREE: usize = 3;
 
 /// The four non-zero basis functions at a point: coefficient indices and
 /// values `d[0]`, first derivatives `d[1]` and second derivatives `d[2]`.
@@ -270,7 +270,7 @@ impl Basis {
 }
 
 /// Multiplicity of the interior junction knots of [`Basis::patches`] (cubic: C¹ there).
-pub const JUNCTION_MULTIPLICITY: usize = DEGREE - 1;
+pub(crate) const JUNCTION_MULTIPLICITY: usize = DEGREE - 1;
 
 /// Knots, span breaks and span knot indices of [`Basis::patches`], generic in the ends.
 fn patch_knots<D: DualNum<f64> + Copy>(
@@ -313,7 +313,7 @@ fn patch_knots<D: DualNum<f64> + Copy>(
 /// the distance to a front and θ_vvv jumps there; the locked length and the force resolve
 /// the front where the spans are small (measured on the four paper cases at n = 43, see
 /// `docs/accuracy.md`).
-pub const FRONT_GRADING: f64 = 0.2;
+pub(crate) const FRONT_GRADING: f64 = 0.2;
 
 /// Grading of the knots of a free patch toward both its ends (the lock front and the end
 /// layer of the mesh end; [`patch_fraction`]): the span widths vary as
@@ -323,7 +323,7 @@ pub const FRONT_GRADING: f64 = 0.2;
 /// `gradient_tolerance = 1e-10` the level solves of the deepest levels stalled at a
 /// projected gradient of 1.1e-10 to 1.3e-10, the round-off floor, and those levels fell
 /// back to the coefficient bounds.)
-pub const END_GRADING: f64 = 0.2;
+pub(crate) const END_GRADING: f64 = 0.2;
 
 /// The place of knot `j` of the `m` spans of patch `r` of a basis of `patches` patches, as
 /// a fraction of the patch: $g(s) = s - \alpha\sin(2\pi s)/(2\pi) \pm \beta s(1 - s)$ at
@@ -332,7 +332,7 @@ pub const END_GRADING: f64 = 0.2;
 /// ($g' \ge 1 - \alpha - \beta > 0$), fixes 0 and 1, and is a fixed function of $s$, so that
 /// the knots stay affine in the patch ends (num-dual differentiates in the fronts through
 /// them). A single patch and the interior patches (the locked one) stay uniform.
-pub fn patch_fraction(r: usize, patches: usize, j: usize, m: usize) -> f64 {
+pub(crate) fn patch_fraction(r: usize, patches: usize, j: usize, m: usize) -> f64 {
     let s = j as f64 / m as f64;
     let tau = std::f64::consts::TAU;
     let both = s - END_GRADING * (tau * s).sin() / tau;

@@ -2,9 +2,9 @@
 //! ([`quadrature`]), and the map from coefficients to unknowns with the end conditions
 //! ([`unknowns`]), and the chain rule through the basis ([`chain`]).
 
-pub mod bspline;
-pub mod chain;
-pub mod quadrature;
-pub mod unknowns;
+pub(crate) mod bspline;
+pub(crate) mod chain;
+pub(crate) mod quadrature;
+pub(crate) mod unknowns;
 
-pub use unknowns::{Discretization, Ends, FieldMap, LockFront, PhiMode, QuadPoint};
+pub(crate) use unknowns::{Discretization, Ends, FieldMap, LockFront, PhiMode, QuadPoint};

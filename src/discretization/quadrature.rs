@@ -1,7 +1,7 @@
 //! Gauss–Legendre quadrature on [-1, 1] (nodes by Newton iteration on P_q).
 
 /// Largest number of Gauss points per span supported.
-pub const MAX_POINTS: usize = 16;
+pub(crate) const MAX_POINTS: usize = 16;
 
 /// Nodes and weights of the `q`-point Gauss–Legendre rule on [-1, 1], nodes ascending.
 ///

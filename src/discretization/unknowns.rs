@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 /// spans with φ free (θ is constant there, φ smooth): a tenth, which gave the smallest
 /// locked-regime force error of the φ-free paper case at n = 43 among 0.1, 0.25 and 0.4
 /// (`docs/accuracy.md`).
-pub const LOCKED_PATCH_WEIGHT: f64 = 0.1;
+pub(crate) const LOCKED_PATCH_WEIGHT: f64 = 0.1;
 
 /// End conditions at v = 0 and v = H0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -93,27 +93,72 @@ pub struct QuadPoint {
 #[derive(Clone, Debug)]
 pub struct Discretization {
     /// The B-spline basis shared by θ and φ (open, or periodic for periodic ends).
-    pub basis: Basis,
+    pub(crate) basis: Basis,
     /// The end conditions that fix coefficients.
-    pub ends: Ends,
+    pub(crate) ends: Ends,
     /// Coefficients of θ(v) and which of them are unknowns.
-    pub theta: FieldMap,
+    pub(crate) theta: FieldMap,
     /// Coefficients of φ(v), or `None` when φ ≡ 0 (no φ unknowns).
-    pub phi: Option<FieldMap>,
+    pub(crate) phi: Option<FieldMap>,
     /// Number of unknowns.
-    pub ndof: usize,
+    pub(crate) ndof: usize,
     /// Half-bandwidth of the Hessian in the unknowns' ordering.
-    pub bandwidth: usize,
+    pub(crate) bandwidth: usize,
     /// Every quadrature point over the height, span by span.
-    pub quad: Vec<QuadPoint>,
+    pub(crate) quad: Vec<QuadPoint>,
     /// Gauss–Legendre points per knot span (`discretization.quadrature_points`).
-    pub points_per_span: usize,
+    pub(crate) points_per_span: usize,
     /// The lock fronts $(v_a, v_b)$ of a fitted discretization ([`Discretization::fitted`]),
     /// `None` for the uniform one.
-    pub fronts: Option<[f64; 2]>,
+    pub(crate) fronts: Option<[f64; 2]>,
     /// Spans of the patches $[0, v_a]$, $[v_a, v_b]$, $[v_b, H_0]$ of a fitted discretization
     /// (empty for the uniform one).
-    pub patch_spans: Vec<usize>,
+    pub(crate) patch_spans: Vec<usize>,
+}
+
+impl Discretization {
+    /// The B-spline basis shared by θ and φ (open, or periodic for periodic ends).
+    pub fn basis(&self) -> &Basis {
+        &self.basis
+    }
+    /// The end conditions that fix coefficients.
+    pub fn ends(&self) -> Ends {
+        self.ends
+    }
+    /// Coefficients of θ(v) and which of them are unknowns.
+    pub fn theta(&self) -> &FieldMap {
+        &self.theta
+    }
+    /// Coefficients of φ(v), or `None` when φ ≡ 0 (no φ unknowns).
+    pub fn phi(&self) -> Option<&FieldMap> {
+        self.phi.as_ref()
+    }
+    /// Number of unknowns.
+    pub fn ndof(&self) -> usize {
+        self.ndof
+    }
+    /// Half-bandwidth of the Hessian in the unknowns' ordering.
+    pub fn bandwidth(&self) -> usize {
+        self.bandwidth
+    }
+    /// Every quadrature point over the height, span by span.
+    pub fn quad(&self) -> &[QuadPoint] {
+        &self.quad
+    }
+    /// Gauss–Legendre points per knot span (`discretization.quadrature_points`).
+    pub fn points_per_span(&self) -> usize {
+        self.points_per_span
+    }
+    /// The lock fronts $(v_a, v_b)$ of a fitted discretization ([`Discretization::fitted`]),
+    /// `None` for the uniform one.
+    pub fn fronts(&self) -> Option<[f64; 2]> {
+        self.fronts
+    }
+    /// Spans of the patches $[0, v_a]$, $[v_a, v_b]$, $[v_b, H_0]$ of a fitted discretization
+    /// (empty for the uniform one).
+    pub fn patch_spans(&self) -> &[usize] {
+        &self.patch_spans
+    }
 }
 
 impl Discretization {

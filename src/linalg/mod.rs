@@ -2,6 +2,7 @@
 //! LDLᵀ factorization with inertia, and vector helpers ([`banded`]). It knows nothing of
 //! braids or of optimization; the solver, the discretization and the path layer build on it.
 
-pub mod banded;
+pub(crate) mod banded;
 
-pub use banded::{dot, norm, Ldlt, SymBanded};
+pub(crate) use banded::{dot, norm};
+pub(crate) use banded::{Ldlt, SymBanded};

@@ -53,14 +53,18 @@ pub struct Stiffness {
 /// The stiffnesses of a round fiber section: $B_1 = B_2 = E\pi d^4/64$, $B_3 = B_1/(1 + \nu)$
 /// (N m², from the diameter in m and Young's modulus in Pa), generic over dual numbers for
 /// the sensitivities to `fiber.diameter_mm`, `fiber.young_modulus_gpa`, `fiber.poisson_ratio`.
-pub fn section_stiffness<D: DualNum<f64> + Copy>(diameter: D, young: D, poisson: D) -> [D; 3] {
+pub(crate) fn section_stiffness<D: DualNum<f64> + Copy>(
+    diameter: D,
+    young: D,
+    poisson: D,
+) -> [D; 3] {
     let b = young * std::f64::consts::PI * diameter.powi(4) / 64.0;
     [b, b, b / (poisson + 1.0)]
 }
 
 /// The names of the default energy parts (bending about $d_1$, about $d_2$, twist): the
 /// `path.csv` columns `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`.
-pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
+pub(crate) const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 
 /// A strain-energy density of an inextensible Kirchhoff rod.
 ///
@@ -85,7 +89,7 @@ pub trait EnergyDensity: Send + Sync {
     fn name(&self) -> String;
 
     /// Names of the energy parts, in the order of [`EnergyDensity::parts`]; `path.csv`
-    /// writes part `name` as the column `energy_<name>_J`. Default [`DEFAULT_PARTS`].
+    /// writes part `name` as the column `energy_<name>_J`. Default `DEFAULT_PARTS`.
     fn part_names(&self) -> Vec<String> {
         DEFAULT_PARTS.iter().map(|s| s.to_string()).collect()
     }
@@ -107,7 +111,7 @@ pub trait EnergyDensity: Send + Sync {
     }
 
     /// $\partial W/\partial b_i$ at $\Delta u$, exactly, for the sensitivities of the path to
-    /// the fiber stiffnesses ([`crate::path::parameters`]); `None` (the default): the density
+    /// the fiber stiffnesses (`crate::path::parameters`); `None` (the default): the density
     /// does not give it, and a scene asking for a sensitivity that needs it is refused.
     fn stiffness_derivative<D: DualNum<f64> + Copy>(
         &self,
@@ -132,7 +136,7 @@ pub trait EnergyDensity: Send + Sync {
 
     /// $\partial W/\partial s$ for a scale $s$ of the solver's units that the scaled density
     /// itself depends on: only a density written in SI units and scaled by the library (a
-    /// registered one, [`crate::model::registry::Custom`]), $\tilde W(\Delta\tilde u) =
+    /// registered one, `crate::model::registry::Custom`), $\tilde W(\Delta\tilde u) =
     /// W(\Delta\tilde u/R_0;\ b B_\mathrm{ref})\\,R_0^2/B_\mathrm{ref}$, depends on
     /// $R_0$ and $B_\mathrm{ref}$ at fixed scaled strains and stiffnesses. `None` (the
     /// default): not available (the sensitivities ask only a registered density for it).

@@ -3,8 +3,8 @@
 //! forms of the uniform helix ([`helix`]). Everything is written once, generic over
 //! num-dual's `DualNum<f64>`.
 
-pub mod energy;
-pub mod geometry;
-pub mod helix;
-pub mod registry;
-pub mod strains;
+pub(crate) mod energy;
+pub(crate) mod geometry;
+pub(crate) mod helix;
+pub(crate) mod registry;
+pub(crate) mod strains;

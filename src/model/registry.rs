@@ -44,12 +44,12 @@ use std::fmt;
 use std::sync::{Arc, RwLock};
 
 /// The built-in density names (always registered).
-pub const BUILTIN_NAMES: [&str; 2] = ["quadratic", "superquadratic"];
+pub(crate) const BUILTIN_NAMES: [&str; 2] = ["quadratic", "superquadratic"];
 
 /// Value, gradient, Hessian and third derivatives of a function of the three strains at
 /// one point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Jet {
+pub(crate) struct Jet {
     /// $f$.
     pub value: f64,
     /// $\partial_i f$.
@@ -134,7 +134,7 @@ fn jets_of(
 /// W(\Delta\tilde u/R_0;\ b B_\mathrm{ref}, c)\\,R_0^2/B_\mathrm{ref}$ that a design
 /// parameter moves ([`DynDensity::derivative_jet`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Wrt {
+pub(crate) enum Wrt {
     /// The scaled stiffness $b_i = B_i/B_\mathrm{ref}$.
     Stiffness(usize),
     /// The density's own parameter $c_j$ ([`EnergyDensity::parameters`], SI as its table).
@@ -198,7 +198,7 @@ fn scaled_derivative<W: EnergyDensity + ?Sized>(
 
 /// The object-safe face of an [`EnergyDensity`]: its jets at a real point. Every
 /// `EnergyDensity + 'static` is one (blanket implementation); a user never implements it.
-pub trait DynDensity: Send + Sync {
+pub(crate) trait DynDensity: Send + Sync {
     /// The jet of $W$ at `du` (SI units, like the density).
     fn jet(&self, du: [f64; 3], k: &Stiffness) -> Jet;
     /// The jets of [`EnergyDensity::parts`] at `du`.
@@ -513,7 +513,7 @@ impl Registry {
     }
 
     /// Build registered density `name` from its table (in SI units, unscaled until
-    /// [`Custom::scaled`]). Errors name the field: an unknown name lists the registered
+    /// `Custom::scaled`). Errors name the field: an unknown name lists the registered
     /// ones.
     pub fn build(&self, name: &str, table: &toml::Table) -> Result<Custom> {
         let Some(b) = self.entries.get(name) else {

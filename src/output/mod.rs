@@ -6,7 +6,7 @@
 //! [`RunResult`]. Files are written to a temporary name and renamed, so no file is ever
 //! half-written; an existing folder is only replaced when the caller allows it.
 
-pub mod run_folder;
+pub(crate) mod run_folder;
 
 use crate::error::{Error, Result};
 use crate::model::energy::DEFAULT_PARTS;
@@ -17,7 +17,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The files a run writes.
-pub const RUN_FILES: &[&str] = &[
+pub(crate) const RUN_FILES: &[&str] = &[
     "path.csv",
     "profiles.csv",
     "scene.toml",
@@ -69,7 +69,7 @@ pub fn prepare_dir(dir: &Path, policy: Overwrite) -> Result<bool> {
 }
 
 /// Remove the run files of an earlier run in `dir` (before writing a new one).
-pub fn clear_run_files(dir: &Path) -> Result<()> {
+pub(crate) fn clear_run_files(dir: &Path) -> Result<()> {
     for f in RUN_FILES {
         let p = dir.join(f);
         match std::fs::remove_file(&p) {
@@ -83,7 +83,7 @@ pub fn clear_run_files(dir: &Path) -> Result<()> {
 
 /// Check that every data field of a CSV text (all lines after the header) is a finite
 /// number or an integer; the error names the file, line and column.
-pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
+pub(crate) fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
     let header: Vec<&str> = contents.lines().next().unwrap_or("").split(',').collect();
     for (k, line) in contents.lines().enumerate().skip(1) {
         for (c, field) in line.split(',').enumerate() {
@@ -110,10 +110,10 @@ pub fn ensure_finite_csv(name: &str, contents: &str) -> Result<()> {
 }
 
 /// The all-numeric result tables of a run, checked by [`write_atomic`].
-pub const NUMERIC_CSV: &[&str] = &["path.csv", "profiles.csv"];
+pub(crate) const NUMERIC_CSV: &[&str] = &["path.csv", "profiles.csv"];
 
 /// Write `contents` to `dir/name` atomically (temporary file, then rename). The result
-/// tables of a run ([`NUMERIC_CSV`]) are checked first: a non-finite value is never
+/// tables of a run (`NUMERIC_CSV`) are checked first: a non-finite value is never
 /// written into them.
 pub fn write_atomic(dir: &Path, name: &str, contents: &str) -> Result<()> {
     if NUMERIC_CSV.contains(&name) {
@@ -143,7 +143,7 @@ fn csv_error(e: impl std::fmt::Display) -> Error {
 }
 
 /// The CSV record of the given fields (quoted where needed), without a line end.
-pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
+pub(crate) fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
     let mut w = csv_writer(0);
     w.write_record(fields.iter().map(|f| f.as_ref()))
         .map_err(csv_error)?;
@@ -152,7 +152,7 @@ pub fn csv_header<S: AsRef<str>>(fields: &[S]) -> Result<String> {
 
 /// One serde-serialized CSV row (fields in declaration order; nested structs and
 /// sequences are flattened into the row), without a line end.
-pub fn csv_row<T: Serialize>(row: &T) -> Result<String> {
+pub(crate) fn csv_row<T: Serialize>(row: &T) -> Result<String> {
     let mut w = csv_writer(0);
     w.serialize(row).map_err(csv_error)?;
     finish(w)
@@ -180,12 +180,12 @@ pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
 }
 
 /// TOML text of a value.
-pub fn toml_text<T: Serialize>(value: &T) -> Result<String> {
+pub(crate) fn toml_text<T: Serialize>(value: &T) -> Result<String> {
     toml::to_string(value).map_err(|e| Error::Inadmissible(format!("TOML serialization: {e}")))
 }
 
 /// Pretty JSON text of a value, with a final newline.
-pub fn json_text<T: Serialize>(value: &T) -> Result<String> {
+pub(crate) fn json_text<T: Serialize>(value: &T) -> Result<String> {
     serde_json::to_string_pretty(value)
         .map(|s| s + "\n")
         .map_err(|e| Error::Inadmissible(format!("JSON serialization: {e}")))
@@ -193,7 +193,7 @@ pub fn json_text<T: Serialize>(value: &T) -> Result<String> {
 
 /// The contents of `run.toml`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct RunMeta {
+pub(crate) struct RunMeta {
     /// The braidmesh version that wrote the folder.
     pub braidmesh_version: String,
     /// The scene's name.
@@ -225,7 +225,7 @@ pub struct RunMeta {
 
 impl RunMeta {
     /// The metadata of a run.
-    pub fn of(result: &RunResult) -> Self {
+    pub(crate) fn of(result: &RunResult) -> Self {
         RunMeta {
             braidmesh_version: env!("CARGO_PKG_VERSION").to_string(),
             scene: result.scene.clone(),
@@ -251,7 +251,7 @@ impl RunMeta {
 /// The text of `path.csv`: one row per level under [`PATH_COLUMNS`] for a density with
 /// the default energy parts, else with the three part columns replaced by
 /// `energy_<name>_J` for each of the density's parts
-/// ([`crate::run::report::path_columns`]).
+/// (`crate::run::report::path_columns`).
 pub fn path_csv(result: &RunResult) -> Result<String> {
     let default: Vec<String> = DEFAULT_PARTS.iter().map(|s| s.to_string()).collect();
     if result.part_names == default && result.sensitivity_keys.is_empty() {

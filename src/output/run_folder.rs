@@ -16,6 +16,10 @@
 //! For tests, the environment variable `BRAIDMESH_TEST_FAIL_WRITE=NAME` makes every write
 //! of the file `NAME` (e.g. `profiles.csv`) fail as a full disk would.
 
+// The streamed run folder ([`RunFolder`]) is the command line's; without the `cli` feature
+// only the locks and atomic files that sweeps use are called.
+#![cfg_attr(not(feature = "cli"), allow(dead_code))]
+
 use crate::error::{Error, Result};
 use crate::output::{
     csv_row, csv_text, ensure_finite_csv, json_text, toml_text, Overwrite, RunMeta, RUN_FILES,
@@ -28,7 +32,7 @@ use std::io::Write;
 use std::path::{Component, Path, PathBuf};
 
 /// The environment variable of the injected write failures (tests only).
-pub const FAIL_WRITE_ENV: &str = "BRAIDMESH_TEST_FAIL_WRITE";
+pub(crate) const FAIL_WRITE_ENV: &str = "BRAIDMESH_TEST_FAIL_WRITE";
 
 /// An injected "disk full" error for writes of `name`, if the environment asks for one.
 fn injected(name: &str) -> std::io::Result<()> {
@@ -43,7 +47,7 @@ fn injected(name: &str) -> std::io::Result<()> {
 
 /// Write `contents` to `dir/name` through a temporary file and a rename; the temporary
 /// file is removed if the write fails.
-pub fn write_file(dir: &Path, name: &str, contents: &str) -> Result<()> {
+pub(crate) fn write_file(dir: &Path, name: &str, contents: &str) -> Result<()> {
     let tmp = dir.join(format!(".{name}.tmp"));
     let dst = dir.join(name);
     let res = injected(name).and_then(|_| std::fs::write(&tmp, contents));
@@ -87,21 +91,9 @@ fn beside(dir: &Path, name: &str, suffix: &str) -> PathBuf {
         .join(format!(".{name}.{suffix}"))
 }
 
-/// The working folder of a run into `dir` (`.DIR.partial` beside it).
-pub fn working_folder(dir: &Path) -> Result<PathBuf> {
-    let (abs, name) = normalized(dir)?;
-    Ok(beside(&abs, &name, "partial"))
-}
-
-/// Where the next run into `dir` keeps an interrupted run's levels (`.DIR.interrupted`).
-pub fn interrupted_folder(dir: &Path) -> Result<PathBuf> {
-    let (abs, name) = normalized(dir)?;
-    Ok(beside(&abs, &name, "interrupted"))
-}
-
 /// Take the advisory lock `lock` (created if missing). Errors with [`Error::Busy`] naming
 /// `what` if another process holds it.
-pub fn lock(lock: &Path, what: &Path) -> Result<File> {
+pub(crate) fn lock(lock: &Path, what: &Path) -> Result<File> {
     let f = OpenOptions::new()
         .create(true)
         .truncate(false)
@@ -147,7 +139,7 @@ fn entries_of(dir: &Path) -> Result<Vec<PathBuf>> {
 
 /// An earlier, interrupted run whose levels were kept.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Interrupted {
+pub(crate) struct Interrupted {
     /// Where its files are now (`.DIR.interrupted`).
     pub folder: PathBuf,
     /// The levels it had solved (rows of its `path.csv`).
@@ -156,7 +148,7 @@ pub struct Interrupted {
 
 /// A run's result folder being written: see the [module](self) documentation.
 #[derive(Debug)]
-pub struct RunFolder {
+pub(crate) struct RunFolder {
     target: PathBuf,
     work: PathBuf,
     name: String,
@@ -175,7 +167,7 @@ impl RunFolder {
     /// Lock `dir` and make its working folder, or refuse: another writer holds the lock
     /// ([`Error::Busy`]), or `dir` holds files that `policy` does not allow to replace
     /// ([`Error::OutputExists`]). Nothing of `dir` is changed.
-    pub fn open(dir: &Path, policy: Overwrite) -> Result<RunFolder> {
+    pub(crate) fn open(dir: &Path, policy: Overwrite) -> Result<RunFolder> {
         let (target, name) = normalized(dir)?;
         let parent = target.parent().unwrap_or(Path::new("/")).to_path_buf();
         std::fs::create_dir_all(&parent).map_err(|e| Error::io(dir, e))?;
@@ -237,22 +229,22 @@ impl RunFolder {
     }
 
     /// Whether an earlier run's files will be replaced.
-    pub fn replacing(&self) -> bool {
+    pub(crate) fn replacing(&self) -> bool {
         self.replacing
     }
     /// The earlier, interrupted run found in the working folder, if any.
-    pub fn interrupted(&self) -> Option<&Interrupted> {
+    pub(crate) fn interrupted(&self) -> Option<&Interrupted> {
         self.interrupted.as_ref()
     }
     /// The working folder.
-    pub fn working(&self) -> &Path {
+    pub(crate) fn working(&self) -> &Path {
         &self.work
     }
 
     /// Start the run: write `scene.toml`, a `run.toml` with `status = "running"` and the
     /// header of `path.csv` into the working folder. `meta` describes the run (its
     /// `levels_solved` and timings are updated as levels arrive).
-    pub fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
+    pub(crate) fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
         write_file(
             &self.work,
             "scene.toml",
@@ -273,7 +265,7 @@ impl RunFolder {
     /// Append one solved level to `path.csv` (flushed) and record it in `run.toml`. After
     /// the first error (a non-finite value, a failed write) later rows are dropped and
     /// [`RunFolder::finish`] reports it.
-    pub fn level(&mut self, row: &LevelRow) {
+    pub(crate) fn level(&mut self, row: &LevelRow) {
         if self.error.is_some() {
             return;
         }
@@ -324,12 +316,12 @@ impl RunFolder {
     }
 
     /// The rows written so far.
-    pub fn levels_written(&self) -> usize {
+    pub(crate) fn levels_written(&self) -> usize {
         self.rows
     }
 
     /// The first error of [`RunFolder::level`], if any (taken: reported once).
-    pub fn take_error(&mut self) -> Option<Error> {
+    pub(crate) fn take_error(&mut self) -> Option<Error> {
         self.error.take()
     }
 
@@ -338,7 +330,7 @@ impl RunFolder {
     /// working folder, then replace the target folder by it. With [`Overwrite::Force`],
     /// files of the target that a run does not write are carried over. On an error the
     /// target is unchanged and the working folder keeps what was written.
-    pub fn finish(mut self, result: &RunResult, mut meta: RunMeta) -> Result<PathBuf> {
+    pub(crate) fn finish(mut self, result: &RunResult, mut meta: RunMeta) -> Result<PathBuf> {
         drop(self.path_csv.take());
         if result
             .part_names

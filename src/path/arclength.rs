@@ -420,7 +420,7 @@ fn oriented<C: Curve>(
 /// reports its stability (on the free unknowns, no constraint: the load is prescribed) and
 /// its event: a fold where the load rate $\dot\lambda$ of the tangent changed sign since the
 /// previous level, a bifurcation where the inertia changed without one
-/// ([`crate::path::stability`]). At most max(4 · `levels`, 64) levels are solved (a coarse
+/// (`crate::path::stability`). At most max(4 · `levels`, 64) levels are solved (a coarse
 /// path's first steps shrink until the corrector converges).
 pub fn follow_arclength<P: PathProblem>(
     p: &P,
@@ -435,7 +435,7 @@ pub fn follow_arclength<P: PathProblem>(
 /// [`follow_arclength`] with a `check` of each new level against the levels before it: a
 /// `Some` error ends the path before that level is reported (for example a level whose
 /// tangent stiffness is undefined).
-pub fn follow_arclength_checked<P: PathProblem>(
+pub(crate) fn follow_arclength_checked<P: PathProblem>(
     p: &P,
     final_force: f64,
     levels: usize,
@@ -708,7 +708,7 @@ fn follow_multiplier<C: Curve>(
 /// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
 /// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
 /// a prescribed pressure and force (no active constraint).
-pub fn follow_pressure_arclength<P: PressureLoad>(
+pub(crate) fn follow_pressure_arclength<P: PressureLoad>(
     p: &P,
     final_pressure: f64,
     force: f64,
@@ -815,7 +815,7 @@ pub fn follow_pressure_arclength<P: PressureLoad>(
 /// held on a bound (the clamped mesh held at $H_0$ with $\theta_\mathrm{max} = \theta_0$:
 /// the state cannot move) is solved level by level ([`follow_pressure_observed`], `levels`
 /// equal pressure steps).
-pub fn follow_pressure_arclength_held<P: PressureLoad>(
+pub(crate) fn follow_pressure_arclength_held<P: PressureLoad>(
     p: &P,
     final_pressure: f64,
     displacement: f64,

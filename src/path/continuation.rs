@@ -37,7 +37,7 @@ pub trait PathProblem: ConstrainedProblem {
     }
     /// The multiplier to report for a solved state of displacement control (by default
     /// `lambda` itself; a problem whose fully locked states admit an interval of
-    /// multipliers reports one of them, see [`crate::path::locking`]).
+    /// multipliers reports one of them, see `crate::path::locking`).
     fn reported_multiplier(&self, _x: &[f64], lambda: f64) -> f64 {
         lambda
     }
@@ -207,7 +207,7 @@ pub struct PathPoint {
     /// Scaled enclosed volume $V$ (NaN if the problem has none).
     pub volume: f64,
     /// Negative eigenvalues of the Hessian of the Lagrangian on the free unknowns, on the
-    /// tangent space of the active constraint ([`crate::path::stability`]); `None` if unknown.
+    /// tangent space of the active constraint (`crate::path::stability`); `None` if unknown.
     pub negative_eigenvalues: Option<usize>,
     /// A fold or a bifurcation between the previous level and this one.
     pub event: Option<Event>,
@@ -236,7 +236,7 @@ pub enum Load {
     /// Prescribed compressive force (scaled).
     Force(f64),
     /// Prescribed pressure (scaled, internal positive) with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    /// (needs a `PressureLoad` problem: [`follow_pressure_observed`]).
     Pressure {
         /// The pressure $p$ of the objective $E - pV$.
         pressure: f64,
@@ -245,7 +245,7 @@ pub enum Load {
     },
     /// Prescribed change of the enclosed volume (scaled, from the unpressurized state at
     /// the axial condition), its multiplier the pressure, with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    /// (needs a `PressureLoad` problem: [`follow_pressure_observed`]).
     Volume {
         /// $V - V_0$.
         change: f64,
@@ -393,7 +393,7 @@ pub fn follow<P: PathProblem>(
 /// [`follow`] with a check of each solved level before it is accepted: `check` sees the
 /// levels accepted so far and the new one, and may stop the path with an error (e.g. a
 /// snap-through under force control). A level with a non-finite result always stops it.
-pub fn follow_checked<P: PathProblem>(
+pub(crate) fn follow_checked<P: PathProblem>(
     p: &P,
     loads: &[Load],
     settings: &Settings,
@@ -407,7 +407,7 @@ pub fn follow_checked<P: PathProblem>(
 /// [`crate::solver::StderrTrace`] for a per-iteration trace).
 ///
 /// The problem is wrapped in a [`Memo`] for the whole path.
-pub fn follow_observed<P: PathProblem>(
+pub(crate) fn follow_observed<P: PathProblem>(
     p: &P,
     loads: &[Load],
     settings: &Settings,
@@ -459,7 +459,7 @@ fn solve_axial<P: PathProblem>(
 /// (warm started from `from`, the step halved up to [`MAX_HALVINGS`] times, a finite
 /// result). Returns the solved point (its level 1, its stability not computed), or the
 /// error a level failing there would report (its level 1).
-pub fn step_from<P: PathProblem>(
+pub(crate) fn step_from<P: PathProblem>(
     p: &P,
     from: &PathPoint,
     at: Load,
@@ -507,9 +507,9 @@ fn is_constrained(load: &Load) -> bool {
     matches!(load, Load::Displacement(_)) || matches!(load.axial(), Some(Axial::Height(_)))
 }
 
-/// [`follow_observed`] for a problem with a pressure load: levels of
-/// [`Load::Pressure`] are solved on [`PressureLoad::at_pressure`], levels of
-/// [`Load::Volume`] on [`PressureLoad::with_volume`] with the volume held at $V_0 +
+/// `follow_observed` for a problem with a pressure load: levels of
+/// [`Load::Pressure`] are solved on `PressureLoad::at_pressure`, levels of
+/// [`Load::Volume`] on `PressureLoad::with_volume` with the volume held at $V_0 +
 /// \Delta V$ ($V_0$ that of the path's first state, the unpressurized equilibrium under
 /// the axial condition), the others on the problem itself.
 ///
@@ -729,7 +729,7 @@ fn follow_core<P: PathProblem>(
 /// field (pressure, volume, …) is set the same way wherever a level is solved. The
 /// reported pressure is the load's (a held or ramped pressure); under volume control, whose
 /// pressure is a multiplier of the solution, the path uses its own solved pressure.
-pub fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
+pub(crate) fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
     let pressure = match load {
         Load::Pressure { pressure, .. } => *pressure,
         _ => p.pressure(),
@@ -784,7 +784,7 @@ fn point_at<P: PathProblem>(p: &P, load: &Load, sol: &Solution, pressure: f64) -
 }
 
 /// How many times a load step may be halved (hidden sub-steps) before a level fails.
-pub const MAX_HALVINGS: u32 = 6;
+pub(crate) const MAX_HALVINGS: u32 = 6;
 
 /// Solve one load from the history's last equilibrium (or the reference state); if the
 /// solve fails, reach the load through a hidden intermediate load first (step halving).
@@ -827,7 +827,7 @@ fn solve_level<P: PathProblem>(
 }
 
 /// `levels` equally spaced loads from 0 to `last` (inclusive).
-pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
+pub(crate) fn ramp(last: f64, levels: usize) -> Vec<f64> {
     (0..levels)
         .map(|k| last * k as f64 / (levels.max(2) - 1) as f64)
         .collect()

@@ -42,7 +42,7 @@ use crate::solver::{
 /// A borrowed energy density, so that the fitted problems of a path share the scene's
 /// density (which need not be `Clone`).
 #[derive(Debug)]
-pub struct SharedDensity<'a, W>(pub &'a W);
+pub(crate) struct SharedDensity<'a, W>(pub &'a W);
 
 impl<W> Clone for SharedDensity<'_, W> {
     fn clone(&self) -> Self {
@@ -123,7 +123,10 @@ const GAP_TOL: f64 = 1e-5;
 /// is interior: from the Greville abscissa of its first coefficient to that of its last (a
 /// quarter span either side of a single one); `None` otherwise (no lock, a lock at an end,
 /// or several locked runs).
-pub fn locked_interval<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> Option<[f64; 2]> {
+pub(crate) fn locked_interval<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+) -> Option<[f64; 2]> {
     let tmin = p.theta_bounds.0;
     let tc = p.disc.theta_coefficients(x);
     let mut runs: Vec<[usize; 2]> = Vec::new();
@@ -159,7 +162,7 @@ fn greville(d: &Discretization, k: usize) -> f64 {
 
 /// Whether some free θ coefficient of state `x` sits on θmin (within the detection
 /// tolerance): the coefficient bounds hold a contact there.
-pub fn lower_bound_active<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> bool {
+pub(crate) fn lower_bound_active<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> bool {
     let tmin = p.theta_bounds.0;
     p.disc
         .theta
@@ -171,7 +174,7 @@ pub fn lower_bound_active<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> b
 
 /// Unknowns of `to` from the fields of state `x` of `from` (each coefficient takes the
 /// field's value at its Greville abscissa, θ clamped to the bounds).
-pub fn transfer<W: EnergyDensity>(
+pub(crate) fn transfer<W: EnergyDensity>(
     from: &BraidProblem<W>,
     x: &[f64],
     to: &Discretization,
@@ -198,22 +201,18 @@ pub fn transfer<W: EnergyDensity>(
 
 /// A level solved with fitted lock fronts.
 #[derive(Clone, Debug)]
-pub struct FittedLevel<W> {
+pub(crate) struct FittedLevel<W> {
     /// The problem on the fitted discretization of the converged fronts.
     pub problem: BraidProblem<W>,
     /// Its constrained solution (the force is $-\lambda$).
     pub solution: Solution,
-    /// Iterations on the fronts (constrained solves).
-    pub front_iterations: usize,
-    /// Newton iterations of all its solves.
-    pub newton_iterations: u64,
     /// The last quasi-Newton Jacobian of the front gradient in the fronts (a start for
     /// the next level).
     pub jacobian: Option<[[f64; 2]; 2]>,
 }
 
 /// Largest number of front iterations per level.
-pub const MAX_FRONT_ITERATIONS: usize = 30;
+pub(crate) const MAX_FRONT_ITERATIONS: usize = 30;
 
 /// Solve the level of height `target` with fitted lock fronts, starting from fronts
 /// `fronts0` and the state `x0` of problem `from` (multiplier guess `lambda0`); the front
@@ -222,7 +221,7 @@ pub const MAX_FRONT_ITERATIONS: usize = 30;
 /// the solver's status, or `None` when the locked interval vanishes or leaves the interior.
 /// `spent` grows by the Newton iterations of every solve, also of a level that fails.
 #[allow(clippy::too_many_arguments)]
-pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
+pub(crate) fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
     template: &'a BraidProblem<W>,
     scene_coefficients: usize,
     from: &BraidProblem<V>,
@@ -279,14 +278,12 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
         transfer(from, x0, &p.disc, bounds)
     };
     let mut lambda = lambda0;
-    let mut newton = 0u64;
     // Broyden iteration on g(f) = ∂L/∂(v_a, v_b) = 0.
     let mut jac: Option<[[f64; 2]; 2]> = jacobian0;
     let mut prev: Option<([f64; 2], [f64; 2])> = None;
     let h = len / scene_coefficients as f64;
     for it in 0..MAX_FRONT_ITERATIONS {
         let sol = solve_constrained_observed(&p, &x, lambda, target, settings, &observers)?;
-        newton += sol.newton_iterations;
         *spent += sol.newton_iterations;
         x = sol.x.clone();
         lambda = sol.lambda;
@@ -378,8 +375,6 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
             return Ok(Some(FittedLevel {
                 problem: p,
                 solution: sol,
-                front_iterations: it + 1,
-                newton_iterations: newton,
                 jacobian: jac,
             }));
         }
@@ -401,7 +396,7 @@ pub fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
 /// coefficient-bound path ([`LockFront::CoefficientBounds`]) to fitted fronts, warm-started
 /// from the previous fitted level (fronts extrapolated from the last two).
 #[derive(Debug)]
-pub struct FrontTracker<'a, W> {
+pub(crate) struct FrontTracker<'a, W> {
     template: &'a BraidProblem<W>,
     coefficients: usize,
     settings: &'a Settings,
@@ -415,7 +410,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
     /// A tracker for the path of `template` (the uniform problem of the scene, with
     /// `coefficients` per field), the front iterations stopping at `front_tol`
     /// ([`solve_fitted`]).
-    pub fn new(
+    pub(crate) fn new(
         template: &'a BraidProblem<W>,
         coefficients: usize,
         settings: &'a Settings,
@@ -435,7 +430,7 @@ impl<'a, W: EnergyDensity> FrontTracker<'a, W> {
     /// The fitted problem and level of a solved coefficient-bound level `pt` of height
     /// `target`, or `None` if the level has no single interior locked interval, or the
     /// fitted solve did not succeed (the coefficient-bound level then stands).
-    pub fn refine(
+    pub(crate) fn refine(
         &mut self,
         pt: &crate::path::continuation::PathPoint,
         target: f64,

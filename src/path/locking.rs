@@ -45,11 +45,15 @@ pub fn locked_multipliers<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64]) -> O
 }
 
 /// Scaled multipliers below this count as zero (round-off of a stress-free state).
-pub const ZERO_FORCE: f64 = 1e-10;
+pub(crate) const ZERO_FORCE: f64 = 1e-10;
 
 /// The multiplier to report at `x`: `lambda` itself unless the state is fully locked and
 /// `lambda` lies in its KKT interval (to `tol`), then the interval's point nearest 0.
-pub fn reported_multiplier<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) -> f64 {
+pub(crate) fn reported_multiplier<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+) -> f64 {
     match locked_multipliers(p, x) {
         Some((a, b)) => {
             let tol = 1e-6 * (1.0 + lambda.abs());

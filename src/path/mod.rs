@@ -5,12 +5,12 @@
 //! [`arclength`] (force and pressure control through folds) and [`stability`] (the inertia of each
 //! level, folds and bifurcations).
 
-pub mod arclength;
-pub mod continuation;
-pub mod fronts;
-pub mod locking;
-pub mod parameters;
-pub mod reach;
-pub mod sensitivity;
-pub mod snap;
-pub mod stability;
+pub(crate) mod arclength;
+pub(crate) mod continuation;
+pub(crate) mod fronts;
+pub(crate) mod locking;
+pub(crate) mod parameters;
+pub(crate) mod reach;
+pub(crate) mod sensitivity;
+pub(crate) mod snap;
+pub(crate) mod stability;

@@ -73,7 +73,7 @@ use num_dual::{Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Datum {
+pub(crate) enum Datum {
     /// The braid angle θ0 (rad): the reference geometry and strains, the θ coefficients
     /// fixed to θ0 by the ends, and the θ bounds moving at the given rates
     /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$ (−1 and 1 for the
@@ -127,7 +127,7 @@ fn local_of<D: Copy>(y: &[D; 5]) -> Local<D> {
 /// Errors: a pressure load on a fitted discretization, [`Datum::Pressure`] without a
 /// pressure, a density that does not give a needed derivative, a state that is not
 /// embeddable, or a singular bordered system.
-pub fn force_sensitivities<W: EnergyDensity>(
+pub(crate) fn force_sensitivities<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
@@ -409,7 +409,7 @@ fn end_second<W: EnergyDensity>(
 /// discretization, exact at fixed coefficients through num-dual in the patch ends
 /// ([`BraidProblem::moved_quadrature`]).
 #[derive(Clone, Debug)]
-pub struct FrontRows {
+pub(crate) struct FrontRows {
     /// $L_{xf}$: for each front, $\partial_f\nabla_x L$ over all unknowns.
     pub lxf: Vec<Vec<f64>>,
     /// $L_{ff}$: $\partial^2 L/\partial f_k\partial f_l$.
@@ -426,7 +426,7 @@ fn front_ends(ends: &[f64]) -> std::ops::RangeInclusive<usize> {
 
 /// [`FrontRows`] of a fitted discretization at the state `x` with height multiplier
 /// `lambda`. Errors: an unfitted discretization, a state that is not embeddable.
-pub fn front_rows<W: EnergyDensity>(
+pub(crate) fn front_rows<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
@@ -498,7 +498,7 @@ fn front_kkt<W: EnergyDensity>(
 /// $[K\;L_{xf}\;a;\ L_{fx}\;L_{ff}\;a_f;\ a^\top\;a_f^\top\;0]\,
 /// (\Delta x, \Delta f, -\Delta\lambda) = (0, -g, 0)$, i.e. $\Delta f = -S^{-1} g$ with $S$ the
 /// reduced Hessian of the Lagrangian in the fronts (exact: the rows from num-dual).
-pub fn front_newton_step<W: EnergyDensity>(
+pub(crate) fn front_newton_step<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,

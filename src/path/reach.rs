@@ -448,7 +448,7 @@ const BARRIERS: [f64; 6] = [1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7];
 
 /// The reachable height range of a problem (scaled units). `tol` is the projected-gradient
 /// tolerance of the two extreme searches.
-pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRange {
+pub(crate) fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRange {
     let lo = extreme(p, 1.0, tol);
     let hi = extreme(p, -1.0, tol);
     HeightRange {
@@ -466,7 +466,7 @@ pub fn height_range<W: EnergyDensity>(p: &BraidProblem<W>, tol: f64) -> HeightRa
 /// Heights that are certainly reachable, without any optimization: the lowest and tallest
 /// heights of the admissible starting states of [`height_range`]. Every height between
 /// them has admissible states (convexity); [`height_range`] extends the interval.
-pub fn certain_heights<W: EnergyDensity>(p: &BraidProblem<W>) -> (f64, f64) {
+pub(crate) fn certain_heights<W: EnergyDensity>(p: &BraidProblem<W>) -> (f64, f64) {
     let x_ref = p.disc.uniform_state(p.reference.theta0);
     let h_ref = p
         .energy_and_height(&x_ref)

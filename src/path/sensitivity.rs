@@ -95,7 +95,7 @@ fn hhd(re: f64, e1: f64, e2: f64, e3: f64) -> HyperHyperDual64 {
 
 /// The density's energy parts $W_j/\sin\theta_0$ ([`EnergyDensity::parts`]) at a point,
 /// generic over dual numbers.
-pub fn part_integrands<W: EnergyDensity, D: DualNum<f64> + Copy>(
+pub(crate) fn part_integrands<W: EnergyDensity, D: DualNum<f64> + Copy>(
     p: &BraidProblem<W>,
     x: &Local<D>,
 ) -> Option<Vec<D>> {
@@ -214,7 +214,7 @@ pub(crate) fn first_order<W: EnergyDensity>(
 
 /// Tangent stiffness $dF/d\delta = 1/(a^\top H_L^{-1}a)$ (scaled) at an equilibrium `x`
 /// with height multiplier `lambda` (= −F).
-pub fn tangent_stiffness<W: EnergyDensity>(
+pub(crate) fn tangent_stiffness<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
@@ -224,7 +224,7 @@ pub fn tangent_stiffness<W: EnergyDensity>(
 
 /// [`tangent_stiffness`] under the pressure `pressure` (scaled) instead of the problem's:
 /// $dF/d\delta$ at constant pressure.
-pub fn tangent_stiffness_at<W: EnergyDensity>(
+pub(crate) fn tangent_stiffness_at<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,

@@ -28,7 +28,11 @@ use crate::units::Scales;
 /// number of negative eigenvalues of $K$ there ([`crate::solver::kkt::BandedKkt`]; the
 /// held bounds by [`crate::solver::active_set::held`] with threshold 0). `None` if $K$ is
 /// singular or the point is outside the domain.
-pub fn compliance<P: ConstrainedProblem>(p: &P, x: &[f64], lambda: f64) -> Option<(f64, usize)> {
+pub(crate) fn compliance<P: ConstrainedProblem>(
+    p: &P,
+    x: &[f64],
+    lambda: f64,
+) -> Option<(f64, usize)> {
     let d = p.derivatives(x, lambda)?;
     let (lo, hi) = p.bounds();
     let g: Vec<f64> = (0..x.len())
@@ -52,7 +56,7 @@ const SAMPLES: usize = 8;
 const MAX_SAMPLE_HALVINGS: u32 = 5;
 
 /// Per-path state of the snap check (see the module docs).
-pub struct SnapCheck<'a, P> {
+pub(crate) struct SnapCheck<'a, P> {
     problem: Memo<&'a P>,
     settings: Settings,
     scales: Scales,
@@ -63,7 +67,7 @@ pub struct SnapCheck<'a, P> {
 impl<'a, P: PathProblem> SnapCheck<'a, P> {
     /// A check for one force-controlled path of `problem` (`scales` word the messages in
     /// mm and N).
-    pub fn new(problem: &'a P, settings: &Settings, scales: &Scales) -> Self {
+    pub(crate) fn new(problem: &'a P, settings: &Settings, scales: &Scales) -> Self {
         SnapCheck {
             problem: Memo::new(problem),
             settings: *settings,
@@ -79,7 +83,7 @@ impl<'a, P: PathProblem> SnapCheck<'a, P> {
     }
 
     /// Check a new level against the accepted ones; `Some` stops the path.
-    pub fn check(&mut self, accepted: &[PathPoint], new: &PathPoint) -> Option<Error> {
+    pub(crate) fn check(&mut self, accepted: &[PathPoint], new: &PathPoint) -> Option<Error> {
         let c1 = self.compliance_of(new);
         let Some(prev) = accepted.last() else {
             self.compliances.push(c1);

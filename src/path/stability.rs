@@ -147,7 +147,7 @@ pub enum Event {
 /// (`None`: unknown): a fold where the load increment before `k` has the opposite sign of
 /// the one before `k − 1`, a bifurcation where the inertia changed between `k − 1` and `k`
 /// without a fold.
-pub fn event_at(loads: &[f64], negative: &[Option<usize>], k: usize) -> Option<Event> {
+pub(crate) fn event_at(loads: &[f64], negative: &[Option<usize>], k: usize) -> Option<Event> {
     if k >= 2 {
         let d1 = loads[k - 1] - loads[k - 2];
         let d2 = loads[k] - loads[k - 1];

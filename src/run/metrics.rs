@@ -21,12 +21,12 @@ use crate::assembly::LOCK_TOL;
 use serde::{Deserialize, Serialize};
 
 /// Default plateau threshold: tangent stiffness below 10 % of the initial one.
-pub const DEFAULT_FRACTION: f64 = 0.1;
+pub(crate) const DEFAULT_FRACTION: f64 = 0.1;
 
 /// Plateau metrics of one path (SI: N, mm, N/mm).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlateauMetrics {
-    /// Plateau threshold φ: the plateau is where k < φ k0 (default 0.1, [`DEFAULT_FRACTION`]).
+    /// Plateau threshold φ: the plateau is where k < φ k0 (default 0.1, `DEFAULT_FRACTION`).
     pub fraction: f64,
     /// Initial stiffness k0 = dF/dδ at the first level (N/mm).
     pub initial_stiffness_n_per_mm: f64,
@@ -58,11 +58,11 @@ pub struct PlateauMetrics {
 
 /// Column names of the metrics in a sweep CSV (the serde names of [`MetricColumns`]).
 /// They are the keys of `metrics.json`; files written by earlier builds used `_N` and
-/// `_N_per_mm`, which [`MetricColumns`] still reads ([`OLD_METRIC_COLUMNS`]).
+/// `_N_per_mm`, which [`MetricColumns`] still reads (`OLD_METRIC_COLUMNS`).
 pub const METRIC_COLUMNS: &str = "initial_stiffness_n_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_n,plateau_flatness,min_stiffness_n_per_mm,lock_onset_mm,final_displacement_mm,final_force_n";
 
 /// The former names of the metric columns of `points.csv` (read as aliases).
-pub const OLD_METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
+pub(crate) const OLD_METRIC_COLUMNS: &str = "initial_stiffness_N_per_mm,plateau_start_mm,plateau_end_mm,plateau_width_mm,plateau_open,plateau_mean_force_N,plateau_flatness,min_stiffness_N_per_mm,lock_onset_mm,final_displacement_mm,final_force_N";
 
 /// The current name of a `points.csv` column that may carry its former name
 /// (`plateau_mean_force_N` → `plateau_mean_force_n`); other names are returned as given.
@@ -267,7 +267,11 @@ fn interpolate(d: &[f64], y: &[f64], x: f64) -> f64 {
 /// the difference quotient in δ of the exact `dforce` over the neighbouring levels (central,
 /// one-sided at the first and last level): the one approximation, at no extra solve.
 /// `None` without a plateau (or fewer than 3 levels).
-pub fn plateau_derivatives(rows: &[LevelRow], dforce: &[f64], fraction: f64) -> Option<(f64, f64)> {
+pub(crate) fn plateau_derivatives(
+    rows: &[LevelRow],
+    dforce: &[f64],
+    fraction: f64,
+) -> Option<(f64, f64)> {
     let n = rows.len();
     if n < 3 || dforce.len() != n {
         return None;

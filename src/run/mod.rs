@@ -7,14 +7,14 @@
 //! design search, the accuracy study and the examples all call it; the result files are
 //! written from a `RunResult` by [`crate::output::write_run`].
 
-pub mod metrics;
-pub mod report;
-pub mod result;
-pub mod sensitivities;
-pub mod simulation;
+pub(crate) mod metrics;
+pub(crate) mod report;
+pub(crate) mod result;
+pub(crate) mod sensitivities;
+pub(crate) mod simulation;
 
 pub use result::{FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
-pub use simulation::{ElasticLimit, Simulation};
+pub use simulation::Simulation;
 
 use crate::error::Result;
 use crate::scene::Scene;

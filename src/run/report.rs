@@ -51,13 +51,13 @@ pub struct LevelRow {
     pub min_theta_deg: f64,
     /// Largest |φ| over the height, in degrees (0 with φ ≡ 0).
     pub max_abs_phi_deg: f64,
-    /// Length of the locked core (θ within [`crate::assembly::LOCK_TOL`] of θmin), in mm.
+    /// Length of the locked core (θ within `crate::assembly::LOCK_TOL` of θmin), in mm.
     pub locked_length_mm: f64,
     /// Newton iterations of the level (hidden sub-steps included).
     pub iterations: u64,
     /// Wall time of the level's solve, in ms.
     pub solve_ms: f64,
-    /// Exact tangent stiffness dF/dδ, in N/mm ([`crate::path::sensitivity`]; NaN where the
+    /// Exact tangent stiffness dF/dδ, in N/mm (`crate::path::sensitivity`; NaN where the
     /// tangent is not unique).
     #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
@@ -67,7 +67,7 @@ pub struct LevelRow {
     /// Volume enclosed by the envelope between the end planes, in ml.
     pub volume_ml: f64,
     /// Negative eigenvalues of the Hessian of the Lagrangian on the free unknowns, on the
-    /// tangent space of the active constraint (0: stable; [`crate::path::stability`]);
+    /// tangent space of the active constraint (0: stable; `crate::path::stability`);
     /// −1 if it could not be computed.
     pub negative_eigenvalues: i64,
     /// `fold` (a limit point of the load) or `bifurcation` (the inertia changed without
@@ -84,7 +84,7 @@ pub const PATH_TEXT_COLUMNS: &[&str] = &["event"];
 /// The `path.csv` header for a density with energy parts `names`: [`PATH_COLUMNS`] with
 /// the three default part columns replaced by `energy_<name>_J` for each name (the same
 /// header for the default names).
-pub fn path_columns(names: &[String]) -> Vec<String> {
+pub(crate) fn path_columns(names: &[String]) -> Vec<String> {
     let mut out = Vec::new();
     for c in PATH_COLUMNS.split(',') {
         if c == "energy_bend1_J" {
@@ -97,7 +97,7 @@ pub fn path_columns(names: &[String]) -> Vec<String> {
 }
 
 /// The `path.csv` column of energy part `name`: `energy_<name>_J`.
-pub fn part_column(name: &str) -> String {
+pub(crate) fn part_column(name: &str) -> String {
     format!("energy_{name}_J")
 }
 
@@ -114,7 +114,7 @@ pub fn level_row<W: EnergyDensity>(
 /// [`level_row`] and every energy part of the density in J, in the order of
 /// [`EnergyDensity::part_names`] (they sum to `energy_j`; see
 /// [`crate::RunResult::part_energies`]).
-pub fn level_row_and_parts<W: EnergyDensity>(
+pub(crate) fn level_row_and_parts<W: EnergyDensity>(
     p: &BraidProblem<W>,
     sc: &Scales,
     probe_v_fraction: f64,
@@ -190,7 +190,7 @@ pub struct ProfilePoint {
 }
 
 /// Column names of `profiles.csv` (the serde names of [`ProfilePoint`]).
-pub const PROFILE_COLUMNS: &str = "displacement_mm,v_mm,theta_deg,phi_deg,r_mm,z_mm";
+pub(crate) const PROFILE_COLUMNS: &str = "displacement_mm,v_mm,theta_deg,phi_deg,r_mm,z_mm";
 
 /// θ, φ, r and z at `points` equally spaced v (`points` ≥ 2); $z(v) = \int_0^v z_{,v}$
 /// by 4-point Gauss rules between neighbouring points (exact to round-off for the smooth
@@ -243,7 +243,7 @@ pub fn nearest_index(values: impl IntoIterator<Item = f64>, target: f64) -> Opti
 
 /// Indices of the levels nearest to each requested displacement (scaled, like
 /// [`PathPoint::displacement`]); deduplicated, in order.
-pub fn nearest_levels(points: &[PathPoint], targets: &[f64]) -> Vec<usize> {
+pub(crate) fn nearest_levels(points: &[PathPoint], targets: &[f64]) -> Vec<usize> {
     let mut out: Vec<usize> = Vec::new();
     for &t in targets {
         if let Some(i) = nearest_index(points.iter().map(|p| p.displacement), t) {

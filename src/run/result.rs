@@ -8,7 +8,7 @@ use crate::path::continuation::PathPoint;
 use serde::Serialize;
 
 /// When to compute the reachable height range (two optimizations over the admissible set,
-/// about as costly as the path itself; see [`crate::path::reach`]).
+/// about as costly as the path itself; see `crate::path::reach`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Reach {
     /// Only when a level needs it: a prescribed height beyond the heights that are certainly
@@ -25,12 +25,12 @@ pub struct RunOptions {
     /// Profiles at the scene's `output.profiles_at_mm` (default true).
     pub profiles: bool,
     /// Plateau metrics with this stiffness fraction (default
-    /// [`super::metrics::DEFAULT_FRACTION`]); `None`: none.
+    /// `super::metrics::DEFAULT_FRACTION`); `None`: none.
     pub plateau_fraction: Option<f64>,
     /// When to compute the reachable range.
     pub reach: Reach,
     /// Print one line per trust-region iteration to stderr
-    /// ([`crate::solver::StderrTrace`]; default false).
+    /// (`crate::solver::StderrTrace`; default false).
     pub trace: bool,
 }
 
@@ -115,7 +115,7 @@ impl std::fmt::Display for RunFailure {
     }
 }
 
-/// The reachable height range in mm (see [`crate::path::reach`]).
+/// The reachable height range in mm (see `crate::path::reach`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ReachableRange {
     /// Lowest height found, in mm.
@@ -131,7 +131,7 @@ pub struct ReachableRange {
     /// estimates from inside the range: `(estimate)` in [`Self::describe`]).
     pub converged: bool,
     /// Change of the extremes over the last step of the search's barrier continuation, in
-    /// mm: an estimate of their error (see [`crate::path::reach`]).
+    /// mm: an estimate of their error (see `crate::path::reach`).
     pub change_mm: f64,
     /// Largest shortening, H0 − min height, in mm.
     pub max_compression_mm: f64,
@@ -140,7 +140,7 @@ pub struct ReachableRange {
     /// The elastic limit δ* of the compressive path in mm, when a level failed past it:
     /// the largest shortening that converges, to the height tolerance, short of
     /// `max_compression_mm` because the equilibrium's end layer folds flat there
-    /// ([`crate::run::ElasticLimit`]).
+    /// (`crate::run::ElasticLimit`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub elastic_limit_mm: Option<f64>,
     /// The height at the elastic limit, H0 − δ*, in mm.
@@ -227,7 +227,7 @@ pub struct RunResult {
     /// The keys of `[output] sensitivities` (empty when none were asked for).
     pub sensitivity_keys: Vec<String>,
     /// Per row, $dF/dp$ of each key of `sensitivity_keys`, in N per unit of the key (per
-    /// mm, per GPa, per fiber, ...; [`crate::run::sensitivities`]); `path.csv` writes them
+    /// mm, per GPa, per fiber, ...; `crate::run::sensitivities`); `path.csv` writes them
     /// as the columns `dforce_d_<key>`. Empty when no sensitivities were asked for.
     pub sensitivities: Vec<Vec<f64>>,
     /// With `lock_front = "fitted"`: the rows whose coefficient-bound state holds a contact

@@ -49,14 +49,14 @@
 
 use crate::model::energy::{section_stiffness, SolverScale};
 use crate::path::parameters::Datum;
-pub use crate::scene::keys::{column_of, SENSITIVITY_KEYS};
+pub use crate::scene::keys::column_of;
 use crate::units::{pressure_scale, Inputs};
 use num_dual::Dual64;
 
 /// The SI data of a scene with the key's derivative seeded: [`Inputs`] whose dual parts
 /// are $d(\cdot)/dp$ per unit of the key. `section` is (d, E, ν) in SI units when the
 /// fiber is given by its section.
-pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
+pub(crate) fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
     let c = |v: f64| Dual64::from_re(v);
     let dv = |v: f64, per: f64| Dual64::new(v, per);
     let mut s = Inputs {
@@ -96,7 +96,7 @@ pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inp
 /// The chain from the scaled sensitivities to $dF/dp$ of one key: the data its
 /// [`Inputs`] move, with their derivatives, and the derivative of the force scale.
 #[derive(Clone, Debug)]
-pub struct Chain {
+pub(crate) struct Chain {
     /// Force scale $S$ (N) and $dS/dp$.
     pub force_scale: (f64, f64),
     /// The moved data with $dq_j/dp$; the displacement's entry is per metre of the
@@ -106,7 +106,7 @@ pub struct Chain {
 
 impl Chain {
     /// The chain of one key from its seeded [`Inputs`].
-    pub fn of(seeded: &Inputs<Dual64>) -> Chain {
+    pub(crate) fn of(seeded: &Inputs<Dual64>) -> Chain {
         let d = seeded.scaled();
         let mut data = Vec::new();
         let mut push = |datum, v: Dual64| {
@@ -133,7 +133,7 @@ impl Chain {
     /// (`stiffness[0]`, as [`crate::run::simulation::scales_of`]) at which the density is
     /// evaluated, and, when the key is its own parameter `parameter` (SI, as its table),
     /// that parameter with $dc_j/dp = 1$.
-    pub fn of_registered(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
+    pub(crate) fn of_registered(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
         let mut chain = Chain::of(seeded);
         let mut push = |datum, v: f64| {
             if v != 0.0 {
@@ -155,7 +155,7 @@ impl Chain {
     /// scene: the scaled pressure $\tilde p = p R_0^4/(N_f B_\mathrm{ref})$ of the objective
     /// moves with $R_0$, $N_f$ and $B_\mathrm{ref}$ ([`crate::units::pressure_scale`]),
     /// $d\tilde p/dp$ from the seeded [`Inputs`].
-    pub fn with_pressure(mut self, seeded: &Inputs<Dual64>, pressure: f64) -> Chain {
+    pub(crate) fn with_pressure(mut self, seeded: &Inputs<Dual64>, pressure: f64) -> Chain {
         let scaled = Dual64::from_re(pressure)
             / pressure_scale(seeded.fibers, seeded.stiffness[0], seeded.radius);
         if scaled.eps != 0.0 {
@@ -167,7 +167,10 @@ impl Chain {
     /// The chain of `mesh.braid_angle_deg` with the force scale `force_scale` (N) and the
     /// rates $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$ of the
     /// scene's θ bounds.
-    pub fn braid_angle(force_scale: f64, [theta_min_rate, theta_max_rate]: [f64; 2]) -> Chain {
+    pub(crate) fn braid_angle(
+        force_scale: f64,
+        [theta_min_rate, theta_max_rate]: [f64; 2],
+    ) -> Chain {
         Chain {
             force_scale: (force_scale, 0.0),
             data: vec![(
@@ -181,13 +184,13 @@ impl Chain {
     }
 
     /// The scaled data whose $\partial\tilde F/\partial q$ this chain needs.
-    pub fn data(&self) -> Vec<Datum> {
+    pub(crate) fn data(&self) -> Vec<Datum> {
         self.data.iter().map(|(d, _)| *d).collect()
     }
 
     /// $dF/dp$ (N per unit of the key) at a level of scaled force `force` and shortening
     /// `delta` (m), from $\partial\tilde F/\partial q$ in the order of [`Chain::data`].
-    pub fn combine(&self, force: f64, delta: f64, dforce_dq: &[f64]) -> f64 {
+    pub(crate) fn combine(&self, force: f64, delta: f64, dforce_dq: &[f64]) -> f64 {
         let (s, ds) = self.force_scale;
         let inner: f64 = self
             .data

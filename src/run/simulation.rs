@@ -111,7 +111,7 @@ impl Simulation<Builtin> {
 }
 
 /// The SI data of a scene the scaled problem depends on ([`Inputs::scaled`] scales them).
-pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
+pub(crate) fn inputs_of(scene: &Resolved) -> Inputs<f64> {
     Inputs {
         radius: scene.radius,
         height: scene.height,
@@ -122,7 +122,7 @@ pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
 }
 
 /// The scales of a scene: R0, B1, Nf.
-pub fn scales_of(scene: &Resolved) -> Scales {
+pub(crate) fn scales_of(scene: &Resolved) -> Scales {
     Scales {
         length: scene.radius,
         stiffness: scene.stiffness[0],
@@ -368,7 +368,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
 
     /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
     /// of `[output] sensitivities`) at a solved level `pt` of `problem`: the scene's
-    /// problem, or the fitted problem of a locked level ([`crate::run::sensitivities`]).
+    /// problem, or the fitted problem of a locked level (`crate::run::sensitivities`).
     pub fn sensitivities_on<V: crate::model::energy::EnergyDensity>(
         &self,
         problem: &BraidProblem<V>,
@@ -433,13 +433,13 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
     /// control the path is followed by pseudo-arclength through folds
-    /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
+    /// (`crate::path::arclength`; its levels are its adaptive steps), or, with
     /// `continuation = "levels"`, level by level with a snap-through check
-    /// ([`crate::path::snap`]). Under pressure control the path is followed by
+    /// (`crate::path::snap`). Under pressure control the path is followed by
     /// pseudo-arclength in the pressure, with a held axial force
-    /// ([`crate::path::arclength::follow_pressure_arclength`]) or a held height, the force
+    /// (`crate::path::arclength::follow_pressure_arclength`) or a held height, the force
     /// an unknown beside the pressure
-    /// ([`crate::path::arclength::follow_pressure_arclength_held`]), or, with
+    /// (`crate::path::arclength::follow_pressure_arclength_held`), or, with
     /// `continuation = "levels"`, each level solves the problem at its pressure. Under
     /// volume control each level holds the volume (and the height, or the axial force) and
     /// reports the pressure, its multiplier.
@@ -448,7 +448,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     }
 
     /// [`Simulation::solve_path`] with argmin observers attached to every trust-region
-    /// solve (e.g. [`StderrTrace`], one line per Newton iteration).
+    /// solve (e.g. `StderrTrace`, one line per Newton iteration).
     pub fn solve_path_observed(
         &self,
         observers: &TrObservers,
@@ -730,12 +730,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     }
 
     /// The elastic limit of the compressive path, if a run or [`Simulation::solve_path`]
-    /// located it (a level failed past it; see [`ElasticLimit`]).
+    /// located it (a level failed past it; see `ElasticLimit`).
     pub fn elastic_limit(&self) -> Option<&ElasticLimit> {
         self.elastic.get()
     }
 
-    /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
+    /// The reachable height range of the scene (scaled units, see `crate::path::reach`),
     /// computed on the first call and kept.
     pub fn reachable(&self) -> &HeightRange {
         self.reach

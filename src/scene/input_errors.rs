@@ -4,7 +4,7 @@
 //! key it falls on (`mesh.radius_mm`), the line number, and a message without line breaks.
 
 /// The message of a parse error at byte span `span` of `text`.
-pub fn describe(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -> String {
+pub(crate) fn describe(text: &str, message: &str, span: Option<std::ops::Range<usize>>) -> String {
     let mut msg = message
         .lines()
         .map(str::trim)

@@ -6,7 +6,7 @@
 use crate::error::{Error, Result};
 
 /// The keys of `[output] sensitivities`, each with its unit.
-pub const SENSITIVITY_KEYS: &[(&str, &str)] = &[
+pub(crate) const SENSITIVITY_KEYS: &[(&str, &str)] = &[
     ("fiber.diameter_mm", "N/mm"),
     ("fiber.young_modulus_gpa", "N/GPa"),
     ("fiber.poisson_ratio", "N"),

@@ -3,8 +3,8 @@
 //! Unknown keys are errors. [`Scene::resolve`] checks every field and produces a
 //! [`Resolved`] scene in SI units and radians, with all defaults filled in.
 
-pub mod input_errors;
-pub mod keys;
+pub(crate) mod input_errors;
+pub(crate) mod keys;
 
 use crate::discretization::LockFront;
 use crate::discretization::{Ends, PhiMode};
@@ -23,21 +23,21 @@ pub struct Scene {
     /// `[fiber]`: the fiber section or its stiffnesses B1 = B2, B3 (required).
     pub fiber: Fiber,
     /// `[model]`: frame hypothesis, end conditions and energy density (all defaulted, see
-    /// [`Model`]).
+    /// `Model`).
     #[serde(default)]
     pub model: Model,
     /// `[discretization]`: B-spline coefficients and quadrature (all defaulted, see
-    /// [`DiscretizationSpec`]).
+    /// `DiscretizationSpec`).
     #[serde(default)]
     pub discretization: DiscretizationSpec,
     /// `[loading]`: load control, final load and number of levels (all defaulted, see
-    /// [`Loading`]).
+    /// `Loading`).
     #[serde(default)]
     pub loading: Loading,
-    /// `[output]`: θ probe position and profiles (all defaulted, see [`Output`]).
+    /// `[output]`: θ probe position and profiles (all defaulted, see `Output`).
     #[serde(default)]
     pub output: Output,
-    /// `[solver]`: tolerances and iteration limits (all defaulted, see [`SolverSpec`]).
+    /// `[solver]`: tolerances and iteration limits (all defaulted, see `SolverSpec`).
     #[serde(default)]
     pub solver: SolverSpec,
 }
@@ -337,7 +337,7 @@ pub struct Output {
     pub profile_points: i64,
     /// Design parameters whose exact force sensitivities $dF/dp$ are written as the
     /// `path.csv` columns `dforce_d_<key>` (default none; the keys of
-    /// [`crate::run::sensitivities::SENSITIVITY_KEYS`], and `model.<name>.<parameter>` of a
+    /// [`crate::scene::keys::SENSITIVITY_KEYS`], and `model.<name>.<parameter>` of a
     /// registered density that gives [`crate::EnergyDensity::parametric_density`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensitivities: Vec<String>,
@@ -580,14 +580,14 @@ pub const MAX_COEFFICIENTS: usize = 1000;
 pub const MAX_COEFFICIENTS_PERIODIC: usize = 400;
 
 /// The largest `solver.height_tolerance` a scene may give (relative to H0).
-pub const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
+pub(crate) const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
 
 /// The largest `solver.front_tolerance` a scene may give (relative to H0).
-pub const MAX_FRONT_TOLERANCE: f64 = 1e-3;
+pub(crate) const MAX_FRONT_TOLERANCE: f64 = 1e-3;
 
 /// Check a name used as a folder name (a scene's, a sweep's or a design's): not empty,
 /// no `/`, backslash, leading `.` or control characters (newlines).
-pub fn check_folder_name(field: &str, name: &str) -> Result<()> {
+pub(crate) fn check_folder_name(field: &str, name: &str) -> Result<()> {
     if name.trim().is_empty() {
         return Err(Error::field(field, "must not be empty"));
     }

@@ -16,16 +16,16 @@
 //! solver's tolerance (lock onset) is treated one-sidedly instead of frozen.
 
 /// Relative distance within which an unknown counts as on a bound (see the module docs).
-pub const BOUND_TOL: f64 = 1e-10;
+pub(crate) const BOUND_TOL: f64 = 1e-10;
 
 /// Multiplier (outward gradient of the Lagrangian, scaled units) at or below which a bound
 /// is degenerate rather than active, for derivatives along a path (100× the default
 /// gradient tolerance of the solver).
-pub const DEGENERATE_MULTIPLIER: f64 = 1e-7;
+pub(crate) const DEGENERATE_MULTIPLIER: f64 = 1e-7;
 
 /// Which bound an unknown sits on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
+pub(crate) enum Side {
     /// On the lower bound.
     Lower,
     /// On the upper bound.
@@ -35,7 +35,8 @@ pub enum Side {
 /// Whether `x` is within the tolerance of the value `b` on either side (`false` for an
 /// infinite `b`).
 #[inline]
-pub fn on(x: f64, b: f64) -> bool {
+#[cfg(test)]
+pub(crate) fn on(x: f64, b: f64) -> bool {
     b.is_finite() && (x - b).abs() <= BOUND_TOL * (1.0 + b.abs())
 }
 
@@ -47,13 +48,13 @@ pub fn on_lower(x: f64, lo: f64) -> bool {
 
 /// Whether `x` is on (or above) the upper bound `hi`.
 #[inline]
-pub fn on_upper(x: f64, hi: f64) -> bool {
+pub(crate) fn on_upper(x: f64, hi: f64) -> bool {
     hi.is_finite() && hi - x <= BOUND_TOL * (1.0 + hi.abs())
 }
 
 /// The bound `x` sits on, if any (the lower one if both coincide).
 #[inline]
-pub fn side(x: f64, lo: f64, hi: f64) -> Option<Side> {
+pub(crate) fn side(x: f64, lo: f64, hi: f64) -> Option<Side> {
     if on_lower(x, lo) {
         Some(Side::Lower)
     } else if on_upper(x, hi) {
@@ -66,26 +67,26 @@ pub fn side(x: f64, lo: f64, hi: f64) -> Option<Side> {
 /// Whether an unknown on a bound is held there by the gradient `g` of the Lagrangian
 /// (outward push larger than `threshold`); `false` off the bounds.
 #[inline]
-pub fn held(x: f64, lo: f64, hi: f64, g: f64, threshold: f64) -> bool {
+pub(crate) fn held(x: f64, lo: f64, hi: f64, g: f64, threshold: f64) -> bool {
     (on_lower(x, lo) && g > threshold) || (on_upper(x, hi) && g < -threshold)
 }
 
 /// Indices of the unknowns on no bound.
-pub fn free(x: &[f64], lo: &[f64], hi: &[f64]) -> Vec<usize> {
+pub(crate) fn free(x: &[f64], lo: &[f64], hi: &[f64]) -> Vec<usize> {
     (0..x.len())
         .filter(|&i| side(x[i], lo[i], hi[i]).is_none())
         .collect()
 }
 
 /// Indices of the unknowns not held by a bound under the gradient `g` (see [`held`]).
-pub fn not_held(x: &[f64], lo: &[f64], hi: &[f64], g: &[f64], threshold: f64) -> Vec<usize> {
+pub(crate) fn not_held(x: &[f64], lo: &[f64], hi: &[f64], g: &[f64], threshold: f64) -> Vec<usize> {
     (0..x.len())
         .filter(|&i| !held(x[i], lo[i], hi[i], g[i], threshold))
         .collect()
 }
 
 /// Number of unknowns on a bound.
-pub fn count(x: &[f64], lo: &[f64], hi: &[f64]) -> usize {
+pub(crate) fn count(x: &[f64], lo: &[f64], hi: &[f64]) -> usize {
     (0..x.len())
         .filter(|&i| side(x[i], lo[i], hi[i]).is_some())
         .count()

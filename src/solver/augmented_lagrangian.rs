@@ -162,11 +162,9 @@ pub type TrObservers = Observers<TrState>;
 
 /// A converged bound-constrained minimization ([`minimize_bounded`]).
 #[derive(Clone, Debug)]
-pub struct Minimum {
+pub(crate) struct Minimum {
     /// The minimizer.
     pub x: Vec<f64>,
-    /// The objective there.
-    pub f: f64,
     /// Newton iterations.
     pub iterations: u64,
     /// Projected gradient there.
@@ -229,7 +227,7 @@ impl<P: ConstrainedProblem> BoundedObjective for Augmented<'_, P> {
 
 /// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin),
 /// reporting every iteration to `observers`.
-pub fn minimize_bounded<O: BoundedObjective>(
+pub(crate) fn minimize_bounded<O: BoundedObjective>(
     objective: O,
     x0: Vec<f64>,
     tol: f64,
@@ -284,7 +282,6 @@ pub fn minimize_bounded<O: BoundedObjective>(
     }
     Ok(Minimum {
         x,
-        f,
         iterations: iters,
         projected_gradient: pg,
         radius: r,
@@ -306,7 +303,7 @@ pub fn solve_constrained<P: ConstrainedProblem>(
 
 /// [`solve_constrained`] with `observers` attached to every inner trust-region solve
 /// (e.g. [`crate::solver::StderrTrace`]).
-pub fn solve_constrained_observed<P: ConstrainedProblem>(
+pub(crate) fn solve_constrained_observed<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda0: f64,
@@ -454,7 +451,8 @@ fn polish<P: ConstrainedProblem>(
 }
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
-pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
+#[cfg(test)]
+pub(crate) fn solve_fixed_multiplier<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda: f64,
@@ -464,7 +462,7 @@ pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
 }
 
 /// [`solve_fixed_multiplier`] with `observers` attached to the trust-region solve.
-pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
+pub(crate) fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda: f64,

@@ -25,7 +25,7 @@ use super::trust_region::{BoundedObjective, Model, ModelHessian};
 
 /// One equality constraint of a [`MultiConstrainedProblem`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Equality {
+pub(crate) enum Equality {
     /// Prescribed value $c_j = c_j^\star$, met to `tol`; the multiplier is an output.
     Target {
         /// $c_j^\star$.
@@ -39,7 +39,7 @@ pub enum Equality {
 
 /// A converged solve with several constraints.
 #[derive(Clone, Debug)]
-pub struct MultiSolution {
+pub(crate) struct MultiSolution {
     /// The minimizer.
     pub x: Vec<f64>,
     /// The multipliers ($\nabla f = \sum_j\lambda_j\nabla c_j$ on the free set), the
@@ -136,7 +136,7 @@ impl<P: MultiConstrainedProblem> BoundedObjective for MultiAugmented<'_, P> {
 /// `s.max_newton`, `s.gradient_tol` and `s.radius` mean what they mean for one
 /// constraint (`s.constraint_tol` only scales the penalties: each target has its own
 /// tolerance).
-pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
+pub(crate) fn solve_equalities_observed<P: MultiConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda0: &[f64],

@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector, Dyn, LU};
 
 /// A banded LDLᵀ factorization of $K$ with $y = K^{-1}a$ and $a^\top y$.
 #[derive(Clone, Debug)]
-pub struct BandedKkt {
+pub(crate) struct BandedKkt {
     factor: Ldlt,
     a: Vec<f64>,
     y: Vec<f64>,
@@ -25,7 +25,7 @@ pub struct BandedKkt {
 
 impl BandedKkt {
     /// Factor $K$ and solve for $y = K^{-1}a$; `None` if $K$ is singular or $y$ is not finite.
-    pub fn new(k: &SymBanded, a: Vec<f64>) -> Option<Self> {
+    pub(crate) fn new(k: &SymBanded, a: Vec<f64>) -> Option<Self> {
         let factor = k.ldlt()?;
         let y = factor.solve(&a);
         if !y.iter().all(|v| v.is_finite()) {
@@ -35,24 +35,26 @@ impl BandedKkt {
         Some(BandedKkt { factor, a, y, aty })
     }
     /// $a^\top K^{-1} a$ (the compliance along the constraint).
-    pub fn compliance(&self) -> f64 {
+    pub(crate) fn compliance(&self) -> f64 {
         self.aty
     }
     /// $K^{-1}a$.
-    pub fn constraint_direction(&self) -> &[f64] {
+    #[cfg(test)]
+    pub(crate) fn constraint_direction(&self) -> &[f64] {
         &self.y
     }
     /// Number of negative eigenvalues of $K$.
-    pub fn negative_eigenvalues(&self) -> usize {
+    pub(crate) fn negative_eigenvalues(&self) -> usize {
         self.factor.negative
     }
     /// $K^{-1} b$.
-    pub fn solve_hessian(&self, b: &[f64]) -> Vec<f64> {
+    #[cfg(test)]
+    pub(crate) fn solve_hessian(&self, b: &[f64]) -> Vec<f64> {
         self.factor.solve(b)
     }
     /// $(u, \mu)$ of the bordered system for the right-hand side $(b, s)$; `None` if
     /// $a^\top K^{-1}a$ vanishes or the result is not finite.
-    pub fn solve(&self, b: &[f64], s: f64) -> Option<(Vec<f64>, f64)> {
+    pub(crate) fn solve(&self, b: &[f64], s: f64) -> Option<(Vec<f64>, f64)> {
         if !(self.aty != 0.0 && self.aty.is_finite()) {
             return None;
         }
@@ -65,7 +67,7 @@ impl BandedKkt {
 
 /// Solver of the bordered system: banded where $K$ is regular, dense LU otherwise.
 #[derive(Clone, Debug)]
-pub enum Bordered {
+pub(crate) enum Bordered {
     /// Two banded LDLᵀ solves (see [`BandedKkt`]).
     Banded(BandedKkt),
     /// Dense LU with partial pivoting of the whole bordered matrix, used when $K$ is
@@ -76,7 +78,7 @@ pub enum Bordered {
 impl Bordered {
     /// Banded if $K$ is regular and $a^\top K^{-1}a$ is finite and nonzero, else dense;
     /// `None` if the bordered matrix is singular too.
-    pub fn new(k: &SymBanded, a: Vec<f64>) -> Option<Self> {
+    pub(crate) fn new(k: &SymBanded, a: Vec<f64>) -> Option<Self> {
         if let Some(b) = BandedKkt::new(k, a.clone()) {
             if b.aty != 0.0 && b.aty.is_finite() {
                 return Some(Bordered::Banded(b));
@@ -86,7 +88,7 @@ impl Bordered {
     }
 
     /// The dense factorization of the bordered matrix; `None` if it is singular.
-    pub fn dense(k: &SymBanded, a: &[f64]) -> Option<Self> {
+    pub(crate) fn dense(k: &SymBanded, a: &[f64]) -> Option<Self> {
         let m = a.len();
         let mut d = DMatrix::<f64>::zeros(m + 1, m + 1);
         for i in 0..m {
@@ -101,7 +103,7 @@ impl Bordered {
     }
 
     /// $(u, \mu)$ for the right-hand side $(b, s)$; `None` if the result is not finite.
-    pub fn solve(&self, b: &[f64], s: f64) -> Option<(Vec<f64>, f64)> {
+    pub(crate) fn solve(&self, b: &[f64], s: f64) -> Option<(Vec<f64>, f64)> {
         match self {
             Bordered::Banded(k) => k.solve(b, s),
             Bordered::Dense(lu) => {
@@ -127,7 +129,7 @@ impl Bordered {
 /// $\mu = S^{-1}(A^\top K^{-1}b - s)$, $u = K^{-1}b - Y\mu$. For one constraint this is
 /// [`BandedKkt`].
 #[derive(Clone, Debug)]
-pub struct MultiKkt {
+pub(crate) struct MultiKkt {
     factor: Ldlt,
     a: Vec<Vec<f64>>,
     y: Vec<Vec<f64>>,
@@ -137,7 +139,7 @@ pub struct MultiKkt {
 impl MultiKkt {
     /// Factor $K$ and solve for $Y = K^{-1}A$; `None` if $K$ is singular or $Y$ is not
     /// finite.
-    pub fn new(k: &SymBanded, a: Vec<Vec<f64>>) -> Option<Self> {
+    pub(crate) fn new(k: &SymBanded, a: Vec<Vec<f64>>) -> Option<Self> {
         let factor = k.ldlt()?;
         let y: Vec<Vec<f64>> = a.iter().map(|aj| factor.solve(aj)).collect();
         if !y.iter().flatten().all(|v| v.is_finite()) {
@@ -148,18 +150,18 @@ impl MultiKkt {
         Some(MultiKkt { factor, a, y, s })
     }
     /// $S = A^\top K^{-1} A$ (the compliance along the constraints).
-    pub fn compliance(&self) -> &DMatrix<f64> {
+    pub(crate) fn compliance(&self) -> &DMatrix<f64> {
         &self.s
     }
     /// Number of negative eigenvalues of $K$.
-    pub fn negative_eigenvalues(&self) -> usize {
+    pub(crate) fn negative_eigenvalues(&self) -> usize {
         self.factor.negative
     }
     /// Number of negative eigenvalues of the Hessian on the tangent space $A^\top u = 0$,
     /// $n_-(K) - n_-(S)$ (Haynsworth: the bordered matrix has the inertia of $K$ plus
     /// that of $-S$, and also that of the restricted Hessian plus $m$ of each sign);
     /// `None` if $S$ is singular or not finite.
-    pub fn tangent_negative_eigenvalues(&self) -> Option<usize> {
+    pub(crate) fn tangent_negative_eigenvalues(&self) -> Option<usize> {
         if !self.s.iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -173,7 +175,7 @@ impl MultiKkt {
     }
     /// $(u, \mu)$ of the bordered system for the right-hand side $(b, s)$; `None` if $S$
     /// is singular or the result is not finite.
-    pub fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    pub(crate) fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
         let kb = self.factor.solve(b);
         let m = self.a.len();
         let r = DVector::from_fn(m, |i, _| dot(&self.a[i], &kb) - s[i]);

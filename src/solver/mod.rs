@@ -11,22 +11,22 @@
 //! - [`active_set`]: the one rule for "is this unknown at a bound";
 //! - the banded linear algebra they use lives below them, in [`crate::linalg`].
 
-pub mod active_set;
-pub mod augmented_lagrangian;
-pub mod equalities;
-pub mod kkt;
-pub mod memo;
-pub mod problem;
-pub mod trust_region;
+pub(crate) mod active_set;
+pub(crate) mod augmented_lagrangian;
+pub(crate) mod equalities;
+pub(crate) mod kkt;
+pub(crate) mod memo;
+pub(crate) mod problem;
+pub(crate) mod trust_region;
 
-pub use augmented_lagrangian::{
-    minimize_bounded, solve_constrained, solve_constrained_observed, solve_fixed_multiplier,
-    solve_fixed_multiplier_observed, Minimum, Settings, Solution, Status, TrObservers,
+pub(crate) use augmented_lagrangian::{solve_constrained, Settings, Solution, Status, TrObservers};
+pub(crate) use augmented_lagrangian::{
+    solve_constrained_observed, solve_fixed_multiplier_observed,
 };
-pub use equalities::{solve_equalities_observed, Equality, MultiSolution};
-pub use memo::Memo;
-pub use problem::{
+pub(crate) use equalities::{solve_equalities_observed, Equality};
+pub(crate) use memo::Memo;
+pub(crate) use problem::{
     ConstrainedProblem, ConstraintParts, Derivatives, MultiConstrainedProblem, MultiParts, Parts,
     Selected,
 };
-pub use trust_region::StderrTrace;
+pub(crate) use trust_region::StderrTrace;

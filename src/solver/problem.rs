@@ -146,7 +146,7 @@ impl MultiParts {
 
 /// A smooth bound-constrained problem with several equality constraints $c_j(x)$ (each
 /// either prescribed, with an unknown multiplier, or loaded by a prescribed multiplier:
-/// [`crate::solver::equalities::Equality`]).
+/// `crate::solver::equalities::Equality`).
 pub trait MultiConstrainedProblem {
     /// Number of unknowns.
     fn dim(&self) -> usize;

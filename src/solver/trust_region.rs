@@ -83,7 +83,7 @@ pub struct Model {
     pub h: ModelHessian,
 }
 
-/// A smooth objective on a box: what [`ProjectedTrustRegion`] minimizes.
+/// A smooth objective on a box: what `ProjectedTrustRegion` minimizes.
 pub trait BoundedObjective {
     /// Number of variables.
     fn dim(&self) -> usize;
@@ -96,7 +96,7 @@ pub trait BoundedObjective {
 }
 
 /// Projected gradient $P(x - g) - x$ in the ∞-norm.
-pub fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+pub(crate) fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
     let mut m = 0.0f64;
     for i in 0..x.len() {
         let p = (x[i] - g[i]).clamp(lo[i], hi[i]) - x[i];
@@ -106,11 +106,11 @@ pub fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f64]) -> 
 }
 
 /// The argmin state used by [`ProjectedTrustRegion`].
-pub type TrState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
+pub(crate) type TrState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 
 /// Projected trust-region Newton solver.
 #[derive(Clone, Debug)]
-pub struct ProjectedTrustRegion {
+pub(crate) struct ProjectedTrustRegion {
     /// Tolerance on the projected gradient (∞-norm).
     pub tol: f64,
     /// Trust-region radius (kept between runs to warm-start).
@@ -127,7 +127,7 @@ pub struct ProjectedTrustRegion {
 
 impl ProjectedTrustRegion {
     /// A solver with projected-gradient tolerance `tol` and initial radius `radius`.
-    pub fn new(tol: f64, radius: f64) -> Self {
+    pub(crate) fn new(tol: f64, radius: f64) -> Self {
         ProjectedTrustRegion {
             tol,
             radius,
@@ -139,11 +139,11 @@ impl ProjectedTrustRegion {
         }
     }
     /// Whether the last iteration shrank the radius below round-off.
-    pub fn collapsed(&self) -> bool {
+    pub(crate) fn collapsed(&self) -> bool {
         self.collapsed
     }
     /// Projected-gradient norm at the last accepted point.
-    pub fn projected_gradient(&self) -> f64 {
+    pub(crate) fn projected_gradient(&self) -> f64 {
         self.pg
     }
 }
@@ -268,7 +268,7 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
 /// Attach it with [`crate::solver::solve_constrained_observed`] or argmin's
 /// `Executor::add_observer`.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct StderrTrace;
+pub(crate) struct StderrTrace;
 
 impl<I> Observe<I> for StderrTrace {
     fn observe_iter(&mut self, _state: &I, kv: &KV) -> Result<(), Error> {

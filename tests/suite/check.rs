@@ -5,7 +5,9 @@
 use crate::scratch;
 
 use braidmesh::check::{self, SceneCheck};
-use braidmesh::internals::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use braidmesh::internals::model::energy::{
+    Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic,
+};
 use braidmesh::{Ends, Scene, Simulation};
 use num_dual::DualNum;
 
@@ -302,7 +304,8 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
     // The sensitivity's part curvatures use the same parts and sum to the total.
     let sim = Simulation::with_density(&s, Coupled).unwrap();
     let pt = c.states.last().unwrap();
-    let t = braidmesh::internals::path::sensitivity::tangent(sim.problem(), &pt.x, -pt.force).unwrap();
+    let t =
+        braidmesh::internals::path::sensitivity::tangent(sim.problem(), &pt.x, -pt.force).unwrap();
     assert_eq!(t.part_names.len(), 4);
     let sum: f64 = t.part_curvatures.iter().sum();
     assert!((sum - t.energy_curvature).abs() <= 1e-9 * t.energy_curvature.abs());

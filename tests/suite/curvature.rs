@@ -163,12 +163,12 @@ fn periodic_uniform_helix_matches_closed_form() {
         s.replace("ends = \"clamped\"", "ends = \"periodic\"")
     });
     let pr = sim.problem();
-    let h0 = pr.disc.basis.length();
-    let b = pr.stiffness.b;
+    let h0 = pr.disc().basis().length();
+    let b = pr.stiffness().b;
     // δ = 0: the initial stiffness k0.
-    let x0 = pr.disc.uniform_state(pr.reference.theta0);
+    let x0 = pr.disc().uniform_state(pr.reference().theta0);
     let t0 = tangent(pr, &x0, 0.0).expect("tangent at the reference");
-    let k0 = initial_stiffness(&pr.reference, b, 1.0, h0);
+    let k0 = initial_stiffness(pr.reference(), b, 1.0, h0);
     assert!(
         (t0.stiffness - k0).abs() <= 1e-9 * k0,
         "{} vs {k0}",
@@ -176,18 +176,18 @@ fn periodic_uniform_helix_matches_closed_form() {
     );
     // A uniform compressed helix: dF/dδ = F'(θ) / (dδ/dθ), δ = H0 (1 − sinθ / sinθ0).
     let th = 60f64.to_radians();
-    let x = pr.disc.uniform_state(th);
-    let f = uniform_force(&pr.reference, b, 1.0, th);
+    let x = pr.disc().uniform_state(th);
+    let f = uniform_force(pr.reference(), b, 1.0, th);
     let t = tangent(pr, &x, -f).expect("tangent of the helix");
     let dfdth = {
         // exact derivative of uniform_force in θ (quadratic W)
-        let r = &pr.reference;
+        let r = pr.reference();
         r.cos0
             * r.cos0
             * (b[1] * ((th.cos() - r.cos0) / th.cos().powi(2) - th.tan() * th.sin())
                 - b[2] * th.cos())
     };
-    let ddelta_dth = -h0 * th.cos() / pr.reference.sin0;
+    let ddelta_dth = -h0 * th.cos() / pr.reference().sin0;
     let want = dfdth / ddelta_dth;
     assert!(
         (t.stiffness - want).abs() <= 1e-8 * want.abs(),

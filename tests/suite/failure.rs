@@ -193,7 +193,7 @@ fn the_clamped_paper_case_at_its_compressive_limits() {
     let dir = scratch::scratch("fail", "limits");
     let s = sim(PAPER);
     let r = s.reachable();
-    let h0 = s.problem().disc.basis.length();
+    let h0 = s.problem().disc().basis().length();
     let mm = 4.0; // R0 = 4 mm: scaled lengths to mm
     let inf = format!("{:.6} mm", r.min * mm);
 

@@ -382,7 +382,8 @@ fn merge_with_force_keeps_the_shards() {
     // Rows under the former column names still read.
     let old = "initial_stiffness_N_per_mm,plateau_mean_force_N,min_stiffness_N_per_mm,final_force_N\n1.5,2.5,0.5,3.5\n";
     let mut rdr = csv::Reader::from_reader(old.as_bytes());
-    let m: braidmesh::internals::run::metrics::MetricColumns = rdr.deserialize().next().unwrap().unwrap();
+    let m: braidmesh::internals::run::metrics::MetricColumns =
+        rdr.deserialize().next().unwrap().unwrap();
     assert_eq!(m.plateau_mean_force_n, Some(2.5));
     assert_eq!(m.final_force_n, Some(3.5));
 }
@@ -728,7 +729,8 @@ plateau_width_mm = 20.0
 max_evaluations = 1
 "#;
     let design =
-        braidmesh::internals::apps::design::Design::from_file(&write(&d, "probe.toml", spec)).unwrap();
+        braidmesh::internals::apps::design::Design::from_file(&write(&d, "probe.toml", spec))
+            .unwrap();
     design.evaluate(&[70.0]);
     let log = braidmesh::internals::apps::design::log_csv(&design).unwrap();
     let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();

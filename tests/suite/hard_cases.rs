@@ -74,7 +74,7 @@ fn braid_angle_85_degrees_narrow_embeddability_band() {
             ],
         );
         let s = sim(&toml);
-        assert!(s.problem().reference.max_theta_v() < 0.09);
+        assert!(s.problem().reference().max_theta_v() < 0.09);
         let out = run_ok(&s);
         assert_good(&s, &out, 1e-7);
         let f = last_force_n(&s, &out);
@@ -126,7 +126,7 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         );
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let h0 = s0.problem().disc.basis.length();
+        let h0 = s0.problem().disc().basis().length();
         let expect = h0 * s0.scene().theta_min().sin() / s0.scene().theta0().sin();
         assert!(
             r.min_attained && (r.min - expect).abs() < 1e-12 * h0,
@@ -146,10 +146,12 @@ fn deepest_compression_with_free_and_periodic_ends_and_one_step_past() {
         assert!((last.height - r.min).abs() < 1e-9 * h0);
         // Fully locked: the reported force is the least that holds the state; with periodic
         // ends that is the closed-form helix force at θmin.
-        assert!(braidmesh::internals::path::locking::locked_multipliers(s.problem(), &last.x).is_some());
+        assert!(
+            braidmesh::internals::path::locking::locked_multipliers(s.problem(), &last.x).is_some()
+        );
         if ends == "periodic" {
             let p = s.problem();
-            let f = uniform_force(&p.reference, p.stiffness.b, 1.0, s.scene().theta_min());
+            let f = uniform_force(p.reference(), p.stiffness().b, 1.0, s.scene().theta_min());
             assert!((f - last.force).abs() < 1e-9 * f, "{f} vs {}", last.force);
         }
         let f0 = out.points[0].force;
@@ -207,7 +209,7 @@ fn the_lowest_height_converges_to_the_continuum_infimum() {
             );
             let s = sim(&toml);
             let r = s.reachable();
-            let h0 = s.problem().disc.basis.length();
+            let h0 = s.problem().disc().basis().length();
             assert!(
                 !r.min_attained,
                 "{ends} n = {n}: on the embeddability limit"
@@ -242,7 +244,7 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
         let toml = set(PAPER, "model.ends", &format!("\"{ends}\""));
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let dmax = (s0.problem().disc.basis.length() - r.min) * 4.0;
+        let dmax = (s0.problem().disc().basis().length() - r.min) * 4.0;
         // above the continuum infimum by at most 5 spans (the convergence test above)
         let to_continuum = 95.0 - continuum_infimum_mm() - dmax;
         assert!(
@@ -276,7 +278,7 @@ fn deepest_compression_with_clamped_and_pinned_ends_and_past_the_limit() {
         assert_good(&past, &out, 1e-7);
         // Just past the infimum (by three height tolerances) is unreachable too, and the
         // message names the infimum in mm.
-        let h0 = s0.problem().disc.basis.length();
+        let h0 = s0.problem().disc().basis().length();
         let just_past = (h0 - r.min + 3.0 * s0.scene().height_tolerance() * h0) * 4.0;
         let past = sim(&with(
             &toml,
@@ -323,7 +325,7 @@ fn past_the_elastic_limit_a_level_is_unreachable_and_just_below_converges() {
         );
         let last = out.points.last().unwrap().displacement;
         assert!(l.displacement > last && l.failed < 65.0 / 4.0, "{l:?}");
-        let h0 = s.problem().disc.basis.length();
+        let h0 = s.problem().disc().basis().length();
         assert!((l.height - (h0 - l.displacement)).abs() < 1e-14);
         assert!(l.margin > 0.0 && l.margin < 0.05 && l.force > 0.0, "{l:?}");
         let r = s.reachable_range();
@@ -383,7 +385,7 @@ fn three_hundred_forty_one_coefficients_against_a_finer_run() {
             ("loading.levels", "11"),
         ],
     ));
-    assert_eq!(s.problem().disc.ndof, 337);
+    assert_eq!(s.problem().disc().ndof(), 337);
     let out = run_ok(&s);
     assert_good(&s, &out, 1e-7);
     let fine: Vec<(f64, f64, f64)> = include_str!("../data/paper_reference.csv")
@@ -471,8 +473,8 @@ fn long_mesh_h0_200_r0_has_a_uniform_helix_middle() {
     let last = out.points.last().unwrap();
     let mid = s
         .problem()
-        .fields_at(&last.x, s.problem().disc.basis.length() / 2.0)[0];
-    let helix = uniform_force(&s.problem().reference, s.problem().stiffness.b, 1.0, mid);
+        .fields_at(&last.x, s.problem().disc().basis().length() / 2.0)[0];
+    let helix = uniform_force(s.problem().reference(), s.problem().stiffness().b, 1.0, mid);
     assert!(
         (helix - last.force).abs() < 1e-3 * last.force,
         "{helix} vs {}",
@@ -516,7 +518,7 @@ fn extension_to_the_tallest_shape_and_past_it() {
         );
         let s0 = sim(&toml);
         let r = s0.reachable();
-        let h0 = s0.problem().disc.basis.length();
+        let h0 = s0.problem().disc().basis().length();
         assert!(r.max_attained && r.max > h0, "{r:?}");
         if ends == "free" {
             // the uniform helix at θmax: H0 sinθmax / sinθ0, reached exactly
@@ -714,7 +716,7 @@ fn largest_n_converges(base: &str, n: usize, locks: bool) {
     let out = run_ok(&s);
     assert_eq!(out.points.len(), 3);
     let last = out.points.last().unwrap();
-    let h0 = s.problem().disc.basis.length();
+    let h0 = s.problem().disc().basis().length();
     assert!((last.displacement * 4.0 - 40.0).abs() <= 1e-9 * 95.0);
     assert!(last.height < h0);
     // locked over part of the length at 40 mm

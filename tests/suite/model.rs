@@ -14,12 +14,12 @@ fn reference_state_is_stress_free_with_zero_gradient() {
         for phi in [PhiMode::Zero, PhiMode::Free] {
             let sim = paper_sim(ends, phi, 21, 2, 10.0);
             let p = sim.problem();
-            let x = p.disc.uniform_state(p.reference.theta0);
+            let x = p.disc().uniform_state(p.reference().theta0);
             let d = p.assemble(&x, 0.0).unwrap();
             assert!(d.f.abs() < 1e-14, "{ends:?} {phi:?}: E = {}", d.f);
             let g = d.grad_f.iter().fold(0.0f64, |m, g| m.max(g.abs()));
             assert!(g < 1e-13, "{ends:?} {phi:?}: |∇E| = {g}");
-            let h0 = p.disc.basis.length();
+            let h0 = p.disc().basis().length();
             assert!((d.c - h0).abs() < 1e-12 * h0);
         }
     }

@@ -15,17 +15,18 @@ fn uniform_theta_energy_equals_the_helix_energy() {
         for n in [8, 43] {
             let sim = paper_sim(Ends::Free, phi, n, 2, 10.0);
             let p = sim.problem();
-            let h0 = p.disc.basis.length();
+            let h0 = p.disc().basis().length();
             for deg in [19.0f64, 30.0, 55.0, 70.0, 71.0] {
                 let th = deg.to_radians();
-                let x = p.disc.uniform_state(th);
+                let x = p.disc().uniform_state(th);
                 let (e, h) = p.energy_and_height(&x).unwrap();
-                let e_helix = uniform_energy(&p.reference, &p.stiffness, &p.density, h0, 1.0, th);
+                let e_helix =
+                    uniform_energy(p.reference(), p.stiffness(), p.density(), h0, 1.0, th);
                 assert!(
                     (e - e_helix).abs() <= 1e-12 * e_helix.abs().max(1e-12),
                     "{phi:?} n={n} θ={deg}: {e} vs {e_helix}"
                 );
-                let h_helix = h0 * th.sin() / p.reference.sin0;
+                let h_helix = h0 * th.sin() / p.reference().sin0;
                 assert!((h - h_helix).abs() <= 1e-12 * h0);
             }
         }
@@ -39,12 +40,12 @@ fn periodic_ends_reproduce_the_closed_form_force() {
         let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none(), "{:?}", out.failure);
         let p = sim.problem();
-        let h0 = p.disc.basis.length();
-        let b = p.stiffness.b;
+        let h0 = p.disc().basis().length();
+        let b = p.stiffness().b;
         for pt in &out.points {
             // uniform helix: h = H0 sinθ / sinθ0
-            let th = (pt.height / h0 * p.reference.sin0).asin();
-            let f = uniform_force(&p.reference, b, 1.0, th);
+            let th = (pt.height / h0 * p.reference().sin0).asin();
+            let f = uniform_force(p.reference(), b, 1.0, th);
             assert!(
                 (pt.force - f).abs() <= 1e-7 * f.abs().max(1e-3),
                 "{phi:?} δ={}: F = {} vs closed form {f}",
@@ -58,7 +59,7 @@ fn periodic_ends_reproduce_the_closed_form_force() {
             );
         }
         // Initial stiffness k0 from the first small step.
-        let k0 = initial_stiffness(&p.reference, b, 1.0, h0);
+        let k0 = initial_stiffness(p.reference(), b, 1.0, h0);
         let small = follow(
             p,
             &[Load::Displacement(0.0), Load::Displacement(1e-5)],
@@ -129,7 +130,7 @@ fn solutions_are_symmetric_about_mid_height() {
         let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none(), "{ends:?} {phi:?}: {:?}", out.failure);
         let p = sim.problem();
-        let h0 = p.disc.basis.length();
+        let h0 = p.disc().basis().length();
         let mut max_phi = 0.0f64;
         for pt in &out.points {
             for k in 0..=50 {
@@ -162,7 +163,7 @@ fn force_equals_the_derivative_of_the_solved_energy() {
         let out = sim.solve_path(|_| {});
         assert!(out.failure.is_none());
         let p = sim.problem();
-        let h0 = p.disc.basis.length();
+        let h0 = p.disc().basis().length();
         // one level on the plateau, one in the locked regime
         for level in [16, 38] {
             let pt = &out.points[level];
@@ -190,7 +191,7 @@ fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
     let out = sim.solve_path(|_| {});
     let pts = &out.points;
     let p = sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let f: Vec<f64> = pts.iter().map(|q| q.force).collect();
     let d: Vec<f64> = pts.iter().map(|q| q.displacement).collect();
     let k_initial = (f[1] - f[0]) / (d[1] - d[0]);
@@ -201,7 +202,7 @@ fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
         k_min < 0.05 * k_initial,
         "plateau: min secant stiffness {k_min} vs initial {k_initial}"
     );
-    let tmin = p.theta_bounds.0;
+    let tmin = p.theta_bounds().0;
     let locked = |x: &[f64]| -> Vec<bool> {
         (0..=200)
             .map(|k| p.fields_at(x, h0 * k as f64 / 200.0)[0] < tmin + 1e-3)
@@ -213,8 +214,9 @@ fn the_paper_case_has_a_plateau_and_a_locked_core_growing_from_mid_height() {
         .expect("a locked core forms");
     let onset = locked(&pts[first].x);
     assert!(onset[100], "locking starts at mid-height");
-    let count =
-        |q: &braidmesh::internals::path::continuation::PathPoint| locked(&q.x).iter().filter(|&&l| l).count();
+    let count = |q: &braidmesh::internals::path::continuation::PathPoint| {
+        locked(&q.x).iter().filter(|&&l| l).count()
+    };
     for w in pts[first..].windows(2) {
         assert!(count(&w[1]) >= count(&w[0]), "the locked core grows");
     }

@@ -10,7 +10,10 @@ use pressure_common::{helix_volume, scene, sim};
 use std::f64::consts::PI;
 
 /// A smooth non-uniform state inside the bounds.
-fn wavy(p: &braidmesh::internals::assembly::BraidProblem<braidmesh::Builtin>, amp: f64) -> Vec<f64> {
+fn wavy(
+    p: &braidmesh::internals::assembly::BraidProblem<braidmesh::Builtin>,
+    amp: f64,
+) -> Vec<f64> {
     let mut x = p.start_state();
     for (i, v) in x.iter_mut().enumerate() {
         *v += amp * (0.7 * i as f64).sin();
@@ -24,7 +27,7 @@ fn volume_gradient_and_hessian_match_finite_differences() {
         let s = scene(71.0, 19.0, 80.0, model, 9, "pressure_kpa = 20.0");
         let sim = sim(&s);
         let p = sim.problem();
-        assert!(p.pressure.is_some_and(|v| v > 0.0));
+        assert!(p.pressure().is_some_and(|v| v > 0.0));
         let x = wavy(p, 0.02);
         let (v, g, hb) = p.volume_parts(&x).unwrap();
         assert!((v - p.volume(&x).unwrap()).abs() < 1e-14 * v.abs());
@@ -237,7 +240,8 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
     );
     // The states below are read on the uniform discretization of `sim.problem()`.
     let mut s = s;
-    s.discretization.lock_front = braidmesh::internals::discretization::LockFront::CoefficientBounds;
+    s.discretization.lock_front =
+        braidmesh::internals::discretization::LockFront::CoefficientBounds;
     let sim = sim(&s);
     let r = sim.run();
     assert!(r.failure.is_none(), "{:?}", r.failure);
@@ -249,7 +253,8 @@ fn displacement_control_is_stable_on_the_constraint_tangent_space() {
     let mut unconstrained = Vec::new();
     for (pt, row) in r.states.iter().zip(&r.rows) {
         let n =
-            braidmesh::internals::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false).unwrap();
+            braidmesh::internals::path::stability::negative_eigenvalues(p, &pt.x, -pt.force, false)
+                .unwrap();
         unconstrained.push((row.stiffness_n_per_mm, n));
     }
     assert!(

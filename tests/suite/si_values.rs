@@ -633,7 +633,7 @@ fn uniform_helix_energy_with_b2_different_from_b1() {
     .unwrap();
     for deg in [25.0f64, 50.0, 70.0] {
         let th = deg.to_radians();
-        let (e, _) = p.energy_and_height(&p.disc.uniform_state(th)).unwrap();
+        let (e, _) = p.energy_and_height(&p.disc().uniform_state(th)).unwrap();
         let du2 = t0.cos() * (t0.cos() - th.cos());
         let du3 = t0.cos() * (th.sin() - t0.sin());
         let want = h0 / t0.sin() * 0.5 * (b[1] * du2 * du2 + b[2] * du3 * du3);

@@ -12,11 +12,11 @@ use rand::{Rng, SeedableRng};
 /// A random admissible state: θ coefficients in the bounds with small jumps (embeddable),
 /// φ coefficients in [−0.3, 0.3].
 fn random_state<W: EnergyDensity>(p: &BraidProblem<W>, rng: &mut impl Rng) -> Vec<f64> {
-    let (tmin, tmax) = p.theta_bounds;
-    let t0 = p.reference.theta0;
-    let step = 0.3 * p.reference.max_theta_v() * p.disc.basis.span_width();
+    let (tmin, tmax) = p.theta_bounds();
+    let t0 = p.reference().theta0;
+    let step = 0.3 * p.reference().max_theta_v() * p.disc().basis().span_width();
     loop {
-        let is_theta = p.disc.is_theta_dof();
+        let is_theta = p.disc().is_theta_dof();
         let mut theta = t0;
         let x: Vec<f64> = is_theta
             .iter()
@@ -68,7 +68,7 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
                     assert!(
                         r.passed() && r.passes(1e-5),
                         "{ends} ends, φ {phi}, W {}:\n{r}",
-                        s.problem().density.name()
+                        s.problem().density().name()
                     );
                     worst = worst.max(r.max_relative_error());
                 }
@@ -81,7 +81,7 @@ fn ad_matches_finite_differences_for_every_density_end_and_phi_mode() {
 #[test]
 fn derivative_check_rejects_a_non_embeddable_state_and_reports_worst_entries() {
     let s = sim(&with(PAPER, &[("discretization.coefficients", "40")]));
-    let mut x = s.problem().disc.uniform_state(s.scene().theta0());
+    let mut x = s.problem().disc().uniform_state(s.scene().theta0());
     let r = braidmesh::check::derivatives(s.problem(), &x).unwrap();
     assert_eq!(r.quantities.len(), 4);
     for q in &r.quantities {
@@ -111,7 +111,7 @@ fn superquadratic_with_zero_quartic_is_bitwise_the_quadratic_path() {
                 ("model.superquadratic.quartic_nm4", "[0.0, 0.0, 0.0]"),
             ],
         ));
-        assert!(matches!(sq.problem().density, Builtin::Superquadratic(_)));
+        assert!(matches!(sq.problem().density(), Builtin::Superquadratic(_)));
         let a = run_ok(&q);
         let b = run_ok(&sq);
         assert_eq!(a.points.len(), b.points.len());

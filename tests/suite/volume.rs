@@ -7,12 +7,16 @@ use crate::pressure_common;
 
 use braidmesh::internals::assembly::WithVolume;
 use braidmesh::internals::model::helix::uniform_force;
-use braidmesh::internals::path::continuation::{follow_pressure_observed, Axial, Load, PathProblem};
+use braidmesh::internals::path::continuation::{
+    follow_pressure_observed, Axial, Load, PathProblem,
+};
 use braidmesh::internals::path::stability::negative_eigenvalues_multi;
 use braidmesh::internals::run::simulation::Simulation;
 use braidmesh::internals::run::RunResult;
 use braidmesh::internals::scene::Scene;
-use braidmesh::internals::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
+use braidmesh::internals::solver::{
+    ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers,
+};
 use pressure_common::{helix_volume, scene, sim};
 
 fn run(s: &Scene) -> (Simulation, RunResult) {

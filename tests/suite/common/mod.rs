@@ -76,9 +76,9 @@ pub fn random_state<W: braidmesh::internals::model::energy::EnergyDensity>(
     p: &BraidProblem<W>,
     rng: &mut Rng,
 ) -> Vec<f64> {
-    let (lo, hi) = p.theta_bounds;
-    let n = p.disc.coefficients();
-    let h0 = p.disc.basis.length();
+    let (lo, hi) = p.theta_bounds();
+    let n = p.disc().coefficients();
+    let h0 = p.disc().basis().length();
     // Centred a little below θmax (θ0 at fixed ends) so that the end spans stay embeddable.
     let mid = (hi - 0.12).max(0.5 * (lo + hi));
     let amp = 0.06f64.min(0.25 * (hi - lo));
@@ -87,16 +87,16 @@ pub fn random_state<W: braidmesh::internals::model::energy::EnergyDensity>(
         rng.uniform(-1.0, 1.0),
         rng.uniform(0.0, std::f64::consts::TAU),
     );
-    let mut x = vec![0.0; p.disc.ndof];
+    let mut x = vec![0.0; p.disc().ndof()];
     for k in 0..n {
         let s = k as f64 / (n - 1) as f64;
         let t = mid
             + amp * (a1 * (2.0 * std::f64::consts::PI * s + a3).sin() + 0.3 * a2 * (6.0 * s).cos())
             + 0.01 * rng.uniform(-1.0, 1.0);
-        if let Some(i) = p.disc.theta.dof[k] {
+        if let Some(i) = p.disc().theta().dof[k] {
             x[i] = t.clamp(lo, hi);
         }
-        if let Some(ph) = &p.disc.phi {
+        if let Some(ph) = p.disc().phi() {
             if let Some(i) = ph.dof[k] {
                 x[i] = 0.3 * (3.0 * s + a3).sin() + 0.05 * rng.uniform(-1.0, 1.0);
             }

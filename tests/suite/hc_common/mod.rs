@@ -87,7 +87,7 @@ pub fn sim(toml: &str) -> Simulation {
 /// θ even and φ odd about mid-height, to `tol` [rad], at 201 points.
 pub fn assert_symmetric<W: EnergyDensity>(s: &Simulation<W>, pt: &PathPoint, tol: f64) {
     let p = s.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     for k in 0..=200 {
         let v = h0 * k as f64 / 200.0;
         let a = p.fields_at(&pt.x, v);
