@@ -49,7 +49,7 @@
 //! assert!(report.passed(), "{report}");
 //! // The density on its own: contract at 0 and derivatives up to the third.
 //! let p = sim.problem();
-//! let w = braidmesh::check::density(&p.density, &p.stiffness, &[[0.1, -0.2, 0.05]]);
+//! let w = braidmesh::check::density(p.density(), p.stiffness(), &[[0.1, -0.2, 0.05]]);
 //! assert!(w.passed(), "{w}");
 //! # Ok::<(), braidmesh::Error>(())
 //! ```

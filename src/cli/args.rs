@@ -161,7 +161,7 @@ where
 /// arguments, run the command, print an error and exit with 1 when it fails.
 ///
 /// ```no_run
-/// use braidmesh::model::registry::Registry;
+/// use braidmesh::Registry;
 /// let registry = Registry::new(); // .register("cosh", ...) your densities here
 /// braidmesh::cli::main_with(registry);
 /// ```

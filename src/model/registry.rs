@@ -421,7 +421,7 @@ type Build = Arc<dyn Fn(&toml::Table) -> Result<Arc<dyn DynDensity>> + Send + Sy
 /// Energy densities by name, each built from its `[model.<name>]` table (SI units).
 ///
 /// ```
-/// use braidmesh::model::registry::Registry;
+/// use braidmesh::Registry;
 /// use braidmesh::{EnergyDensity, Stiffness};
 /// use num_dual::DualNum;
 ///
