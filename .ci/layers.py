@@ -3,7 +3,9 @@
 comments) only modules of its own layer or of layers below it. The order is the one the
 crate docs state (`src/lib.rs`, "Layout"); a name that goes up fails this check.
 
-usage: .ci/layers.py [SRC]   (exit 1 and one line per upward import)
+usage: .ci/layers.py [SRC]      (exit 1 and one line per upward import)
+       .ci/layers.py --self-test  (the check finds upward imports in a made-up tree, and
+                                   ignores names in comments and strings)
 """
 import os
 import re
@@ -67,8 +69,8 @@ def crate_names(code):
             yield m.start(), head
 
 
-def main():
-    src = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "src")
+def upward(src):
+    """One line per upward import under `src`."""
     bad = []
     for root, _, files in os.walk(src):
         for f in sorted(files):
@@ -85,6 +87,45 @@ def main():
                 if m in RANK and RANK[m] > RANK[top]:
                     n = code.count("\n", 0, at) + 1
                     bad.append(f"{rel}:{n}: `{top}` imports `crate::{m}`, a layer above it")
+    return bad
+
+
+def self_test():
+    """The check on a made-up tree: three upward imports (a path, a group spread over
+    lines, a nested group) are found; a downward one and names in comments and strings
+    are not."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        os.makedirs(os.path.join(d, "model"))
+        os.makedirs(os.path.join(d, "run"))
+        with open(os.path.join(d, "model", "a.rs"), "w") as f:
+            f.write(
+                "//! [`crate::run`] in a doc link is fine\n"
+                "use crate::units::Scales; // crate::cli in a comment\n"
+                "const S: &str = \"crate::apps\";\n"
+                "/* crate::plot\n crate::check */\n"
+                "fn f() { crate::run::go(); }\n"
+                "use crate::{\n    error::Error,\n    scene::Scene,\n};\n"
+                "use crate::{linalg::{dot, norm}, output::write};\n"
+            )
+        with open(os.path.join(d, "run", "b.rs"), "w") as f:
+            f.write("use crate::model::a;\n")
+        found = upward(d)
+        want = ["model/a.rs:6: `model` imports `crate::run`",
+                "model/a.rs:7: `model` imports `crate::scene`",
+                "model/a.rs:11: `model` imports `crate::output`"]
+        for w in want:
+            assert any(b.startswith(w) for b in found), (w, found)
+        assert len(found) == len(want), found
+    print("layers self-test: the three upward imports found, nothing else")
+
+
+def main():
+    if sys.argv[1:] == ["--self-test"]:
+        self_test()
+        return
+    src = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..", "src")
+    bad = upward(src)
     for b in bad:
         print(b)
     if bad:
