@@ -7,6 +7,21 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::PathBuf;
 
+/// The chart of a [`Plot`]: f64 coordinates on both axes.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The data ranges of a chart.
+struct Frame {
+    /// x range.
+    x: (f64, f64),
+    /// y range.
+    y: (f64, f64),
+}
+
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Kind {
@@ -215,6 +230,49 @@ impl Plot {
             }
             mesh.draw().map_err(e)?;
         }
+        let frame = Frame {
+            x: (x0, x1),
+            y: (y0, y1),
+        };
+        self.draw_bands(&mut chart, &frame)?;
+        self.draw_hlines(&mut chart, &frame)?;
+        let (px, py) = chart.plotting_area().get_pixel_range();
+        self.draw_vlines(&mut chart, &frame, &root, (px.end - px.start).max(1) as f64)?;
+        self.draw_series(&mut chart, &frame)?;
+        self.draw_notes(&mut chart, &frame)?;
+        if let (Some(area), Some(bar)) = (&bar_area, &self.colorbar) {
+            draw_colorbar(area, bar, 6, py.start, py.end)?;
+        }
+        match (&legend_area, self.legend) {
+            (Some(area), _) => draw_legend(
+                area,
+                &entries,
+                Corner::Outside,
+                (0, py.start),
+                self.legend_columns,
+            )?,
+            (None, corner) => {
+                let at = match corner {
+                    Corner::UpperLeft | Corner::Outside => (px.start + 10, py.start + 10),
+                    Corner::UpperRight => (px.end - 10, py.start + 10),
+                    Corner::LowerLeft => (px.start + 10, py.end - 10),
+                    Corner::LowerRight => (px.end - 10, py.end - 10),
+                };
+                draw_legend(&root, &entries, corner, at, self.legend_columns)?
+            }
+        }
+        root.present().map_err(e)?;
+        Ok(())
+    }
+
+    /// The shaded bands and their centred labels.
+    fn draw_bands<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        frame: &Frame,
+    ) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let (y0, y1) = frame.y;
         for (a, b, label, c) in &self.bands {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -236,6 +294,17 @@ impl Plot {
                     .map_err(e)?;
             }
         }
+        Ok(())
+    }
+
+    /// The dashed horizontal reference lines and their labels.
+    fn draw_hlines<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        frame: &Frame,
+    ) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
         for (y, label, c) in &self.hlines {
             let (on, off) = dash(THIN_PX);
             chart
@@ -267,8 +336,21 @@ impl Plot {
                     .map_err(e)?;
             }
         }
-        let (px, py) = chart.plotting_area().get_pixel_range();
-        let per_px = (x1 - x0) / (px.end - px.start).max(1) as f64;
+        Ok(())
+    }
+
+    /// The dashed vertical reference lines; a label goes right of its line unless it would
+    /// reach the frame or the next line (`width_px`: the plotting area's width).
+    fn draw_vlines<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        frame: &Frame,
+        root: &DrawingArea<DB, Shift>,
+        width_px: f64,
+    ) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
+        let per_px = (x1 - x0) / width_px;
         let note_font: TextStyle = (FAMILY, NOTE_PX).into();
         for (j, (x, label, c)) in self.vlines.iter().enumerate() {
             // The label goes right of its line unless it would reach the frame or the next
@@ -314,6 +396,17 @@ impl Plot {
                     .map_err(e)?;
             }
         }
+        Ok(())
+    }
+
+    /// The series: lines clipped to the frame, dots inside it.
+    fn draw_series<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        frame: &Frame,
+    ) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
         let inside = |p: &(f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
         for s in &self.series {
             let style = s.color.stroke_width(s.width);
@@ -339,6 +432,17 @@ impl Plot {
                     .map_err(e)?;
             }
         }
+        Ok(())
+    }
+
+    /// The notes and the scale bar.
+    fn draw_notes<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        frame: &Frame,
+    ) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let (y0, y1) = frame.y;
         for (x, y, t) in &self.notes {
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -369,28 +473,6 @@ impl Plot {
                 )))
                 .map_err(e)?;
         }
-        if let (Some(area), Some(bar)) = (&bar_area, &self.colorbar) {
-            draw_colorbar(area, bar, 6, py.start, py.end)?;
-        }
-        match (&legend_area, self.legend) {
-            (Some(area), _) => draw_legend(
-                area,
-                &entries,
-                Corner::Outside,
-                (0, py.start),
-                self.legend_columns,
-            )?,
-            (None, corner) => {
-                let at = match corner {
-                    Corner::UpperLeft | Corner::Outside => (px.start + 10, py.start + 10),
-                    Corner::UpperRight => (px.end - 10, py.start + 10),
-                    Corner::LowerLeft => (px.start + 10, py.end - 10),
-                    Corner::LowerRight => (px.end - 10, py.end - 10),
-                };
-                draw_legend(&root, &entries, corner, at, self.legend_columns)?
-            }
-        }
-        root.present().map_err(e)?;
         Ok(())
     }
 }
