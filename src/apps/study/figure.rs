@@ -15,6 +15,12 @@ impl Study {
         })
     }
 
+    /// Draw the figure of [`Study::svg`]: axes, the n × tol grid per formulation, the q
+    /// sweep, the Pareto fronts, the scene's default run and the reference's error floor,
+    /// the labels ([`place_labels`]) and the legend below. Long (about 270 lines) because
+    /// these layers are drawn in order on one chart and share its legend entries and the
+    /// marker style of each formulation; the one pure step, the label placement, is a
+    /// function of its own.
     fn draw_plot<DB: plotters::prelude::DrawingBackend>(
         &self,
         root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
@@ -247,21 +253,14 @@ impl Study {
         // below or above its marker, wherever it overlaps no marker, no other label and
         // not the legend; a label with no free place is left out (the table has them all).
         let (px, py) = chart.plotting_area().get_pixel_range();
-        let mut taken: Vec<(i32, i32, i32, i32)> = Vec::new();
         let marks: Vec<(i32, i32)> = pts
             .iter()
             .map(|p| chart.backend_coord(&(p.0, p.1)))
             .collect();
-        for m in &marks {
-            taken.push((m.0 - 8, m.1 - 8, m.0 + 8, m.1 + 8));
-        }
-        let overlaps = |a: &(i32, i32, i32, i32), b: &(i32, i32, i32, i32)| {
-            a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
-        };
         let font: TextStyle = (FAMILY, NOTE_PX - 3).into();
         let mut order: Vec<&(f64, f64, usize)> = pts.iter().collect();
         order.sort_by_key(|p| !self.runs[p.2].is_scene_default);
-        let mut labels = Vec::new();
+        let mut wanted = Vec::new();
         for p in order {
             let s = &self.runs[p.2].setting;
             let is_default = self.runs[p.2].is_scene_default;
@@ -269,29 +268,13 @@ impl Study {
                 continue;
             }
             let text = format!("n={} q={} tol={:.0e}{}", s.n, s.q, s.tol, tag(s.lock_front));
-            let (w, h) = root
+            let size = root
                 .estimate_text_size(&text, &font)
                 .map(|(w, h)| (w as i32, h as i32))
                 .unwrap_or((8 * text.len() as i32, 14));
-            let m = chart.backend_coord(&(p.0, p.1));
-            let candidates = [
-                (m.0 + 11, m.1 - h / 2),
-                (m.0 - 11 - w, m.1 - h / 2),
-                (m.0 - w / 2, m.1 + 11),
-                (m.0 - w / 2, m.1 - 11 - h),
-            ];
-            let fits = |b: &(i32, i32, i32, i32)| {
-                b.0 >= px.start && b.2 <= px.end && b.1 >= py.start && b.3 <= py.end
-            };
-            if let Some(b) = candidates
-                .iter()
-                .map(|c| (c.0, c.1, c.0 + w, c.1 + h))
-                .find(|b| fits(b) && !taken.iter().any(|t| overlaps(t, b)))
-            {
-                taken.push(b);
-                labels.push((text, (b.0, b.1)));
-            }
+            wanted.push((text, chart.backend_coord(&(p.0, p.1)), size));
         }
+        let labels = place_labels(&marks, wanted, (px.clone(), py));
         for (text, at) in labels {
             root.draw(&Text::new(
                 text,
@@ -306,6 +289,49 @@ impl Study {
     }
 }
 
+/// A label to place: its text, its marker's pixel and its size in pixels.
+type Wanted = (String, (i32, i32), (i32, i32));
+
+/// Where the labels go, in pixels (top left corners), in their order: each goes right,
+/// left, below or above its marker, wherever its box stays inside the plotting `area`
+/// and overlaps no marker (`marks`, 16 px boxes) and no label placed before it; a label
+/// with no free place is left out.
+fn place_labels(
+    marks: &[(i32, i32)],
+    wanted: Vec<Wanted>,
+    area: (std::ops::Range<i32>, std::ops::Range<i32>),
+) -> Vec<(String, (i32, i32))> {
+    let (px, py) = area;
+    let mut taken: Vec<(i32, i32, i32, i32)> = marks
+        .iter()
+        .map(|m| (m.0 - 8, m.1 - 8, m.0 + 8, m.1 + 8))
+        .collect();
+    let overlaps = |a: &(i32, i32, i32, i32), b: &(i32, i32, i32, i32)| {
+        a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3
+    };
+    let fits = |b: &(i32, i32, i32, i32)| {
+        b.0 >= px.start && b.2 <= px.end && b.1 >= py.start && b.3 <= py.end
+    };
+    let mut labels = Vec::new();
+    for (text, m, (w, h)) in wanted {
+        let candidates = [
+            (m.0 + 11, m.1 - h / 2),
+            (m.0 - 11 - w, m.1 - h / 2),
+            (m.0 - w / 2, m.1 + 11),
+            (m.0 - w / 2, m.1 - 11 - h),
+        ];
+        if let Some(b) = candidates
+            .iter()
+            .map(|c| (c.0, c.1, c.0 + w, c.1 + h))
+            .find(|b| fits(b) && !taken.iter().any(|t| overlaps(t, b)))
+        {
+            taken.push(b);
+            labels.push((text, (b.0, b.1)));
+        }
+    }
+    labels
+}
+
 /// The formulation's short name in plot labels.
 fn lock_front_short(lf: LockFront) -> &'static str {
     match lf {
@@ -317,4 +343,37 @@ fn lock_front_short(lf: LockFront) -> &'static str {
 /// The formulation's scene value, as the legend names it.
 fn lock_front_long(lf: LockFront) -> String {
     format!("lock_front = {}", lf.as_str())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Five labels at one marker take its right, left, lower and upper places in turn; the
+    /// fifth finds none and is left out; a place outside the area is never taken.
+    #[test]
+    fn labels_take_the_first_free_place() {
+        let marks = [(100, 100)];
+        let w = |t: &str| (t.to_string(), (100, 100), (40, 10));
+        let placed = place_labels(
+            &marks,
+            ["a", "b", "c", "d", "e"].map(w).to_vec(),
+            (0..160, 0..200),
+        );
+        let at: Vec<(&str, (i32, i32))> = placed.iter().map(|(t, p)| (t.as_str(), *p)).collect();
+        assert_eq!(
+            at,
+            [
+                ("a", (111, 95)),
+                ("b", (49, 95)),
+                ("c", (80, 111)),
+                ("d", (80, 79))
+            ]
+        );
+        // right of the marker leaves an area that ends at x = 150: the label goes left
+        let narrow = place_labels(&marks, vec![w("f")], (0..150, 0..200));
+        assert_eq!(narrow, [("f".to_string(), (49, 95))]);
+        let crowded = place_labels(&marks, vec![w("g")], (95..105, 95..105));
+        assert!(crowded.is_empty());
+    }
 }

@@ -3,7 +3,10 @@
 use super::*;
 
 impl Study {
-    /// The Markdown report: design, table, recommendations, cost exponent.
+    /// The Markdown report: design, table, recommendations, cost exponent. Long (about
+    /// 170 lines) because it writes the report's sections in order; the notes that need
+    /// computing are functions of their own ([`Study::unfitted_note`],
+    /// [`Study::reference_error_note`]).
     pub fn markdown(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "# Accuracy and cost: `{}`\n", self.scene);
