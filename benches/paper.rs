@@ -88,12 +88,7 @@ fn newton_step(bencher: Bencher, phi_free: bool) {
     let p: &BraidProblem<Builtin> = c.sim.problem();
     let h0 = p.disc.basis.length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
-    let obj = Augmented {
-        problem: p,
-        lambda: lambda0,
-        mu: c.sim.settings().penalty,
-        target: h0 - target,
-    };
+    let obj = Augmented::one(p, lambda0, c.sim.settings().penalty, h0 - target);
     let (lo, hi) = p.bounds();
     bencher.bench(|| {
         // `p` keeps no memo (the path wraps it in a `solver::Memo`): every model assembles.

@@ -307,12 +307,7 @@ pub fn newton_step_seconds(
         return Ok(None);
     };
     let p = sim.problem();
-    let obj = Augmented {
-        problem: p,
-        lambda: -pt.force,
-        mu: sim.settings().penalty,
-        target: pt.height,
-    };
+    let obj = Augmented::one(p, -pt.force, sim.settings().penalty, pt.height);
     // start a little away from the solution so that the step is not zero
     let x: Vec<f64> = pt.x.iter().map(|v| v * (1.0 - 1e-4)).collect();
     let (lo, hi) = p.bounds();

@@ -34,12 +34,13 @@ use crate::path::continuation::{
     PressureLoad,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
+use crate::solver::kkt::Bordered;
 use crate::solver::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, TrObservers,
 };
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use std::time::Instant;
 
 /// Newton iterations of one corrector.
@@ -173,56 +174,31 @@ fn tangent<C: Curve>(p: &C, s: &State, free: &[usize]) -> Option<Tangent> {
     let held: Vec<Vec<f64>> = d.held.iter().map(|h| pick(h, free)).collect();
     let nh = held.len();
     let m = free.len();
-    // K ẋ = λ̇ a + A μ̇, Aᵀẋ = 0: ẋ = u_a + U μ̇ at λ̇ = 1 where K is regular, else the
-    // null vector of the whole matrix.
-    let regular = k.ldlt().and_then(|f| {
-        let ua = f.solve(&a);
-        let us: Vec<Vec<f64>> = held.iter().map(|h| f.solve(h)).collect();
-        let md = if nh == 0 {
-            Vec::new()
-        } else {
-            let s = DMatrix::<f64>::from_fn(nh, nh, |i, j| dot(&held[i], &us[j]));
-            let rhs = DVector::<f64>::from_fn(nh, |i, _| -dot(&held[i], &ua));
-            let sol = s.lu().solve(&rhs)?;
-            sol.iter().copied().collect()
-        };
-        let mut xd = ua;
-        for (u, mj) in us.iter().zip(&md) {
-            for (xi, ui) in xd.iter_mut().zip(u) {
-                *xi += mj * ui;
-            }
-        }
-        Some((xd, 1.0, md))
-    });
+    // K ẋ = λ̇ a + A μ̇, Aᵀẋ = 0: at λ̇ = 1 the bordered system [K −A; Aᵀ 0] by its
+    // Schur complement where K is regular, else the null vector of the whole matrix.
+    let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
+    let at_unit_load = Bordered::new(
+        &k,
+        held.iter().map(|h| neg(h)).collect(),
+        held.clone(),
+        DMatrix::zeros(nh, nh),
+    );
+    let regular = at_unit_load
+        .uses_schur()
+        .then(|| at_unit_load.solve(&a, &vec![0.0; nh]))
+        .flatten();
     let (mut xd, mut ld, mut md) = match regular {
-        Some(t) => t,
+        Some((xd, md)) => (xd, 1.0, md),
         None => {
-            // Square (a zero row added) so that the SVD has the whole null space.
-            let n = m + 1 + nh;
-            let mut big = DMatrix::<f64>::zeros(n, n);
-            for i in 0..m {
-                for j in 0..m {
-                    big[(i, j)] = k.get(i, j);
-                }
-                big[(i, m)] = -a[i];
-                for (j, h) in held.iter().enumerate() {
-                    big[(i, m + 1 + j)] = -h[i];
-                    big[(m + j, i)] = h[i];
-                }
-            }
-            let svd = big.svd(false, true);
-            let vt = svd.v_t?;
-            let (imin, _) = svd
-                .singular_values
-                .iter()
-                .enumerate()
-                .min_by(|x, y| x.1.total_cmp(y.1))?;
-            let row = vt.row(imin);
-            (
-                (0..m).map(|i| row[i]).collect(),
-                row[m],
-                (0..nh).map(|j| row[m + 1 + j]).collect(),
-            )
+            // [K −a −A; Aᵀ 0 0], squared by a zero row so that the SVD has the whole
+            // null space.
+            let mut columns = vec![neg(&a)];
+            columns.extend(held.iter().map(|h| neg(h)));
+            let mut rows = held.clone();
+            rows.push(vec![0.0; m]);
+            let (xd, rest) =
+                Bordered::new(&k, columns, rows, DMatrix::zeros(nh + 1, nh + 1)).null_vector()?;
+            (xd, rest[0], rest[1..].to_vec())
         }
     };
     let nrm = (dot(&xd, &xd) + ld * ld).sqrt();
@@ -306,9 +282,11 @@ fn correct<C: Curve>(
     None
 }
 
-/// Solve $[K\ {-a}\ {-A};\ A^\top\ 0\ 0;\ \dot x^\top\ \dot\lambda\ 0][dx; d\lambda; d\mu] =
-/// [b; r; s]$: two (or more) banded LDLᵀ solves and a small dense system, or a dense LU of
-/// the whole matrix where $K$ is singular.
+/// Solve $[K\ {-a}\ {-A};\ \dot x^\top\ \dot\lambda\ 0;\ A^\top\ 0\ 0][dx; d\lambda; d\mu] =
+/// [b; s; r]$ with the one bordered solver ([`Bordered`]: borders $(-a, -A)$, rows
+/// $(\dot x, A)$, corner $\mathrm{diag}(\dot\lambda, 0)$): two (or more) banded LDLᵀ solves
+/// and a small dense system, or a dense LU of the whole matrix where $K$ is singular or
+/// the Schur complement nearly is (`schur_tolerance` $10^{-12}$: near a fold).
 #[allow(clippy::type_complexity)]
 fn bordered_step(
     k: &SymBanded,
@@ -320,64 +298,19 @@ fn bordered_step(
     s: f64,
 ) -> Option<(Vec<f64>, f64, Vec<f64>)> {
     let nh = held.len();
-    let m = a.len();
-    if let Some(f) = k.ldlt() {
-        let u1 = f.solve(b);
-        let u2 = f.solve(a);
-        let us: Vec<Vec<f64>> = held.iter().map(|h| f.solve(h)).collect();
-        // dx = u1 + dλ u2 + Σ dμ_j u_j; the rows Aᵀdx = r and ẋᵀdx + λ̇ dλ = s.
-        let n = 1 + nh;
-        let mut sm = DMatrix::<f64>::zeros(n, n);
-        let mut rhs = DVector::<f64>::zeros(n);
-        sm[(0, 0)] = dot(&tan.x, &u2) + tan.l;
-        rhs[0] = s - dot(&tan.x, &u1);
-        for j in 0..nh {
-            sm[(0, 1 + j)] = dot(&tan.x, &us[j]);
-            sm[(1 + j, 0)] = dot(&held[j], &u2);
-            for i in 0..nh {
-                sm[(1 + j, 1 + i)] = dot(&held[j], &us[i]);
-            }
-            rhs[1 + j] = r[j] - dot(&held[j], &u1);
-        }
-        let scale = norm(&u2) + us.iter().map(|u| norm(u)).sum::<f64>() + 1.0;
-        let regular = sm.determinant().abs() > 1e-12 * scale.powi(n as i32);
-        if let Some(sol) = regular.then(|| sm.lu().solve(&rhs)).flatten() {
-            let dl = sol[0];
-            let dm: Vec<f64> = (0..nh).map(|j| sol[1 + j]).collect();
-            let mut dx: Vec<f64> = u1.iter().zip(&u2).map(|(p, q)| p + dl * q).collect();
-            for (u, dj) in us.iter().zip(&dm) {
-                for (xi, ui) in dx.iter_mut().zip(u) {
-                    *xi += dj * ui;
-                }
-            }
-            if dl.is_finite() && dx.iter().all(|v| v.is_finite()) {
-                return Some((dx, dl, dm));
-            }
-        }
-    }
-    let n = m + 1 + nh;
-    let mut big = DMatrix::<f64>::zeros(n, n);
-    let mut rv = DVector::<f64>::zeros(n);
-    for i in 0..m {
-        for j in 0..m {
-            big[(i, j)] = k.get(i, j);
-        }
-        big[(i, m)] = -a[i];
-        big[(m, i)] = tan.x[i];
-        for (j, h) in held.iter().enumerate() {
-            big[(i, m + 1 + j)] = -h[i];
-            big[(m + 1 + j, i)] = h[i];
-        }
-        rv[i] = b[i];
-    }
-    big[(m, m)] = tan.l;
-    rv[m] = s;
-    for j in 0..nh {
-        rv[m + 1 + j] = r[j];
-    }
-    let sol = big.lu().solve(&rv)?;
-    let dx: Vec<f64> = (0..m).map(|i| sol[i]).collect();
-    Some((dx, sol[m], (0..nh).map(|j| sol[m + 1 + j]).collect()))
+    let neg = |v: &[f64]| v.iter().map(|x| -x).collect::<Vec<f64>>();
+    let mut columns = vec![neg(a)];
+    columns.extend(held.iter().map(|h| neg(h)));
+    let mut rows = vec![tan.x.clone()];
+    rows.extend(held.iter().cloned());
+    let mut corner = DMatrix::<f64>::zeros(nh + 1, nh + 1);
+    corner[(0, 0)] = tan.l;
+    let mut rhs = vec![s];
+    rhs.extend_from_slice(r);
+    let (dx, y) = Bordered::new(k, columns, rows, corner)
+        .schur_tolerance(1e-12)
+        .solve(b, &rhs)?;
+    Some((dx, y[0], y[1..].to_vec()))
 }
 
 /// The unit tangent at `s` on the free unknowns `free`, oriented along `along` (a full

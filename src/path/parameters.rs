@@ -68,7 +68,8 @@ use crate::model::strains::Local;
 use crate::path::sensitivity::{first_order, inadmissible, singular};
 use crate::solver::active_set;
 use crate::solver::problem::ConstrainedProblem;
-use nalgebra::{DMatrix, DVector};
+use crate::solver::kkt::Bordered;
+use nalgebra::DMatrix;
 use num_dual::{Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
@@ -178,9 +179,9 @@ pub fn force_sensitivities<W: EnergyDensity>(
         let b: Vec<f64> = fo.keep.iter().map(|&i| -r[i]).collect();
         let (_, mu) = fo
             .sys
-            .solve(&b, -s)
+            .solve(&b, &[-s])
             .ok_or_else(|| singular("the bordered KKT system"))?;
-        out.push(mu);
+        out.push(mu[0]);
     }
     Ok(out)
 }
@@ -452,43 +453,33 @@ pub fn front_rows<W: EnergyDensity>(
     Ok(out)
 }
 
-/// The bordered KKT matrix of a fitted discretization with the fronts among the unknowns:
-/// rows and columns `keep` (the unknowns off their held bounds), then the fronts, then the
-/// height multiplier; with the front rows and the number of kept unknowns.
+/// The bordered KKT system of a fitted discretization with the fronts among the unknowns
+/// ([`Bordered`]): $K$ on the rows and columns `keep` (the unknowns off their held bounds)
+/// bordered by the fronts' rows $L_{xf}$ and the height gradient $a$, with the corner
+/// $[L_{ff}\ a_f;\ a_f^\top\ 0]$ (fronts, then the height multiplier); with the front rows.
 fn front_kkt<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
     keep: &[usize],
-) -> Result<(DMatrix<f64>, FrontRows, usize)> {
+) -> Result<(Bordered, FrontRows)> {
     let rows = front_rows(p, x, lambda)?;
     let nf = rows.af.len();
     let der = p
         .assemble_parts_at(x, None)
         .ok_or_else(inadmissible)?
         .combine(lambda);
-    let m = keep.len();
-    let dim = m + nf + 1;
-    let mut mat = DMatrix::<f64>::zeros(dim, dim);
-    for (j, &kj) in keep.iter().enumerate() {
-        for (i, &ki) in keep.iter().enumerate() {
-            mat[(i, j)] = der.hess.get(ki, kj);
-        }
-        mat[(j, m + nf)] = der.grad_c[kj];
-        mat[(m + nf, j)] = der.grad_c[kj];
-        for (fi, g) in rows.lxf.iter().enumerate() {
-            mat[(j, m + fi)] = g[kj];
-            mat[(m + fi, j)] = g[kj];
-        }
-    }
-    for fi in 0..nf {
-        for fj in 0..nf {
-            mat[(m + fi, m + fj)] = rows.lff[fi][fj];
-        }
-        mat[(m + fi, m + nf)] = rows.af[fi];
-        mat[(m + nf, m + fi)] = rows.af[fi];
-    }
-    Ok((mat, rows, m))
+    let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let mut borders: Vec<Vec<f64>> = rows.lxf.iter().map(|g| pick(g)).collect();
+    borders.push(pick(&der.grad_c));
+    let corner = DMatrix::from_fn(nf + 1, nf + 1, |i, j| match (i < nf, j < nf) {
+        (true, true) => rows.lff[i][j],
+        (true, false) => rows.af[i],
+        (false, true) => rows.af[j],
+        (false, false) => 0.0,
+    });
+    let k = der.hess.restrict(keep);
+    Ok((Bordered::new(&k, borders.clone(), borders, corner), rows))
 }
 
 /// The Newton step of the lock fronts of a fitted level solved at fixed fronts (state `x`,
@@ -505,7 +496,7 @@ pub fn front_newton_step<W: EnergyDensity>(
     g: &[f64],
 ) -> Result<Vec<f64>> {
     let fo = first_order(p, x, lambda, None)?;
-    let (mat, rows, m) = front_kkt(p, x, lambda, &fo.keep)?;
+    let (sys, rows) = front_kkt(p, x, lambda, &fo.keep)?;
     let nf = rows.af.len();
     if g.len() != nf {
         return Err(Error::Inadmissible(format!(
@@ -513,16 +504,12 @@ pub fn front_newton_step<W: EnergyDensity>(
             g.len()
         )));
     }
-    let mut rhs = DVector::<f64>::zeros(m + nf + 1);
-    for (fi, v) in g.iter().enumerate() {
-        rhs[m + fi] = -v;
-    }
-    let sol = mat
-        .lu()
-        .solve(&rhs)
-        .filter(|s| s.iter().all(|v| v.is_finite()))
+    let mut s: Vec<f64> = g.iter().map(|v| -v).collect();
+    s.push(0.0);
+    let (_, y) = sys
+        .solve(&vec![0.0; fo.keep.len()], &s)
         .ok_or_else(|| singular("the bordered KKT system with the lock fronts"))?;
-    Ok((0..nf).map(|fi| sol[m + fi]).collect())
+    Ok(y[..nf].to_vec())
 }
 
 /// [`force_sensitivities`] on a fitted discretization: the fronts join the unknowns.
@@ -537,10 +524,8 @@ fn fitted<W: EnergyDensity>(
 ) -> Result<Vec<f64>> {
     let (ends, _) = p.patch_ends().ok_or_else(inadmissible)?;
     let last = ends.len() - 1;
-    let (mat, _, m) = front_kkt(p, x, lambda, keep)?;
-    let nf = mat.nrows() - m - 1;
-    let dim = m + nf + 1;
-    let lu = mat.lu();
+    let (sys, rows) = front_kkt(p, x, lambda, keep)?;
+    let nf = rows.af.len();
     let mut out = Vec::with_capacity(data.len());
     for &d in data {
         // (∂q∇L, ∂q L_f, ∂q h − ∂q h⋆)
@@ -580,19 +565,13 @@ fn fitted<W: EnergyDensity>(
             }
             Datum::Pressure => (pressure_rhs(p, fields)?, vec![0.0; nf], 0.0),
         };
-        let mut rhs = DVector::<f64>::zeros(dim);
-        for (i, &k) in keep.iter().enumerate() {
-            rhs[i] = -rx[k];
-        }
-        for (fi, v) in rf.iter().enumerate() {
-            rhs[m + fi] = -v;
-        }
-        rhs[m + nf] = -rh;
-        let sol = lu
-            .solve(&rhs)
-            .filter(|s| s.iter().all(|v| v.is_finite()))
+        let b: Vec<f64> = keep.iter().map(|&k| -rx[k]).collect();
+        let mut s: Vec<f64> = rf.iter().map(|v| -v).collect();
+        s.push(-rh);
+        let (_, y) = sys
+            .solve(&b, &s)
             .ok_or_else(|| singular("the bordered KKT system with the lock fronts"))?;
-        out.push(sol[m + nf]);
+        out.push(y[nf]);
     }
     Ok(out)
 }

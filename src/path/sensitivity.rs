@@ -182,12 +182,12 @@ pub(crate) fn first_order<W: EnergyDensity>(
         }
         let k = der.hess.restrict(&keep);
         let a: Vec<f64> = keep.iter().map(|&i| der.grad_c[i]).collect();
-        let sys = Bordered::new(&k, a).ok_or_else(|| singular("the bordered KKT system"))?;
+        let sys = Bordered::symmetric(&k, vec![a]);
         // [H_L a; aᵀ 0][x'; −λ'] = [0; −1]
         let (u, mu) = sys
-            .solve(&vec![0.0; keep.len()], -1.0)
+            .solve(&vec![0.0; keep.len()], &[-1.0])
             .ok_or_else(|| singular("the bordered KKT system"))?;
-        let dlambda = -mu;
+        let dlambda = -mu[0];
         let mut dx = vec![0.0; n];
         for (j, &i) in keep.iter().enumerate() {
             dx[i] = u[j];
@@ -267,9 +267,9 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
     // [H_L a; aᵀ 0][x''; −λ''] = [r; −x'ᵀ∇²h x']
     let (z, mu) = fo
         .sys
-        .solve(&rk, -xhx)
+        .solve(&rk, &[-xhx])
         .ok_or_else(|| singular("the bordered KKT system"))?;
-    let d2lambda = -mu;
+    let d2lambda = -mu[0];
     let mut d2x = vec![0.0; n];
     for (j, &i) in fo.keep.iter().enumerate() {
         d2x[i] = z[j];

@@ -19,13 +19,13 @@
 
 use crate::error::Error;
 use crate::path::continuation::{describe, Load, PathPoint, PathProblem};
-use crate::solver::kkt::BandedKkt;
+use crate::solver::kkt::Bordered;
 use crate::solver::{active_set, solve_constrained, ConstrainedProblem, Memo, Settings};
 use crate::units::Scales;
 
 /// Tangent compliance $d\delta/dF = \nabla h^\top K^{-1} \nabla h$ at an equilibrium `x`
 /// with multiplier `lambda` (= −F), on the unknowns not held by an active bound, and the
-/// number of negative eigenvalues of $K$ there ([`crate::solver::kkt::BandedKkt`]; the
+/// number of negative eigenvalues of $K$ there ([`crate::solver::kkt::Bordered`]; the
 /// held bounds by [`crate::solver::active_set::held`] with threshold 0). `None` if $K$ is
 /// singular or the point is outside the domain.
 pub fn compliance<P: ConstrainedProblem>(p: &P, x: &[f64], lambda: f64) -> Option<(f64, usize)> {
@@ -40,9 +40,9 @@ pub fn compliance<P: ConstrainedProblem>(p: &P, x: &[f64], lambda: f64) -> Optio
     }
     let k = d.hess.restrict(&free);
     let gh: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
-    let kkt = BandedKkt::new(&k, gh)?;
-    let c = kkt.compliance();
-    c.is_finite().then_some((c, kkt.negative_eigenvalues()))
+    let kkt = Bordered::symmetric(&k, vec![gh]);
+    let c = kkt.compliance()?[(0, 0)];
+    c.is_finite().then_some((c, kkt.negative_eigenvalues()?))
 }
 
 /// Samples of the displacement-controlled path between two suspicious levels.

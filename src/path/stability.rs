@@ -16,66 +16,29 @@
 //! Between two levels, a **fold** is a limit point of the load (its increments change
 //! sign) and a **bifurcation** a change of the inertia without a fold.
 
-use crate::solver::kkt::{BandedKkt, MultiKkt};
-use crate::solver::linalg::dot;
-use crate::solver::{active_set, ConstrainedProblem, MultiConstrainedProblem};
-use nalgebra::{DMatrix, SymmetricEigen};
+use crate::solver::kkt::Bordered;
+use crate::solver::{active_set, ConstrainedProblem, MultiConstrainedProblem, OneConstraint};
 
 /// Number of negative eigenvalues of the Hessian of $f - \lambda c$ on the free unknowns
-/// at `x`, restricted to the tangent space of the constraint when `constrained`. `None`
-/// outside the domain. A singular $K$ (exactly at a critical point) is decided by a dense
-/// symmetric eigen-decomposition of the restricted Hessian instead of the LDLᵀ.
+/// at `x`, restricted to the tangent space of the constraint when `constrained`: the
+/// problem as one of one constraint ([`negative_eigenvalues_multi`]). `None` outside the
+/// domain.
 pub fn negative_eigenvalues<P: ConstrainedProblem>(
     p: &P,
     x: &[f64],
     lambda: f64,
     constrained: bool,
 ) -> Option<usize> {
-    let d = p.derivatives(x, lambda)?;
-    let (lo, hi) = p.bounds();
-    let free = active_set::free(x, lo, hi);
-    if free.is_empty() {
-        return Some(0);
-    }
-    let k = d.hess.restrict(&free);
-    let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
-    if let Some(kkt) = BandedKkt::new(&k, a.clone()) {
-        let neg = kkt.negative_eigenvalues();
-        if !constrained {
-            return Some(neg);
-        }
-        let s = kkt.compliance();
-        if s.is_finite() && s != 0.0 {
-            return Some(neg - usize::from(s < 0.0));
-        }
-    }
-    // Dense fallback: eigenvalues of K (or of PKP with P the projector on aᵀu = 0).
-    let m = free.len();
-    let mut dense = DMatrix::<f64>::from_fn(m, m, |i, j| k.get(i, j));
-    let scale = dense.amax().max(f64::MIN_POSITIVE);
-    if constrained {
-        let aa = dot(&a, &a);
-        if aa > 0.0 {
-            let av = nalgebra::DVector::from_vec(a);
-            let proj = DMatrix::<f64>::identity(m, m) - (&av * av.transpose()) / aa;
-            dense = &proj * dense * &proj;
-        }
-    }
-    let eig = SymmetricEigen::new(dense);
-    Some(
-        eig.eigenvalues
-            .iter()
-            .filter(|&&l| l < -1e-12 * scale)
-            .count(),
-    )
+    negative_eigenvalues_multi(&OneConstraint(p), x, &[lambda], &[constrained])
 }
 
 /// [`negative_eigenvalues`] of a problem with several constraints: the Hessian of
 /// $f - \sum_j\lambda_j c_j$ on the free unknowns at `x`, restricted to the tangent space
 /// of the constraints $j$ with `constrained[j]` (the others are loads, their multiplier in
-/// the Hessian only). `None` outside the domain. Where $K$ or the compliance matrix
-/// $A^\top K^{-1}A$ is singular, a dense eigen-decomposition of the projected Hessian
-/// decides.
+/// the Hessian only), from the bordered system's inertia ([`Bordered::tangent_inertia`]:
+/// Haynsworth's formula on the banded LDLᵀ, or where $K$ or the compliance matrix
+/// $A^\top K^{-1}A$ is singular a dense eigen-decomposition of the projected Hessian).
+/// `None` outside the domain.
 pub fn negative_eigenvalues_multi<P: MultiConstrainedProblem>(
     p: &P,
     x: &[f64],
@@ -96,41 +59,7 @@ pub fn negative_eigenvalues_multi<P: MultiConstrainedProblem>(
         .filter(|(_, on)| **on)
         .map(|(c, _)| free.iter().map(|&i| c.grad[i]).collect())
         .collect();
-    if let Some(kkt) = MultiKkt::new(&k, a.clone()) {
-        if a.is_empty() {
-            return Some(kkt.negative_eigenvalues());
-        }
-        if let Some(n) = kkt.tangent_negative_eigenvalues() {
-            return Some(n);
-        }
-    }
-    // Dense fallback: eigenvalues of PKP with P the projector on Aᵀu = 0.
-    let m = free.len();
-    let dense = DMatrix::<f64>::from_fn(m, m, |i, j| k.get(i, j));
-    let scale = dense.amax().max(f64::MIN_POSITIVE);
-    let proj = if a.is_empty() {
-        DMatrix::<f64>::identity(m, m)
-    } else {
-        let amat = DMatrix::<f64>::from_fn(m, a.len(), |i, j| a[j][i]);
-        let svd = amat.svd(true, false);
-        let u = svd.u?;
-        let smax = svd.singular_values.amax();
-        let mut p = DMatrix::<f64>::identity(m, m);
-        for (j, sv) in svd.singular_values.iter().enumerate() {
-            if *sv > 1e-12 * smax {
-                let col = u.column(j);
-                p -= col * col.transpose();
-            }
-        }
-        p
-    };
-    let eig = SymmetricEigen::new(&proj * dense * &proj);
-    Some(
-        eig.eigenvalues
-            .iter()
-            .filter(|&&l| l < -1e-12 * scale)
-            .count(),
-    )
+    Some(Bordered::symmetric(&k, a).tangent_inertia())
 }
 
 /// What happened between the previous level and this one.

@@ -1,21 +1,21 @@
-//! One equality constraint by an augmented Lagrangian, and the fixed-multiplier variant.
+//! The solver's settings and statuses, the bound-constrained inner minimization
+//! ([`minimize_bounded`], projected trust-region Newton), and one equality constraint by
+//! the augmented Lagrangian: [`solve_constrained`] (a prescribed value $c = c_\star$, the
+//! multiplier an output) and [`solve_fixed_multiplier`] (a prescribed multiplier, a load).
 //!
-//! For $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
+//! Both are the one augmented-Lagrangian loop of [`super::equalities`] with $m = 1$: for
+//! $\min f(x)$ s.t. $c(x) = c_\star$, $l \le x \le u$, each outer iteration minimizes
 //! $$L_A(x) = f(x) - \lambda\\,(c(x) - c_\star) + \tfrac{\mu}{2}(c(x) - c_\star)^2$$
-//! over the box with [`ProjectedTrustRegion`], then updates
+//! ([`Augmented`]) over the box with [`ProjectedTrustRegion`], then updates
 //! $\lambda \leftarrow \lambda - (\mu + \kappa) (c - c_\star)$, a Newton step on the dual with
 //! κ the constrained stiffness (the classical $\lambda - \mu(c - c_\star)$ where κ is not
-//! available; see `dual_gain`) (and raises μ if the violation does not
-//! shrink fast enough). At the inner optimum $\nabla L_A = \nabla f - \lambda_{new}\nabla c$,
-//! so the returned multiplier satisfies the KKT conditions to the inner tolerance.
-//! The Hessian of $L_A$ is the banded $\nabla^2 f - \nu\nabla^2 c$, $\nu = \lambda - \mu(c - c_\star)$,
-//! plus the dense rank-one $\mu\nabla c\nabla c^\top$, kept separate so that all
-//! factorizations stay banded.
+//! available), raises μ if the violation does not shrink fast enough, and ends with one
+//! Newton step of the KKT system.
 
-use super::active_set;
-use super::kkt::BandedKkt;
-use super::problem::ConstrainedProblem;
-use super::trust_region::{BoundedObjective, Model, ModelHessian, ProjectedTrustRegion, TrState};
+pub use super::equalities::Augmented;
+use super::equalities::{solve_equalities_observed, Equality, MultiSolution};
+use super::problem::{ConstrainedProblem, OneConstraint};
+use super::trust_region::{BoundedObjective, ProjectedTrustRegion, TrState};
 use argmin::core::observers::{ObserverMode, Observers};
 use argmin::core::{Executor, State, TerminationReason};
 
@@ -71,6 +71,19 @@ pub struct Solution {
 }
 
 impl Solution {
+    /// The solution of a problem with one constraint from the one loop's.
+    fn of_one(m: MultiSolution) -> Self {
+        Solution {
+            x: m.x,
+            lambda: m.lambda[0],
+            f: m.f,
+            c: m.c[0],
+            newton_iterations: m.newton_iterations,
+            outer_iterations: m.outer_iterations,
+            projected_gradient: m.projected_gradient,
+            constraint_violation: m.constraint_violation,
+        }
+    }
     /// The [`Status::Converged`] of this solution.
     pub fn status(&self) -> Status {
         Status::Converged {
@@ -175,58 +188,6 @@ pub struct Minimum {
     pub radius: f64,
 }
 
-/// $L_A$ (or $f - \lambda c$ when μ = 0) as a [`BoundedObjective`].
-pub struct Augmented<'a, P> {
-    /// The constrained problem.
-    pub problem: &'a P,
-    /// Multiplier estimate λ.
-    pub lambda: f64,
-    /// Penalty μ (0: the plain Lagrangian $f - \lambda c$).
-    pub mu: f64,
-    /// Constraint target $c_\star$.
-    pub target: f64,
-}
-
-impl<P: ConstrainedProblem> BoundedObjective for Augmented<'_, P> {
-    fn dim(&self) -> usize {
-        self.problem.dim()
-    }
-    fn bounds(&self) -> (&[f64], &[f64]) {
-        self.problem.bounds()
-    }
-    fn value(&self, x: &[f64]) -> Option<f64> {
-        let (f, c) = self.problem.eval(x)?;
-        let r = c - self.target;
-        Some(f - self.lambda * r + 0.5 * self.mu * r * r)
-    }
-    fn model(&self, x: &[f64]) -> Option<Model> {
-        // ν depends on c(x); c is cheap, so evaluate it first.
-        let (_, c) = self.problem.eval(x)?;
-        let r = c - self.target;
-        let nu = self.lambda - self.mu * r;
-        let d = self.problem.derivatives(x, nu)?;
-        let g = d
-            .grad_f
-            .iter()
-            .zip(&d.grad_c)
-            .map(|(gf, gc)| gf - nu * gc)
-            .collect();
-        let low_rank = if self.mu > 0.0 {
-            vec![(self.mu, d.grad_c.clone())]
-        } else {
-            Vec::new()
-        };
-        Some(Model {
-            f: d.f - self.lambda * r + 0.5 * self.mu * r * r,
-            g,
-            h: ModelHessian {
-                base: d.hess,
-                low_rank,
-            },
-        })
-    }
-}
-
 /// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin),
 /// reporting every iteration to `observers`.
 pub fn minimize_bounded<O: BoundedObjective>(
@@ -291,7 +252,9 @@ pub fn minimize_bounded<O: BoundedObjective>(
     })
 }
 
-/// Solve $\min f$ s.t. $c = c_\star$ and bounds, from `x0` and multiplier guess `lambda0`.
+/// Solve $\min f$ s.t. $c = c_\star$ and bounds, from `x0` and multiplier guess `lambda0`:
+/// the one loop ([`solve_equalities_observed`]) with one target, met to
+/// `s.constraint_tol`.
 ///
 /// The problem is evaluated as given: wrap a costly one in [`crate::solver::Memo`].
 pub fn solve_constrained<P: ConstrainedProblem>(
@@ -314,146 +277,16 @@ pub fn solve_constrained_observed<P: ConstrainedProblem>(
     s: &Settings,
     observers: &TrObservers,
 ) -> Result<Solution, Status> {
-    let mut x = x0.to_vec();
-    problem.eval(&x).ok_or(Status::InfeasibleStart)?;
-    let mut lambda = lambda0;
-    let mut mu = s.penalty;
-    let mut newton = 0;
-    let mut radius = s.radius;
-    let mut prev_violation = f64::INFINITY;
-    let mut pg = f64::INFINITY;
-    for outer in 1..=s.max_outer {
-        let obj = Augmented {
-            problem,
-            lambda,
-            mu,
-            target,
-        };
-        let m = minimize_bounded(obj, x, s.gradient_tol, radius, s.max_newton, observers)?;
-        x = m.x;
-        newton += m.iterations;
-        pg = m.projected_gradient;
-        radius = m.radius.max(1e-6);
-        let (f, c) = problem.eval(&x).ok_or(Status::NonFinite)?;
-        let viol = c - target;
-        if !viol.is_finite() {
-            return Err(Status::NonFinite);
-        }
-        if viol.abs() <= s.constraint_tol {
-            // The multiplier of the KKT conditions at x, then one Newton step of the KKT
-            // system (see `polish`).
-            let nu = lambda - mu * viol;
-            let (x, lambda, f, c) =
-                polish(problem, &x, nu, target, viol, s.constraint_tol).unwrap_or((x, nu, f, c));
-            return Ok(Solution {
-                x,
-                lambda,
-                f,
-                c,
-                newton_iterations: newton,
-                outer_iterations: outer,
-                projected_gradient: pg,
-                constraint_violation: (c - target).abs(),
-            });
-        }
-        // Newton step on the dual: λ ← λ − (μ + κ) r (see `dual_gain`), the classical
-        // λ ← λ − μ r if κ is not available.
-        let gain = dual_gain(problem, &x, lambda - mu * viol, mu).unwrap_or(mu);
-        lambda -= gain * viol;
-        if viol.abs() > 0.1 * prev_violation {
-            mu = (mu * 10.0).min(1e12);
-        }
-        prev_violation = viol.abs();
-    }
-    let c = problem.eval(&x).map(|v| v.1).unwrap_or(f64::NAN);
-    Err(Status::ConstraintNotMet {
-        violation: c - target,
-        projected_gradient: pg,
-    })
+    let eq = [Equality::Target {
+        value: target,
+        tol: s.constraint_tol,
+    }];
+    solve_equalities_observed(&OneConstraint(problem), x0, &[lambda0], &eq, s, observers)
+        .map(Solution::of_one)
 }
 
-/// The gain $\mu + \kappa$ of the Newton update of the multiplier,
-/// $\lambda \leftarrow \lambda - (\mu + \kappa)(c - c_\star)$, where
-/// $\kappa = 1/(a^\top K^{-1} a)$ with $a = \nabla c$ and $K = \nabla^2 f - \nu\nabla^2 c$ on the
-/// free variables (the stiffness of the constrained structure along the constraint).
-///
-/// The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = s/(1 + \mu s)$, $s = a^\top K^{-1}a$,
-/// so this update zeroes the linearized violation; the classical $\lambda - \mu r$ is its
-/// limit $\mu \gg \kappa$. Costs one banded factorization (the Hessian at `x` is the one the
-/// inner solve ended with, memoized by a [`crate::solver::Memo`]). `None` if $K$ is
-/// singular or the gain is not positive.
-fn dual_gain<P: ConstrainedProblem>(problem: &P, x: &[f64], nu: f64, mu: f64) -> Option<f64> {
-    let (_, kkt, _) = free_kkt(problem, x, nu)?;
-    let gain = mu + 1.0 / kkt.compliance();
-    (gain.is_finite() && gain > 0.0).then_some(gain)
-}
-
-/// The banded KKT system at `x` on the variables on no bound ([`active_set::free`]):
-/// $K = \nabla^2 f - \nu\nabla^2 c$, $a = \nabla c$, and the gradient of the Lagrangian
-/// $g = \nabla f - \nu\nabla c$ there. `None` if there is no free variable, $K$ is singular
-/// or $a^\top K^{-1}a$ is zero or not finite.
-fn free_kkt<P: ConstrainedProblem>(
-    problem: &P,
-    x: &[f64],
-    nu: f64,
-) -> Option<(Vec<usize>, BandedKkt, Vec<f64>)> {
-    let d = problem.derivatives(x, nu)?;
-    let (lo, hi) = problem.bounds();
-    let free = active_set::free(x, lo, hi);
-    if free.is_empty() {
-        return None;
-    }
-    let k = if free.len() == x.len() {
-        d.hess
-    } else {
-        d.hess.restrict(&free)
-    };
-    let a: Vec<f64> = free.iter().map(|&i| d.grad_c[i]).collect();
-    let g: Vec<f64> = free
-        .iter()
-        .map(|&i| d.grad_f[i] - nu * d.grad_c[i])
-        .collect();
-    let kkt = BandedKkt::new(&k, a)?;
-    let s = kkt.compliance();
-    (s.is_finite() && s != 0.0).then_some((free, kkt, g))
-}
-
-/// One Newton step of the KKT system at a converged inner solution, with the active set
-/// fixed: $K\\,dx - d\nu\\,a = -g$, $a^\top dx = -r$ (notation of [`free_kkt`],
-/// $r = c - c_\star$), solved as the bordered system of [`BandedKkt::solve`] with
-/// $(u, \mu) = (dx, -d\nu)$. The outer loop stops at
-/// $|r| \le$ `constraint_tol` and the inner one at a projected gradient $\le$ `gradient_tol`;
-/// this step removes both residuals to second order, so the returned constraint value,
-/// objective and multiplier are those at the target to $O(r^2 + |g|^2)$, for one banded factorization (of the
-/// memoized Hessian), two solves and one evaluation. Returns `(x, λ, f, c)`, or `None` if
-/// the step is not small (|dx|∞ > 1e-3) or does not keep the violation within `tol`.
-fn polish<P: ConstrainedProblem>(
-    problem: &P,
-    x: &[f64],
-    nu: f64,
-    target: f64,
-    r: f64,
-    tol: f64,
-) -> Option<(Vec<f64>, f64, f64, f64)> {
-    let (free, kkt, g) = free_kkt(problem, x, nu)?;
-    let neg_g: Vec<f64> = g.iter().map(|v| -v).collect();
-    let (dx, minus_dnu) = kkt.solve(&neg_g, -r)?;
-    let dnu = -minus_dnu;
-    let (lo, hi) = problem.bounds();
-    let mut y = x.to_vec();
-    let mut big = 0.0f64;
-    for (k, &i) in free.iter().enumerate() {
-        big = big.max(dx[k].abs());
-        y[i] = (x[i] + dx[k]).clamp(lo[i], hi[i]);
-    }
-    if big.is_nan() || big > 1e-3 {
-        return None;
-    }
-    let (f, c) = problem.eval(&y)?;
-    ((c - target).abs() <= r.abs().max(1e-3 * tol)).then_some((y, nu + dnu, f, c))
-}
-
-/// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load).
+/// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load):
+/// the one loop with one [`Equality::Load`].
 pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
@@ -471,32 +304,9 @@ pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
     s: &Settings,
     observers: &TrObservers,
 ) -> Result<Solution, Status> {
-    problem.eval(x0).ok_or(Status::InfeasibleStart)?;
-    let obj = Augmented {
-        problem,
-        lambda,
-        mu: 0.0,
-        target: 0.0,
-    };
-    let m = minimize_bounded(
-        obj,
-        x0.to_vec(),
-        s.gradient_tol,
-        s.radius,
-        s.max_newton,
-        observers,
-    )?;
-    let (f, c) = problem.eval(&m.x).ok_or(Status::NonFinite)?;
-    Ok(Solution {
-        x: m.x,
-        lambda,
-        f,
-        c,
-        newton_iterations: m.iterations,
-        outer_iterations: 1,
-        projected_gradient: m.projected_gradient,
-        constraint_violation: 0.0,
-    })
+    let eq = [Equality::Load(lambda)];
+    solve_equalities_observed(&OneConstraint(problem), x0, &[lambda], &eq, s, observers)
+        .map(Solution::of_one)
 }
 
 #[cfg(test)]

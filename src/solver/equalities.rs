@@ -1,5 +1,5 @@
-//! Several equality constraints by an augmented Lagrangian, each either prescribed (its
-//! multiplier unknown) or loaded by a prescribed multiplier.
+//! The one augmented-Lagrangian loop: $m \ge 1$ equality constraints, each either
+//! prescribed (its multiplier unknown) or loaded by a prescribed multiplier.
 //!
 //! For $\min f(x)$ s.t. $c_j(x) = c_j^\star$ ($j \in T$, the targets), $l \le x \le u$, with
 //! the loads $\lambda_j$ ($j \notin T$) prescribed, each outer iteration minimizes
@@ -8,20 +8,28 @@
 //! over the box with [`super::trust_region::ProjectedTrustRegion`] (the Hessian is the banded
 //! $\nabla^2 f - \sum_j\nu_j\nabla^2 c_j$, $\nu_j = \lambda_j - \mu_j r_j$, plus the dense
 //! rank-one terms $\mu_j\nabla c_j\nabla c_j^\top$, kept apart so that factorizations stay
-//! banded), then takes a Newton step on the dual, $\lambda_T \leftarrow \lambda_T - (M +
-//! S^{-1})\\,r_T$ with $M = \mathrm{diag}(\mu_j)$ and $S = A^\top K^{-1} A$ the compliance
-//! matrix of the targets on the free unknowns (the classical $\lambda - \mu r$ where $S$
-//! is not available). The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = (I +
-//! SM)^{-1}S$, so this update zeroes the linearized violations. One prescribed constraint
-//! is [`crate::solver::solve_constrained`], one load
-//! [`crate::solver::solve_fixed_multiplier`]; this module is the case of several, e.g. a
-//! height and a volume held at once, whose multipliers are a force and a pressure.
+//! banded: [`Augmented`]), then takes a Newton step on the dual,
+//! $\lambda_T \leftarrow \lambda_T - (M + S^{-1})\\,r_T$ with $M = \mathrm{diag}(\mu_j)$ and
+//! $S = A^\top K^{-1} A$ the compliance matrix of the targets on the free unknowns (the
+//! classical $\lambda - \mu r$ where $S$ is not available or $M + S^{-1}$ is not positive
+//! definite; see `dual_step`), and raises a $\mu_j$ whose violation does not shrink fast
+//! enough. The inner optimum $x(\lambda)$ of $L_A$ has $dr/d\lambda = (I + SM)^{-1}S$, so
+//! this update zeroes the linearized violations; the classical update is its limit
+//! $M \gg S^{-1}$. At the inner optimum $\nabla L_A = \nabla f - \sum_j\nu_j\nabla c_j$, so
+//! the multipliers returned satisfy the KKT conditions to the inner tolerance; a last
+//! Newton step of the KKT system (`polish`) removes the residuals to second order.
+//!
+//! One prescribed constraint ([`crate::solver::solve_constrained`]) and one load
+//! ([`crate::solver::solve_fixed_multiplier`]) are this loop with $m = 1$ (through
+//! [`crate::solver::OneConstraint`]); several are e.g. a height and a volume held at once,
+//! whose multipliers are a force and a pressure.
 
 use super::active_set;
 use super::augmented_lagrangian::{minimize_bounded, Settings, Status, TrObservers};
-use super::kkt::MultiKkt;
-use super::problem::{MultiConstrainedProblem, MultiParts};
+use super::kkt::Bordered;
+use super::problem::{ConstrainedProblem, MultiConstrainedProblem, MultiParts, OneConstraint};
 use super::trust_region::{BoundedObjective, Model, ModelHessian};
+use nalgebra::DMatrix;
 
 /// One equality constraint of a [`MultiConstrainedProblem`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +43,16 @@ pub enum Equality {
     },
     /// Prescribed multiplier λ: the objective carries $-\lambda c_j$ (a load).
     Load(f64),
+}
+
+impl Equality {
+    /// The value $c_j^\star$ the residual is measured from (0 for a load: $r_j = c_j$).
+    fn offset(&self) -> f64 {
+        match self {
+            Equality::Target { value, .. } => *value,
+            Equality::Load(_) => 0.0,
+        }
+    }
 }
 
 /// A converged solve with several constraints.
@@ -55,45 +73,54 @@ pub struct MultiSolution {
     pub outer_iterations: usize,
     /// Projected gradient of the augmented Lagrangian at the end of the last inner solve.
     pub projected_gradient: f64,
-    /// The largest $|c_j - c_j^\star|$ of the targets.
+    /// The largest $|c_j - c_j^\star|$ of the targets (0 without targets).
     pub constraint_violation: f64,
 }
 
-/// $L_A$ of several constraints as a [`BoundedObjective`].
-struct MultiAugmented<'a, P> {
-    problem: &'a P,
-    eqs: &'a [Equality],
-    lambda: &'a [f64],
-    mu: &'a [f64],
+/// $L_A$ of the module docs as a [`BoundedObjective`] (μ = 0 everywhere: the plain
+/// Lagrangian $f - \sum_j\lambda_j r_j$).
+#[derive(Clone, Debug)]
+pub struct Augmented<P> {
+    /// The constrained problem.
+    pub problem: P,
+    /// Multiplier estimates $\lambda_j$.
+    pub lambda: Vec<f64>,
+    /// Penalties $\mu_j$ (0: none, as for a load).
+    pub mu: Vec<f64>,
+    /// The values $c_j^\star$ of $r_j = c_j - c_j^\star$ (0 for a load).
+    pub target: Vec<f64>,
 }
 
-impl<P: MultiConstrainedProblem> MultiAugmented<'_, P> {
-    /// The residuals $r_j$ of the constraint values `c`.
-    fn residuals(&self, c: &[f64]) -> Vec<f64> {
-        residuals(self.eqs, c)
+impl<'a, Q: ConstrainedProblem> Augmented<OneConstraint<&'a Q>> {
+    /// $L_A = f - \lambda(c - c_\star) + \tfrac{\mu}{2}(c - c_\star)^2$ of a problem with
+    /// one constraint.
+    pub fn one(problem: &'a Q, lambda: f64, mu: f64, target: f64) -> Self {
+        Augmented {
+            problem: OneConstraint(problem),
+            lambda: vec![lambda],
+            mu: vec![mu],
+            target: vec![target],
+        }
     }
+}
+
+impl<P: MultiConstrainedProblem> Augmented<P> {
     /// $L_A$ from $f$ and the residuals.
     fn value_of(&self, f: f64, r: &[f64]) -> f64 {
         let mut v = f;
         for j in 0..r.len() {
-            v += -self.lambda[j] * r[j] + 0.5 * self.mu[j] * r[j] * r[j];
+            v = v - self.lambda[j] * r[j] + 0.5 * self.mu[j] * r[j] * r[j];
         }
         v
     }
 }
 
-/// $r_j = c_j - c_j^\star$ for targets, $c_j$ for loads.
-fn residuals(eqs: &[Equality], c: &[f64]) -> Vec<f64> {
-    eqs.iter()
-        .zip(c)
-        .map(|(e, cj)| match e {
-            Equality::Target { value, .. } => cj - value,
-            Equality::Load(_) => *cj,
-        })
-        .collect()
+/// $r_j = c_j - c_j^\star$ (`target[j]` = $c_j^\star$, 0 for a load).
+fn residuals(target: &[f64], c: &[f64]) -> Vec<f64> {
+    c.iter().zip(target).map(|(cj, tj)| cj - tj).collect()
 }
 
-impl<P: MultiConstrainedProblem> BoundedObjective for MultiAugmented<'_, P> {
+impl<P: MultiConstrainedProblem> BoundedObjective for Augmented<P> {
     fn dim(&self) -> usize {
         self.problem.dim()
     }
@@ -102,18 +129,21 @@ impl<P: MultiConstrainedProblem> BoundedObjective for MultiAugmented<'_, P> {
     }
     fn value(&self, x: &[f64]) -> Option<f64> {
         let (f, c) = self.problem.eval(x)?;
-        Some(self.value_of(f, &self.residuals(&c)))
+        Some(self.value_of(f, &residuals(&self.target, &c)))
     }
     fn model(&self, x: &[f64]) -> Option<Model> {
-        let d = self.problem.parts(x)?;
-        let r = self.residuals(&d.values());
+        // ν depends on c(x): the residuals from the values (as `value` has them), then
+        // the derivatives.
+        let (_, c) = self.problem.eval(x)?;
+        let r = residuals(&self.target, &c);
         let nu: Vec<f64> = (0..r.len())
             .map(|j| self.lambda[j] - self.mu[j] * r[j])
             .collect();
+        let d = self.problem.parts(x)?;
         let low_rank = d
             .constraints
             .iter()
-            .zip(self.mu)
+            .zip(&self.mu)
             .filter(|(_, mu)| **mu > 0.0)
             .map(|(c, mu)| (*mu, c.grad.clone()))
             .collect();
@@ -133,9 +163,11 @@ impl<P: MultiConstrainedProblem> BoundedObjective for MultiAugmented<'_, P> {
 /// ignored: the loads' own multipliers are used), with `observers` attached to every
 /// inner trust-region solve. A target's penalty starts at $\mu_j$ with $\mu_j t_j^2 = \mu
 /// t^2$ ($t_j$ its tolerance, $(\mu, t)$ = (`s.penalty`, `s.constraint_tol`)); `s.max_outer`,
-/// `s.max_newton`, `s.gradient_tol` and `s.radius` mean what they mean for one
-/// constraint (`s.constraint_tol` only scales the penalties: each target has its own
-/// tolerance).
+/// `s.max_newton`, `s.gradient_tol` and `s.radius` bound and start the outer and inner
+/// iterations (`s.constraint_tol` only scales the penalties: each target has its own
+/// tolerance). With loads only, one inner solve is the answer (no polish).
+///
+/// The problem is evaluated as given: wrap a costly one in [`crate::solver::Memo`].
 pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
     problem: &P,
     x0: &[f64],
@@ -162,6 +194,7 @@ pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
             Equality::Target { .. } => *l,
         })
         .collect();
+    let target: Vec<f64> = eqs.iter().map(Equality::offset).collect();
     let targets: Vec<usize> = (0..m)
         .filter(|&j| matches!(eqs[j], Equality::Target { .. }))
         .collect();
@@ -186,29 +219,34 @@ pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
     let mut prev = vec![f64::INFINITY; m];
     let mut pg = f64::INFINITY;
     for outer in 1..=s.max_outer {
-        let obj = MultiAugmented {
+        let obj = Augmented {
             problem,
-            eqs,
-            lambda: &lambda,
-            mu: &mu,
+            lambda: lambda.clone(),
+            mu: mu.clone(),
+            target: target.clone(),
         };
         let mm = minimize_bounded(obj, x, s.gradient_tol, radius, s.max_newton, observers)?;
         x = mm.x;
         newton += mm.iterations;
         pg = mm.projected_gradient;
         radius = mm.radius.max(1e-6);
-        let parts = problem.parts(&x).ok_or(Status::NonFinite)?;
-        let r = residuals(eqs, &parts.values());
+        let (f, c) = problem.eval(&x).ok_or(Status::NonFinite)?;
+        let r = residuals(&target, &c);
         if r.iter().any(|v| !v.is_finite()) {
             return Err(Status::NonFinite);
         }
         let nu: Vec<f64> = (0..m).map(|j| lambda[j] - mu[j] * r[j]).collect();
         if targets.iter().all(|&j| r[j].abs() <= tol(j)) {
             // The multipliers of the KKT conditions at x, then one Newton step of the KKT
-            // system with the active set fixed.
-            let (x, nu, f, c) = polish(problem, &parts, &x, &nu, eqs, &targets)
-                .unwrap_or_else(|| (x.clone(), nu.clone(), parts.f, parts.values()));
-            let r = residuals(eqs, &c);
+            // system with the active set fixed (targets only: with loads alone the inner
+            // solve is the answer).
+            let polished = if targets.is_empty() {
+                None
+            } else {
+                polish(problem, &x, &nu, &r, eqs, &targets)
+            };
+            let (x, nu, f, c) = polished.unwrap_or((x, nu, f, c));
+            let r = residuals(&target, &c);
             let violation = targets.iter().fold(0.0f64, |a, &j| a.max(r[j].abs()));
             return Ok(MultiSolution {
                 x,
@@ -222,7 +260,9 @@ pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
             });
         }
         // Newton step on the dual: λ_T ← λ_T − (M + S⁻¹) r_T, else λ − μ r.
-        let step = dual_step(problem, &parts, &x, &nu, &targets, &r, &mu);
+        let step = problem
+            .parts(&x)
+            .and_then(|parts| dual_step(problem, &parts, &x, &nu, &targets, &r, &mu));
         for (k, &j) in targets.iter().enumerate() {
             lambda[j] -= match &step {
                 Some(st) => st[k],
@@ -235,7 +275,7 @@ pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
         }
     }
     let c = problem.eval(&x).map(|v| v.1).unwrap_or_default();
-    let r = residuals(eqs, &c);
+    let r = residuals(&target, &c);
     let worst = targets
         .iter()
         .map(|&j| r.get(j).copied().unwrap_or(f64::NAN))
@@ -246,15 +286,17 @@ pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
     })
 }
 
-/// The KKT system at `x` on the unknowns on no bound: $K = \nabla^2 f - \sum_j\nu_j\nabla^2
-/// c_j$ bordered by the gradients of the targets, and the Lagrangian gradient there.
+/// The KKT system at `x` on the unknowns on no bound ([`active_set::free`]):
+/// $K = \nabla^2 f - \sum_j\nu_j\nabla^2 c_j$ bordered by the gradients of the targets
+/// ([`Bordered::symmetric`]), and the Lagrangian gradient there. `None` without a free
+/// unknown.
 fn free_kkt<P: MultiConstrainedProblem>(
     problem: &P,
     parts: &MultiParts,
     x: &[f64],
     nu: &[f64],
     targets: &[usize],
-) -> Option<(Vec<usize>, MultiKkt, Vec<f64>)> {
+) -> Option<(Vec<usize>, Bordered, Vec<f64>)> {
     let (lo, hi) = problem.bounds();
     let free = active_set::free(x, lo, hi);
     if free.is_empty() {
@@ -267,11 +309,14 @@ fn free_kkt<P: MultiConstrainedProblem>(
         .collect();
     let g = parts.lagrangian_gradient(nu);
     let g: Vec<f64> = free.iter().map(|&i| g[i]).collect();
-    Some((free, MultiKkt::new(&k, a)?, g))
+    Some((free, Bordered::symmetric(&k, a), g))
 }
 
-/// The dual Newton step $(M + S^{-1})\\,r_T$ on the targets; `None` where $S$ is singular
-/// or the step is not finite.
+/// The dual Newton step $(M + S^{-1})\\,r_T$ on the targets (for one target
+/// $(\mu + \kappa)\\,r$, κ = $1/(a^\top K^{-1}a)$ the stiffness of the constrained structure
+/// along the constraint). Costs one banded factorization of the Hessian at `x` (the one
+/// the inner solve ended with, memoized by a [`crate::solver::Memo`]). `None` where $K$
+/// or $S$ is singular, or the gain $M + S^{-1}$ is not finite and positive definite.
 fn dual_step<P: MultiConstrainedProblem>(
     problem: &P,
     parts: &MultiParts,
@@ -282,32 +327,68 @@ fn dual_step<P: MultiConstrainedProblem>(
     mu: &[f64],
 ) -> Option<Vec<f64>> {
     let (_, kkt, _) = free_kkt(problem, parts, x, nu, targets)?;
-    let rt = nalgebra::DVector::from_iterator(targets.len(), targets.iter().map(|&j| r[j]));
-    let sr = kkt.compliance().clone().lu().solve(&rt)?;
-    let step: Vec<f64> = targets
-        .iter()
-        .enumerate()
-        .map(|(k, &j)| mu[j] * r[j] + sr[k])
+    let inv = kkt.compliance()?.clone().try_inverse()?;
+    let m = targets.len();
+    let gain = DMatrix::from_fn(m, m, |i, j| {
+        if i == j {
+            mu[targets[i]] + inv[(i, j)]
+        } else {
+            inv[(i, j)]
+        }
+    });
+    if !(gain.iter().all(|v| v.is_finite()) && positive_definite(&gain)) {
+        return None;
+    }
+    let step: Vec<f64> = (0..m)
+        .map(|i| {
+            (1..m).fold(gain[(i, 0)] * r[targets[0]], |acc, j| {
+                acc + gain[(i, j)] * r[targets[j]]
+            })
+        })
         .collect();
     step.iter().all(|v| v.is_finite()).then_some(step)
 }
 
+/// Whether the symmetric part of the square matrix `g` is positive definite (its
+/// Cholesky pivots are positive; for $1 \times 1$, $g > 0$).
+fn positive_definite(g: &DMatrix<f64>) -> bool {
+    let n = g.nrows();
+    let sym = |i: usize, j: usize| if i == j { g[(i, i)] } else { 0.5 * (g[(i, j)] + g[(j, i)]) };
+    let mut l = DMatrix::<f64>::zeros(n, n);
+    for j in 0..n {
+        let d = sym(j, j) - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        l[(j, j)] = d.sqrt();
+        for i in j + 1..n {
+            let v = sym(i, j) - (0..j).map(|k| l[(i, k)] * l[(j, k)]).sum::<f64>();
+            l[(i, j)] = v / l[(j, j)];
+        }
+    }
+    true
+}
+
 /// One Newton step of the KKT system at a converged inner solution with the active set
-/// fixed: $K\\,dx - A\\,d\nu = -g$, $A^\top dx = -r_T$, solved as the bordered system of
-/// [`MultiKkt::solve`] with $(u, \mu) = (dx, -d\nu)$. Returns `(x, ν, f, c)`, or `None`
-/// if the step is not small (|dx|∞ > 1e-3) or makes any violation worse than its
-/// tolerance allows.
+/// fixed: $K\\,dx - A\\,d\nu = -g$, $A^\top dx = -r_T$ (notation of `free_kkt`),
+/// solved as the bordered system of [`Bordered::solve`] with $(u, y) = (dx, -d\nu)$. The
+/// outer loop stops at $|r_j| \le$ tol$_j$ and the inner one at a projected gradient
+/// $\le$ `gradient_tol`; this step removes both residuals to second order, so the returned
+/// constraint values, objective and multipliers are those at the targets to
+/// $O(|r|^2 + |g|^2)$, for one factorization (of the memoized Hessian), the solves and one
+/// evaluation. Returns `(x, ν, f, c)`, or `None` if the step is not small
+/// (|dx|∞ > 1e-3) or makes any violation worse than its tolerance allows.
 #[allow(clippy::type_complexity)]
 fn polish<P: MultiConstrainedProblem>(
     problem: &P,
-    parts: &MultiParts,
     x: &[f64],
     nu: &[f64],
+    r: &[f64],
     eqs: &[Equality],
     targets: &[usize],
 ) -> Option<(Vec<f64>, Vec<f64>, f64, Vec<f64>)> {
-    let (free, kkt, g) = free_kkt(problem, parts, x, nu, targets)?;
-    let r = residuals(eqs, &parts.values());
+    let parts = problem.parts(x)?;
+    let (free, kkt, g) = free_kkt(problem, &parts, x, nu, targets)?;
     let neg_g: Vec<f64> = g.iter().map(|v| -v).collect();
     let rhs: Vec<f64> = targets.iter().map(|&j| -r[j]).collect();
     let (dx, minus_dnu) = kkt.solve(&neg_g, &rhs)?;
@@ -322,13 +403,12 @@ fn polish<P: MultiConstrainedProblem>(
         return None;
     }
     let (f, c) = problem.eval(&y)?;
-    let r_new = residuals(eqs, &c);
     let mut nu_new = nu.to_vec();
     for (k, &j) in targets.iter().enumerate() {
-        let Equality::Target { tol, .. } = eqs[j] else {
+        let Equality::Target { value, tol } = eqs[j] else {
             continue;
         };
-        if r_new[j].abs() > r[j].abs().max(1e-3 * tol) {
+        if !((c[j] - value).abs() <= r[j].abs().max(1e-3 * tol)) {
             return None;
         }
         nu_new[j] -= minus_dnu[k];

@@ -2,12 +2,14 @@
 //!
 //! - [`trust_region`]: projected trust-region Newton on a box, as an argmin solver, with
 //!   per-iteration key-value pairs for argmin's observers ([`StderrTrace`] prints them);
-//! - [`augmented_lagrangian`]: one equality constraint, structured results ([`Solution`],
-//!   [`Status`]);
-//! - [`equalities`]: several equality constraints (targets or loads) by an augmented
-//!   Lagrangian with one multiplier each;
+//! - [`augmented_lagrangian`]: settings, statuses, the inner bound-constrained
+//!   minimization, and one equality constraint ([`Solution`], [`Status`]) as the one loop
+//!   with $m = 1$;
+//! - [`equalities`]: the one augmented-Lagrangian loop, $m \ge 1$ equality constraints
+//!   (targets or loads) with one multiplier each;
 //! - [`memo`]: memoization of the last evaluation and assembly of any problem ([`Memo`]);
-//! - [`kkt`]: the bordered KKT solve with its dense fallback;
+//! - [`kkt`]: the one bordered linear solver (banded $K$, borders, dense corner; Schur
+//!   solve with a dense fallback, inertia, null vector);
 //! - [`active_set`]: the one rule for "is this unknown at a bound";
 //! - [`linalg`]: symmetric banded matrices and LDLᵀ.
 
@@ -27,7 +29,7 @@ pub use augmented_lagrangian::{
 pub use equalities::{solve_equalities_observed, Equality, MultiSolution};
 pub use memo::Memo;
 pub use problem::{
-    ConstrainedProblem, ConstraintParts, Derivatives, MultiConstrainedProblem, MultiParts, Parts,
-    Selected,
+    ConstrainedProblem, ConstraintParts, Derivatives, MultiConstrainedProblem, MultiParts,
+    OneConstraint, Parts, Selected,
 };
 pub use trust_region::StderrTrace;

@@ -178,6 +178,42 @@ impl<P: MultiConstrainedProblem + ?Sized> MultiConstrainedProblem for &P {
     }
 }
 
+/// A [`ConstrainedProblem`] as the [`MultiConstrainedProblem`] of one constraint
+/// ($m = 1$): how a one-constraint problem enters the one augmented-Lagrangian loop
+/// ([`crate::solver::equalities`]), the stability test and the other users of several
+/// constraints.
+#[derive(Clone, Copy, Debug)]
+pub struct OneConstraint<P>(pub P);
+
+impl<P: ConstrainedProblem> MultiConstrainedProblem for OneConstraint<P> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    fn bounds(&self) -> (&[f64], &[f64]) {
+        self.0.bounds()
+    }
+    fn constraints(&self) -> usize {
+        1
+    }
+    fn eval(&self, x: &[f64]) -> Option<(f64, Vec<f64>)> {
+        let (f, c) = self.0.eval(x)?;
+        Some((f, vec![c]))
+    }
+    fn parts(&self, x: &[f64]) -> Option<MultiParts> {
+        let p = self.0.parts(x)?;
+        Some(MultiParts {
+            f: p.f,
+            grad_f: p.grad_f,
+            hess_f: p.hess_f,
+            constraints: vec![ConstraintParts {
+                c: p.c,
+                grad: p.grad_c,
+                hess: p.hess_c,
+            }],
+        })
+    }
+}
+
 /// One constraint $c_j$ of a [`MultiConstrainedProblem`] as the constraint of a
 /// [`ConstrainedProblem`], the others carried as loads by prescribed multipliers: the
 /// objective is $f - \sum_{k \ne j}\lambda_k c_k$ (`loads[k]` = $\lambda_k$; the entry of
@@ -335,6 +371,36 @@ mod tests {
         assert_eq!(p.values(), vec![-1.0, -0.75]);
         // a zero multiplier leaves the objective's Hessian
         assert_eq!(p.lagrangian_hessian(&[5.0, 0.0]).get(1, 0), 0.0);
+    }
+
+    /// `OneConstraint` is the same problem with m = 1: its values, gradients and
+    /// Hessians are those of the one constraint, and `Selected` of it gives them back.
+    #[test]
+    fn one_constraint_is_the_problem_with_m_equal_to_one() {
+        let x = [0.5, -1.5];
+        let keep1 = Selected {
+            problem: toy(),
+            constraint: 1,
+            loads: vec![2.0, 0.0],
+        };
+        let one = OneConstraint(&keep1);
+        assert_eq!((one.dim(), one.constraints()), (2, 1));
+        assert_eq!(one.bounds(), keep1.bounds());
+        let (f, c) = keep1.eval(&x).unwrap();
+        assert_eq!(one.eval(&x), Some((f, vec![c])));
+        let p = keep1.parts(&x).unwrap();
+        let m = one.parts(&x).unwrap();
+        assert_eq!((m.f, m.values()), (p.f, vec![p.c]));
+        assert_eq!((&m.grad_f, &m.constraints[0].grad), (&p.grad_f, &p.grad_c));
+        assert_eq!(m.constraints[0].hess.get(1, 0), p.hess_c.get(1, 0));
+        let back = Selected {
+            problem: one,
+            constraint: 0,
+            loads: vec![0.0],
+        };
+        assert_eq!(back.eval(&x), Some((f, c)));
+        let h = m.lagrangian_hessian(&[0.5]);
+        assert_eq!(h.get(1, 0), p.lagrangian_hessian(0.5).get(1, 0));
     }
 
     /// `Selected` keeps one constraint and loads the objective with the others:
