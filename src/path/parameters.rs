@@ -67,8 +67,8 @@ use crate::model::geometry::Reference;
 use crate::model::strains::Local;
 use crate::path::sensitivity::{first_order, inadmissible, singular};
 use crate::solver::active_set;
-use crate::solver::problem::ConstrainedProblem;
 use crate::solver::kkt::Bordered;
+use crate::solver::problem::ConstrainedProblem;
 use nalgebra::DMatrix;
 use num_dual::{Dual64, DualNum, HyperDual64};
 

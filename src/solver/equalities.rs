@@ -353,7 +353,13 @@ fn dual_step<P: MultiConstrainedProblem>(
 /// Cholesky pivots are positive; for $1 \times 1$, $g > 0$).
 fn positive_definite(g: &DMatrix<f64>) -> bool {
     let n = g.nrows();
-    let sym = |i: usize, j: usize| if i == j { g[(i, i)] } else { 0.5 * (g[(i, j)] + g[(j, i)]) };
+    let sym = |i: usize, j: usize| {
+        if i == j {
+            g[(i, i)]
+        } else {
+            0.5 * (g[(i, j)] + g[(j, i)])
+        }
+    };
     let mut l = DMatrix::<f64>::zeros(n, n);
     for j in 0..n {
         let d = sym(j, j) - (0..j).map(|k| l[(j, k)] * l[(j, k)]).sum::<f64>();
@@ -408,7 +414,9 @@ fn polish<P: MultiConstrainedProblem>(
         let Equality::Target { value, tol } = eqs[j] else {
             continue;
         };
-        if !((c[j] - value).abs() <= r[j].abs().max(1e-3 * tol)) {
+        // (false for a NaN)
+        let within = (c[j] - value).abs() <= r[j].abs().max(1e-3 * tol);
+        if !within {
             return None;
         }
         nu_new[j] -= minus_dnu[k];

@@ -109,7 +109,9 @@ impl Bordered {
         if tol > 0.0 {
             let rest: f64 = self.u.iter().skip(1).map(|u| norm(u)).sum();
             let scale = self.u.first().map_or(0.0, |u| norm(u)) + rest + 1.0;
-            if !(s.determinant().abs() > tol * scale.powi(s.nrows() as i32)) {
+            // (false for a NaN)
+            let trusted = s.determinant().abs() > tol * scale.powi(s.nrows() as i32);
+            if !trusted {
                 return None;
             }
         }
@@ -153,8 +155,7 @@ impl Bordered {
     /// trusted and its result finite, else densely; `None` if the system is singular or
     /// the result is not finite.
     pub fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-        let finite =
-            |(u, y): &(Vec<f64>, Vec<f64>)| u.iter().chain(y).all(|v| v.is_finite());
+        let finite = |(u, y): &(Vec<f64>, Vec<f64>)| u.iter().chain(y).all(|v| v.is_finite());
         if let Some(sol) = self.schur_solve(b, s).filter(finite) {
             return Some(sol);
         }
