@@ -16,13 +16,14 @@
 
 use crate::discretization::bspline::Basis;
 use crate::discretization::Discretization;
+use crate::discretization::QuadPoint;
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::geometry::{Reference, WithData};
 use crate::model::strains::Local;
 use crate::solver::linalg::SymBanded;
 use crate::solver::problem::{ConstrainedProblem, Derivatives, Parts};
 use nalgebra::{Const, SMatrix, SVector, U1};
-use num_dual::{hessian, Derivative, Dual2SVec64, DualNum};
+use num_dual::{hessian, Derivative, Dual2SVec64, Dual64, DualNum};
 
 /// The discretized mechanics of one braided mesh in scaled units.
 #[derive(Clone, Debug)]
@@ -197,6 +198,43 @@ impl<W: EnergyDensity> BraidProblem<W> {
         let tc = self.disc.theta_coefficients(x);
         let pc = self.disc.phi.as_ref().map(|p| p.coefficients(x));
         local_fields(&self.disc.basis.eval(v), &tc, pc.as_deref())
+    }
+
+    /// The one loop over the quadrature points for an integral and its gradient that the
+    /// assembly proper does not give (sensitivities, parameter rates): at each point `q`
+    /// with the fields `f` (of [`Self::fields_at_quadrature`]) the `integrand` gives a value
+    /// $v_q$ and a gradient $g_q$ in the point's local inputs (θ, θ_v, θ_vv, φ, φ_v; zero
+    /// where it has none), and the result is $(\sum_q w_q v_q,\ \sum_q w_q J_q^\top g_q)$,
+    /// $J_q$ the chain rule through the basis to the unknowns. The first error of the
+    /// integrand ends the loop.
+    pub fn integrate<E>(
+        &self,
+        fields: &[Fields],
+        mut integrand: impl FnMut(&QuadPoint, &Fields) -> std::result::Result<(f64, Fields), E>,
+    ) -> std::result::Result<(f64, Vec<f64>), E> {
+        let mut value = 0.0;
+        let mut grad = vec![0.0; self.disc.ndof];
+        for (q, f) in self.disc.quad.iter().zip(fields) {
+            let (v, g) = integrand(q, f)?;
+            value += q.weight * v;
+            self.disc
+                .chain(q)
+                .add_gradient::<5>(q.weight, &g, &mut grad);
+        }
+        Ok((value, grad))
+    }
+
+    /// [`Self::integrate`] of a value alone: $\sum_q w_q v_q$.
+    pub fn integrate_value<E>(
+        &self,
+        fields: &[Fields],
+        mut integrand: impl FnMut(&QuadPoint, &Fields) -> std::result::Result<f64, E>,
+    ) -> std::result::Result<f64, E> {
+        let mut value = 0.0;
+        for (q, f) in self.disc.quad.iter().zip(fields) {
+            value += q.weight * integrand(q, f)?;
+        }
+        Ok(value)
     }
 
     /// Scaled energy and height; `None` if the state is not embeddable anywhere.
@@ -685,6 +723,29 @@ pub(crate) fn local_fields(
         }
     }
     f
+}
+
+/// The gradient of a scalar function `g` of a point's first `nin` local inputs `f`, by
+/// forward [`Dual64`]: one seed per input, the inputs of `g` past `nin` zero (an
+/// integrand's gradient for [`BraidProblem::integrate`]; entries past `nin` are zero).
+pub fn input_gradient<const M: usize, E>(
+    f: &Fields,
+    nin: usize,
+    mut g: impl FnMut(&[Dual64; M]) -> std::result::Result<Dual64, E>,
+) -> std::result::Result<Fields, E> {
+    let mut local = [0.0; 5];
+    for (a, out) in local.iter_mut().enumerate().take(nin.min(M)) {
+        let y: [Dual64; M] = std::array::from_fn(|b| {
+            let d = Dual64::from_re(if b < nin { f[b] } else { 0.0 });
+            if a == b {
+                d.derivative()
+            } else {
+                d
+            }
+        });
+        *out = g(&y)?.eps;
+    }
+    Ok(local)
 }
 
 /// The field values of a point as the strains' [`Local`] inputs.

@@ -60,7 +60,9 @@
 //! [`front_rows`] gives $L_{xf}$, $L_{ff}$, $a_f$ (checked against finite differences of
 //! the rebuilt problem in a test).
 
-use crate::assembly::{lift_ends, local_fields, moved_local, strain_energy, BraidProblem};
+use crate::assembly::{
+    input_gradient, lift_ends, local_fields, moved_local, strain_energy, BraidProblem,
+};
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, SolverScale, Stiffness};
 use crate::model::geometry::Reference;
@@ -192,18 +194,12 @@ fn height_rhs<W: EnergyDensity>(
     fields: &[[f64; 5]],
     lambda: f64,
 ) -> Result<(Vec<f64>, f64)> {
-    let n = p.dim();
     let nin = if p.has_phi() { 5 } else { 3 };
     let h0 = p.disc.basis.length();
-    let mut r = vec![0.0; n];
-    let mut dh = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(fields) {
+    let (dh, r) = p.integrate(fields, |_, f| {
         let (local, dz) = stretch_gradient(p, f, nin, lambda)?;
-        p.disc
-            .chain(q)
-            .add_gradient::<5>(q.weight / h0, &local, &mut r);
-        dh += q.weight * dz;
-    }
+        Ok::<_, Error>((dz, local.map(|g| g / h0)))
+    })?;
     Ok((r, dh / h0 - 1.0))
 }
 
@@ -213,31 +209,15 @@ fn energy_rhs<W: EnergyDensity>(
     fields: &[[f64; 5]],
     w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
 ) -> Result<Vec<f64>> {
-    let n = p.dim();
     let nin = if p.has_phi() { 5 } else { 3 };
-    let mut r = vec![0.0; n];
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let chain = p.disc.chain(q);
-        let mut local = [0.0; 5];
-        for (a, g) in local.iter_mut().enumerate().take(nin) {
-            let y: [Dual64; 5] = std::array::from_fn(|b| {
-                let d = Dual64::from_re(if b < nin { f[b] } else { 0.0 });
-                if a == b {
-                    d.derivative()
-                } else {
-                    d
-                }
-            });
-            let u = p
-                .reference
-                .strains(&local_of(&y))
-                .ok_or_else(inadmissible)?;
+    let (_, r) = p.integrate(fields, |_, f| {
+        let local = input_gradient::<5, _>(f, nin, |y| {
+            let u = p.reference.strains(&local_of(y)).ok_or_else(inadmissible)?;
             let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
-            let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
-            *g = v.eps;
-        }
-        chain.add_gradient::<5>(q.weight, &local, &mut r);
-    }
+            Ok::<_, Error>(w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0)
+        })?;
+        Ok::<_, Error>((0.0, local))
+    })?;
     Ok(r)
 }
 
@@ -250,27 +230,17 @@ fn pressure_rhs<W: EnergyDensity>(p: &BraidProblem<W>, fields: &[[f64; 5]]) -> R
             "parameter sensitivities: the pressure is not a datum without a pressure load".into(),
         ));
     }
-    let mut r = vec![0.0; p.dim()];
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let mut local = [0.0; 5];
-        // The volume depends on θ and θ_v only.
-        for (a, g) in local.iter_mut().enumerate().take(2) {
-            let y: [Dual64; 2] = std::array::from_fn(|b| {
-                let d = Dual64::from_re(f[b]);
-                if a == b {
-                    d.derivative()
-                } else {
-                    d
-                }
-            });
+    // The volume depends on θ and θ_v only.
+    let (_, r) = p.integrate(fields, |_, f| {
+        let local = input_gradient::<2, _>(f, 2, |y| {
             let v = p
                 .reference
                 .volume_rate(y[0], y[1])
                 .ok_or_else(inadmissible)?;
-            *g = -v.eps;
-        }
-        p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
-    }
+            Ok::<_, Error>(-v)
+        })?;
+        Ok::<_, Error>((0.0, local))
+    })?;
     Ok(r)
 }
 
@@ -684,11 +654,10 @@ fn braid_angle_rates<W: EnergyDensity>(
 ) -> Result<(Vec<f64>, f64)> {
     let nin = if p.has_phi() { 5 } else { 3 };
     let reference = braid_angle_reference(p);
-    let mut r = vec![0.0; p.dim()];
-    let mut dh = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(fields) {
+    let (dh, r) = p.integrate(fields, |q, f| {
         let dl = local_fields(&q.basis, motion, None);
         let mut local = [0.0; 5];
+        let mut dz = 0.0;
         for a in 0..nin {
             // l + ε₁ e_a + ε₂ dl
             let y: [HyperDual64; 5] = std::array::from_fn(|b| {
@@ -702,11 +671,11 @@ fn braid_angle_rates<W: EnergyDensity>(
                 .ok_or_else(inadmissible)?;
             local[a] = l.eps1eps2;
             if a == 0 {
-                dh += q.weight * z.eps2;
+                dz = z.eps2;
             }
         }
-        p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
-    }
+        Ok::<_, Error>((dz, local))
+    })?;
     Ok((r, dh))
 }
 

@@ -127,11 +127,10 @@ impl<'a, W: EnergyDensity> HeightObjective<'a, W> {
     }
     fn height(&self, y: &[f64]) -> Option<f64> {
         let x = self.full(y);
-        let mut h = 0.0;
-        for (q, f) in self.p.disc.quad.iter().zip(self.p.fields_at_quadrature(&x)) {
-            h += q.weight * self.p.reference.z_v(f[0], f[1])?;
-        }
-        Some(h)
+        let fields = self.p.fields_at_quadrature(&x);
+        self.p
+            .integrate_value(&fields, |_, f| self.p.reference.z_v(f[0], f[1]).ok_or(()))
+            .ok()
     }
 }
 
@@ -144,14 +143,16 @@ impl<W: EnergyDensity> BoundedObjective for HeightObjective<'_, W> {
     }
     fn value(&self, y: &[f64]) -> Option<f64> {
         let x = self.full(y);
-        let mut v = 0.0;
-        for (q, f) in self.p.disc.quad.iter().zip(self.p.fields_at_quadrature(&x)) {
-            v += q.weight * self.sign * self.p.reference.z_v(f[0], f[1])?;
-            if self.barrier > 0.0 {
-                v -= q.weight * self.barrier * self.p.reference.embed_margin(f[1]).ln();
-            }
-        }
-        Some(v)
+        let fields = self.p.fields_at_quadrature(&x);
+        self.p
+            .integrate_value(&fields, |_, f| {
+                let mut v = self.sign * self.p.reference.z_v(f[0], f[1]).ok_or(())?;
+                if self.barrier > 0.0 {
+                    v -= self.barrier * self.p.reference.embed_margin(f[1]).ln();
+                }
+                Ok::<_, ()>(v)
+            })
+            .ok()
     }
     fn model(&self, y: &[f64]) -> Option<Model> {
         let m = self.theta.len();
@@ -297,13 +298,15 @@ struct Descent {
 /// stationary point of h on the face).
 fn face_height<W: EnergyDensity>(o: &HeightObjective<'_, W>, y: &[f64]) -> Option<f64> {
     let x = o.full(y);
-    let mut h = 0.0;
-    for (q, f) in o.p.disc.quad.iter().zip(o.p.fields_at_quadrature(&x)) {
+    let fields = o.p.fields_at_quadrature(&x);
+    o.p.integrate_value(&fields, |_, f| {
         if o.p.reference.embed_margin(f[1]) >= ON_BOUNDARY {
-            h += q.weight * o.p.reference.z_v(f[0], f[1])?;
+            o.p.reference.z_v(f[0], f[1]).ok_or(())
+        } else {
+            Ok(0.0)
         }
-    }
-    Some(h)
+    })
+    .ok()
 }
 
 /// Barrier descent of ±h from `y0`.

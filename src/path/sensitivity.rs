@@ -241,12 +241,10 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
     let nin = if p.has_phi() { 5 } else { 3 };
     let fields = p.fields_at_quadrature(x);
     // Right-hand side r = 2λ' ∇²h x' − D³L[x', x'] and the scalar x'ᵀ∇²h x'.
-    let mut r = vec![0.0; n];
-    let mut xhx = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(&fields) {
-        let chain = p.disc.chain(q);
-        let l1 = chain.direction(&fo.dx);
+    let (xhx, r) = p.integrate(&fields, |q, f| {
+        let l1 = p.disc.chain(q).direction(&fo.dx);
         let mut local = [0.0; 5];
+        let mut zhz = 0.0;
         for a in 0..nin {
             let mut ea = [0.0; 5];
             ea[a] = 1.0;
@@ -258,11 +256,11 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
             let d3l = e.eps1eps2eps3 - lambda * z.eps1eps2eps3;
             local[a] = 2.0 * fo.dlambda * z.eps1eps3 - d3l;
             if a == 0 {
-                xhx += q.weight * z.eps1eps2;
+                zhz = z.eps1eps2;
             }
         }
-        chain.add_gradient::<5>(q.weight, &local, &mut r);
-    }
+        Ok::<_, Error>((zhz, local))
+    })?;
     let rk: Vec<f64> = fo.keep.iter().map(|&i| r[i]).collect();
     // [H_L a; aᵀ 0][x''; −λ''] = [r; −x'ᵀ∇²h x']
     let (z, mu) = fo
