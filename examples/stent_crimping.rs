@@ -53,7 +53,7 @@
 //! $\tan\beta_0 = h/(\pi D)$, so that reading α as the helix angle is mine. What is
 //! checked independently is the identity with the uniform helix's force (the last form of
 //! $P_\mathrm{JC}$ above, asserted in `jedwab_clerc`), whose closed form the model
-//! reproduces with periodic ends (tests/pressure.rs). No source gives a pressure or force
+//! reproduces with periodic ends (tests/suite/pressure.rs). No source gives a pressure or force
 //! at a diameter for this stent to compare with.
 //!
 //! **Where the two loadings differ.** Here $B_2 = EI$ and $B_3 = GI_p$ ($G = E/(2(1 +
@@ -79,7 +79,7 @@
 
 mod common;
 
-use braidmesh::model::helix::uniform_force;
+use braidmesh::internals::model::helix::uniform_force;
 use common::*;
 use std::f64::consts::PI;
 
@@ -98,12 +98,12 @@ fn main() -> Res<()> {
     let sc = sim.scene();
     let (r0, t0) = (sc.radius(), sc.theta0());
     let (b, nf) = (sc.stiffness(), sc.fibers() as f64);
-    let reference = braidmesh::model::geometry::Reference::new(r0, t0);
+    let reference = braidmesh::internals::model::geometry::Reference::new(r0, t0);
     let p = sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let mm = sim.scales().length * 1e3;
     // The model: mid-height diameter and end diameter against the external pressure.
-    let diameter = |x: &[f64], v: f64| 2.0 * p.reference.radius(p.fields_at(x, v)[0]) * mm;
+    let diameter = |x: &[f64], v: f64| 2.0 * p.reference().radius(p.fields_at(x, v)[0]) * mm;
     let mut rows = Vec::new();
     let mut model = Vec::new();
     let mut ends = Vec::new();
@@ -221,7 +221,7 @@ fn main() -> Res<()> {
 
 /// Pressure (Pa, internal positive) of the uniform helix at θ under $-pV$ with $F = 0$.
 fn closed(
-    reference: &braidmesh::model::geometry::Reference,
+    reference: &braidmesh::internals::model::geometry::Reference,
     b: [f64; 3],
     nf: f64,
     r0: f64,
@@ -234,7 +234,7 @@ fn closed(
 
 /// External pressure (Pa) of Jedwab & Clerc's open stent at θ (lateral pressure only).
 fn jedwab_clerc(
-    reference: &braidmesh::model::geometry::Reference,
+    reference: &braidmesh::internals::model::geometry::Reference,
     b: [f64; 3],
     nf: f64,
     r0: f64,

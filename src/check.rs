@@ -7,7 +7,7 @@
 //!   at 0 symmetric positive definite, the energy parts summing to W, and at sample
 //!   strains the value in `f64` equal to the
 //!   value in dual numbers, and the first, second and third derivatives (the third ones
-//!   feed the exact stiffness and the energy curvatures of [`crate::path::sensitivity`])
+//!   feed the exact stiffness and the energy curvatures of `crate::path::sensitivity`)
 //!   against central differences of the next lower order.
 //! - **The assembled problem** ([`derivatives`]): the energy E and the height h as the
 //!   solver sees them (values from the `f64` path against the dual path; gradients against
@@ -49,7 +49,7 @@
 //! assert!(report.passed(), "{report}");
 //! // The density on its own: contract at 0 and derivatives up to the third.
 //! let p = sim.problem();
-//! let w = braidmesh::check::density(&p.density, &p.stiffness, &[[0.1, -0.2, 0.05]]);
+//! let w = braidmesh::check::density(p.density(), p.stiffness(), &[[0.1, -0.2, 0.05]]);
 //! assert!(w.passed(), "{w}");
 //! # Ok::<(), braidmesh::Error>(())
 //! ```
@@ -541,7 +541,7 @@ pub fn derivatives_with<W: EnergyDensity>(
                 })
                 .collect()
         };
-    let hess_cands = |ad: &crate::solver::linalg::SymBanded,
+    let hess_cands = |ad: &crate::linalg::SymBanded,
                       fd: &[Vec<Option<Vec<f64>>>],
                       m: &[f64]|
      -> Vec<Candidate> {

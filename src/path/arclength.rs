@@ -29,13 +29,13 @@
 //! bound is redone with them released. A step that does not converge is halved.
 
 use crate::error::Error;
+use crate::linalg::{dot, norm, SymBanded};
 use crate::path::continuation::{
     follow, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint, PathProblem,
     PressureLoad,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
 use crate::solver::kkt::Bordered;
-use crate::solver::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, TrObservers,
@@ -353,7 +353,7 @@ fn oriented<C: Curve>(
 /// reports its stability (on the free unknowns, no constraint: the load is prescribed) and
 /// its event: a fold where the load rate $\dot\lambda$ of the tangent changed sign since the
 /// previous level, a bifurcation where the inertia changed without one
-/// ([`crate::path::stability`]). At most max(4 · `levels`, 64) levels are solved (a coarse
+/// (`crate::path::stability`). At most max(4 · `levels`, 64) levels are solved (a coarse
 /// path's first steps shrink until the corrector converges).
 pub fn follow_arclength<P: PathProblem>(
     p: &P,
@@ -368,7 +368,7 @@ pub fn follow_arclength<P: PathProblem>(
 /// [`follow_arclength`] with a `check` of each new level against the levels before it: a
 /// `Some` error ends the path before that level is reported (for example a level whose
 /// tangent stiffness is undefined).
-pub fn follow_arclength_checked<P: PathProblem>(
+pub(crate) fn follow_arclength_checked<P: PathProblem>(
     p: &P,
     final_force: f64,
     levels: usize,
@@ -641,7 +641,7 @@ fn follow_multiplier<C: Curve>(
 /// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
 /// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
 /// a prescribed pressure and force (no active constraint).
-pub fn follow_pressure_arclength<P: PressureLoad>(
+pub(crate) fn follow_pressure_arclength<P: PressureLoad>(
     p: &P,
     final_pressure: f64,
     force: f64,
@@ -748,7 +748,7 @@ pub fn follow_pressure_arclength<P: PressureLoad>(
 /// held on a bound (the clamped mesh held at $H_0$ with $\theta_\mathrm{max} = \theta_0$:
 /// the state cannot move) is solved level by level ([`follow_pressure_observed`], `levels`
 /// equal pressure steps).
-pub fn follow_pressure_arclength_held<P: PressureLoad>(
+pub(crate) fn follow_pressure_arclength_held<P: PressureLoad>(
     p: &P,
     final_pressure: f64,
     displacement: f64,
@@ -901,7 +901,7 @@ fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::Parts;
 
     /// f = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², c = x₀ + 1: equilibria λ = x₀³ − x₀ with folds at

@@ -4,9 +4,9 @@ use super::metrics::PlateauMetrics;
 use super::report::{level_row_and_parts, nearest_levels, profile, LevelRow};
 use super::result::{Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
 use crate::assembly::BraidProblem;
+use crate::discretization::LockFront;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
@@ -16,9 +16,10 @@ use crate::path::arclength::{
 use crate::path::continuation::{
     follow_observed, follow_pressure_observed, ramp, step_from, Axial, Load, PathOutcome, PathPoint,
 };
-use crate::path::fronts::{lower_bound_active, FrontTracker, LockFront};
+use crate::path::fronts::{lower_bound_active, FrontTracker};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::snap::SnapCheck;
+use crate::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::solver::Settings;
 use crate::solver::{StderrTrace, TrObservers};
 use crate::units::{Inputs, Scales};
@@ -110,7 +111,7 @@ impl Simulation<Builtin> {
 }
 
 /// The SI data of a scene the scaled problem depends on ([`Inputs::scaled`] scales them).
-pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
+pub(crate) fn inputs_of(scene: &Resolved) -> Inputs<f64> {
     Inputs {
         radius: scene.radius,
         height: scene.height,
@@ -121,7 +122,7 @@ pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
 }
 
 /// The scales of a scene: R0, B1, Nf.
-pub fn scales_of(scene: &Resolved) -> Scales {
+pub(crate) fn scales_of(scene: &Resolved) -> Scales {
     Scales {
         length: scene.radius,
         stiffness: scene.stiffness[0],
@@ -367,7 +368,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
 
     /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
     /// of `[output] sensitivities`) at a solved level `pt` of `problem`: the scene's
-    /// problem, or the fitted problem of a locked level ([`crate::run::sensitivities`]).
+    /// problem, or the fitted problem of a locked level (`crate::run::sensitivities`).
     pub fn sensitivities_on<V: crate::model::energy::EnergyDensity>(
         &self,
         problem: &BraidProblem<V>,
@@ -375,7 +376,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         pt: &PathPoint,
     ) -> Result<Vec<f64>> {
         use crate::model::energy::EnergyDensity;
-        use crate::run::sensitivities::{registered_parameter, seeded, Chain};
+        use crate::run::sensitivities::{seeded, Chain};
+        use crate::scene::keys::registered_parameter;
         let inputs = inputs_of(&self.scene);
         let chains: Vec<Chain> = keys
             .iter()
@@ -431,13 +433,13 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
     /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
     /// control the path is followed by pseudo-arclength through folds
-    /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
+    /// (`crate::path::arclength`; its levels are its adaptive steps), or, with
     /// `continuation = "levels"`, level by level with a snap-through check
-    /// ([`crate::path::snap`]). Under pressure control the path is followed by
+    /// (`crate::path::snap`). Under pressure control the path is followed by
     /// pseudo-arclength in the pressure, with a held axial force
-    /// ([`crate::path::arclength::follow_pressure_arclength`]) or a held height, the force
+    /// (`crate::path::arclength::follow_pressure_arclength`) or a held height, the force
     /// an unknown beside the pressure
-    /// ([`crate::path::arclength::follow_pressure_arclength_held`]), or, with
+    /// (`crate::path::arclength::follow_pressure_arclength_held`), or, with
     /// `continuation = "levels"`, each level solves the problem at its pressure. Under
     /// volume control each level holds the volume (and the height, or the axial force) and
     /// reports the pressure, its multiplier.
@@ -446,7 +448,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     }
 
     /// [`Simulation::solve_path`] with argmin observers attached to every trust-region
-    /// solve (e.g. [`StderrTrace`], one line per Newton iteration).
+    /// solve (e.g. `StderrTrace`, one line per Newton iteration).
     pub fn solve_path_observed(
         &self,
         observers: &TrObservers,
@@ -728,12 +730,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     }
 
     /// The elastic limit of the compressive path, if a run or [`Simulation::solve_path`]
-    /// located it (a level failed past it; see [`ElasticLimit`]).
+    /// located it (a level failed past it; see `ElasticLimit`).
     pub fn elastic_limit(&self) -> Option<&ElasticLimit> {
         self.elastic.get()
     }
 
-    /// The reachable height range of the scene (scaled units, see [`crate::path::reach`]),
+    /// The reachable height range of the scene (scaled units, see `crate::path::reach`),
     /// computed on the first call and kept.
     pub fn reachable(&self) -> &HeightRange {
         self.reach

@@ -175,11 +175,9 @@ pub type TrObservers = Observers<TrState>;
 
 /// A converged bound-constrained minimization ([`minimize_bounded`]).
 #[derive(Clone, Debug)]
-pub struct Minimum {
+pub(crate) struct Minimum {
     /// The minimizer.
     pub x: Vec<f64>,
-    /// The objective there.
-    pub f: f64,
     /// Newton iterations.
     pub iterations: u64,
     /// Projected gradient there.
@@ -190,7 +188,7 @@ pub struct Minimum {
 
 /// Minimize a [`BoundedObjective`] from `x0` by projected trust-region Newton (argmin),
 /// reporting every iteration to `observers`.
-pub fn minimize_bounded<O: BoundedObjective>(
+pub(crate) fn minimize_bounded<O: BoundedObjective>(
     objective: O,
     x0: Vec<f64>,
     tol: f64,
@@ -245,7 +243,6 @@ pub fn minimize_bounded<O: BoundedObjective>(
     }
     Ok(Minimum {
         x,
-        f,
         iterations: iters,
         projected_gradient: pg,
         radius: r,
@@ -269,7 +266,7 @@ pub fn solve_constrained<P: ConstrainedProblem>(
 
 /// [`solve_constrained`] with `observers` attached to every inner trust-region solve
 /// (e.g. [`crate::solver::StderrTrace`]).
-pub fn solve_constrained_observed<P: ConstrainedProblem>(
+pub(crate) fn solve_constrained_observed<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda0: f64,
@@ -287,7 +284,8 @@ pub fn solve_constrained_observed<P: ConstrainedProblem>(
 
 /// Solve $\min f - \lambda c$ over the box for a fixed multiplier (a prescribed load):
 /// the one loop with one [`Equality::Load`].
-pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
+#[cfg(test)]
+pub(crate) fn solve_fixed_multiplier<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda: f64,
@@ -297,7 +295,7 @@ pub fn solve_fixed_multiplier<P: ConstrainedProblem>(
 }
 
 /// [`solve_fixed_multiplier`] with `observers` attached to the trust-region solve.
-pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
+pub(crate) fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda: f64,
@@ -312,7 +310,7 @@ pub fn solve_fixed_multiplier_observed<P: ConstrainedProblem>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::problem::Parts;
     use argmin::core::observers::Observe;
     use argmin::core::KV;

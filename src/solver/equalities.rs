@@ -33,7 +33,7 @@ use nalgebra::DMatrix;
 
 /// One equality constraint of a [`MultiConstrainedProblem`].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Equality {
+pub(crate) enum Equality {
     /// Prescribed value $c_j = c_j^\star$, met to `tol`; the multiplier is an output.
     Target {
         /// $c_j^\star$.
@@ -57,7 +57,7 @@ impl Equality {
 
 /// A converged solve with several constraints.
 #[derive(Clone, Debug)]
-pub struct MultiSolution {
+pub(crate) struct MultiSolution {
     /// The minimizer.
     pub x: Vec<f64>,
     /// The multipliers ($\nabla f = \sum_j\lambda_j\nabla c_j$ on the free set), the
@@ -168,7 +168,7 @@ impl<P: MultiConstrainedProblem> BoundedObjective for Augmented<P> {
 /// tolerance). With loads only, one inner solve is the answer (no polish).
 ///
 /// The problem is evaluated as given: wrap a costly one in [`crate::solver::Memo`].
-pub fn solve_equalities_observed<P: MultiConstrainedProblem>(
+pub(crate) fn solve_equalities_observed<P: MultiConstrainedProblem>(
     problem: &P,
     x0: &[f64],
     lambda0: &[f64],
@@ -427,7 +427,7 @@ fn polish<P: MultiConstrainedProblem>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::problem::ConstraintParts;
 
     /// f = ½ Σ (x_i − i)², c₀ = Σ x_i, c₁ = Σ i x_i² / 2, bounds [0, 10]: no braid in it.

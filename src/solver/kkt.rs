@@ -20,7 +20,7 @@
 //! Haynsworth's inertia formula gives the inertia of $K$ on the tangent space
 //! $A^\top u = 0$ from those of $K$ and of the compliance.
 
-use crate::solver::linalg::{dot, norm, Ldlt, SymBanded};
+use crate::linalg::{dot, norm, Ldlt, SymBanded};
 use nalgebra::{DMatrix, DVector, Dyn, SymmetricEigen, LU};
 use std::sync::OnceLock;
 
@@ -29,7 +29,7 @@ type DenseLu = LU<f64, Dyn, Dyn>;
 
 /// The bordered system $[K\ B;\ C^\top\ D]$ (module docs), factored for repeated solves.
 #[derive(Clone, Debug)]
-pub struct Bordered {
+pub(crate) struct Bordered {
     k: SymBanded,
     b: Vec<Vec<f64>>,
     c: Vec<Vec<f64>>,
@@ -51,7 +51,7 @@ impl Bordered {
     /// borders `b`, `c` (the same number, each of $K$'s size) and the corner `d`
     /// ($k \times k$). Never fails: a singular system shows in [`Self::solve`] (`None`)
     /// and [`Self::is_regular`].
-    pub fn new(k: &SymBanded, b: Vec<Vec<f64>>, c: Vec<Vec<f64>>, d: DMatrix<f64>) -> Self {
+    pub(crate) fn new(k: &SymBanded, b: Vec<Vec<f64>>, c: Vec<Vec<f64>>, d: DMatrix<f64>) -> Self {
         debug_assert!(b.len() == c.len() && d.nrows() == b.len() && d.ncols() == b.len());
         let factor = k.ldlt();
         let (u, ctu) = match &factor {
@@ -84,7 +84,7 @@ impl Bordered {
 
     /// The symmetric KKT system $[K\ A;\ A^\top\ 0]$ of the constraint gradients `a`
     /// (the columns of $A$; none: $K$ alone).
-    pub fn symmetric(k: &SymBanded, a: Vec<Vec<f64>>) -> Self {
+    pub(crate) fn symmetric(k: &SymBanded, a: Vec<Vec<f64>>) -> Self {
         let m = a.len();
         Self::new(k, a.clone(), a, DMatrix::zeros(m, m))
     }
@@ -93,7 +93,7 @@ impl Bordered {
     /// $\sigma = 1 + \sum_j\lVert U_j\rVert$, and use the dense factorization otherwise
     /// (0, the default: wherever $S$ is regular). A corrector close to a fold, where $K$
     /// is nearly singular and the Schur complement loses its digits, raises it.
-    pub fn schur_tolerance(mut self, tol: f64) -> Self {
+    pub(crate) fn schur_tolerance(mut self, tol: f64) -> Self {
         self.schur = self.schur_factor(tol);
         self
     }
@@ -120,41 +120,44 @@ impl Bordered {
     }
 
     /// Whether the system has a unique solution (by its Schur complement or densely).
-    pub fn is_regular(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_regular(&self) -> bool {
         self.schur.is_some() || self.dense().is_some()
     }
 
     /// Whether [`Self::solve`] goes through the Schur complement (banded) rather than the
     /// dense factorization.
-    pub fn uses_schur(&self) -> bool {
+    pub(crate) fn uses_schur(&self) -> bool {
         self.schur.is_some()
     }
 
     /// Number of negative eigenvalues of $K$ (`None` if $K$ is singular).
-    pub fn negative_eigenvalues(&self) -> Option<usize> {
+    pub(crate) fn negative_eigenvalues(&self) -> Option<usize> {
         self.factor.as_ref().map(|f| f.negative)
     }
 
     /// $C^\top K^{-1}B$ ($A^\top K^{-1}A$, the compliance along the constraints, for
     /// [`Self::symmetric`]); `None` if $K$ is singular or $K^{-1}B$ is not finite.
-    pub fn compliance(&self) -> Option<&DMatrix<f64>> {
+    pub(crate) fn compliance(&self) -> Option<&DMatrix<f64>> {
         self.ctu.as_ref()
     }
 
     /// $K^{-1}b_j$, the solution along border `j` (`None` without it).
-    pub fn border_direction(&self, j: usize) -> Option<&[f64]> {
+    #[cfg(test)]
+    pub(crate) fn border_direction(&self, j: usize) -> Option<&[f64]> {
         self.u.get(j).map(|v| v.as_slice())
     }
 
     /// $K^{-1}v$ (`None` if $K$ is singular).
-    pub fn solve_hessian(&self, v: &[f64]) -> Option<Vec<f64>> {
+    #[cfg(test)]
+    pub(crate) fn solve_hessian(&self, v: &[f64]) -> Option<Vec<f64>> {
         self.factor.as_ref().map(|f| f.solve(v))
     }
 
     /// $(u, y)$ for the right-hand side $(b, s)$: by the Schur complement where it is
     /// trusted and its result finite, else densely; `None` if the system is singular or
     /// the result is not finite.
-    pub fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
+    pub(crate) fn solve(&self, b: &[f64], s: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
         let finite = |(u, y): &(Vec<f64>, Vec<f64>)| u.iter().chain(y).all(|v| v.is_finite());
         if let Some(sol) = self.schur_solve(b, s).filter(finite) {
             return Some(sol);
@@ -233,7 +236,7 @@ impl Bordered {
     /// matrix (dense SVD), split as $(u, y)$: its null vector where it is singular (e.g.
     /// the tangent of a curve, with a zero border row making the matrix square). `None`
     /// if the SVD fails.
-    pub fn null_vector(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+    pub(crate) fn null_vector(&self) -> Option<(Vec<f64>, Vec<f64>)> {
         let n = self.k.dim();
         let m = self.b.len();
         let svd = self.matrix().svd(false, true);
@@ -256,7 +259,7 @@ impl Bordered {
     /// of the restricted Hessian plus $k$ of each sign); `None` if $K$ is singular or the
     /// compliance is singular (relative to its largest eigenvalue, $10^{-14}$) or not
     /// finite. Without borders, $n_-(K)$.
-    pub fn tangent_negative_eigenvalues(&self) -> Option<usize> {
+    pub(crate) fn tangent_negative_eigenvalues(&self) -> Option<usize> {
         let neg = self.negative_eigenvalues()?;
         let s = self.ctu.as_ref()?;
         if s.nrows() == 0 {
@@ -277,7 +280,7 @@ impl Bordered {
     /// the eigenvalues of $PKP$ below $-10^{-12}\max|K_{ij}|$, $P$ the projector on the
     /// tangent space (from the SVD of $C$, its singular values below $10^{-12}$ of the
     /// largest dropped; $P = I$ without borders).
-    pub fn tangent_inertia(&self) -> usize {
+    pub(crate) fn tangent_inertia(&self) -> usize {
         if let Some(n) = self.tangent_negative_eigenvalues() {
             return n;
         }
