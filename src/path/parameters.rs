@@ -60,15 +60,18 @@
 //! [`front_rows`] gives $L_{xf}$, $L_{ff}$, $a_f$ (checked against finite differences of
 //! the rebuilt problem in a test).
 
-use crate::assembly::{lift_ends, local_fields, moved_local, strain_energy, BraidProblem};
+use crate::assembly::{
+    input_gradient, lift_ends, local_fields, moved_local, strain_energy, BraidProblem,
+};
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, SolverScale, Stiffness};
 use crate::model::geometry::Reference;
 use crate::model::strains::Local;
 use crate::path::sensitivity::{first_order, inadmissible, singular};
 use crate::solver::active_set;
+use crate::solver::kkt::Bordered;
 use crate::solver::problem::ConstrainedProblem;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use num_dual::{Dual64, DualNum, HyperDual64};
 
 /// A scaled datum of the braid problem that a design parameter moves.
@@ -178,9 +181,9 @@ pub(crate) fn force_sensitivities<W: EnergyDensity>(
         let b: Vec<f64> = fo.keep.iter().map(|&i| -r[i]).collect();
         let (_, mu) = fo
             .sys
-            .solve(&b, -s)
+            .solve(&b, &[-s])
             .ok_or_else(|| singular("the bordered KKT system"))?;
-        out.push(mu);
+        out.push(mu[0]);
     }
     Ok(out)
 }
@@ -191,18 +194,12 @@ fn height_rhs<W: EnergyDensity>(
     fields: &[[f64; 5]],
     lambda: f64,
 ) -> Result<(Vec<f64>, f64)> {
-    let n = p.dim();
     let nin = if p.has_phi() { 5 } else { 3 };
     let h0 = p.disc.basis.length();
-    let mut r = vec![0.0; n];
-    let mut dh = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(fields) {
+    let (dh, r) = p.integrate(fields, |_, f| {
         let (local, dz) = stretch_gradient(p, f, nin, lambda)?;
-        p.disc
-            .chain(q)
-            .add_gradient::<5>(q.weight / h0, &local, &mut r);
-        dh += q.weight * dz;
-    }
+        Ok::<_, Error>((dz, local.map(|g| g / h0)))
+    })?;
     Ok((r, dh / h0 - 1.0))
 }
 
@@ -212,31 +209,15 @@ fn energy_rhs<W: EnergyDensity>(
     fields: &[[f64; 5]],
     w: &impl Fn([Dual64; 3], &Stiffness) -> Option<Dual64>,
 ) -> Result<Vec<f64>> {
-    let n = p.dim();
     let nin = if p.has_phi() { 5 } else { 3 };
-    let mut r = vec![0.0; n];
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let chain = p.disc.chain(q);
-        let mut local = [0.0; 5];
-        for (a, g) in local.iter_mut().enumerate().take(nin) {
-            let y: [Dual64; 5] = std::array::from_fn(|b| {
-                let d = Dual64::from_re(if b < nin { f[b] } else { 0.0 });
-                if a == b {
-                    d.derivative()
-                } else {
-                    d
-                }
-            });
-            let u = p
-                .reference
-                .strains(&local_of(&y))
-                .ok_or_else(inadmissible)?;
+    let (_, r) = p.integrate(fields, |_, f| {
+        let local = input_gradient::<5, _>(f, nin, |y| {
+            let u = p.reference.strains(&local_of(y)).ok_or_else(inadmissible)?;
             let du = [u[0] - p.u0[0], u[1] - p.u0[1], u[2] - p.u0[2]];
-            let v = w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0;
-            *g = v.eps;
-        }
-        chain.add_gradient::<5>(q.weight, &local, &mut r);
-    }
+            Ok::<_, Error>(w(du, &p.stiffness).ok_or_else(|| missing(p))? / p.reference.sin0)
+        })?;
+        Ok::<_, Error>((0.0, local))
+    })?;
     Ok(r)
 }
 
@@ -249,27 +230,17 @@ fn pressure_rhs<W: EnergyDensity>(p: &BraidProblem<W>, fields: &[[f64; 5]]) -> R
             "parameter sensitivities: the pressure is not a datum without a pressure load".into(),
         ));
     }
-    let mut r = vec![0.0; p.dim()];
-    for (q, f) in p.disc.quad.iter().zip(fields) {
-        let mut local = [0.0; 5];
-        // The volume depends on θ and θ_v only.
-        for (a, g) in local.iter_mut().enumerate().take(2) {
-            let y: [Dual64; 2] = std::array::from_fn(|b| {
-                let d = Dual64::from_re(f[b]);
-                if a == b {
-                    d.derivative()
-                } else {
-                    d
-                }
-            });
+    // The volume depends on θ and θ_v only.
+    let (_, r) = p.integrate(fields, |_, f| {
+        let local = input_gradient::<2, _>(f, 2, |y| {
             let v = p
                 .reference
                 .volume_rate(y[0], y[1])
                 .ok_or_else(inadmissible)?;
-            *g = -v.eps;
-        }
-        p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
-    }
+            Ok::<_, Error>(-v)
+        })?;
+        Ok::<_, Error>((0.0, local))
+    })?;
     Ok(r)
 }
 
@@ -452,43 +423,33 @@ pub(crate) fn front_rows<W: EnergyDensity>(
     Ok(out)
 }
 
-/// The bordered KKT matrix of a fitted discretization with the fronts among the unknowns:
-/// rows and columns `keep` (the unknowns off their held bounds), then the fronts, then the
-/// height multiplier; with the front rows and the number of kept unknowns.
+/// The bordered KKT system of a fitted discretization with the fronts among the unknowns
+/// ([`Bordered`]): $K$ on the rows and columns `keep` (the unknowns off their held bounds)
+/// bordered by the fronts' rows $L_{xf}$ and the height gradient $a$, with the corner
+/// $[L_{ff}\ a_f;\ a_f^\top\ 0]$ (fronts, then the height multiplier); with the front rows.
 fn front_kkt<W: EnergyDensity>(
     p: &BraidProblem<W>,
     x: &[f64],
     lambda: f64,
     keep: &[usize],
-) -> Result<(DMatrix<f64>, FrontRows, usize)> {
+) -> Result<(Bordered, FrontRows)> {
     let rows = front_rows(p, x, lambda)?;
     let nf = rows.af.len();
     let der = p
         .assemble_parts_at(x, None)
         .ok_or_else(inadmissible)?
         .combine(lambda);
-    let m = keep.len();
-    let dim = m + nf + 1;
-    let mut mat = DMatrix::<f64>::zeros(dim, dim);
-    for (j, &kj) in keep.iter().enumerate() {
-        for (i, &ki) in keep.iter().enumerate() {
-            mat[(i, j)] = der.hess.get(ki, kj);
-        }
-        mat[(j, m + nf)] = der.grad_c[kj];
-        mat[(m + nf, j)] = der.grad_c[kj];
-        for (fi, g) in rows.lxf.iter().enumerate() {
-            mat[(j, m + fi)] = g[kj];
-            mat[(m + fi, j)] = g[kj];
-        }
-    }
-    for fi in 0..nf {
-        for fj in 0..nf {
-            mat[(m + fi, m + fj)] = rows.lff[fi][fj];
-        }
-        mat[(m + fi, m + nf)] = rows.af[fi];
-        mat[(m + nf, m + fi)] = rows.af[fi];
-    }
-    Ok((mat, rows, m))
+    let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let mut borders: Vec<Vec<f64>> = rows.lxf.iter().map(|g| pick(g)).collect();
+    borders.push(pick(&der.grad_c));
+    let corner = DMatrix::from_fn(nf + 1, nf + 1, |i, j| match (i < nf, j < nf) {
+        (true, true) => rows.lff[i][j],
+        (true, false) => rows.af[i],
+        (false, true) => rows.af[j],
+        (false, false) => 0.0,
+    });
+    let k = der.hess.restrict(keep);
+    Ok((Bordered::new(&k, borders.clone(), borders, corner), rows))
 }
 
 /// The Newton step of the lock fronts of a fitted level solved at fixed fronts (state `x`,
@@ -505,7 +466,7 @@ pub(crate) fn front_newton_step<W: EnergyDensity>(
     g: &[f64],
 ) -> Result<Vec<f64>> {
     let fo = first_order(p, x, lambda, None)?;
-    let (mat, rows, m) = front_kkt(p, x, lambda, &fo.keep)?;
+    let (sys, rows) = front_kkt(p, x, lambda, &fo.keep)?;
     let nf = rows.af.len();
     if g.len() != nf {
         return Err(Error::Inadmissible(format!(
@@ -513,16 +474,12 @@ pub(crate) fn front_newton_step<W: EnergyDensity>(
             g.len()
         )));
     }
-    let mut rhs = DVector::<f64>::zeros(m + nf + 1);
-    for (fi, v) in g.iter().enumerate() {
-        rhs[m + fi] = -v;
-    }
-    let sol = mat
-        .lu()
-        .solve(&rhs)
-        .filter(|s| s.iter().all(|v| v.is_finite()))
+    let mut s: Vec<f64> = g.iter().map(|v| -v).collect();
+    s.push(0.0);
+    let (_, y) = sys
+        .solve(&vec![0.0; fo.keep.len()], &s)
         .ok_or_else(|| singular("the bordered KKT system with the lock fronts"))?;
-    Ok((0..nf).map(|fi| sol[m + fi]).collect())
+    Ok(y[..nf].to_vec())
 }
 
 /// [`force_sensitivities`] on a fitted discretization: the fronts join the unknowns.
@@ -537,10 +494,8 @@ fn fitted<W: EnergyDensity>(
 ) -> Result<Vec<f64>> {
     let (ends, _) = p.patch_ends().ok_or_else(inadmissible)?;
     let last = ends.len() - 1;
-    let (mat, _, m) = front_kkt(p, x, lambda, keep)?;
-    let nf = mat.nrows() - m - 1;
-    let dim = m + nf + 1;
-    let lu = mat.lu();
+    let (sys, rows) = front_kkt(p, x, lambda, keep)?;
+    let nf = rows.af.len();
     let mut out = Vec::with_capacity(data.len());
     for &d in data {
         // (∂q∇L, ∂q L_f, ∂q h − ∂q h⋆)
@@ -580,19 +535,13 @@ fn fitted<W: EnergyDensity>(
             }
             Datum::Pressure => (pressure_rhs(p, fields)?, vec![0.0; nf], 0.0),
         };
-        let mut rhs = DVector::<f64>::zeros(dim);
-        for (i, &k) in keep.iter().enumerate() {
-            rhs[i] = -rx[k];
-        }
-        for (fi, v) in rf.iter().enumerate() {
-            rhs[m + fi] = -v;
-        }
-        rhs[m + nf] = -rh;
-        let sol = lu
-            .solve(&rhs)
-            .filter(|s| s.iter().all(|v| v.is_finite()))
+        let b: Vec<f64> = keep.iter().map(|&k| -rx[k]).collect();
+        let mut s: Vec<f64> = rf.iter().map(|v| -v).collect();
+        s.push(-rh);
+        let (_, y) = sys
+            .solve(&b, &s)
             .ok_or_else(|| singular("the bordered KKT system with the lock fronts"))?;
-        out.push(sol[m + nf]);
+        out.push(y[nf]);
     }
     Ok(out)
 }
@@ -705,11 +654,10 @@ fn braid_angle_rates<W: EnergyDensity>(
 ) -> Result<(Vec<f64>, f64)> {
     let nin = if p.has_phi() { 5 } else { 3 };
     let reference = braid_angle_reference(p);
-    let mut r = vec![0.0; p.dim()];
-    let mut dh = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(fields) {
+    let (dh, r) = p.integrate(fields, |q, f| {
         let dl = local_fields(&q.basis, motion, None);
         let mut local = [0.0; 5];
+        let mut dz = 0.0;
         for a in 0..nin {
             // l + ε₁ e_a + ε₂ dl
             let y: [HyperDual64; 5] = std::array::from_fn(|b| {
@@ -723,11 +671,11 @@ fn braid_angle_rates<W: EnergyDensity>(
                 .ok_or_else(inadmissible)?;
             local[a] = l.eps1eps2;
             if a == 0 {
-                dh += q.weight * z.eps2;
+                dz = z.eps2;
             }
         }
-        p.disc.chain(q).add_gradient::<5>(q.weight, &local, &mut r);
-    }
+        Ok::<_, Error>((dz, local))
+    })?;
     Ok((r, dh))
 }
 
