@@ -5,7 +5,8 @@
 
 use braidmesh::assembly::{to_local, BraidProblem};
 use braidmesh::io::scene::Scene;
-use braidmesh::model::energy::Builtin;
+use braidmesh::Builtin;
+use braidmesh::model::scaled::Scaled;
 use braidmesh::path::continuation::PathPoint;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::solver::augmented_lagrangian::Augmented;
@@ -85,7 +86,7 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
 #[divan::bench(args = [false, true])]
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
-    let p: &BraidProblem<Builtin> = c.sim.problem();
+    let p: &BraidProblem<Scaled<Builtin>> = c.sim.problem();
     let h0 = p.disc.basis.length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
     let obj = Augmented {

@@ -60,9 +60,10 @@ use crate::discretization::chain::LocalChain;
 use crate::discretization::Discretization;
 use crate::error::{Error, Result};
 use crate::model::energy::{EnergyDensity, Stiffness};
+use crate::model::registry::parametric_gap;
 use crate::run::Simulation;
 use nalgebra::{Matrix3, SVector};
-use num_dual::{hessian, Dual2SVec64, Dual64, HyperHyperDual64};
+use num_dual::{hessian, Dual2SVec64, HyperHyperDual64};
 
 /// How many worst entries are kept per quantity.
 pub const KEEP_WORST: usize = 5;
@@ -612,50 +613,6 @@ pub struct Condition {
     pub holds: bool,
 }
 
-/// $|a - b|$ relative to the larger of $|a|$, $|b|$ (0 when both are 0, ∞ with a NaN).
-fn relative_gap(a: f64, b: f64) -> f64 {
-    let d = (a - b).abs() / a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
-    if d.is_nan() {
-        f64::INFINITY
-    } else {
-        d
-    }
-}
-
-/// The largest relative gap, over `points`, between [`EnergyDensity::parametric_density`]
-/// at the stiffnesses `k` and the density's own parameters and [`EnergyDensity::density`],
-/// in value and gradient ([`Dual64`]); `None` when the density gives no parametric form.
-pub(crate) fn parametric_gap<W: EnergyDensity + ?Sized>(
-    w: &W,
-    k: &Stiffness,
-    points: &[[f64; 3]],
-) -> Option<f64> {
-    let c: Vec<Dual64> = w
-        .parameters()
-        .iter()
-        .map(|(_, v)| Dual64::from(*v))
-        .collect();
-    let mut worst = 0.0f64;
-    for du in points {
-        for i in 0..3 {
-            let x: [Dual64; 3] = std::array::from_fn(|a| {
-                let d = Dual64::from(du[a]);
-                if a == i {
-                    d.derivative()
-                } else {
-                    d
-                }
-            });
-            let pw = w.parametric_density(x, k.b.map(Dual64::from), &c)?;
-            let d = w.density(x, k);
-            worst = worst
-                .max(relative_gap(pw.re, d.re))
-                .max(relative_gap(pw.eps, d.eps));
-        }
-    }
-    Some(worst)
-}
-
 /// The largest relative gap allowed between [`EnergyDensity::parametric_density`] and
 /// [`EnergyDensity::density`] (written once, they agree to round-off).
 const PARAMETRIC_LIMIT: f64 = 1e-10;
@@ -1089,19 +1046,9 @@ pub fn simulation<W: EnergyDensity>(sim: &Simulation<W>) -> SceneCheck {
         let every = (p.disc.quad.len() / 8).max(1);
         strains.extend(strains_of(p, x, every));
     }
-    let mut density = density(&p.density, &p.stiffness, &strains);
-    // A registered density is checked in its scaled form above; its parametric form
-    // (opt-in to the sensitivities) is checked against it in SI units.
-    if let Some(c) = sim.scene().custom_density() {
-        let (r0, bref) = (sim.scales().length, sim.scales().stiffness);
-        let si: Vec<[f64; 3]> = strains.iter().map(|d| d.map(|v| v / r0)).collect();
-        let k = Stiffness {
-            b: p.stiffness.b.map(|b| b * bref),
-        };
-        if let Some(gap) = c.parametric_mismatch(&si, &k) {
-            density.contract.push(parametric_condition(gap));
-        }
-    }
+    // The density in the solver's units; a density that gives a parametric form (the
+    // opt-in to the sensitivities) has it checked against itself there too.
+    let density = density(&p.density, &p.stiffness, &strains);
     let mut reports = Vec::new();
     for (what, x) in states {
         match derivatives(p, &x) {

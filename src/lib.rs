@@ -63,7 +63,8 @@ pub mod units;
 pub use discretization::{Ends, PhiMode};
 pub use error::{Error, Result};
 pub use io::scene::{Control, EnergyChoice, Resolved, Scene};
-pub use model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
+pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
+pub use model::registry::{Builtin, Registry};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{

@@ -5,7 +5,8 @@
 mod scratch;
 
 use braidmesh::check::{self, SceneCheck};
-use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use braidmesh::Builtin;
+use braidmesh::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use braidmesh::{Ends, Scene, Simulation};
 use num_dual::DualNum;
 
@@ -98,6 +99,15 @@ fn failing_problem_quantities(c: &SceneCheck) -> Vec<&'static str> {
     v
 }
 
+/// The superquadratic density of the scaled quartic coefficients `c` = C/(B1 R0²) of
+/// scene `s` (its `c` in N m⁴).
+fn quartic_of(s: &braidmesh::Resolved, c: [f64; 3]) -> Superquadratic {
+    let sc = braidmesh::run::simulation::scales_of(s);
+    Superquadratic {
+        c: c.map(|c| c * sc.stiffness * sc.length * sc.length),
+    }
+}
+
 fn failing_density_quantities(c: &SceneCheck) -> Vec<&'static str> {
     c.density
         .quantities
@@ -112,7 +122,7 @@ fn builtin_densities_pass_at_solved_states_of_both_paper_cases_and_every_end() {
     for text in [DARBOUX, PHIFREE] {
         for ends in ["clamped", "pinned", "free", "periodic"] {
             let s = scene(text, ends, 11, 4, 15.0);
-            let quartic = Superquadratic { c: [0.7, 0.4, 1.3] };
+            let quartic = quartic_of(&s, [0.7, 0.4, 1.3]);
             for w in [
                 Builtin::Quadratic(Quadratic),
                 Builtin::Superquadratic(quartic),
@@ -214,7 +224,8 @@ fn the_density_check_passes_the_builtin_densities_at_large_strains() {
     ] {
         let r = check::density(&w, &k, &pts);
         assert!(r.passed(), "{r:#}");
-        assert_eq!(r.contract.len(), 5);
+        // The five conditions of every density and the one of its parametric form.
+        assert_eq!(r.contract.len(), 6);
     }
 }
 
@@ -253,7 +264,7 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
             );
         }
     };
-    let quartic = Superquadratic { c: [0.7, 0.4, 1.3] };
+    let quartic = quartic_of(&s, [0.7, 0.4, 1.3]);
     for w in [
         Builtin::Quadratic(Quadratic),
         Builtin::Superquadratic(quartic),

@@ -7,7 +7,7 @@
 mod custom_cli;
 
 use braidmesh::cli::main_with_args;
-use braidmesh::{Scene, Simulation};
+use braidmesh::{Registry, Scene, Simulation};
 use std::path::{Path, PathBuf};
 
 /// A small version of a committed custom scene (few coefficients and levels).
@@ -40,8 +40,9 @@ fn cli(args: &[&str]) -> braidmesh::Result<()> {
     main_with_args(custom_cli::registry().unwrap(), v)
 }
 
-fn install() {
-    custom_cli::registry().unwrap().install();
+/// The registry of `examples/custom_cli.rs`, which every scene here is resolved with.
+fn registry() -> Registry {
+    custom_cli::registry().unwrap()
 }
 
 #[test]
@@ -77,9 +78,8 @@ fn run_and_check_both_densities() {
 #[test]
 fn the_pipelines_density_reports_the_registered_parameters() {
     use braidmesh::model::energy::EnergyDensity;
-    install();
     let params = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
+        let r = Scene::from_toml(text, "t").unwrap().resolve_with(&registry()).unwrap();
         Simulation::new(&r).unwrap().problem().density.parameters()
     };
     let coupled = small("coupled").replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 4.5e-7");
@@ -98,9 +98,8 @@ fn the_pipelines_density_reports_the_registered_parameters() {
 /// changes the force, and cosh stiffens.
 #[test]
 fn parts_sum_and_physics() {
-    install();
     let run = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
+        let r = Scene::from_toml(text, "t").unwrap().resolve_with(&registry()).unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let quadratic = run(&small("cosh")
@@ -136,10 +135,9 @@ fn parts_sum_and_physics() {
 /// built-in quadratic (forces agree to round-off), in SI parameters.
 #[test]
 fn registered_quadratic_matches_builtin() {
-    install();
     let text = small("coupled");
     let run = |t: &str| {
-        let r = Scene::from_toml(t, "t").unwrap().resolve().unwrap();
+        let r = Scene::from_toml(t, "t").unwrap().resolve_with(&registry()).unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let zero = run(&text.replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 0.0"));
@@ -218,10 +216,9 @@ fn sweep_and_design() {
 
 #[test]
 fn study_with_a_registered_density() {
-    install();
     let r = Scene::from_toml(&small("coupled"), "t")
         .unwrap()
-        .resolve()
+        .resolve_with(&registry())
         .unwrap();
     let design = braidmesh::apps::study::Design {
         ns: vec![5, 11],
@@ -240,10 +237,9 @@ fn study_with_a_registered_density() {
 
 #[test]
 fn errors_name_the_field() {
-    install();
     let err = |t: String| {
         Scene::from_toml(&t, "t")
-            .and_then(|s| s.resolve())
+            .and_then(|s| s.resolve_with(&registry()))
             .unwrap_err()
             .to_string()
     };

@@ -10,7 +10,10 @@ use pressure_common::{helix_volume, scene, sim};
 use std::f64::consts::PI;
 
 /// A smooth non-uniform state inside the bounds.
-fn wavy(p: &braidmesh::assembly::BraidProblem<braidmesh::Builtin>, amp: f64) -> Vec<f64> {
+fn wavy(
+    p: &braidmesh::assembly::BraidProblem<braidmesh::model::scaled::Scaled<braidmesh::Builtin>>,
+    amp: f64,
+) -> Vec<f64> {
     let mut x = p.start_state();
     for (i, v) in x.iter_mut().enumerate() {
         *v += amp * (0.7 * i as f64).sin();

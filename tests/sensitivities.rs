@@ -11,7 +11,7 @@ mod custom_cli;
 
 use braidmesh::io::scene::Scene;
 use braidmesh::run::sensitivities::column_of;
-use braidmesh::{run, RunResult, PAPER_CASE};
+use braidmesh::{Registry, RunResult, Simulation, PAPER_CASE};
 
 /// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the
 /// lock onset lies between 32 and 40 mm), lock-front formulation `lock_front`, tight
@@ -86,7 +86,9 @@ fn nudge(s: &Scene, key: &str, dv: f64) -> Scene {
 }
 
 fn solved(s: &Scene) -> RunResult {
-    let r = run(s).expect("the scene is valid");
+    let r = Simulation::new(&s.resolve_with(&registry()).expect("the scene is valid"))
+        .expect("the problem builds")
+        .run();
     assert!(r.failure.is_none(), "{:?}", r.failure);
     r
 }
@@ -252,7 +254,7 @@ fn only_computed_when_requested() {
 /// `output.sensitivities` (and, for an unknown key, listing the allowed ones).
 #[test]
 fn scene_rules() {
-    let err = |s: &Scene| s.resolve().expect_err("refused").to_string();
+    let err = |s: &Scene| s.resolve_with(&registry()).expect_err("refused").to_string();
     let mut s = base("zero", "fitted", "");
     s.output.sensitivities = vec!["mesh.colour".into()];
     let e = err(&s);
@@ -274,7 +276,7 @@ fn scene_rules() {
     // The default scene takes them.
     let mut d = Scene::from_toml(PAPER_CASE, "paper").unwrap();
     d.output.sensitivities = vec!["mesh.height_mm".into(), "fiber.diameter_mm".into()];
-    assert_eq!(d.resolve().unwrap().sensitivities().len(), 2);
+    assert_eq!(d.resolve_with(&registry()).unwrap().sensitivities().len(), 2);
 }
 
 /// Through the binary: the columns appear in `path.csv` in N per unit of the key. With the
@@ -351,21 +353,20 @@ impl braidmesh::EnergyDensity for PlainCosh {
     }
 }
 
-/// The registry of every test here: the two densities of `examples/custom_cli.rs` and
-/// `plaincosh` (the same for every test, as the installed registry is global).
-fn install() {
+/// The registry every scene here is resolved with: the two densities of
+/// `examples/custom_cli.rs` and `plaincosh`.
+fn registry() -> Registry {
     let mut r = custom_cli::registry().unwrap();
     r.register("plaincosh", |s: custom_cli::CoshSpec| {
         Ok(PlainCosh(custom_cli::Cosh { kappa: s.kappa_m }))
     })
     .unwrap();
-    r.install();
+    r
 }
 
 /// The paper case of [`base`] (θmax = 75°) with the registered density `name` of
 /// `examples/custom_cli.rs` and its parameter `table` (SI, the committed scenes' values).
 fn registered(name: &str, table: &str, phi: &str, lock_front: &str) -> Scene {
-    install();
     let mut s = base(phi, lock_front, &format!("\n[model.{name}]\n{table}\n"));
     s.model.energy = name.to_string().into();
     // θmax above θ0, so that the braid angle can move both ways (θmin = 19° stays given).
@@ -461,7 +462,7 @@ fn registered_without_the_opt_in() {
     let err = |keys: &[&str]| {
         let mut t = s.clone();
         t.output.sensitivities = keys.iter().map(|k| k.to_string()).collect();
-        t.resolve().expect_err("refused").to_string()
+        t.resolve_with(&registry()).expect_err("refused").to_string()
     };
     for key in ["model.plaincosh.kappa_m", "fiber.diameter_mm"] {
         let e = err(&[key]);
@@ -472,10 +473,10 @@ fn registered_without_the_opt_in() {
     }
     let mut c = registered("cosh", COSH, "zero", "coefficient_bounds");
     c.output.sensitivities = vec!["model.cosh.kappa".into()];
-    let e = c.resolve().expect_err("refused").to_string();
+    let e = c.resolve_with(&registry()).expect_err("refused").to_string();
     assert!(e.contains("\"model.cosh.kappa_m\""), "{e}");
     c.output.sensitivities = vec!["model.cosh.kappa_m".into(), "fiber.diameter_mm".into()];
-    assert_eq!(c.resolve().unwrap().sensitivities().len(), 2);
+    assert_eq!(c.resolve_with(&registry()).unwrap().sensitivities().len(), 2);
 }
 
 /// A held external pressure under displacement control (2 kPa, a force of about

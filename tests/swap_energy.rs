@@ -4,7 +4,8 @@
 
 mod hc_common;
 use braidmesh::assembly::BraidProblem;
-use braidmesh::model::energy::{Builtin, EnergyDensity, Quadratic, Superquadratic};
+use braidmesh::Builtin;
+use braidmesh::model::energy::{EnergyDensity, Quadratic, Superquadratic};
 use braidmesh::run::simulation::Simulation;
 use hc_common::*;
 use rand::{Rng, SeedableRng};
@@ -35,12 +36,16 @@ fn random_state<W: EnergyDensity>(p: &BraidProblem<W>, rng: &mut impl Rng) -> Ve
     }
 }
 
+/// The built-in densities, the quartic one with C = 0 and with C (N m⁴) of the scaled
+/// coefficients C/(B1 R0²) = 0.7, 0.4, 1.3 of the scene of `s`.
 fn densities(s: &Simulation) -> Vec<Builtin> {
-    let _ = s;
+    let unit = s.scales().stiffness * s.scales().length.powi(2);
     vec![
         Builtin::Quadratic(Quadratic),
         Builtin::Superquadratic(Superquadratic { c: [0.0; 3] }),
-        Builtin::Superquadratic(Superquadratic { c: [0.7, 0.4, 1.3] }),
+        Builtin::Superquadratic(Superquadratic {
+            c: [0.7, 0.4, 1.3].map(|c| c * unit),
+        }),
     ]
 }
 
@@ -111,7 +116,10 @@ fn superquadratic_with_zero_quartic_is_bitwise_the_quadratic_path() {
                 ("model.superquadratic.quartic_nm4", "[0.0, 0.0, 0.0]"),
             ],
         ));
-        assert!(matches!(sq.problem().density, Builtin::Superquadratic(_)));
+        assert!(matches!(
+            sq.problem().density.inner(),
+            Builtin::Superquadratic(_)
+        ));
         let a = run_ok(&q);
         let b = run_ok(&sq);
         assert_eq!(a.points.len(), b.points.len());

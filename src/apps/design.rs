@@ -36,7 +36,7 @@ use super::spec::{
 };
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
-use crate::model::registry::BUILTIN_NAMES;
+use crate::model::registry::{Registry, BUILTIN_NAMES};
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
 use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
@@ -176,14 +176,21 @@ pub struct Design {
     pub parameters: Vec<Parameter>,
     /// Every evaluation, in order.
     pub log: Mutex<Vec<Evaluation>>,
+    /// The densities the design's scenes may name ([`Scene::resolve_with`]).
+    pub registry: Registry,
 }
 
 impl Design {
-    /// Read a design file and its base scene.
+    /// Read a design file and its base scene (built-in densities only).
     pub fn from_file(path: &Path) -> Result<Design> {
+        Design::from_file_with(path, Registry::new())
+    }
+
+    /// Read a design file and its base scene, whose density may be one of `registry`'s.
+    pub fn from_file_with(path: &Path, registry: Registry) -> Result<Design> {
         let (spec, _): (DesignSpec, String) = read_toml(path)?;
         let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
-        let base = load_base(&base_path, &spec.unset)?;
+        let base = load_base(&base_path, &spec.unset, &registry)?;
         let t = spec.target;
         if !(t.plateau_force_n.is_finite() && t.plateau_force_n > 0.0) {
             return Err(Error::field("target.plateau_force_n", "must be > 0"));
@@ -258,9 +265,10 @@ impl Design {
             base,
             parameters,
             log: Mutex::new(Vec::new()),
+            registry,
         };
         d.evaluated_scene(&d.parameters.iter().map(|p| p.start).collect::<Vec<_>>())?
-            .resolve()?;
+            .resolve_with(&d.registry)?;
         Ok(d)
     }
 
@@ -303,7 +311,7 @@ impl Design {
         let mut jacobian = None;
         type Outcome = (PlateauMetrics, Option<String>, Option<Vec<[f64; 2]>>);
         let run = || -> Result<Outcome> {
-            let r = run_for_metrics(&self.evaluated_scene(values)?, fraction)?;
+            let r = run_for_metrics(&self.evaluated_scene(values)?, &self.registry, fraction)?;
             let (m, failure) = metrics_of(&r)?;
             let jac = if failure.is_none() && !r.sensitivity_keys.is_empty() {
                 r.sensitivity_keys

@@ -4,6 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::scene::Scene;
+use crate::model::registry::Registry;
 use crate::run::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use crate::run::{RunOptions, Simulation};
 use serde::Deserialize;
@@ -82,10 +83,10 @@ pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, Stri
 }
 
 /// The base scene of a sweep or design as a TOML table, with the `unset` keys removed.
-/// The file itself must be a valid scene.
-pub fn load_base(base_path: &Path, unset: &[String]) -> Result<toml::Table> {
+/// The file itself must be a valid scene (its density one of `registry`'s).
+pub fn load_base(base_path: &Path, unset: &[String], registry: &Registry) -> Result<toml::Table> {
     let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
-    Scene::from_toml(&text, &base_path.display().to_string())?.resolve()?;
+    Scene::from_toml(&text, &base_path.display().to_string())?.resolve_with(registry)?;
     for k in unset {
         unset_key(&mut base, k)?;
     }
@@ -113,17 +114,25 @@ pub fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value>
 
 /// The plateau metrics of a scene's whole path (no profiles, no output files), the number
 /// of levels solved, and the failure that stopped the path early, if any: one call of the
-/// pipeline ([`Simulation::run_with`]).
-pub fn plateau_of(scene: &Scene, fraction: f64) -> Result<(PlateauMetrics, usize, Option<String>)> {
-    let r = run_for_metrics(scene, fraction)?;
+/// pipeline ([`Simulation::run_with`]), the scene resolved with `registry`.
+pub fn plateau_of(
+    scene: &Scene,
+    registry: &Registry,
+    fraction: f64,
+) -> Result<(PlateauMetrics, usize, Option<String>)> {
+    let r = run_for_metrics(scene, registry, fraction)?;
     let (m, failure) = metrics_of(&r)?;
     Ok((m, r.rows.len(), failure))
 }
 
 /// The run of [`plateau_of`]: the pipeline without profiles, with the plateau metrics at
-/// threshold `fraction`.
-pub fn run_for_metrics(scene: &Scene, fraction: f64) -> Result<crate::run::RunResult> {
-    let sim = Simulation::new(&scene.resolve()?)?;
+/// threshold `fraction`, the scene resolved with `registry`.
+pub fn run_for_metrics(
+    scene: &Scene,
+    registry: &Registry,
+    fraction: f64,
+) -> Result<crate::run::RunResult> {
+    let sim = Simulation::new(&scene.resolve_with(registry)?)?;
     let options = RunOptions {
         profiles: false,
         plateau_fraction: Some(fraction),

@@ -25,6 +25,7 @@ use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, Metric
 use crate::error::{Error, Result};
 use crate::io::output::{csv_header, csv_row};
 use crate::io::scene::Scene;
+use crate::model::registry::Registry;
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -83,6 +84,8 @@ pub struct Sweep {
     pub base: toml::Table,
     /// The grid's axes, in the order of the `[grid]` table (the last varies fastest).
     pub axes: Vec<Axis>,
+    /// The densities the points' scenes may name ([`Scene::resolve_with`]).
+    pub registry: Registry,
 }
 
 fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
@@ -136,16 +139,32 @@ fn axis_values(key: &str, v: &toml::Value) -> Result<Vec<toml::Value>> {
 }
 
 impl Sweep {
-    /// Read a sweep file and its base scene.
+    /// Read a sweep file and its base scene (built-in densities only).
     pub fn from_file(path: &Path) -> Result<Sweep> {
-        let (spec, text): (SweepSpec, String) = read_toml(path)?;
-        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
-        Sweep::new(spec, text, &base_path)
+        Sweep::from_file_with(path, Registry::new())
     }
 
-    /// Build from a parsed spec and the base scene's path.
+    /// Read a sweep file and its base scene, whose density may be one of `registry`'s.
+    pub fn from_file_with(path: &Path, registry: Registry) -> Result<Sweep> {
+        let (spec, text): (SweepSpec, String) = read_toml(path)?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.base);
+        Sweep::new_with(spec, text, &base_path, registry)
+    }
+
+    /// Build from a parsed spec and the base scene's path (built-in densities only).
     pub fn new(spec: SweepSpec, text: String, base_path: &Path) -> Result<Sweep> {
-        let base = load_base(base_path, &spec.unset)?;
+        Sweep::new_with(spec, text, base_path, Registry::new())
+    }
+
+    /// Build from a parsed spec and the base scene's path, the scenes resolved with
+    /// `registry`.
+    pub fn new_with(
+        spec: SweepSpec,
+        text: String,
+        base_path: &Path,
+        registry: Registry,
+    ) -> Result<Sweep> {
+        let base = load_base(base_path, &spec.unset, &registry)?;
         if spec.grid.is_empty() {
             return Err(Error::field("grid", "needs at least one axis"));
         }
@@ -188,6 +207,7 @@ impl Sweep {
             text,
             base,
             axes,
+            registry,
         };
         // A key the scene does not know (a typo) makes every point invalid: refuse the
         // sweep, naming the key, before any point runs.
@@ -308,7 +328,11 @@ impl Sweep {
 
     /// Metrics of point `index`, the levels solved and the failure message, if any.
     pub fn evaluate(&self, index: usize) -> Result<(PlateauMetrics, usize, Option<String>)> {
-        plateau_of(&self.scene(index)?, self.spec.metrics.plateau_fraction)
+        plateau_of(
+            &self.scene(index)?,
+            &self.registry,
+            self.spec.metrics.plateau_fraction,
+        )
     }
 }
 

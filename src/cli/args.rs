@@ -103,7 +103,8 @@ enum StudyCommand {
     },
 }
 
-/// Install `registry` ([`Registry::install`]) and run the command line given by `args`
+/// Run the command line given by `args` with the densities of `registry`, which every
+/// command resolves its scenes with ([`crate::Scene::resolve_with`])
 /// (`args[0]` is the program name, as in [`std::env::args_os`]). Returns the command's
 /// error; `--help`, `--version` and malformed arguments print clap's text and exit the
 /// process as clap does.
@@ -112,13 +113,12 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
-    registry.install();
     let cli = Cli::parse_from(args);
     match cli.command {
         None => {
             println!("braidmesh: no command given, running the built-in paper case (see `braidmesh --help`)");
             Scene::from_toml(PAPER_CASE, "built-in paper case")
-                .and_then(|s| super::run_command(&s, None, RunFlags::default()))
+                .and_then(|s| super::run_command(&s, &registry, None, RunFlags::default()))
         }
         Some(Command::Run {
             scene,
@@ -132,7 +132,7 @@ where
                 reach,
                 trace,
             };
-            super::run_command(&s, out, flags)
+            super::run_command(&s, &registry, out, flags)
         }),
         Some(Command::Sweep {
             sweep,
@@ -141,13 +141,15 @@ where
             jobs,
             merge,
             force,
-        }) => super::sweep_command(&sweep, out, shard, jobs, merge, force),
-        Some(Command::Design { design, out, force }) => super::design_command(&design, out, force),
+        }) => super::sweep_command(&sweep, &registry, out, shard, jobs, merge, force),
+        Some(Command::Design { design, out, force }) => {
+            super::design_command(&design, &registry, out, force)
+        }
         Some(Command::Check { scene }) => {
-            Scene::from_file(&scene).and_then(|s| super::check_command(&s))
+            Scene::from_file(&scene).and_then(|s| super::check_command(&s, &registry))
         }
         Some(Command::Study(StudyCommand::Accuracy { scene, out })) => Scene::from_file(&scene)
-            .and_then(|s| s.resolve())
+            .and_then(|s| s.resolve_with(&registry))
             .and_then(|r| {
                 let dir = out.unwrap_or_else(|| {
                     Path::new("results/studies").join(r.name()).join("accuracy")

@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::io::run_folder::RunFolder;
 use crate::io::scene::Scene;
+use crate::model::registry::Registry;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
 use std::path::{Path, PathBuf};
@@ -54,14 +55,19 @@ pub const RESERVED_FOLDERS: &[&str] = &["sweeps", "designs", "studies"];
 /// `braidmesh run`: solve a scene's path, print one line per level, write the result
 /// folder (`out`, default `results/<scene name>/`) as a unit ([`RunFolder`]); see
 /// [`RunFlags`]. Returns the failure of a path that stopped early as the error (after
-/// writing the levels solved).
-pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Result<()> {
+/// writing the levels solved). The scene's density may be one of `registry`'s.
+pub fn run_command(
+    scene: &Scene,
+    registry: &Registry,
+    out: Option<PathBuf>,
+    flags: RunFlags,
+) -> Result<()> {
     let RunFlags {
         force,
         reach,
         trace,
     } = flags;
-    let resolved = scene.resolve()?;
+    let resolved = scene.resolve_with(registry)?;
     let policy = if force {
         Overwrite::Force
     } else if out.is_some() {
@@ -238,9 +244,9 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
 /// `braidmesh check`: the density's contract and derivatives and the assembled problem's
 /// derivatives at the reference, a random and solved states of the scene
 /// ([`crate::check::simulation`]); prints the report and returns an error when a check
-/// fails.
-pub fn check_command(scene: &Scene) -> Result<()> {
-    let resolved = scene.resolve()?;
+/// fails. The scene's density may be one of `registry`'s.
+pub fn check_command(scene: &Scene, registry: &Registry) -> Result<()> {
+    let resolved = scene.resolve_with(registry)?;
     let sim = Simulation::new(&resolved)?;
     println!("scene `{}`: {}", resolved.name(), sim.describe());
     let report = crate::check::simulation(&sim);
@@ -255,16 +261,18 @@ pub fn check_command(scene: &Scene) -> Result<()> {
     }
 }
 
-/// `braidmesh sweep`: run (or resume, or merge) a sweep with a progress bar.
+/// `braidmesh sweep`: run (or resume, or merge) a sweep with a progress bar; its scenes
+/// are resolved with `registry`.
 pub fn sweep_command(
     file: &Path,
+    registry: &Registry,
     out: Option<PathBuf>,
     shard: Option<Shard>,
     jobs: usize,
     merge: bool,
     force: bool,
 ) -> Result<()> {
-    let sweep = Sweep::from_file(file)?;
+    let sweep = Sweep::from_file_with(file, registry.clone())?;
     let dir = out.unwrap_or_else(|| Path::new("results/sweeps").join(&sweep.spec.name));
     if merge {
         // With --merge, --force only replaces an existing points.csv: the shard files
@@ -333,9 +341,15 @@ pub fn sweep_command(
     Ok(())
 }
 
-/// `braidmesh design`: the plateau design search, then the best design's full run.
-pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
-    let design = Design::from_file(file)?;
+/// `braidmesh design`: the plateau design search, then the best design's full run; its
+/// scenes are resolved with `registry`.
+pub fn design_command(
+    file: &Path,
+    registry: &Registry,
+    out: Option<PathBuf>,
+    force: bool,
+) -> Result<()> {
+    let design = Design::from_file_with(file, registry.clone())?;
     crate::io::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(
@@ -392,6 +406,7 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
     let scene = design.scene(&best.values)?;
     run_command(
         &scene,
+        registry,
         Some(dir.clone()),
         RunFlags {
             force: true,

@@ -5,6 +5,7 @@
 
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
+use crate::model::registry::{Custom, Registry};
 use crate::path::fronts::LockFront;
 use serde::{Deserialize, Serialize};
 
@@ -416,7 +417,7 @@ pub struct Resolved {
     pub(crate) theta_max: f64,
     pub(crate) stiffness: [f64; 3],
     pub(crate) quartic: Option<[f64; 3]>,
-    pub(crate) custom: Option<crate::model::registry::Custom>,
+    pub(crate) custom: Option<Custom>,
     pub(crate) phi: PhiMode,
     pub(crate) ends: Ends,
     pub(crate) coefficients: usize,
@@ -481,7 +482,7 @@ impl Resolved {
     }
     /// The registered density the scene names, built from its `[model.<name>]` table
     /// (SI units); `None` for the built-in ones.
-    pub fn custom_density(&self) -> Option<&crate::model::registry::Custom> {
+    pub fn custom_density(&self) -> Option<&Custom> {
         self.custom.as_ref()
     }
     /// Whether φ is a field ([`PhiMode`]).
@@ -668,14 +669,12 @@ impl Scene {
     }
 
     /// The registered density named by `[model] energy`, built from `[model.<name>]` with
-    /// the installed registry ([`crate::model::registry::Registry::install`]); checks that
-    /// `[model]` holds no other key.
-    fn custom_density(&self) -> Result<Option<crate::model::registry::Custom>> {
+    /// `registry`; checks that `[model]` holds no other key.
+    fn custom_density(&self, registry: &Registry) -> Result<Option<Custom>> {
         let own = match &self.model.energy {
             EnergyChoice::Custom(name) => Some(name.as_str()),
             _ => None,
         };
-        let registry = crate::model::registry::Registry::installed();
         if let Some(name) = own {
             if !registry.names().iter().any(|n| n == name) {
                 return registry.build(name, &toml::Table::new()).map(Some);
@@ -708,8 +707,16 @@ impl Scene {
         registry.build(name, &table).map(Some)
     }
 
-    /// Check every field and convert to SI units.
+    /// Check every field and convert to SI units, with the built-in densities only
+    /// ([`Scene::resolve_with`] a [`Registry`] of one's own for a scene naming a registered
+    /// density).
     pub fn resolve(&self) -> Result<Resolved> {
+        self.resolve_with(&Registry::new())
+    }
+
+    /// Check every field and convert to SI units; `[model] energy` may name a density of
+    /// `registry` (or a built-in one), built from its `[model.<name>]` table.
+    pub fn resolve_with(&self, registry: &Registry) -> Result<Resolved> {
         let m = &self.mesh;
         check_folder_name("name", &self.name)?;
         let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
@@ -871,7 +878,7 @@ impl Scene {
                     ))
                 }
             };
-        let custom = self.custom_density()?;
+        let custom = self.custom_density(registry)?;
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         let max_n = if self.model.ends == Ends::Periodic {

@@ -4,9 +4,14 @@
 //! once generic over [`DualNum<f64>`]; the assembly differentiates it exactly. To use
 //! another constitutive law, implement [`EnergyDensity`] (see `examples/custom_energy.rs`).
 //!
-//! Units: inside the solver lengths are scaled by $R_0$ and energies per length by
-//! $B_\mathrm{ref}/R_0^2$ (see [`crate::units::Scales`]); the stiffnesses handed to a
-//! density are therefore dimensionless ($b_i = B_i/B_\mathrm{ref}$).
+//! **Units: SI, everywhere.** A density is written in SI units: $\Delta u_i$ in 1/m, the
+//! stiffnesses $B_i$ of [`Stiffness`] in N m², $W$ in J/m, its own parameters in the units
+//! it names them in. That holds for the built-in densities ([`Quadratic`],
+//! [`Superquadratic`]), for a density handed to `Simulation::with_density` and for one
+//! registered by name (`model::registry`). The solver works in units scaled by $R_0$ and
+//! $B_\mathrm{ref}$ ([`crate::units::Scales`]); the library wraps the density once in
+//! [`Scaled`], which evaluates
+//! $\tilde W(\Delta\tilde u) = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref})\,R_0^2/B_\mathrm{ref}$.
 //!
 //! A density of one's own, written once over dual numbers and run through the whole
 //! pipeline:
@@ -15,7 +20,7 @@
 //! use braidmesh::{EnergyDensity, Scene, Simulation, Stiffness, PAPER_CASE};
 //! use num_dual::DualNum;
 //!
-//! /// The paper's W plus a quartic stiffening of the bending about d2 (scaled units).
+//! /// The paper's W plus a quartic stiffening of the bending about d2 (SI: C2 in N m⁴).
 //! struct Stiffer {
 //!     c2: f64,
 //! }
@@ -25,7 +30,7 @@
 //!         quadratic + du[1].powi(4) * (0.25 * self.c2)
 //!     }
 //!     fn name(&self) -> String {
-//!         format!("stiffer (c2 = {})", self.c2)
+//!         format!("stiffer (C2 = {} N m⁴)", self.c2)
 //!     }
 //! }
 //!
@@ -33,20 +38,21 @@
 //! scene.loading.levels = 6;
 //! scene.loading.final_displacement_mm = Some(20.0);
 //! let resolved = scene.resolve()?;
-//! let custom = Simulation::with_density(&resolved, Stiffer { c2: 10.0 })?.run();
+//! let custom = Simulation::with_density(&resolved, Stiffer { c2: 1e-8 })?.run();
 //! let paper = Simulation::new(&resolved)?.run();
 //! let (f, f0) = (custom.rows.last().unwrap().force_n, paper.rows.last().unwrap().force_n);
 //! assert!(custom.failure.is_none() && f > f0);
 //! # Ok::<(), braidmesh::Error>(())
 //! ```
 
-use num_dual::DualNum;
+use num_dual::{Dual, DualNum};
 
-/// Scaled rod stiffnesses $b_i = B_i / B_\mathrm{ref}$: bending about $d_1$, $d_2$, twist.
+/// Rod stiffnesses: bending about $d_1$, $d_2$, twist. In SI units (N m²) for a density
+/// written by a user; inside the solver ([`Scaled`]) the scaled $b_i = B_i/B_\mathrm{ref}$.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stiffness {
-    /// $[b_1, b_2, b_3]$: the paper's $B_1, B_2$ (bending about $d_1$, $d_2$) and $B_3$
-    /// (torsion about $d_3$), divided by $B_\mathrm{ref}$.
+    /// $[B_1, B_2, B_3]$: the paper's $B_1, B_2$ (bending about $d_1$, $d_2$) and $B_3$
+    /// (torsion about $d_3$), N m².
     pub b: [f64; 3],
 }
 
@@ -62,7 +68,9 @@ pub fn section_stiffness<D: DualNum<f64> + Copy>(diameter: D, young: D, poisson:
 /// `path.csv` columns `energy_bend1_J`, `energy_bend2_J`, `energy_twist_J`.
 pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 
-/// A strain-energy density of an inextensible Kirchhoff rod.
+/// A strain-energy density of an inextensible Kirchhoff rod, in SI units: $W$ in J/m of the
+/// strain deviations $\Delta u_i$ in 1/m, with the stiffnesses $B_i$ in N m² (the module
+/// docs; the library evaluates it in its own units through [`Scaled`]).
 ///
 /// **Send + Sync**: a [`crate::Simulation`] owns its density, and sweeps and the design
 /// search solve scenes on several threads at once (rayon, feature `parallel`), each reading
@@ -72,13 +80,17 @@ pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 /// runs on `f64`, second-order duals for the Hessians, hyper-hyper-duals for the third
 /// derivatives), and a generic method has no single entry in a vtable, so
 /// `dyn EnergyDensity` does not exist. To choose a density at run time, use an enum that
-/// forwards to its variants, as [`Builtin`] does, and `Simulation<YourEnum>`.
+/// forwards to its variants (as the registry's `Builtin` does) and `Simulation<YourEnum>`.
+///
+/// **Registered at built-in speed**: [`DualNum`] is `'static`, so a density registered by
+/// name runs monomorphized for the number types the pipeline uses (`model::registry`).
 ///
 /// `braidmesh check` tests the contract: $W(0) = 0$, $\nabla W(0) = 0$, a positive definite
 /// Hessian at 0, [`EnergyDensity::parts`] summing to W, and exact derivatives up to the
-/// third ([`crate::check::density`]).
+/// third.
 pub trait EnergyDensity: Send + Sync {
-    /// $W(\Delta u)$ in scaled units; must vanish with zero gradient at $\Delta u = 0$.
+    /// $W(\Delta u)$ (J/m) with $\Delta u$ in 1/m and `k` in N m²; must vanish with zero
+    /// gradient at $\Delta u = 0$.
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D;
 
     /// Short name for logs and metadata.
@@ -106,36 +118,58 @@ pub trait EnergyDensity: Send + Sync {
         ]
     }
 
-    /// $\partial W/\partial b_i$ at $\Delta u$, exactly, for the sensitivities of the path to
-    /// the fiber stiffnesses ([`crate::path::parameters`]); `None` (the default): the density
-    /// does not give it, and a scene asking for a sensitivity that needs it is refused.
+    /// $\partial W/\partial B_i$ at $\Delta u$ (SI), exactly, for the sensitivities of the
+    /// path to the fiber stiffnesses (`path::parameters`).
+    ///
+    /// Default: from [`EnergyDensity::parametric_density`] with $B_i$ a dual number; `None`
+    /// when the density gives no parametric form (a scene asking for a sensitivity that
+    /// needs it is refused) or `i` is not 0, 1 or 2.
     fn stiffness_derivative<D: DualNum<f64> + Copy>(
         &self,
-        _i: usize,
-        _du: [D; 3],
-        _k: &Stiffness,
+        i: usize,
+        du: [D; 3],
+        k: &Stiffness,
     ) -> Option<D> {
-        None
+        if i >= 3 {
+            return None;
+        }
+        let b = std::array::from_fn(|a| seeded(k.b[a], a == i));
+        let c: Vec<Dual<D, f64>> = self
+            .parameters()
+            .iter()
+            .map(|(_, v)| seeded(*v, false))
+            .collect();
+        Some(self.parametric_density(du.map(Dual::from_re), b, &c)?.eps)
     }
 
-    /// $\partial W/\partial c_j$ at $\Delta u$ for the density's own parameter $c_j$
-    /// (scaled for the built-in superquadratic; for a registered density the SI parameter of
-    /// [`EnergyDensity::parameters`]), exactly; `None` (the default): not available.
+    /// $\partial W/\partial c_j$ at $\Delta u$ for the density's own parameter $c_j$ of
+    /// [`EnergyDensity::parameters`] (in its units there), exactly.
+    ///
+    /// Default: from [`EnergyDensity::parametric_density`] with $c_j$ a dual number; `None`
+    /// without a parametric form or for an index out of range.
     fn parameter_derivative<D: DualNum<f64> + Copy>(
         &self,
-        _j: usize,
-        _du: [D; 3],
-        _k: &Stiffness,
+        j: usize,
+        du: [D; 3],
+        k: &Stiffness,
     ) -> Option<D> {
-        None
+        let params = self.parameters();
+        if j >= params.len() {
+            return None;
+        }
+        let b = k.b.map(|v| seeded(v, false));
+        let c: Vec<Dual<D, f64>> = params
+            .iter()
+            .enumerate()
+            .map(|(a, (_, v))| seeded(*v, a == j))
+            .collect();
+        Some(self.parametric_density(du.map(Dual::from_re), b, &c)?.eps)
     }
 
-    /// $\partial W/\partial s$ for a scale $s$ of the solver's units that the scaled density
-    /// itself depends on: only a density written in SI units and scaled by the library (a
-    /// registered one, [`crate::model::registry::Custom`]), $\tilde W(\Delta\tilde u) =
-    /// W(\Delta\tilde u/R_0;\ b B_\mathrm{ref})\\,R_0^2/B_\mathrm{ref}$, depends on
-    /// $R_0$ and $B_\mathrm{ref}$ at fixed scaled strains and stiffnesses. `None` (the
-    /// default): not available (the sensitivities ask only a registered density for it).
+    /// $\partial W/\partial s$ for a scale $s$ of the solver's units at fixed scaled strains
+    /// and stiffnesses: only the library's [`Scaled`] view gives it (a density in the
+    /// solver's units depends on $R_0$ and $B_\mathrm{ref}$). A density written in SI
+    /// units leaves the default, `None`.
     fn scale_derivative<D: DualNum<f64> + Copy>(
         &self,
         _s: SolverScale,
@@ -146,22 +180,24 @@ pub trait EnergyDensity: Send + Sync {
     }
 
     /// The density's own parameters, by name and value, in the order in which
-    /// [`EnergyDensity::parametric_density`] takes them. For a registered density
-    /// ([`crate::model::registry::Registry`]) the names are the keys of its
-    /// `[model.<name>]` table and the values are in the table's units: `[output]
-    /// sensitivities` may then name `model.<name>.<parameter>`. Default: none.
+    /// [`EnergyDensity::parametric_density`] takes them. For a registered density the
+    /// names are the keys of its `[model.<name>]` table and the values are in the table's
+    /// units: `[output] sensitivities` may then name `model.<name>.<parameter>`. Default:
+    /// none.
     fn parameters(&self) -> Vec<(String, f64)> {
         Vec::new()
     }
 
-    /// W at $\Delta u$ with the stiffnesses `b` and the parameters `c` (those of
+    /// W at $\Delta u$ with the stiffnesses `b` (N m²) and the parameters `c` (those of
     /// [`EnergyDensity::parameters`], in its order) given as numbers of type `D`, so that
-    /// they can be dual numbers: the opt-in of a registered density to exact sensitivities
-    /// in the fiber keys (which move its stiffnesses and its scale $B_\mathrm{ref}$) and in
-    /// its own parameters. At `b = k.b` and the values of [`EnergyDensity::parameters`] it
-    /// must equal [`EnergyDensity::density`] (write W once, in a function both call;
-    /// `braidmesh check` tests it). `None` (the default): not available, and a scene asking
-    /// for such a sensitivity is refused naming `output.sensitivities`.
+    /// they can be dual numbers: the opt-in of a density to exact sensitivities in the
+    /// fiber keys (which move its stiffnesses and the scale $B_\mathrm{ref}$) and in its own
+    /// parameters ([`EnergyDensity::stiffness_derivative`] and
+    /// [`EnergyDensity::parameter_derivative`] derive from it). At `b = k.b` and the values
+    /// of [`EnergyDensity::parameters`] it must equal [`EnergyDensity::density`] (write W
+    /// once, in a function both call; `braidmesh check` tests it). `None` (the default): not
+    /// available, and a scene asking for such a sensitivity is refused naming
+    /// `output.sensitivities`.
     fn parametric_density<D: DualNum<f64> + Copy>(
         &self,
         _du: [D; 3],
@@ -170,6 +206,11 @@ pub trait EnergyDensity: Send + Sync {
     ) -> Option<D> {
         None
     }
+}
+
+/// `v` as a dual number around numbers of type `D`, with derivative 1 when `on`.
+fn seeded<D: DualNum<f64> + Copy>(v: f64, on: bool) -> Dual<D, f64> {
+    Dual::new(D::from(v), if on { D::one() } else { D::zero() })
 }
 
 /// A scale of the solver's units ([`crate::units::Scales`]) that a density written in SI
@@ -182,22 +223,26 @@ pub enum SolverScale {
     Stiffness,
 }
 
-/// The unit stiffness $b = e_i$ (for densities linear in $b$: $\partial W/\partial b_i$ is
-/// $W$ at $b = e_i$ with its other parameters zero).
-fn unit_stiffness(i: usize) -> Option<Stiffness> {
-    let mut b = [0.0; 3];
-    *b.get_mut(i)? = 1.0;
-    Some(Stiffness { b })
+/// $\tfrac12\left[B_1\Delta u_1^2 + B_2\Delta u_2^2 + B_3\Delta u_3^2\right]$ with the
+/// stiffnesses as numbers of any type: [`Quadratic`]'s W, written once.
+fn quadratic<D: DualNum<f64> + Copy, B: Copy>(du: [D; 3], b: [B; 3]) -> D
+where
+    D: std::ops::Mul<B, Output = D>,
+{
+    (du[0] * du[0] * b[0] + du[1] * du[1] * b[1] + du[2] * du[2] * b[2]) * 0.5
 }
 
 /// The paper's quadratic density
 /// $W = \tfrac12\left[B_1\Delta u_1^2 + B_2\Delta u_2^2 + B_3\Delta u_3^2\right]$.
+///
+/// It is homogeneous in the units: scaled by [`Scaled`] it is the same expression in the
+/// scaled strains and stiffnesses.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Quadratic;
 
 impl EnergyDensity for Quadratic {
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
-        (du[0] * du[0] * k.b[0] + du[1] * du[1] * k.b[1] + du[2] * du[2] * k.b[2]) * 0.5
+        quadratic(du, k.b)
     }
     fn name(&self) -> String {
         "quadratic".into()
@@ -205,14 +250,22 @@ impl EnergyDensity for Quadratic {
     fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
         (0..3).map(|i| du[i] * du[i] * (0.5 * k.b[i])).collect()
     }
-    /// W is linear in $b$: $\partial W/\partial b_i = \tfrac12\Delta u_i^2$, W itself at $b = e_i$.
+    /// W is linear in $B$: $\partial W/\partial B_i = \tfrac12\Delta u_i^2$.
     fn stiffness_derivative<D: DualNum<f64> + Copy>(
         &self,
         i: usize,
         du: [D; 3],
         _k: &Stiffness,
     ) -> Option<D> {
-        Some(self.density(du, &unit_stiffness(i)?))
+        du.get(i).map(|d| *d * *d * 0.5)
+    }
+    fn parametric_density<D: DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        b: [D; 3],
+        _c: &[D],
+    ) -> Option<D> {
+        Some(quadratic(du, b))
     }
 }
 
@@ -226,32 +279,45 @@ pub fn quadratic_parts(du: [f64; 3], k: &Stiffness) -> [f64; 3] {
     ]
 }
 
+/// The names of [`Superquadratic`]'s parameters, as `[model.superquadratic]` gives them.
+pub const QUARTIC_NAMES: [&str; 3] = ["quartic_nm4[0]", "quartic_nm4[1]", "quartic_nm4[2]"];
+
 /// A stiffening density
 /// $W = \sum_i \left[\tfrac12 B_i\Delta u_i^2 + \tfrac14 C_i\Delta u_i^4\right]$
-/// (the paper's outlook: "energy densities growing faster than quadratically").
-/// `c` holds the scaled quartic coefficients $C_i/(B_\mathrm{ref} R_0^2)$; with $C_i = 0$
-/// it is [`Quadratic`] exactly.
+/// (the paper's outlook: "energy densities growing faster than quadratically"), with the
+/// quartic coefficients $C_i$ in N m⁴ (`[model.superquadratic] quartic_nm4`); with
+/// $C_i = 0$ it is [`Quadratic`] exactly.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Superquadratic {
-    /// Scaled quartic coefficients $[c_1, c_2, c_3] = C_i/(B_\mathrm{ref} R_0^2)$.
+    /// Quartic coefficients $[C_1, C_2, C_3]$ (N m⁴).
     pub c: [f64; 3],
+}
+
+impl Superquadratic {
+    /// W with the stiffnesses and the quartic coefficients as numbers of any type.
+    fn w<D: DualNum<f64> + Copy, B: Copy>(du: [D; 3], b: [B; 3], c: [B; 3]) -> D
+    where
+        D: std::ops::Mul<B, Output = D>,
+    {
+        // The quadratic part is Quadratic's own expression, so that with C = 0 (quartic
+        // terms exactly +0, also in every derivative) the results are bitwise identical.
+        let mut w = quadratic(du, b);
+        for i in 0..3 {
+            let d2 = du[i] * du[i];
+            w += d2 * d2 * 0.25 * c[i];
+        }
+        w
+    }
 }
 
 impl EnergyDensity for Superquadratic {
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
-        // The quadratic part is Quadratic's own expression, so that with C = 0 (quartic
-        // terms exactly +0, also in every derivative) the results are bitwise identical.
-        let mut w = Quadratic.density(du, k);
-        for i in 0..3 {
-            let d2 = du[i] * du[i];
-            w += d2 * d2 * (0.25 * self.c[i]);
-        }
-        w
+        Superquadratic::w(du, k.b, self.c)
     }
     fn name(&self) -> String {
-        format!("superquadratic (c = {:?})", self.c)
+        format!("superquadratic (C = {:?} N m⁴)", self.c)
     }
-    /// The quartic terms do not depend on $b$: the quadratic's $\partial W/\partial b_i$.
+    /// The quartic terms do not depend on $B$: the quadratic's $\partial W/\partial B_i$.
     fn stiffness_derivative<D: DualNum<f64> + Copy>(
         &self,
         i: usize,
@@ -260,102 +326,32 @@ impl EnergyDensity for Superquadratic {
     ) -> Option<D> {
         Quadratic.stiffness_derivative(i, du, k)
     }
-    /// W is linear in $c$: $\partial W/\partial c_j = \tfrac14\Delta u_j^4$, W at
-    /// $c = e_j$, $b = 0$.
+    /// W is linear in $C$: $\partial W/\partial C_j = \tfrac14\Delta u_j^4$.
     fn parameter_derivative<D: DualNum<f64> + Copy>(
         &self,
         j: usize,
         du: [D; 3],
         _k: &Stiffness,
     ) -> Option<D> {
-        let mut c = [0.0; 3];
-        *c.get_mut(j)? = 1.0;
-        Some(Superquadratic { c }.density(du, &Stiffness { b: [0.0; 3] }))
+        du.get(j).map(|d| {
+            let d2 = *d * *d;
+            d2 * d2 * 0.25
+        })
     }
-}
-
-/// The densities selectable from a scene file (`[model] energy`).
-#[derive(Clone, Debug, PartialEq)]
-pub enum Builtin {
-    /// `energy = "quadratic"`: the paper's density.
-    Quadratic(Quadratic),
-    /// `energy = "superquadratic"`, with the coefficients of `[model.superquadratic]`.
-    Superquadratic(Superquadratic),
-    /// `energy = "<name>"` of a density registered by name
-    /// ([`crate::model::registry::Registry`]), with the parameters of `[model.<name>]`.
-    Custom(crate::model::registry::Custom),
-}
-
-impl EnergyDensity for Builtin {
-    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
-        match self {
-            Builtin::Quadratic(w) => w.density(du, k),
-            Builtin::Superquadratic(w) => w.density(du, k),
-            Builtin::Custom(w) => w.density(du, k),
-        }
-    }
-    fn name(&self) -> String {
-        match self {
-            Builtin::Quadratic(w) => w.name(),
-            Builtin::Superquadratic(w) => w.name(),
-            Builtin::Custom(w) => w.name(),
-        }
-    }
-    fn part_names(&self) -> Vec<String> {
-        match self {
-            Builtin::Quadratic(w) => w.part_names(),
-            Builtin::Superquadratic(w) => w.part_names(),
-            Builtin::Custom(w) => w.part_names(),
-        }
-    }
-    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
-        match self {
-            Builtin::Quadratic(w) => w.parts(du, k),
-            Builtin::Superquadratic(w) => w.parts(du, k),
-            Builtin::Custom(w) => w.parts(du, k),
-        }
-    }
-    fn stiffness_derivative<D: DualNum<f64> + Copy>(
-        &self,
-        i: usize,
-        du: [D; 3],
-        k: &Stiffness,
-    ) -> Option<D> {
-        match self {
-            Builtin::Quadratic(w) => w.stiffness_derivative(i, du, k),
-            Builtin::Superquadratic(w) => w.stiffness_derivative(i, du, k),
-            Builtin::Custom(w) => w.stiffness_derivative(i, du, k),
-        }
-    }
-    fn parameter_derivative<D: DualNum<f64> + Copy>(
-        &self,
-        j: usize,
-        du: [D; 3],
-        k: &Stiffness,
-    ) -> Option<D> {
-        match self {
-            Builtin::Quadratic(w) => w.parameter_derivative(j, du, k),
-            Builtin::Superquadratic(w) => w.parameter_derivative(j, du, k),
-            Builtin::Custom(w) => w.parameter_derivative(j, du, k),
-        }
-    }
-    fn scale_derivative<D: DualNum<f64> + Copy>(
-        &self,
-        s: SolverScale,
-        du: [D; 3],
-        k: &Stiffness,
-    ) -> Option<D> {
-        match self {
-            Builtin::Quadratic(w) => w.scale_derivative(s, du, k),
-            Builtin::Superquadratic(w) => w.scale_derivative(s, du, k),
-            Builtin::Custom(w) => w.scale_derivative(s, du, k),
-        }
-    }
+    /// $C_1, C_2, C_3$ by their `[model.superquadratic]` names ([`QUARTIC_NAMES`]).
     fn parameters(&self) -> Vec<(String, f64)> {
-        match self {
-            Builtin::Quadratic(w) => w.parameters(),
-            Builtin::Superquadratic(w) => w.parameters(),
-            Builtin::Custom(w) => w.parameters(),
-        }
+        QUARTIC_NAMES
+            .iter()
+            .zip(self.c)
+            .map(|(n, c)| (n.to_string(), c))
+            .collect()
+    }
+    fn parametric_density<D: DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        b: [D; 3],
+        c: &[D],
+    ) -> Option<D> {
+        Some(Superquadratic::w(du, b, [*c.first()?, *c.get(1)?, *c.get(2)?]))
     }
 }

@@ -1,47 +1,45 @@
-//! Energy densities by name: what a scene's `[model] energy = "<name>"` may say.
+//! Energy densities by name: what a scene's `[model] energy = "<name>"` may say, and
+//! [`Builtin`], the density the pipeline runs a scene with.
 //!
 //! A [`Registry`] maps a name to a constructor that builds a density from the scene's
-//! `[model.<name>]` table. The density is written **in SI units**: $W$ in J/m as a function
-//! of the strain deviations $\Delta u_i$ in 1/m, handed the stiffnesses $B_i$ in N m²
-//! (through [`Stiffness`]), with its own parameters as the table gives them. The library
-//! does the scaling to the solver's units ([`crate::units::Scales`]):
-//! $\tilde W(\Delta\tilde u) = W(\Delta\tilde u / R_0)\\,R_0^2/B_\mathrm{ref}$.
+//! `[model.<name>]` table. The density is written **in SI units**, like every density
+//! ([`crate::model::energy`]): $W$ in J/m as a function of the strain deviations
+//! $\Delta u_i$ in 1/m, handed the stiffnesses $B_i$ in N m² (through [`Stiffness`]),
+//! with its own parameters as the table gives them. The library evaluates it in the
+//! solver's units through the one [`crate::model::scaled::Scaled`] view, as it does the
+//! built-in densities and one handed to `Simulation::with_density`.
 //!
-//! [`crate::cli::main_with`] installs a registry for the whole command line, so that `run`,
-//! `sweep`, `design`, `study` and `check` all resolve scenes naming its densities
-//! ([`Registry::install`]). The built-in names `"quadratic"` and `"superquadratic"` are
-//! always there and cannot be replaced.
+//! A registry is a value: `Scene::resolve_with(&registry)` resolves a scene naming its
+//! densities, and `cli::main_with(registry)` hands it to every command of the command line
+//! (`run`, `sweep`, `design`, `study`, `check`). The built-in names `"quadratic"` and
+//! `"superquadratic"` are always there and cannot be replaced.
 //!
-//! **Dispatch.** [`EnergyDensity`] is generic over the number type and so has no trait
-//! object. A registered density is stored as an object of [`DynDensity`], whose one method
-//! returns the exact third-order jet (value, gradient, Hessian and third derivatives, from
-//! hyper-hyper-dual numbers) at the real part of $\Delta u$; [`Custom`] then evaluates the
-//! third-order Taylor polynomial of that jet in whatever number type the pipeline uses.
-//! Every derivative the pipeline takes of $W$ is of order ≤ 3 (second-order duals in the
-//! assembly, hyper-hyper-duals for the exact stiffness), so this is exact, not an
-//! approximation. The built-in densities keep their direct, generic path.
+//! **Dispatch at built-in speed.** [`EnergyDensity`] is generic over the number type and
+//! so has no trait object. [`Registry::register`] knows the density's type, and stores it
+//! as an object whose methods are that density's own code, monomorphized for each number
+//! type the pipeline evaluates densities in (`f64`, the second-order duals of the assembly
+//! in 3 and 5 inputs, the first-order, hyper- and hyper-hyper-duals of the sensitivities,
+//! the fronts and the checks, and the nested duals of the scale derivatives). [`Custom`]
+//! forwards a call in one of these types to that code: one indirect call per quadrature
+//! point, nothing else. A call in any other number type is evaluated exactly (every
+//! derivative the pipeline takes of $W$ is of order ≤ 3) as the third-order Taylor
+//! polynomial of $W$'s jet at the real part of $\Delta u$, the jet from hyper-hyper-dual
+//! numbers.
 //!
-//! **Sensitivities.** [`Custom`] gives the exact derivatives of its scaled form in the data
-//! a design parameter moves ([`EnergyDensity::stiffness_derivative`],
-//! [`EnergyDensity::parameter_derivative`], [`EnergyDensity::scale_derivative`]): a
-//! [`Dual`] number in the datum ($b_i$, the density's own SI parameter $c_j$, $R_0$ or
-//! $B_\mathrm{ref}$) around hyper-hyper-dual numbers in the scaled strains, carried through
-//! $\tilde W = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref}, c)\\,R_0^2/B_\mathrm{ref}$, gives the
-//! third-order jet of $\partial\tilde W/\partial q$ ([`DynDensity::derivative_jet`]), then
-//! evaluated as a Taylor polynomial like $W$ itself. $R_0$ needs only
-//! [`EnergyDensity::density`]; the rest needs the density to opt in with
+//! **Sensitivities.** The derivatives in the stiffnesses and the density's own parameters
+//! are those of [`EnergyDensity::stiffness_derivative`] and
+//! [`EnergyDensity::parameter_derivative`], which a density gives by opting in with
 //! [`EnergyDensity::parameters`] and [`EnergyDensity::parametric_density`] (W with its
-//! stiffnesses and parameters as numbers of the generic type; see
-//! `examples/custom_cli.rs`).
+//! stiffnesses and parameters as numbers of the generic type; see `examples/custom_cli.rs`).
 
-use super::energy::{EnergyDensity, SolverScale, Stiffness};
+use super::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use crate::error::{Error, Result};
-use crate::units::Scales;
-use num_dual::{Dual, DualNum, HyperHyperDual64};
+use num_dual::{Dual, Dual2SVec64, Dual64, DualNum, HyperDual64, HyperHyperDual64};
 use serde::de::DeserializeOwned;
+use std::any::Any;
 use std::collections::BTreeMap;
 use std::fmt;
-use std::sync::{Arc, RwLock};
+use std::sync::Arc;
 
 /// The built-in density names (always registered).
 pub const BUILTIN_NAMES: [&str; 2] = ["quadratic", "superquadratic"];
@@ -49,15 +47,11 @@ pub const BUILTIN_NAMES: [&str; 2] = ["quadratic", "superquadratic"];
 /// Value, gradient, Hessian and third derivatives of a function of the three strains at
 /// one point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Jet {
-    /// $f$.
-    pub value: f64,
-    /// $\partial_i f$.
-    pub gradient: [f64; 3],
-    /// $\partial_i\partial_j f$.
-    pub hessian: [[f64; 3]; 3],
-    /// $\partial_i\partial_j\partial_k f$.
-    pub third: [[[f64; 3]; 3]; 3],
+struct Jet {
+    value: f64,
+    gradient: [f64; 3],
+    hessian: [[f64; 3]; 3],
+    third: [[[f64; 3]; 3]; 3],
 }
 
 impl Jet {
@@ -81,12 +75,7 @@ impl Jet {
 }
 
 /// The jets of the functions `f` returns (a density and its parts) at `x`, from ten
-/// hyper-hyper-dual evaluations (one per $i \le j \le k$).
-fn jets(f: impl Fn([HyperHyperDual64; 3]) -> Vec<HyperHyperDual64>, x: [f64; 3]) -> Vec<Jet> {
-    jets_of(|h| Some(f(h)), x).unwrap_or_default()
-}
-
-/// [`jets`] of functions that may be unavailable (`None` from any evaluation).
+/// hyper-hyper-dual evaluations (one per $i \le j \le k$); `None` when an evaluation is.
 fn jets_of(
     f: impl Fn([HyperHyperDual64; 3]) -> Option<Vec<HyperHyperDual64>>,
     x: [f64; 3],
@@ -129,154 +118,213 @@ fn jets_of(
     Some(out)
 }
 
-/// A datum of a registered density's scaled form
-/// $\tilde W(\Delta\tilde u; b, R_0, B_\mathrm{ref}, c) =
-/// W(\Delta\tilde u/R_0;\ b B_\mathrm{ref}, c)\\,R_0^2/B_\mathrm{ref}$ that a design
-/// parameter moves ([`DynDensity::derivative_jet`]).
+/// What a registered density is asked for at one point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Wrt {
-    /// The scaled stiffness $b_i = B_i/B_\mathrm{ref}$.
+enum Quantity {
+    /// [`EnergyDensity::density`].
+    Density,
+    /// [`EnergyDensity::stiffness_derivative`] in $B_i$.
     Stiffness(usize),
-    /// The density's own parameter $c_j$ ([`EnergyDensity::parameters`], SI as its table).
+    /// [`EnergyDensity::parameter_derivative`] in $c_j$.
     Parameter(usize),
-    /// A scale of the solver's units.
-    Scale(SolverScale),
 }
 
-/// Numbers with a derivative in one datum (outer) and the third-order jet in the strains
-/// (inner).
-type Nested = Dual<HyperHyperDual64, f64>;
-
-/// The exact $\partial\tilde W/\partial q$ of the datum `wrt` as a function of the scaled
-/// strain deviations `x` (the inner hyper-hyper-dual numbers): the datum is the derivative
-/// part of a [`Nested`] number carried through the scaling and the density. `None` when the
-/// density does not give it ([`EnergyDensity::parametric_density`]) or the index is out of
-/// range.
-fn scaled_derivative<W: EnergyDensity + ?Sized>(
+/// `q` of the density `w` at `du`, in the number type `D`.
+#[inline]
+fn evaluate<W: EnergyDensity, D: DualNum<f64> + Copy>(
     w: &W,
-    x: [HyperHyperDual64; 3],
-    b: [f64; 3],
-    (r0, bref): (f64, f64),
-    wrt: Wrt,
-) -> Option<HyperHyperDual64> {
-    let seed = |v: f64, on: bool| {
-        Nested::new(
-            HyperHyperDual64::from(v),
-            HyperHyperDual64::from(if on { 1.0 } else { 0.0 }),
-        )
-    };
-    let r0n = seed(r0, wrt == Wrt::Scale(SolverScale::Length));
-    let brefn = seed(bref, wrt == Wrt::Scale(SolverScale::Stiffness));
-    let xs = x.map(|h| Nested::from_re(h) / r0n);
-    let w = match wrt {
-        // R0 enters only through the strains and the prefactor: the plain density serves.
-        Wrt::Scale(SolverScale::Length) => w.density(
-            xs,
-            &Stiffness {
-                b: b.map(|b| b * bref),
-            },
-        ),
-        _ => {
-            let params = w.parameters();
-            if matches!(wrt, Wrt::Stiffness(i) if i >= 3)
-                || matches!(wrt, Wrt::Parameter(j) if j >= params.len())
-            {
-                return None;
+    q: Quantity,
+    du: [D; 3],
+    k: &Stiffness,
+) -> Option<D> {
+    match q {
+        Quantity::Density => Some(w.density(du, k)),
+        Quantity::Stiffness(i) => w.stiffness_derivative(i, du, k),
+        Quantity::Parameter(j) => w.parameter_derivative(j, du, k),
+    }
+}
+
+/// A value of the concrete type `T` as the generic type `D` (`None` unless they are one).
+#[inline]
+fn cast<T: 'static, D: Copy + 'static>(v: T) -> Option<D> {
+    (&v as &dyn Any).downcast_ref::<D>().copied()
+}
+
+/// Declares [`DynDensity`] with one method pair per number type, its blanket
+/// implementation, and the dispatch from a generic number type to those methods.
+macro_rules! monomorphized {
+    ($($eval:ident, $parts:ident: $t:ty;)*) => {
+        /// The object-safe face of an [`EnergyDensity`]: its own code for each number type
+        /// of the pipeline, and its jets for any other. Every `EnergyDensity + 'static` is
+        /// one (blanket implementation).
+        trait DynDensity: Send + Sync {
+            $(
+                /// A quantity of the density in this number type.
+                fn $eval(&self, q: Quantity, du: [$t; 3], k: &Stiffness) -> Option<$t>;
+                /// [`EnergyDensity::parts`] in this number type.
+                fn $parts(&self, du: [$t; 3], k: &Stiffness) -> Vec<$t>;
+            )*
+            /// The jet of a quantity at the real point `du`.
+            fn jet(&self, q: Quantity, du: [f64; 3], k: &Stiffness) -> Option<Jet>;
+            /// The jets of [`EnergyDensity::parts`] at `du`.
+            fn part_jets(&self, du: [f64; 3], k: &Stiffness) -> Vec<Jet>;
+            /// [`EnergyDensity::name`].
+            fn dyn_name(&self) -> String;
+            /// [`EnergyDensity::part_names`].
+            fn dyn_part_names(&self) -> Vec<String>;
+            /// [`EnergyDensity::parameters`].
+            fn dyn_parameters(&self) -> Vec<(String, f64)>;
+            /// Whether the density gives [`EnergyDensity::parametric_density`].
+            fn dyn_parametric(&self) -> bool;
+            /// [`EnergyDensity::parametric_density`] in [`Dual64`] (what [`parametric_gap`]
+            /// needs).
+            fn dyn_parametric_density(
+                &self,
+                du: [Dual64; 3],
+                b: [Dual64; 3],
+                c: &[Dual64],
+            ) -> Option<Dual64>;
+        }
+
+        impl<W: EnergyDensity + 'static> DynDensity for W {
+            $(
+                fn $eval(&self, q: Quantity, du: [$t; 3], k: &Stiffness) -> Option<$t> {
+                    evaluate(self, q, du, k)
+                }
+                fn $parts(&self, du: [$t; 3], k: &Stiffness) -> Vec<$t> {
+                    self.parts(du, k)
+                }
+            )*
+            fn jet(&self, q: Quantity, du: [f64; 3], k: &Stiffness) -> Option<Jet> {
+                jets_of(|x| Some(vec![evaluate(self, q, x, k)?]), du)?
+                    .first()
+                    .copied()
             }
-            let bn: [Nested; 3] =
-                std::array::from_fn(|i| seed(b[i], wrt == Wrt::Stiffness(i)) * brefn);
-            let cn: Vec<Nested> = params
-                .iter()
-                .enumerate()
-                .map(|(j, (_, c))| seed(*c, wrt == Wrt::Parameter(j)))
-                .collect();
-            w.parametric_density(xs, bn, &cn)?
+            fn part_jets(&self, du: [f64; 3], k: &Stiffness) -> Vec<Jet> {
+                jets_of(|x| Some(self.parts(x, k)), du).unwrap_or_default()
+            }
+            fn dyn_name(&self) -> String {
+                self.name()
+            }
+            fn dyn_part_names(&self) -> Vec<String> {
+                self.part_names()
+            }
+            fn dyn_parameters(&self) -> Vec<(String, f64)> {
+                self.parameters()
+            }
+            fn dyn_parametric(&self) -> bool {
+                let c: Vec<f64> = self.parameters().iter().map(|(_, v)| *v).collect();
+                self.parametric_density([0.0; 3], [1.0; 3], &c).is_some()
+            }
+            fn dyn_parametric_density(
+                &self,
+                du: [Dual64; 3],
+                b: [Dual64; 3],
+                c: &[Dual64],
+            ) -> Option<Dual64> {
+                self.parametric_density(du, b, c)
+            }
+        }
+
+        /// `q` at `du` through the density's own code when `D` is one of the pipeline's
+        /// number types; `None` (outer) when it is not.
+        #[inline]
+        fn monomorphic<D: DualNum<f64> + Copy>(
+            w: &dyn DynDensity,
+            q: Quantity,
+            du: [D; 3],
+            k: &Stiffness,
+        ) -> Option<Option<D>> {
+            let any = &du as &dyn Any;
+            $(
+                if let Some(du) = any.downcast_ref::<[$t; 3]>() {
+                    return Some(w.$eval(q, *du, k).and_then(cast));
+                }
+            )*
+            None
+        }
+
+        /// [`EnergyDensity::parts`] through the density's own code when `D` is one of the
+        /// pipeline's number types.
+        fn monomorphic_parts<D: DualNum<f64> + Copy>(
+            w: &dyn DynDensity,
+            du: [D; 3],
+            k: &Stiffness,
+        ) -> Option<Vec<D>> {
+            let any = &du as &dyn Any;
+            $(
+                if let Some(du) = any.downcast_ref::<[$t; 3]>() {
+                    return w.$parts(*du, k).into_iter().map(cast).collect();
+                }
+            )*
+            None
         }
     };
-    Some((w * r0n * r0n / brefn).eps)
 }
 
-/// The object-safe face of an [`EnergyDensity`]: its jets at a real point. Every
-/// `EnergyDensity + 'static` is one (blanket implementation); a user never implements it.
-pub trait DynDensity: Send + Sync {
-    /// The jet of $W$ at `du` (SI units, like the density).
-    fn jet(&self, du: [f64; 3], k: &Stiffness) -> Jet;
-    /// The jets of [`EnergyDensity::parts`] at `du`.
-    fn part_jets(&self, du: [f64; 3], k: &Stiffness) -> Vec<Jet>;
-    /// [`EnergyDensity::name`].
-    fn dyn_name(&self) -> String;
-    /// [`EnergyDensity::part_names`].
-    fn dyn_part_names(&self) -> Vec<String>;
-    /// [`EnergyDensity::parameters`].
-    fn dyn_parameters(&self) -> Vec<(String, f64)>;
-    /// Whether the density gives [`EnergyDensity::parametric_density`].
-    fn dyn_parametric(&self) -> bool;
-    /// The jet in the *scaled* strain deviations, at the scaled point `du`, of
-    /// $\partial\tilde W/\partial q$ for the datum `wrt` of the scaled density
-    /// $\tilde W = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref}, c)\\,R_0^2/B_\mathrm{ref}$
-    /// with the scaled stiffnesses `b` and the scales $(R_0, B_\mathrm{ref})$: exact, a
-    /// dual number in $q$ around hyper-hyper-dual numbers in the strains. `None`: not
-    /// available (a datum other than $R_0$ needs [`EnergyDensity::parametric_density`]).
-    fn derivative_jet(
-        &self,
-        du: [f64; 3],
-        b: [f64; 3],
-        scales: (f64, f64),
-        wrt: Wrt,
-    ) -> Option<Jet>;
-    /// The largest relative disagreement between [`EnergyDensity::parametric_density`] at
-    /// the density's own stiffnesses and parameters and [`EnergyDensity::density`] (value
-    /// and gradient) at the SI point `du`; `None` without a parametric density.
-    fn parametric_mismatch(&self, du: [f64; 3], k: &Stiffness) -> Option<f64>;
+monomorphized! {
+    eval_f64, parts_f64: f64;
+    eval_dual, parts_dual: Dual64;
+    eval_hyper, parts_hyper: HyperDual64;
+    eval_hyper3, parts_hyper3: HyperHyperDual64;
+    eval_second3, parts_second3: Dual2SVec64<3>;
+    eval_second5, parts_second5: Dual2SVec64<5>;
+    eval_nested_f64, parts_nested_f64: Dual<f64, f64>;
+    eval_nested_dual, parts_nested_dual: Dual<Dual64, f64>;
+    eval_nested_hyper, parts_nested_hyper: Dual<HyperDual64, f64>;
 }
 
-impl<W: EnergyDensity + 'static> DynDensity for W {
-    fn jet(&self, du: [f64; 3], k: &Stiffness) -> Jet {
-        jets(|x| vec![self.density(x, k)], du)[0]
-    }
-    fn part_jets(&self, du: [f64; 3], k: &Stiffness) -> Vec<Jet> {
-        jets(|x| self.parts(x, k), du)
-    }
-    fn dyn_name(&self) -> String {
-        self.name()
-    }
-    fn dyn_part_names(&self) -> Vec<String> {
-        self.part_names()
-    }
-    fn dyn_parameters(&self) -> Vec<(String, f64)> {
-        self.parameters()
-    }
-    fn dyn_parametric(&self) -> bool {
-        let c: Vec<f64> = self.parameters().iter().map(|(_, v)| *v).collect();
-        self.parametric_density([0.0; 3], [1.0; 3], &c).is_some()
-    }
-    fn derivative_jet(
-        &self,
-        du: [f64; 3],
-        b: [f64; 3],
-        scales: (f64, f64),
-        wrt: Wrt,
-    ) -> Option<Jet> {
-        jets_of(
-            |x| Some(vec![scaled_derivative(self, x, b, scales, wrt)?]),
-            du,
-        )
-        .and_then(|v| v.first().copied())
-    }
-    fn parametric_mismatch(&self, du: [f64; 3], k: &Stiffness) -> Option<f64> {
-        crate::check::parametric_gap(self, k, &[du])
+/// $|a - b|$ relative to the larger of $|a|$, $|b|$ (0 when both are 0, ∞ with a NaN).
+pub(crate) fn relative_gap(a: f64, b: f64) -> f64 {
+    let d = (a - b).abs() / a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+    if d.is_nan() {
+        f64::INFINITY
+    } else {
+        d
     }
 }
 
-/// A registered density, built from its scene table, in the solver's units: the
-/// [`crate::model::energy::Builtin::Custom`] variant. See the module docs for how it evaluates.
+/// The largest relative gap, over `points`, between [`EnergyDensity::parametric_density`]
+/// at the stiffnesses `k` and the density's own parameters and [`EnergyDensity::density`],
+/// in value and gradient ([`Dual64`]); `None` when the density gives no parametric form.
+pub fn parametric_gap<W: EnergyDensity + ?Sized>(
+    w: &W,
+    k: &Stiffness,
+    points: &[[f64; 3]],
+) -> Option<f64> {
+    let c: Vec<Dual64> = w
+        .parameters()
+        .iter()
+        .map(|(_, v)| Dual64::from(*v))
+        .collect();
+    let mut worst = 0.0f64;
+    for du in points {
+        for i in 0..3 {
+            let x: [Dual64; 3] = std::array::from_fn(|a| {
+                let d = Dual64::from(du[a]);
+                if a == i {
+                    d.derivative()
+                } else {
+                    d
+                }
+            });
+            let pw = w.parametric_density(x, k.b.map(Dual64::from), &c)?;
+            let d = w.density(x, k);
+            worst = worst
+                .max(relative_gap(pw.re, d.re))
+                .max(relative_gap(pw.eps, d.eps));
+        }
+    }
+    Some(worst)
+}
+
+/// A registered density, built from its scene table, in SI units: the
+/// [`Builtin::Custom`] variant. See the module docs for how it evaluates.
 #[derive(Clone)]
 pub struct Custom {
     name: String,
     table: toml::Table,
     inner: Arc<dyn DynDensity>,
-    /// $R_0$ (m) and $B_\mathrm{ref}$ (N m²); `None` until [`Custom::scaled`].
-    scales: Option<(f64, f64)>,
 }
 
 impl Custom {
@@ -288,82 +336,53 @@ impl Custom {
     pub fn table(&self) -> &toml::Table {
         &self.table
     }
-    /// The same density in the solver's units of `scales`.
-    pub fn scaled(&self, scales: &Scales) -> Custom {
-        Custom {
-            scales: Some((scales.length, scales.stiffness)),
-            ..self.clone()
-        }
-    }
-    fn scales(&self) -> (f64, f64) {
-        self.scales.unwrap_or((1.0, 1.0))
-    }
     /// Whether the registered density gives [`EnergyDensity::parametric_density`] (the
     /// opt-in to the sensitivities in the fiber keys and its own parameters).
     pub fn parametric(&self) -> bool {
         self.inner.dyn_parametric()
     }
-    /// The largest relative disagreement, over the SI points `points` (strain deviations in
-    /// 1/m) at the SI stiffnesses `k`, between the registered density's
-    /// [`EnergyDensity::parametric_density`] at its own stiffnesses and parameters and its
-    /// [`EnergyDensity::density`], in value and gradient; `None` without a parametric
-    /// density.
-    pub fn parametric_mismatch(&self, points: &[[f64; 3]], k: &Stiffness) -> Option<f64> {
-        points.iter().try_fold(0.0f64, |m, p| {
-            Some(m.max(self.inner.parametric_mismatch(*p, k)?))
-        })
-    }
-    /// The exact derivative of the scaled density in the datum `wrt`, as the Taylor
-    /// polynomial of its jet ([`DynDensity::derivative_jet`]) in the scaled strains.
-    fn derivative<D: DualNum<f64> + Copy>(&self, wrt: Wrt, du: [D; 3], k: &Stiffness) -> Option<D> {
-        let x = du.map(|d| d.re());
-        let h = du.map(|d| d - D::from(d.re()));
-        Some(
-            self.inner
-                .derivative_jet(x, k.b, self.scales(), wrt)?
-                .taylor(h),
-        )
-    }
-    /// The SI point, SI stiffness and scaled offsets of a scaled strain deviation.
-    fn si<D: DualNum<f64> + Copy>(
+    /// `q` at `du`: the density's own code in a pipeline number type, else the Taylor
+    /// polynomial of its jet (exact to the third order).
+    #[inline]
+    fn quantity<D: DualNum<f64> + Copy>(
         &self,
+        q: Quantity,
         du: [D; 3],
         k: &Stiffness,
-    ) -> ([f64; 3], Stiffness, [D; 3]) {
-        let (r0, bref) = self.scales();
-        let x = du.map(|d| d.re() / r0);
-        let h = du.map(|d| (d - D::from(d.re())) * (1.0 / r0));
-        (
-            x,
-            Stiffness {
-                b: k.b.map(|b| b * bref),
-            },
-            h,
-        )
+    ) -> Option<D> {
+        if let Some(v) = monomorphic(&*self.inner, q, du, k) {
+            return v;
+        }
+        let (x, h) = split(du);
+        Some(self.inner.jet(q, x, k)?.taylor(h))
     }
+}
+
+/// The real point and the offsets (zero real parts) of a strain deviation.
+fn split<D: DualNum<f64> + Copy>(du: [D; 3]) -> ([f64; 3], [D; 3]) {
+    (du.map(|d| d.re()), du.map(|d| d - D::from(d.re())))
 }
 
 impl fmt::Debug for Custom {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "Custom({:?}, {}, {:?})",
-            self.name, self.table, self.scales
-        )
+        write!(f, "Custom({:?}, {})", self.name, self.table)
     }
 }
 
 impl PartialEq for Custom {
     fn eq(&self, other: &Self) -> bool {
-        self.name == other.name && self.table == other.table && self.scales == other.scales
+        self.name == other.name && self.table == other.table
     }
 }
 
 impl EnergyDensity for Custom {
+    #[inline]
     fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
-        let (r0, bref) = self.scales();
-        let (x, ksi, h) = self.si(du, k);
-        self.inner.jet(x, &ksi).taylor(h) * (r0 * r0 / bref)
+        match self.quantity(Quantity::Density, du, k) {
+            Some(w) => w,
+            // The density is always available: the jet of a plain evaluation.
+            None => D::from(f64::NAN),
+        }
     }
     fn name(&self) -> String {
         self.inner.dyn_name()
@@ -372,47 +391,125 @@ impl EnergyDensity for Custom {
         self.inner.dyn_part_names()
     }
     fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
-        let (r0, bref) = self.scales();
-        let (x, ksi, h) = self.si(du, k);
+        if let Some(p) = monomorphic_parts(&*self.inner, du, k) {
+            return p;
+        }
+        let (x, h) = split(du);
         self.inner
-            .part_jets(x, &ksi)
+            .part_jets(x, k)
             .iter()
-            .map(|j| j.taylor(h) * (r0 * r0 / bref))
+            .map(|j| j.taylor(h))
             .collect()
     }
-    /// $\partial\tilde W/\partial b_i$ of the scaled density (needs the registered
-    /// density's [`EnergyDensity::parametric_density`]).
     fn stiffness_derivative<D: DualNum<f64> + Copy>(
         &self,
         i: usize,
         du: [D; 3],
         k: &Stiffness,
     ) -> Option<D> {
-        self.derivative(Wrt::Stiffness(i), du, k)
+        self.quantity(Quantity::Stiffness(i), du, k)
     }
-    /// $\partial\tilde W/\partial c_j$ in the registered density's own (SI) parameter $c_j$
-    /// (needs its [`EnergyDensity::parametric_density`]).
     fn parameter_derivative<D: DualNum<f64> + Copy>(
         &self,
         j: usize,
         du: [D; 3],
         k: &Stiffness,
     ) -> Option<D> {
-        self.derivative(Wrt::Parameter(j), du, k)
-    }
-    /// $\partial\tilde W/\partial R_0$ (any registered density) and
-    /// $\partial\tilde W/\partial B_\mathrm{ref}$ (needs its
-    /// [`EnergyDensity::parametric_density`]).
-    fn scale_derivative<D: DualNum<f64> + Copy>(
-        &self,
-        s: SolverScale,
-        du: [D; 3],
-        k: &Stiffness,
-    ) -> Option<D> {
-        self.derivative(Wrt::Scale(s), du, k)
+        self.quantity(Quantity::Parameter(j), du, k)
     }
     fn parameters(&self) -> Vec<(String, f64)> {
         self.inner.dyn_parameters()
+    }
+    /// The registered density's own parametric form in [`Dual64`] (the check of its
+    /// contract); `None` in other number types.
+    fn parametric_density<D: DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        b: [D; 3],
+        c: &[D],
+    ) -> Option<D> {
+        let du = *(&du as &dyn Any).downcast_ref::<[Dual64; 3]>()?;
+        let b = *(&b as &dyn Any).downcast_ref::<[Dual64; 3]>()?;
+        let c: Vec<Dual64> = c.iter().map(|v| cast(*v)).collect::<Option<_>>()?;
+        cast(self.inner.dyn_parametric_density(du, b, &c)?)
+    }
+}
+
+/// The density the pipeline runs a scene with (`[model] energy`), in SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Builtin {
+    /// `energy = "quadratic"`: the paper's density.
+    Quadratic(Quadratic),
+    /// `energy = "superquadratic"`, with the coefficients of `[model.superquadratic]`.
+    Superquadratic(Superquadratic),
+    /// `energy = "<name>"` of a density registered by name ([`Registry`]), with the
+    /// parameters of `[model.<name>]`.
+    Custom(Custom),
+}
+
+impl Builtin {
+    /// The name a scene gives it by (`[model] energy`): `"quadratic"`, `"superquadratic"`
+    /// or the registered name; the prefix of its sensitivity keys `model.<name>.<parameter>`.
+    pub fn registered_name(&self) -> &str {
+        match self {
+            Builtin::Quadratic(_) => BUILTIN_NAMES[0],
+            Builtin::Superquadratic(_) => BUILTIN_NAMES[1],
+            Builtin::Custom(c) => c.registered_name(),
+        }
+    }
+}
+
+/// Forwards a method call to the variant's density.
+macro_rules! forward {
+    ($self:ident, $w:ident => $call:expr) => {
+        match $self {
+            Builtin::Quadratic($w) => $call,
+            Builtin::Superquadratic($w) => $call,
+            Builtin::Custom($w) => $call,
+        }
+    };
+}
+
+impl EnergyDensity for Builtin {
+    #[inline]
+    fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+        forward!(self, w => w.density(du, k))
+    }
+    fn name(&self) -> String {
+        forward!(self, w => w.name())
+    }
+    fn part_names(&self) -> Vec<String> {
+        forward!(self, w => w.part_names())
+    }
+    fn parts<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> Vec<D> {
+        forward!(self, w => w.parts(du, k))
+    }
+    fn stiffness_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        i: usize,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> Option<D> {
+        forward!(self, w => w.stiffness_derivative(i, du, k))
+    }
+    fn parameter_derivative<D: DualNum<f64> + Copy>(
+        &self,
+        j: usize,
+        du: [D; 3],
+        k: &Stiffness,
+    ) -> Option<D> {
+        forward!(self, w => w.parameter_derivative(j, du, k))
+    }
+    fn parameters(&self) -> Vec<(String, f64)> {
+        forward!(self, w => w.parameters())
+    }
+    fn parametric_density<D: DualNum<f64> + Copy>(
+        &self,
+        du: [D; 3],
+        b: [D; 3],
+        c: &[D],
+    ) -> Option<D> {
+        forward!(self, w => w.parametric_density(du, b, c))
     }
 }
 
@@ -455,8 +552,6 @@ impl fmt::Debug for Registry {
             .finish()
     }
 }
-
-static INSTALLED: RwLock<Option<Registry>> = RwLock::new(None);
 
 impl Registry {
     /// A registry with the built-in densities only.
@@ -512,9 +607,8 @@ impl Registry {
         v
     }
 
-    /// Build registered density `name` from its table (in SI units, unscaled until
-    /// [`Custom::scaled`]). Errors name the field: an unknown name lists the registered
-    /// ones.
+    /// Build registered density `name` from its table (in SI units). Errors name the
+    /// field: an unknown name lists the registered ones.
     pub fn build(&self, name: &str, table: &toml::Table) -> Result<Custom> {
         let Some(b) = self.entries.get(name) else {
             let list: Vec<String> = self.names().iter().map(|n| format!("\"{n}\"")).collect();
@@ -530,24 +624,6 @@ impl Registry {
             name: name.to_string(),
             table: table.clone(),
             inner: b(table)?,
-            scales: None,
         })
-    }
-
-    /// Make this the registry that [`crate::Scene::resolve`] consults, for the whole
-    /// process (what [`crate::cli::main_with`] does). Replaces an earlier one.
-    pub fn install(self) {
-        match INSTALLED.write() {
-            Ok(mut g) => *g = Some(self),
-            Err(p) => *p.into_inner() = Some(self),
-        }
-    }
-
-    /// A copy of the installed registry (the built-ins only when none was installed).
-    pub fn installed() -> Registry {
-        match INSTALLED.read() {
-            Ok(g) => g.clone().unwrap_or_default(),
-            Err(p) => p.into_inner().clone().unwrap_or_default(),
-        }
     }
 }

@@ -2,10 +2,12 @@
 //! $dF/dp$ in N per unit of the key (`[output] sensitivities`, the `path.csv` columns
 //! `dforce_d_<key>`).
 //!
-//! A key $p$ moves the SI data of the scene ([`Inputs`]: $R_0$, $H_0$, $N_f$, $B_i$,
-//! $C_i$); they enter the force as $F = S\\,\tilde F(q)$ with the force scale
-//! $S = N_f B_1/R_0^2$ and the scaled data $q$ = ($\tilde H_0 = H_0/R_0$, the level's
-//! $\tilde\delta = \delta/R_0$, $b_i = B_i/B_1$, $c_i = C_i/(B_1R_0^2)$). So
+//! A key $p$ moves the SI data of the scene ([`Inputs`]: $R_0$, $H_0$, $N_f$, $B_i$, the
+//! density's own parameters $c_j$); they enter the force as $F = S\\,\tilde F(q)$ with the
+//! force scale $S = N_f B_1/R_0^2$ and the data $q$ of the scaled problem: $\tilde H_0 =
+//! H_0/R_0$, the level's $\tilde\delta = \delta/R_0$, $b_i = B_i/B_1$, and the scales
+//! $R_0$, $B_\mathrm{ref} = B_1$ and parameters $c_j$ at which the density, written in SI
+//! units, is evaluated ([`crate::model::scaled::Scaled`]). So
 //! $$\frac{dF}{dp} = \frac{dS}{dp}\tilde F + S\sum_j \frac{\partial\tilde F}{\partial q_j}\frac{dq_j}{dp},$$
 //! with $dS/dp$ and $dq_j/dp$ from a [`Dual64`] carrying $p$ through the same code that
 //! scales the scene ([`Inputs::scaled`], [`section_stiffness`]), and
@@ -23,16 +25,16 @@
 //! kinematics, the θ coefficients the ends fix to θ0, and the θ bounds when they are the
 //! defaults (θmin = 90° − θ0, θmax = θ0), with the coefficients held on them.
 //!
-//! A registered density ([`crate::model::registry`]) is written in SI units and scaled by
-//! the library, $\tilde W(\Delta\tilde u) = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref},
-//! c)\\,R_0^2/B_\mathrm{ref}$, so its scaled form depends on the scales too: a key's chain
-//! ([`Chain::of_registered`]) adds $dR_0/dp$ and $dB_\mathrm{ref}/dp$
-//! ([`Datum::Scale`]) and, for its own parameter `model.<name>.<key>` (SI, as its table),
-//! $dc_j/dp = 1$ ([`Datum::Density`]). The $\partial\tilde W/\partial q$ come from a
-//! dual number in $q$ around hyper-hyper-dual numbers in the strains, through the same
-//! scaling ([`crate::model::registry::DynDensity::derivative_jet`]). $R_0$ needs only the
-//! density itself (`mesh.radius_mm` works with any registered density); the stiffnesses,
-//! $B_\mathrm{ref}$ and the own parameters need the density's
+//! Every density is written in SI units and scaled once by the library,
+//! $\tilde W(\Delta\tilde u) = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref}, c)\\,R_0^2/B_\mathrm{ref}$,
+//! so the scaled problem depends on the scales too: a key's chain ([`Chain::of`]) holds
+//! $dR_0/dp$ and $dB_\mathrm{ref}/dp$ ([`Datum::Scale`]) and, for the density's own
+//! parameter `model.<name>.<key>` (SI, as its table; `quartic_nm4[j]` of the
+//! superquadratic), $dc_j/dp = 1$ ([`Datum::Density`]). For the quadratic density the scale
+//! derivatives vanish (it is homogeneous in the units). $R_0$ needs only the density
+//! itself (`mesh.radius_mm` works with any registered density); the stiffnesses,
+//! $B_\mathrm{ref}$ and the own parameters need $\partial W/\partial B_i$ and
+//! $\partial W/\partial c_j$, which a registered density gives through its
 //! [`crate::EnergyDensity::parametric_density`] and [`crate::EnergyDensity::parameters`].
 //!
 //! A held pressure (`loading.pressure_kpa` under displacement control) adds $-\tilde p\tilde V$
@@ -263,41 +265,25 @@ pub struct Chain {
 }
 
 impl Chain {
-    /// The chain of one key from its seeded [`Inputs`].
-    pub fn of(seeded: &Inputs<Dual64>) -> Chain {
+    /// The chain of one key from its seeded [`Inputs`]: the scaled data $\tilde H_0$,
+    /// $\tilde\delta$, $b_i$ it moves, the scales $R_0$ (`radius`) and
+    /// $B_\mathrm{ref} = B_1$ (`stiffness[0]`, as [`crate::run::simulation::scales_of`]) at
+    /// which the density (SI units) is evaluated, and, when the key is the density's own
+    /// parameter `parameter` (SI, as `[model.<name>]` gives it), that parameter with
+    /// $dc_j/dp = 1$.
+    pub fn of(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
         let d = seeded.scaled();
         let mut data = Vec::new();
-        let mut push = |datum, v: Dual64| {
-            if v.eps != 0.0 {
-                data.push((datum, v.eps));
-            }
-        };
-        push(Datum::Height, d.height);
-        push(Datum::Displacement, seeded.scaled_length(1.0));
-        for i in 0..3 {
-            push(Datum::Stiffness(i), d.stiffness[i]);
-        }
-        for j in 0..3 {
-            push(Datum::Density(j), d.quartic[j]);
-        }
-        Chain {
-            force_scale: (d.force.re, d.force.eps),
-            data,
-        }
-    }
-
-    /// The chain of one key with a registered density, from its seeded [`Inputs`]: the
-    /// data of [`Chain::of`] and the scales $R_0$ (`radius`) and $B_\mathrm{ref} = B_1$
-    /// (`stiffness[0]`, as [`crate::run::simulation::scales_of`]) at which the density is
-    /// evaluated, and, when the key is its own parameter `parameter` (SI, as its table),
-    /// that parameter with $dc_j/dp = 1$.
-    pub fn of_registered(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
-        let mut chain = Chain::of(seeded);
         let mut push = |datum, v: f64| {
             if v != 0.0 {
-                chain.data.push((datum, v));
+                data.push((datum, v));
             }
         };
+        push(Datum::Height, d.height.eps);
+        push(Datum::Displacement, seeded.scaled_length(1.0).eps);
+        for i in 0..3 {
+            push(Datum::Stiffness(i), d.stiffness[i].eps);
+        }
         push(Datum::Scale(SolverScale::Length), seeded.radius.eps);
         push(
             Datum::Scale(SolverScale::Stiffness),
@@ -306,7 +292,10 @@ impl Chain {
         if let Some(j) = parameter {
             push(Datum::Density(j), 1.0);
         }
-        chain
+        Chain {
+            force_scale: (d.force.re, d.force.eps),
+            data,
+        }
     }
 
     /// This chain under the held pressure `pressure` (Pa) of a displacement-controlled

@@ -7,7 +7,9 @@ use crate::assembly::BraidProblem;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
 use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
-use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
+use crate::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use crate::model::registry::Builtin;
+use crate::model::scaled::Scaled;
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
 use crate::path::arclength::{
@@ -27,11 +29,14 @@ use std::time::Instant;
 
 /// A ready-to-run simulation: a resolved scene, its scales, the scaled problem and the
 /// solver settings. [`Simulation::run`] is the one pipeline from there to a [`RunResult`].
+///
+/// `W` is the density in SI units; the problem holds it once, in the solver's units
+/// ([`Scaled`]).
 #[derive(Clone, Debug)]
 pub struct Simulation<W = Builtin> {
     scene: Resolved,
     scales: Scales,
-    problem: BraidProblem<W>,
+    problem: BraidProblem<Scaled<W>>,
     settings: Settings,
     /// The reachable height range, computed at most once.
     reach: OnceLock<HeightRange>,
@@ -72,8 +77,8 @@ impl<W> Simulation<W> {
     pub fn scales(&self) -> &Scales {
         &self.scales
     }
-    /// The scaled discrete problem.
-    pub fn problem(&self) -> &BraidProblem<W> {
+    /// The scaled discrete problem (its density is `W` in the solver's units).
+    pub fn problem(&self) -> &BraidProblem<Scaled<W>> {
         &self.problem
     }
     /// The solver settings (scaled tolerances).
@@ -91,19 +96,12 @@ pub(crate) const FOLDING: &str = "the equilibrium's end layer is folding flat";
 pub(crate) const SMALLER_STEPS: &str = "in smaller steps from the last solved level";
 
 impl Simulation<Builtin> {
-    /// Build the problem of a resolved scene with its built-in density.
+    /// Build the problem of a resolved scene with the density it names (`[model] energy`).
     pub fn new(scene: &Resolved) -> Result<Self> {
-        let scales = scales_of(scene);
-        let density = match scene.quartic {
-            None if scene.custom.is_some() => scene
-                .custom
-                .as_ref()
-                .map(|c| Builtin::Custom(c.scaled(&scales)))
-                .unwrap_or(Builtin::Quadratic(Quadratic)),
-            None => Builtin::Quadratic(Quadratic),
-            Some(_) => Builtin::Superquadratic(Superquadratic {
-                c: inputs_of(scene).scaled().quartic,
-            }),
+        let density = match (&scene.custom, scene.quartic) {
+            (Some(c), _) => Builtin::Custom(c.clone()),
+            (None, Some(c)) => Builtin::Superquadratic(Superquadratic { c }),
+            (None, None) => Builtin::Quadratic(Quadratic),
         };
         Simulation::with_density(scene, density)
     }
@@ -120,6 +118,16 @@ pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
     }
 }
 
+/// The name of a scene's density (`[model] energy`): the prefix of the sensitivity keys of
+/// its own parameters, `model.<name>.<parameter>`.
+pub fn energy_name(scene: &Resolved) -> String {
+    match (&scene.custom, scene.quartic) {
+        (Some(c), _) => c.registered_name().to_string(),
+        (None, Some(_)) => "superquadratic".into(),
+        (None, None) => "quadratic".into(),
+    }
+}
+
 /// The scales of a scene: R0, B1, Nf.
 pub fn scales_of(scene: &Resolved) -> Scales {
     Scales {
@@ -129,8 +137,10 @@ pub fn scales_of(scene: &Resolved) -> Scales {
     }
 }
 
-impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
-    /// Build the problem of a scene with a user-supplied density (in scaled units).
+impl<W: EnergyDensity> Simulation<W> {
+    /// Build the problem of a scene with a user-supplied density, written in SI units
+    /// (Δuᵢ in 1/m, Bᵢ in N m², W in J/m; [`crate::model::energy`]) like the built-in
+    /// ones: the problem holds it in the solver's units of the scene ([`Scaled`]).
     pub fn with_density(scene: &Resolved, density: W) -> Result<Self> {
         let scales = scales_of(scene);
         let data = inputs_of(scene).scaled();
@@ -148,7 +158,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         let problem = BraidProblem::new(
             reference,
             Stiffness { b },
-            density,
+            Scaled::new(density, &scales),
             disc,
             (scene.theta_min, scene.theta_max),
         )?
@@ -374,9 +384,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         keys: &[String],
         pt: &PathPoint,
     ) -> Result<Vec<f64>> {
-        use crate::model::energy::EnergyDensity;
         use crate::run::sensitivities::{registered_parameter, seeded, Chain};
         let inputs = inputs_of(&self.scene);
+        let energy = energy_name(&self.scene);
         let chains: Vec<Chain> = keys
             .iter()
             .map(|k| match k.as_str() {
@@ -385,15 +395,14 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 }
                 _ => {
                     let seeded = seeded(&inputs, self.scene.section, k);
-                    let chain = match &self.scene.custom {
-                        Some(c) => {
-                            let names: Vec<String> =
-                                c.parameters().into_iter().map(|(n, _)| n).collect();
-                            let own = registered_parameter(k, c.registered_name(), &names);
-                            Chain::of_registered(&seeded, own)
-                        }
-                        None => Chain::of(&seeded),
-                    };
+                    let names: Vec<String> = problem
+                        .density
+                        .parameters()
+                        .into_iter()
+                        .map(|(n, _)| n)
+                        .collect();
+                    let own = registered_parameter(k, &energy, &names);
+                    let chain = Chain::of(&seeded, own);
                     match problem.pressure {
                         Some(_) => chain.with_pressure(&seeded, self.scene.pressure),
                         None => chain,

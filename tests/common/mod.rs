@@ -4,7 +4,7 @@
 use braidmesh::assembly::BraidProblem;
 use braidmesh::discretization::{Ends, PhiMode};
 use braidmesh::io::scene::Scene;
-use braidmesh::model::energy::Builtin;
+use braidmesh::Builtin;
 use braidmesh::run::simulation::Simulation;
 
 pub const PAPER: &str = include_str!("../../paper_cases/paper-darboux-clamped.toml");
