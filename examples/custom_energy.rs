@@ -2,7 +2,10 @@
 //!
 //! W below stiffens the bending about d2 (the one that dominates the plateau) with a
 //! log-type law, W₂ = B₂ ε² (cosh(Δu₂/ε) − 1), which is ½ B₂ Δu₂² for small strains. The
-//! density is written once, generic over dual numbers: braidmesh differentiates it exactly.
+//! density is written once, generic over dual numbers, in SI units (Δuᵢ and ε in 1/m, Bᵢ
+//! in N m², W in J/m), as every density is, whether handed to `Simulation::with_density`
+//! or registered by name (`examples/custom_cli.rs`): braidmesh scales it and
+//! differentiates it exactly.
 //! The example runs the paper's case (Darboux hypothesis, clamped ends) with it, compares
 //! with the paper's quadratic W, and checks the AD derivatives against finite differences.
 //!
@@ -11,8 +14,9 @@
 use braidmesh::{EnergyDensity, Scene, Simulation, Stiffness, PAPER_CASE};
 use num_dual::DualNum;
 
-/// W = ½ B₁ Δu₁² + B₂ ε² (cosh(Δu₂/ε) − 1) + ½ B₃ Δu₃² (scaled units: strains × R0).
+/// W = ½ B₁ Δu₁² + B₂ ε² (cosh(Δu₂/ε) − 1) + ½ B₃ Δu₃² (SI: ε in 1/m).
 struct CoshBending {
+    /// ε (1/m): the bending strain where the stiffening sets in.
     eps: f64,
 }
 
@@ -23,13 +27,14 @@ impl EnergyDensity for CoshBending {
         (du[0] * du[0] * k.b[0] + du[2] * du[2] * k.b[2]) * 0.5 + bend2
     }
     fn name(&self) -> String {
-        format!("cosh bending (ε = {})", self.eps)
+        format!("cosh bending (ε = {} 1/m)", self.eps)
     }
 }
 
 fn main() -> braidmesh::Result<()> {
     let scene = Scene::from_toml(PAPER_CASE, "paper case")?.resolve()?;
-    let custom = Simulation::with_density(&scene, CoshBending { eps: 0.5 })?;
+    // ε = 125 1/m: half the inverse radius R0 = 4 mm of the paper case.
+    let custom = Simulation::with_density(&scene, CoshBending { eps: 125.0 })?;
     let paper = Simulation::new(&scene)?;
     println!("{}", custom.describe());
 

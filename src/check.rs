@@ -634,7 +634,7 @@ fn parametric_condition(gap: f64) -> Condition {
 pub struct DensityReport {
     /// The density's name.
     pub name: String,
-    /// The strain deviations Δu checked (scaled units), the first one 0.
+    /// The strain deviations Δu checked (in the density's units), the first one 0.
     pub points: Vec<[f64; 3]>,
     /// W(0) = 0, ∇W(0) = 0, the Hessian at 0 symmetric and positive definite, and the
     /// energy parts summing to W at every point.
@@ -747,8 +747,11 @@ pub fn sample_strains() -> Vec<[f64; 3]> {
     out
 }
 
-/// The density's contract and its derivatives up to the third at Δu = 0 and at `points`
-/// (strain deviations in scaled units), with the default step and tolerance.
+/// The density's contract and its derivatives up to the third at Δu = 0 and at `points`,
+/// with the default step and tolerance. The strain deviations and the stiffnesses `k` are
+/// in the density's units: the solver's for the density of a problem (`p.density`, a
+/// [`crate::model::scaled::Scaled`] view; [`sample_strains`] are of that size), SI for a
+/// density as written (Δu in 1/m, `k` in N m²).
 pub fn density<W: EnergyDensity>(w: &W, k: &Stiffness, points: &[[f64; 3]]) -> DensityReport {
     density_with(w, k, points, DEFAULT_STEP, Tolerance::default())
 }

@@ -197,31 +197,12 @@ impl Scene {
     /// scene file would be: an unknown key or a value of the wrong type raises
     /// ``SceneError`` and leaves the scene unchanged. Ranges are checked when it runs.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let parts: Vec<&str> = key.split('.').collect();
-        if parts.iter().any(|p| p.is_empty()) {
-            return Err(SceneError::new_err(format!(
-                "scene key `{key}`: is not a dotted scene key such as `fiber.diameter_mm`"
-            )));
-        }
-        let mut t = self.table()?;
-        let mut cur = &mut t;
-        for p in &parts[..parts.len() - 1] {
-            let entry = cur
-                .entry(p.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            cur = entry.as_table_mut().ok_or_else(|| {
-                SceneError::new_err(format!("scene key `{key}`: `{p}` is not a table"))
-            })?;
-        }
-        let last = parts[parts.len() - 1].to_string();
+        // The library's `Scene::set` / `Scene::unset` (an error leaves the scene unchanged).
         if value.is_none() {
-            cur.remove(&last);
+            self.inner.unset(key).map_err(py_err)
         } else {
-            cur.insert(last, py_to_toml(key, value)?);
+            self.inner.set(key, py_to_toml(key, value)?).map_err(py_err)
         }
-        let text = toml::to_string(&t).map_err(|e| SceneError::new_err(e.to_string()))?;
-        self.inner = braidmesh::Scene::from_toml(&text, &self.origin).map_err(py_err)?;
-        Ok(())
     }
 
     /// The scene as TOML text (the keys it sets and the defaulted tables).

@@ -275,7 +275,7 @@ impl Sweep {
     pub fn point_hash(&self, index: usize) -> String {
         let scene = self
             .scene(index)
-            .and_then(|s| s.with_defaults())
+            .and_then(|s| Ok(s.with_defaults_of(&s.resolve_with(&self.registry)?)))
             .map(|s| s.to_toml())
             .unwrap_or_else(|e| format!("invalid: {e}"));
         let text = format!(

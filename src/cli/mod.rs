@@ -114,7 +114,7 @@ pub fn run_command(
         failure_level: None,
         reach: None,
     };
-    folder.begin(scene, meta.clone())?;
+    folder.begin(&scene.with_defaults_of(&resolved), meta.clone())?;
     say!("scene `{}`: {}", resolved.name(), sim.describe());
     say!(
         "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",

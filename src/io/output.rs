@@ -284,12 +284,13 @@ pub fn path_csv(result: &RunResult) -> Result<String> {
 }
 
 /// Write the result folder of a run into `dir` (which [`prepare_dir`] made ready):
-/// `scene.toml` (the scene with every default written out), `path.csv`, `profiles.csv`,
+/// `scene.toml` (`scene`, which should be the run's scene with every default written out,
+/// [`Scene::with_defaults_of`]), `path.csv`, `profiles.csv`,
 /// `metrics.json` (when the run has metrics) and `run.toml`, each atomically, after
 /// removing the run files of an earlier run. The numeric tables are checked first: a
 /// non-finite value is an error and nothing is replaced.
 pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
-    let scene_text = toml_text(&scene.with_defaults()?)?;
+    let scene_text = toml_text(scene)?;
     let path = path_csv(result)?;
     ensure_finite_csv("path.csv", &path)?;
     let points: Vec<&ProfilePoint> = result.profiles.iter().flat_map(|p| &p.points).collect();

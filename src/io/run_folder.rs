@@ -249,15 +249,12 @@ impl RunFolder {
         &self.work
     }
 
-    /// Start the run: write `scene.toml`, a `run.toml` with `status = "running"` and the
-    /// header of `path.csv` into the working folder. `meta` describes the run (its
-    /// `levels_solved` and timings are updated as levels arrive).
+    /// Start the run: write `scene.toml` (`scene`, which should be the run's scene with
+    /// every default written out, [`Scene::with_defaults_of`]), a `run.toml` with
+    /// `status = "running"` and the header of `path.csv` into the working folder. `meta`
+    /// describes the run (its `levels_solved` and timings are updated as levels arrive).
     pub fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
-        write_file(
-            &self.work,
-            "scene.toml",
-            &toml_text(&scene.with_defaults()?)?,
-        )?;
+        write_file(&self.work, "scene.toml", &toml_text(scene)?)?;
         meta.status = "running".into();
         meta.levels_solved = 0;
         write_file(&self.work, "run.toml", &toml_text(&meta)?)?;

@@ -632,9 +632,84 @@ impl Scene {
         Scene::from_toml(&text, &path.display().to_string())
     }
 
-    /// The scene with every default written out (what `scene.toml` in a result folder holds).
+    /// Set the dotted key `key` (e.g. `"mesh.radius_mm"`, `"model.cosh.kappa_m"`,
+    /// `"name"`) to `value`, in the scene file's units: anything a scene file may give a
+    /// key, as a [`toml::Value`] or what converts into one (`f64`, `i64`, `&str`, `bool`,
+    /// `Vec<f64>`, …). The scene is re-read as a scene file would be, so an unknown key or
+    /// a value of the wrong type is an error naming `key` and the reason, and leaves the
+    /// scene unchanged; ranges are checked by [`Scene::resolve`].
+    ///
+    /// ```
+    /// use braidmesh::{Scene, PAPER_CASE};
+    /// let mut scene = Scene::from_toml(PAPER_CASE, "paper case")?;
+    /// scene.set("mesh.radius_mm", 5.0)?;
+    /// scene.set("loading.levels", 11)?;
+    /// scene.set("output.profiles_at_mm", vec![0.0, 25.0])?;
+    /// assert_eq!((scene.mesh.radius_mm, scene.loading.levels), (5.0, 11));
+    /// let e = scene.set("mesh.radius_m", 5.0).unwrap_err().to_string();
+    /// assert!(e.contains("mesh.radius_m") && e.contains("unknown field"), "{e}");
+    /// # Ok::<(), braidmesh::Error>(())
+    /// ```
+    pub fn set(&mut self, key: &str, value: impl Into<toml::Value>) -> Result<()> {
+        self.edit(key, Some(value.into()))
+    }
+
+    /// Remove the dotted key `key`, so that its default applies (a key the scene does not
+    /// give is left as it is). Errors as [`Scene::set`]: removing a required key
+    /// (`mesh.radius_mm`) is an error naming it.
+    pub fn unset(&mut self, key: &str) -> Result<()> {
+        self.edit(key, None)
+    }
+
+    /// [`Scene::set`] (`Some`) or [`Scene::unset`] (`None`): the scene as a TOML table,
+    /// the key changed in it, re-read.
+    fn edit(&mut self, key: &str, value: Option<toml::Value>) -> Result<()> {
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(Error::field(
+                key,
+                "is not a dotted scene key such as `fiber.diameter_mm`",
+            ));
+        }
+        let text = toml::to_string(self).map_err(|e| Error::field(key, e.to_string()))?;
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
+        let (last, path) = parts.split_last().unwrap_or((&"", &[]));
+        let mut t = &mut table;
+        for (i, p) in path.iter().enumerate() {
+            let entry = t
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = entry.as_table_mut().ok_or_else(|| {
+                Error::field(
+                    key,
+                    format!("`{}` is a value, not a table", parts[..=i].join(".")),
+                )
+            })?;
+        }
+        match value {
+            Some(v) => {
+                t.insert(last.to_string(), v);
+            }
+            None => {
+                t.remove(*last);
+            }
+        }
+        let text = toml::to_string(&table).map_err(|e| Error::field(key, e.to_string()))?;
+        *self = toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
+        Ok(())
+    }
+
+    /// The scene with every default written out (what `scene.toml` in a result folder
+    /// holds), for a scene of the built-in densities ([`Scene::with_defaults_of`] the
+    /// scene resolved with a registry of one's own).
     pub fn with_defaults(&self) -> Result<Scene> {
-        let r = self.resolve()?;
+        Ok(self.with_defaults_of(&self.resolve()?))
+    }
+
+    /// The scene with every default written out, from `r`, this scene resolved
+    /// ([`Scene::resolve_with`]).
+    pub fn with_defaults_of(&self, r: &Resolved) -> Scene {
         let mut s = self.clone();
         s.mesh.theta_min_deg = Some(r.theta_min.to_degrees());
         s.mesh.theta_max_deg = Some(r.theta_max.to_degrees());
@@ -660,7 +735,7 @@ impl Scene {
             }
             None => {}
         }
-        Ok(s)
+        s
     }
 
     /// Serialize to TOML.
