@@ -72,7 +72,7 @@ pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 /// strain deviations $\Delta u_i$ in 1/m, with the stiffnesses $B_i$ in N m² (the module
 /// docs; the library evaluates it in its own units through [`Scaled`]).
 ///
-/// **Send + Sync**: a [`crate::Simulation`] owns its density, and sweeps and the design
+/// **Send + Sync**: a `Simulation` (run layer) owns its density, and sweeps and the design
 /// search solve scenes on several threads at once (rayon, feature `parallel`), each reading
 /// the density; a density is a pure function of its parameters, so this costs nothing.
 ///

@@ -24,7 +24,7 @@ impl<T, D> WithData<T> for D where
 /// Reference geometry of the mesh: radius $R_0$ and initial braiding angle $\theta_0$.
 ///
 /// Generic over the number type `T` of its data (`f64` in the solver): the sensitivity to
-/// the braid angle ([`crate::path::parameters`]) evaluates the same kinematics with θ0 a
+/// the braid angle (`path::parameters`) evaluates the same kinematics with θ0 a
 /// dual number. The methods take inputs of any dual type `D` that combines with `T`
 /// (`D: WithData<T>`, which every [`DualNum<f64>`] does with `T = f64`).
 #[derive(Clone, Copy, Debug, PartialEq)]

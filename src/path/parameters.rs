@@ -25,8 +25,8 @@
 //!   $\partial h_\star/\partial\tilde H_0 = 1$.
 //! - $\tilde\delta$: $\partial_q\nabla_x L = 0$, $\partial_q h = 0$, $\partial h_\star/\partial\tilde\delta = -1$
 //!   (so $\partial\tilde F/\partial\tilde\delta$ is the tangent stiffness).
-//! - $b_i$, $c_j$ and, for a registered density written in SI units, the scales $R_0$,
-//!   $B_\mathrm{ref}$ it is evaluated at: $\partial_q\nabla_x E = \nabla_x\frac{1}{\sin\theta_0}\int \partial W/\partial q\\,dv$
+//! - $b_i$, $c_j$ and the scales $R_0$, $B_\mathrm{ref}$ at which the density (written in
+//!   SI units, seen through `model::scaled::Scaled`) is evaluated: $\partial_q\nabla_x E = \nabla_x\frac{1}{\sin\theta_0}\int \partial W/\partial q\\,dv$
 //!   with $\partial W/\partial q$ from [`EnergyDensity::stiffness_derivative`],
 //!   [`EnergyDensity::parameter_derivative`] and [`EnergyDensity::scale_derivative`],
 //!   differentiated in the local inputs by [`Dual64`]; the height does not depend on them.
@@ -91,11 +91,11 @@ pub enum Datum {
     /// The scaled stiffness $b_i = B_i/B_\mathrm{ref}$ ($i$ = 0, 1, 2: bending about
     /// $d_1$, $d_2$, twist).
     Stiffness(usize),
-    /// The density's own parameter $c_j$ ([`EnergyDensity::parameter_derivative`]: scaled
-    /// for the superquadratic, SI for a registered density).
+    /// The density's own parameter $c_j$ ([`EnergyDensity::parameter_derivative`], SI as
+    /// [`EnergyDensity::parameters`] gives it).
     Density(usize),
-    /// A scale of the solver's units at which a registered density (written in SI units)
-    /// is evaluated, at fixed scaled strains and stiffnesses
+    /// A scale of the solver's units at which the density (written in SI units) is
+    /// evaluated, at fixed scaled strains and stiffnesses
     /// ([`EnergyDensity::scale_derivative`]).
     Scale(SolverScale),
     /// The held scaled pressure $\tilde p$ of the objective $\tilde E - \tilde p\tilde V$

@@ -242,13 +242,9 @@ pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inp
         ("mesh.fibers", _) => s.fibers = dv(inputs.fibers, 1.0),
         ("mesh.radius_mm", _) => s.radius = dv(inputs.radius, 1e-3),
         ("mesh.height_mm", _) => s.height = dv(inputs.height, 1e-3),
-        (k, _) => {
-            for j in 0..3 {
-                if k == format!("model.superquadratic.quartic_nm4[{j}]") {
-                    s.quartic[j] = dv(inputs.quartic[j], 1.0);
-                }
-            }
-        }
+        // A density's own parameter (`quartic_nm4[j]` of the superquadratic too) is a datum
+        // of its own ([`Chain::of`]), not a scaled input.
+        _ => {}
     }
     s
 }
