@@ -34,7 +34,9 @@ fn simulation(phi_free: bool, registered: bool) -> Simulation {
     if registered {
         scene.set("model.energy", NAME).expect("a scene key");
     }
-    let resolved = scene.resolve_with(&registry).expect("the paper case resolves");
+    let resolved = scene
+        .resolve_with(&registry)
+        .expect("the paper case resolves");
     Simulation::new(&resolved).expect("the paper case builds")
 }
 
@@ -73,7 +75,11 @@ fn main() {
     for phi_free in [false, true] {
         let (b, r) = (simulation(phi_free, false), simulation(phi_free, true));
         let bits = |f: Vec<f64>| f.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(forces(&b)), bits(forces(&r)), "the same W, the same forces");
+        assert_eq!(
+            bits(forces(&b)),
+            bits(forces(&r)),
+            "the same W, the same forces"
+        );
         let (mut tb, mut tr) = (Vec::new(), Vec::new());
         for _ in 0..RUNS {
             for (sim, t) in [(&b, &mut tb), (&r, &mut tr)] {

@@ -5,13 +5,13 @@
 
 use braidmesh::assembly::{to_local, BraidProblem};
 use braidmesh::io::scene::Scene;
-use braidmesh::Builtin;
 use braidmesh::model::scaled::Scaled;
 use braidmesh::path::continuation::PathPoint;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::solver::augmented_lagrangian::Augmented;
 use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
 use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};
+use braidmesh::Builtin;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 

@@ -5,8 +5,8 @@
 mod scratch;
 
 use braidmesh::check::{self, SceneCheck};
-use braidmesh::Builtin;
 use braidmesh::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use braidmesh::Builtin;
 use braidmesh::{Ends, Scene, Simulation};
 use num_dual::DualNum;
 

@@ -79,7 +79,10 @@ fn run_and_check_both_densities() {
 fn the_pipelines_density_reports_the_registered_parameters() {
     use braidmesh::model::energy::EnergyDensity;
     let params = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve_with(&registry()).unwrap();
+        let r = Scene::from_toml(text, "t")
+            .unwrap()
+            .resolve_with(&registry())
+            .unwrap();
         Simulation::new(&r).unwrap().problem().density.parameters()
     };
     let coupled = small("coupled").replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 4.5e-7");
@@ -99,7 +102,10 @@ fn the_pipelines_density_reports_the_registered_parameters() {
 #[test]
 fn parts_sum_and_physics() {
     let run = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve_with(&registry()).unwrap();
+        let r = Scene::from_toml(text, "t")
+            .unwrap()
+            .resolve_with(&registry())
+            .unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let quadratic = run(&small("cosh")
@@ -137,7 +143,10 @@ fn parts_sum_and_physics() {
 fn registered_quadratic_matches_builtin() {
     let text = small("coupled");
     let run = |t: &str| {
-        let r = Scene::from_toml(t, "t").unwrap().resolve_with(&registry()).unwrap();
+        let r = Scene::from_toml(t, "t")
+            .unwrap()
+            .resolve_with(&registry())
+            .unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let zero = run(&text.replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 0.0"));
@@ -153,6 +162,37 @@ fn registered_quadratic_matches_builtin() {
         );
         assert!((a.energy_j - b.energy_j).abs() <= 1e-10 * b.energy_j.abs());
     }
+}
+
+/// One unit system: the SI cosh density of `examples/custom_cli.rs` handed to
+/// `Simulation::with_density` and registered by name run the same path, bitwise (the
+/// registry runs the density's own code). And the registry is a value: `resolve()` (the
+/// built-in densities) refuses the name after a registry that knows it resolved the scene.
+#[test]
+fn with_density_and_registered_are_the_same_density() {
+    let scene = Scene::from_toml(&small("cosh"), "t").unwrap();
+    let r = scene.resolve_with(&registry()).unwrap();
+    let registered = Simulation::new(&r).unwrap().run();
+    let direct = Simulation::with_density(&r, custom_cli::Cosh { kappa: 2.0e-3 })
+        .unwrap()
+        .run();
+    assert!(registered.failure.is_none() && direct.failure.is_none());
+    assert_eq!(registered.rows.len(), direct.rows.len());
+    for (a, b) in registered.rows.iter().zip(&direct.rows) {
+        assert_eq!(
+            a.force_n.to_bits(),
+            b.force_n.to_bits(),
+            "{} vs {}",
+            a.force_n,
+            b.force_n
+        );
+        assert_eq!(a.energy_j.to_bits(), b.energy_j.to_bits());
+    }
+    let e = scene.resolve().unwrap_err().to_string();
+    assert!(
+        e.contains("model.energy") && e.contains("unknown density \"cosh\""),
+        "{e}"
+    );
 }
 
 #[test]

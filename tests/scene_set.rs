@@ -65,11 +65,20 @@ fn errors_name_the_key_and_the_reason_and_leave_the_scene_unchanged() {
         "{e}"
     );
     let e = err(&mut s, "meshes.radius_mm", 5.0.into());
-    assert!(e.contains("meshes.radius_mm") && e.contains("unknown field"), "{e}");
+    assert!(
+        e.contains("meshes.radius_mm") && e.contains("unknown field"),
+        "{e}"
+    );
     let e = err(&mut s, "mesh.fibers", "many".into());
-    assert!(e.contains("mesh.fibers") && e.contains("invalid type"), "{e}");
+    assert!(
+        e.contains("mesh.fibers") && e.contains("invalid type"),
+        "{e}"
+    );
     let e = err(&mut s, "mesh.fibers", 3.5.into());
-    assert!(e.contains("mesh.fibers") && e.contains("invalid type"), "{e}");
+    assert!(
+        e.contains("mesh.fibers") && e.contains("invalid type"),
+        "{e}"
+    );
     let e = err(&mut s, "model.phi", "sometimes".into());
     assert!(e.contains("model.phi") && e.contains("sometimes"), "{e}");
     let e = err(&mut s, "mesh.radius_mm.x", 1.0.into());
@@ -82,7 +91,10 @@ fn errors_name_the_key_and_the_reason_and_leave_the_scene_unchanged() {
         assert!(e.contains("not a dotted scene key"), "{key:?}: {e}");
     }
     let e = s.unset("mesh.radius_mm").unwrap_err().to_string();
-    assert!(e.contains("mesh.radius_mm") && e.contains("missing field"), "{e}");
+    assert!(
+        e.contains("mesh.radius_mm") && e.contains("missing field"),
+        "{e}"
+    );
     assert_eq!(s.to_toml(), before, "a failed set or unset changes nothing");
 }
 

@@ -254,7 +254,11 @@ fn only_computed_when_requested() {
 /// `output.sensitivities` (and, for an unknown key, listing the allowed ones).
 #[test]
 fn scene_rules() {
-    let err = |s: &Scene| s.resolve_with(&registry()).expect_err("refused").to_string();
+    let err = |s: &Scene| {
+        s.resolve_with(&registry())
+            .expect_err("refused")
+            .to_string()
+    };
     let mut s = base("zero", "fitted", "");
     s.output.sensitivities = vec!["mesh.colour".into()];
     let e = err(&s);
@@ -276,7 +280,10 @@ fn scene_rules() {
     // The default scene takes them.
     let mut d = Scene::from_toml(PAPER_CASE, "paper").unwrap();
     d.output.sensitivities = vec!["mesh.height_mm".into(), "fiber.diameter_mm".into()];
-    assert_eq!(d.resolve_with(&registry()).unwrap().sensitivities().len(), 2);
+    assert_eq!(
+        d.resolve_with(&registry()).unwrap().sensitivities().len(),
+        2
+    );
 }
 
 /// Through the binary: the columns appear in `path.csv` in N per unit of the key. With the
@@ -462,7 +469,9 @@ fn registered_without_the_opt_in() {
     let err = |keys: &[&str]| {
         let mut t = s.clone();
         t.output.sensitivities = keys.iter().map(|k| k.to_string()).collect();
-        t.resolve_with(&registry()).expect_err("refused").to_string()
+        t.resolve_with(&registry())
+            .expect_err("refused")
+            .to_string()
     };
     for key in ["model.plaincosh.kappa_m", "fiber.diameter_mm"] {
         let e = err(&[key]);
@@ -473,10 +482,16 @@ fn registered_without_the_opt_in() {
     }
     let mut c = registered("cosh", COSH, "zero", "coefficient_bounds");
     c.output.sensitivities = vec!["model.cosh.kappa".into()];
-    let e = c.resolve_with(&registry()).expect_err("refused").to_string();
+    let e = c
+        .resolve_with(&registry())
+        .expect_err("refused")
+        .to_string();
     assert!(e.contains("\"model.cosh.kappa_m\""), "{e}");
     c.output.sensitivities = vec!["model.cosh.kappa_m".into(), "fiber.diameter_mm".into()];
-    assert_eq!(c.resolve_with(&registry()).unwrap().sensitivities().len(), 2);
+    assert_eq!(
+        c.resolve_with(&registry()).unwrap().sensitivities().len(),
+        2
+    );
 }
 
 /// A held external pressure under displacement control (2 kPa, a force of about

@@ -4,9 +4,9 @@
 
 mod hc_common;
 use braidmesh::assembly::BraidProblem;
-use braidmesh::Builtin;
 use braidmesh::model::energy::{EnergyDensity, Quadratic, Superquadratic};
 use braidmesh::run::simulation::Simulation;
+use braidmesh::Builtin;
 use hc_common::*;
 use rand::{Rng, SeedableRng};
 

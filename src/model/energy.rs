@@ -352,6 +352,10 @@ impl EnergyDensity for Superquadratic {
         b: [D; 3],
         c: &[D],
     ) -> Option<D> {
-        Some(Superquadratic::w(du, b, [*c.first()?, *c.get(1)?, *c.get(2)?]))
+        Some(Superquadratic::w(
+            du,
+            b,
+            [*c.first()?, *c.get(1)?, *c.get(2)?],
+        ))
     }
 }

@@ -627,3 +627,101 @@ impl Registry {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::{Dual2_64, Dual3_64};
+
+    /// W = Σ Bᵢ/κ² (cosh κΔuᵢ − 1) + C Δu₁Δu₃ (SI): couples the strains, so that every
+    /// mixed derivative is tested.
+    struct CoshCoupled {
+        kappa: f64,
+        c: f64,
+    }
+    impl EnergyDensity for CoshCoupled {
+        fn density<D: DualNum<f64> + Copy>(&self, du: [D; 3], k: &Stiffness) -> D {
+            let w = (0..3).fold(D::zero(), |w, i| {
+                w + ((du[i] * self.kappa).cosh() - 1.0) * (k.b[i] / (self.kappa * self.kappa))
+            });
+            w + du[0] * du[2] * self.c
+        }
+        fn name(&self) -> String {
+            "cosh coupled".into()
+        }
+    }
+
+    #[derive(serde::Deserialize)]
+    struct Spec {
+        kappa: f64,
+    }
+
+    fn custom() -> Custom {
+        let mut r = Registry::new();
+        r.register("cc", |s: Spec| {
+            Ok(CoshCoupled {
+                kappa: s.kappa,
+                c: 0.3,
+            })
+        })
+        .unwrap();
+        let mut t = toml::Table::new();
+        t.insert("kappa".into(), toml::Value::Float(0.7));
+        r.build("cc", &t).unwrap()
+    }
+
+    const K: Stiffness = Stiffness { b: [1.0, 0.8, 0.6] };
+    const X: [f64; 3] = [0.4, -0.9, 0.25];
+
+    /// In a number type of the pipeline the registered density is its own code: bitwise
+    /// the density evaluated directly.
+    #[test]
+    fn pipeline_number_types_run_the_densitys_own_code() {
+        let w = CoshCoupled { kappa: 0.7, c: 0.3 };
+        let c = custom();
+        let du: [Dual2SVec64<5>; 3] =
+            std::array::from_fn(|a| Dual2SVec64::<5>::from_re(X[a]).derivative(a));
+        let (direct, registered) = (w.density(du, &K), c.density(du, &K));
+        assert_eq!(format!("{direct:?}"), format!("{registered:?}"));
+        assert_eq!(w.density(X, &K).to_bits(), c.density(X, &K).to_bits());
+        let p: Vec<f64> = c.parts(X, &K);
+        assert_eq!(p, w.parts(X, &K));
+    }
+
+    /// In any other number type it is the Taylor polynomial of its third-order jet:
+    /// exact to round-off in every derivative up to the third.
+    #[test]
+    fn other_number_types_get_the_exact_jet() {
+        let w = CoshCoupled { kappa: 0.7, c: 0.3 };
+        let c = custom();
+        for i in 0..3 {
+            for j in 0..3 {
+                let du: [Dual3_64; 3] = std::array::from_fn(|a| {
+                    let e = |b: usize, v: f64| if a == b { v } else { 0.0 };
+                    Dual3_64::new(X[a], e(i, 1.0) + e(j, 0.5), 0.0, 0.0)
+                });
+                let (a, b) = (w.density(du, &K), c.density(du, &K));
+                for (x, y) in [(a.re, b.re), (a.v1, b.v1), (a.v2, b.v2), (a.v3, b.v3)] {
+                    assert!((x - y).abs() <= 1e-13 * (1.0 + x.abs()), "{a:?} vs {b:?}");
+                }
+                let du: [Dual2_64; 3] = std::array::from_fn(|a| {
+                    Dual2_64::new(X[a], if a == i { 1.0 } else { 0.0 }, 0.0)
+                });
+                let (a, b) = (w.density(du, &K), c.density(du, &K));
+                for (x, y) in [(a.re, b.re), (a.v1, b.v1), (a.v2, b.v2)] {
+                    assert!((x - y).abs() <= 1e-13 * (1.0 + x.abs()), "{a:?} vs {b:?}");
+                }
+            }
+        }
+    }
+
+    /// Without a parametric form there is no derivative in the stiffnesses, in any type.
+    #[test]
+    fn no_parametric_form_no_stiffness_derivative() {
+        let c = custom();
+        assert!(!c.parametric());
+        assert_eq!(c.stiffness_derivative(0, X, &K), None);
+        let du = X.map(Dual2_64::from_re);
+        assert_eq!(c.stiffness_derivative(1, du, &K), None);
+    }
+}

@@ -8,10 +8,10 @@ use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
 use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
-use crate::model::registry::Builtin;
-use crate::model::scaled::Scaled;
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
+use crate::model::registry::Builtin;
+use crate::model::scaled::Scaled;
 use crate::path::arclength::{
     follow_arclength_checked, follow_pressure_arclength, follow_pressure_arclength_held,
 };

@@ -4,8 +4,8 @@
 use braidmesh::assembly::BraidProblem;
 use braidmesh::discretization::{Ends, PhiMode};
 use braidmesh::io::scene::Scene;
-use braidmesh::Builtin;
 use braidmesh::run::simulation::Simulation;
+use braidmesh::Builtin;
 
 pub const PAPER: &str = include_str!("../../paper_cases/paper-darboux-clamped.toml");
 
