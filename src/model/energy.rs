@@ -225,9 +225,9 @@ pub enum SolverScale {
 
 /// $\tfrac12\left[B_1\Delta u_1^2 + B_2\Delta u_2^2 + B_3\Delta u_3^2\right]$ with the
 /// stiffnesses as numbers of any type: [`Quadratic`]'s W, written once.
-fn quadratic<D: DualNum<f64> + Copy, B: Copy>(du: [D; 3], b: [B; 3]) -> D
+fn quadratic<D, B: Copy>(du: [D; 3], b: [B; 3]) -> D
 where
-    D: std::ops::Mul<B, Output = D>,
+    D: DualNum<f64> + Copy + std::ops::Mul<B, Output = D>,
 {
     (du[0] * du[0] * b[0] + du[1] * du[1] * b[1] + du[2] * du[2] * b[2]) * 0.5
 }
@@ -295,9 +295,9 @@ pub struct Superquadratic {
 
 impl Superquadratic {
     /// W with the stiffnesses and the quartic coefficients as numbers of any type.
-    fn w<D: DualNum<f64> + Copy, B: Copy>(du: [D; 3], b: [B; 3], c: [B; 3]) -> D
+    fn w<D, B: Copy>(du: [D; 3], b: [B; 3], c: [B; 3]) -> D
     where
-        D: std::ops::Mul<B, Output = D>,
+        D: DualNum<f64> + Copy + std::ops::Mul<B, Output = D>,
     {
         // The quadratic part is Quadratic's own expression, so that with C = 0 (quartic
         // terms exactly +0, also in every derivative) the results are bitwise identical.
