@@ -10,7 +10,7 @@
 //! [`Superquadratic`]), for a density handed to `Simulation::with_density` and for one
 //! registered by name (`model::registry`). The solver works in units scaled by $R_0$ and
 //! $B_\mathrm{ref}$ ([`crate::units::Scales`]); the library wraps the density once in
-//! [`Scaled`], which evaluates
+//! [`Scaled`](super::scaled::Scaled), which evaluates
 //! $\tilde W(\Delta\tilde u) = W(\Delta\tilde u/R_0;\ b B_\mathrm{ref})\,R_0^2/B_\mathrm{ref}$.
 //!
 //! A density of one's own, written once over dual numbers and run through the whole
@@ -48,7 +48,7 @@
 use num_dual::{Dual, DualNum};
 
 /// Rod stiffnesses: bending about $d_1$, $d_2$, twist. In SI units (N m²) for a density
-/// written by a user; inside the solver ([`Scaled`]) the scaled $b_i = B_i/B_\mathrm{ref}$.
+/// written by a user; inside the solver ([`Scaled`](super::scaled::Scaled)) the scaled $b_i = B_i/B_\mathrm{ref}$.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stiffness {
     /// $[B_1, B_2, B_3]$: the paper's $B_1, B_2$ (bending about $d_1$, $d_2$) and $B_3$
@@ -70,7 +70,7 @@ pub const DEFAULT_PARTS: [&str; 3] = ["bend1", "bend2", "twist"];
 
 /// A strain-energy density of an inextensible Kirchhoff rod, in SI units: $W$ in J/m of the
 /// strain deviations $\Delta u_i$ in 1/m, with the stiffnesses $B_i$ in N m² (the module
-/// docs; the library evaluates it in its own units through [`Scaled`]).
+/// docs; the library evaluates it in its own units through [`Scaled`](super::scaled::Scaled)).
 ///
 /// **Send + Sync**: a `Simulation` (run layer) owns its density, and sweeps and the design
 /// search solve scenes on several threads at once (rayon, feature `parallel`), each reading
@@ -167,7 +167,7 @@ pub trait EnergyDensity: Send + Sync {
     }
 
     /// $\partial W/\partial s$ for a scale $s$ of the solver's units at fixed scaled strains
-    /// and stiffnesses: only the library's [`Scaled`] view gives it (a density in the
+    /// and stiffnesses: only the library's [`Scaled`](super::scaled::Scaled) view gives it (a density in the
     /// solver's units depends on $R_0$ and $B_\mathrm{ref}$). A density written in SI
     /// units leaves the default, `None`.
     fn scale_derivative<D: DualNum<f64> + Copy>(
@@ -235,7 +235,7 @@ where
 /// The paper's quadratic density
 /// $W = \tfrac12\left[B_1\Delta u_1^2 + B_2\Delta u_2^2 + B_3\Delta u_3^2\right]$.
 ///
-/// It is homogeneous in the units: scaled by [`Scaled`] it is the same expression in the
+/// It is homogeneous in the units: scaled by [`Scaled`](super::scaled::Scaled) it is the same expression in the
 /// scaled strains and stiffnesses.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Quadratic;
