@@ -62,8 +62,6 @@ pub struct Inputs<D> {
     pub fibers: D,
     /// $B_1, B_2, B_3$ (N m²); $B_1$ is the stiffness scale.
     pub stiffness: [D; 3],
-    /// Quartic coefficients $C_1, C_2, C_3$ (N m⁴) of the superquadratic density (0 otherwise).
-    pub quartic: [D; 3],
 }
 
 /// The scaled problem data of [`Inputs`].
@@ -75,20 +73,17 @@ pub struct ScaledData<D> {
     pub height: D,
     /// $b_i = B_i/B_1$.
     pub stiffness: [D; 3],
-    /// $c_i = C_i/(B_1 R_0^2)$.
-    pub quartic: [D; 3],
 }
 
 impl<D: DualNum<f64> + Copy> Inputs<D> {
-    /// The scaled data: the one place where the scene's SI data are nondimensionalized.
+    /// The scaled data: the one place where the scene's SI data are nondimensionalized
+    /// (the density keeps its SI parameters; `model::scaled::Scaled` scales its W).
     pub fn scaled(&self) -> ScaledData<D> {
         let b1 = self.stiffness[0];
-        let c = b1 * self.radius * self.radius;
         ScaledData {
             force: force_scale(self.fibers, b1, self.radius),
             height: self.height / self.radius,
             stiffness: self.stiffness.map(|b| b / b1),
-            quartic: self.quartic.map(|q| q / c),
         }
     }
     /// A shortening `delta` (m) in units of $R_0$.
@@ -112,7 +107,6 @@ mod tests {
             height: Dual64::from(0.095),
             fibers: Dual64::from(24.0),
             stiffness: [Dual64::from(1e-5); 3],
-            quartic: [Dual64::from(0.0); 3],
         };
         let r0 = 4e-3;
         for delta in [0.05, 2.5e-3, 1.0] {

@@ -224,7 +224,6 @@ pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inp
         height: c(inputs.height),
         fibers: c(inputs.fibers),
         stiffness: inputs.stiffness.map(c),
-        quartic: inputs.quartic.map(c),
     };
     let sect = |d: Dual64, e: Dual64, nu: Dual64| section_stiffness(d, e, nu);
     match (key, section) {

@@ -114,7 +114,6 @@ pub fn inputs_of(scene: &Resolved) -> Inputs<f64> {
         height: scene.height,
         fibers: scene.fibers as f64,
         stiffness: scene.stiffness,
-        quartic: scene.quartic.unwrap_or([0.0; 3]),
     }
 }
 
