@@ -83,9 +83,9 @@ mod units;
 // The façade: what a user of the library needs.
 pub use discretization::unknowns::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
-pub use model::energy::Builtin;
+pub use io::scene::{Control, EnergyChoice, Resolved, Scene};
 pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
-pub use model::registry::Registry;
+pub use model::registry::{Builtin, Registry};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{

@@ -9,6 +9,8 @@ pub(crate) mod keys;
 use crate::discretization::LockFront;
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
+use crate::model::registry::{Custom, Registry};
+use crate::path::fronts::LockFront;
 use serde::{Deserialize, Serialize};
 
 /// A scene as written in the TOML file.
@@ -419,7 +421,7 @@ pub struct Resolved {
     pub(crate) theta_max: f64,
     pub(crate) stiffness: [f64; 3],
     pub(crate) quartic: Option<[f64; 3]>,
-    pub(crate) custom: Option<crate::model::registry::Custom>,
+    pub(crate) custom: Option<Custom>,
     pub(crate) phi: PhiMode,
     pub(crate) ends: Ends,
     pub(crate) coefficients: usize,
@@ -484,7 +486,7 @@ impl Resolved {
     }
     /// The registered density the scene names, built from its `[model.<name>]` table
     /// (SI units); `None` for the built-in ones.
-    pub fn custom_density(&self) -> Option<&crate::model::registry::Custom> {
+    pub fn custom_density(&self) -> Option<&Custom> {
         self.custom.as_ref()
     }
     /// Whether φ is a field ([`PhiMode`]).
@@ -634,9 +636,84 @@ impl Scene {
         Scene::from_toml(&text, &path.display().to_string())
     }
 
-    /// The scene with every default written out (what `scene.toml` in a result folder holds).
+    /// Set the dotted key `key` (e.g. `"mesh.radius_mm"`, `"model.cosh.kappa_m"`,
+    /// `"name"`) to `value`, in the scene file's units: anything a scene file may give a
+    /// key, as a [`toml::Value`] or what converts into one (`f64`, `i64`, `&str`, `bool`,
+    /// `Vec<f64>`, …). The scene is re-read as a scene file would be, so an unknown key or
+    /// a value of the wrong type is an error naming `key` and the reason, and leaves the
+    /// scene unchanged; ranges are checked by [`Scene::resolve`].
+    ///
+    /// ```
+    /// use braidmesh::{Scene, PAPER_CASE};
+    /// let mut scene = Scene::from_toml(PAPER_CASE, "paper case")?;
+    /// scene.set("mesh.radius_mm", 5.0)?;
+    /// scene.set("loading.levels", 11)?;
+    /// scene.set("output.profiles_at_mm", vec![0.0, 25.0])?;
+    /// assert_eq!((scene.mesh.radius_mm, scene.loading.levels), (5.0, 11));
+    /// let e = scene.set("mesh.radius_m", 5.0).unwrap_err().to_string();
+    /// assert!(e.contains("mesh.radius_m") && e.contains("unknown field"), "{e}");
+    /// # Ok::<(), braidmesh::Error>(())
+    /// ```
+    pub fn set(&mut self, key: &str, value: impl Into<toml::Value>) -> Result<()> {
+        self.edit(key, Some(value.into()))
+    }
+
+    /// Remove the dotted key `key`, so that its default applies (a key the scene does not
+    /// give is left as it is). Errors as [`Scene::set`]: removing a required key
+    /// (`mesh.radius_mm`) is an error naming it.
+    pub fn unset(&mut self, key: &str) -> Result<()> {
+        self.edit(key, None)
+    }
+
+    /// [`Scene::set`] (`Some`) or [`Scene::unset`] (`None`): the scene as a TOML table,
+    /// the key changed in it, re-read.
+    fn edit(&mut self, key: &str, value: Option<toml::Value>) -> Result<()> {
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(Error::field(
+                key,
+                "is not a dotted scene key such as `fiber.diameter_mm`",
+            ));
+        }
+        let text = toml::to_string(self).map_err(|e| Error::field(key, e.to_string()))?;
+        let mut table: toml::Table =
+            toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
+        let (last, path) = parts.split_last().unwrap_or((&"", &[]));
+        let mut t = &mut table;
+        for (i, p) in path.iter().enumerate() {
+            let entry = t
+                .entry(p.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            t = entry.as_table_mut().ok_or_else(|| {
+                Error::field(
+                    key,
+                    format!("`{}` is a value, not a table", parts[..=i].join(".")),
+                )
+            })?;
+        }
+        match value {
+            Some(v) => {
+                t.insert(last.to_string(), v);
+            }
+            None => {
+                t.remove(*last);
+            }
+        }
+        let text = toml::to_string(&table).map_err(|e| Error::field(key, e.to_string()))?;
+        *self = toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
+        Ok(())
+    }
+
+    /// The scene with every default written out (what `scene.toml` in a result folder
+    /// holds), for a scene of the built-in densities ([`Scene::with_defaults_of`] the
+    /// scene resolved with a registry of one's own).
     pub fn with_defaults(&self) -> Result<Scene> {
-        let r = self.resolve()?;
+        Ok(self.with_defaults_of(&self.resolve()?))
+    }
+
+    /// The scene with every default written out, from `r`, this scene resolved
+    /// ([`Scene::resolve_with`]).
+    pub fn with_defaults_of(&self, r: &Resolved) -> Scene {
         let mut s = self.clone();
         s.mesh.theta_min_deg = Some(r.theta_min.to_degrees());
         s.mesh.theta_max_deg = Some(r.theta_max.to_degrees());
@@ -662,7 +739,7 @@ impl Scene {
             }
             None => {}
         }
-        Ok(s)
+        s
     }
 
     /// Serialize to TOML.
@@ -671,14 +748,12 @@ impl Scene {
     }
 
     /// The registered density named by `[model] energy`, built from `[model.<name>]` with
-    /// the installed registry ([`crate::model::registry::Registry::install`]); checks that
-    /// `[model]` holds no other key.
-    fn custom_density(&self) -> Result<Option<crate::model::registry::Custom>> {
+    /// `registry`; checks that `[model]` holds no other key.
+    fn custom_density(&self, registry: &Registry) -> Result<Option<Custom>> {
         let own = match &self.model.energy {
             EnergyChoice::Custom(name) => Some(name.as_str()),
             _ => None,
         };
-        let registry = crate::model::registry::Registry::installed();
         if let Some(name) = own {
             if !registry.names().iter().any(|n| n == name) {
                 return registry.build(name, &toml::Table::new()).map(Some);
@@ -711,8 +786,16 @@ impl Scene {
         registry.build(name, &table).map(Some)
     }
 
-    /// Check every field and convert to SI units.
+    /// Check every field and convert to SI units, with the built-in densities only
+    /// ([`Scene::resolve_with`] a [`Registry`] of one's own for a scene naming a registered
+    /// density).
     pub fn resolve(&self) -> Result<Resolved> {
+        self.resolve_with(&Registry::new())
+    }
+
+    /// Check every field and convert to SI units; `[model] energy` may name a density of
+    /// `registry` (or a built-in one), built from its `[model.<name>]` table.
+    pub fn resolve_with(&self, registry: &Registry) -> Result<Resolved> {
         let m = &self.mesh;
         check_folder_name("name", &self.name)?;
         let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
@@ -874,7 +957,7 @@ impl Scene {
                     ))
                 }
             };
-        let custom = self.custom_density()?;
+        let custom = self.custom_density(registry)?;
         let d = &self.discretization;
         let min_n = self.model.ends.min_coefficients() as i64;
         let max_n = if self.model.ends == Ends::Periodic {

@@ -5,7 +5,7 @@
 use crate::custom_cli_example as custom_cli;
 
 use braidmesh::cli::main_with_args;
-use braidmesh::{Scene, Simulation};
+use braidmesh::{Registry, Scene, Simulation};
 use std::path::{Path, PathBuf};
 
 /// A small version of a committed custom scene (few coefficients and levels).
@@ -38,8 +38,9 @@ fn cli(args: &[&str]) -> braidmesh::Result<()> {
     main_with_args(custom_cli::registry().unwrap(), v)
 }
 
-fn install() {
-    custom_cli::registry().unwrap().install();
+/// The registry of `examples/custom_cli.rs`, which every scene here is resolved with.
+fn registry() -> Registry {
+    custom_cli::registry().unwrap()
 }
 
 #[test]
@@ -74,15 +75,13 @@ fn run_and_check_both_densities() {
 /// built-in quadratic has none.
 #[test]
 fn the_pipelines_density_reports_the_registered_parameters() {
-    use braidmesh::internals::model::energy::EnergyDensity;
-    install();
+    use braidmesh::model::energy::EnergyDensity;
     let params = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
-        Simulation::new(&r)
+        let r = Scene::from_toml(text, "t")
             .unwrap()
-            .problem()
-            .density()
-            .parameters()
+            .resolve_with(&registry())
+            .unwrap();
+        Simulation::new(&r).unwrap().problem().density.parameters()
     };
     let coupled = small("coupled").replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 4.5e-7");
     assert_eq!(params(&coupled), vec![("coupling_nm2".to_string(), 4.5e-7)]);
@@ -100,9 +99,11 @@ fn the_pipelines_density_reports_the_registered_parameters() {
 /// changes the force, and cosh stiffens.
 #[test]
 fn parts_sum_and_physics() {
-    install();
     let run = |text: &str| {
-        let r = Scene::from_toml(text, "t").unwrap().resolve().unwrap();
+        let r = Scene::from_toml(text, "t")
+            .unwrap()
+            .resolve_with(&registry())
+            .unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let quadratic = run(&small("cosh")
@@ -138,10 +139,12 @@ fn parts_sum_and_physics() {
 /// built-in quadratic (forces agree to round-off), in SI parameters.
 #[test]
 fn registered_quadratic_matches_builtin() {
-    install();
     let text = small("coupled");
     let run = |t: &str| {
-        let r = Scene::from_toml(t, "t").unwrap().resolve().unwrap();
+        let r = Scene::from_toml(t, "t")
+            .unwrap()
+            .resolve_with(&registry())
+            .unwrap();
         Simulation::new(&r).unwrap().run()
     };
     let zero = run(&text.replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 0.0"));
@@ -157,6 +160,37 @@ fn registered_quadratic_matches_builtin() {
         );
         assert!((a.energy_j - b.energy_j).abs() <= 1e-10 * b.energy_j.abs());
     }
+}
+
+/// One unit system: the SI cosh density of `examples/custom_cli.rs` handed to
+/// `Simulation::with_density` and registered by name run the same path, bitwise (the
+/// registry runs the density's own code). And the registry is a value: `resolve()` (the
+/// built-in densities) refuses the name after a registry that knows it resolved the scene.
+#[test]
+fn with_density_and_registered_are_the_same_density() {
+    let scene = Scene::from_toml(&small("cosh"), "t").unwrap();
+    let r = scene.resolve_with(&registry()).unwrap();
+    let registered = Simulation::new(&r).unwrap().run();
+    let direct = Simulation::with_density(&r, custom_cli::Cosh { kappa: 2.0e-3 })
+        .unwrap()
+        .run();
+    assert!(registered.failure.is_none() && direct.failure.is_none());
+    assert_eq!(registered.rows.len(), direct.rows.len());
+    for (a, b) in registered.rows.iter().zip(&direct.rows) {
+        assert_eq!(
+            a.force_n.to_bits(),
+            b.force_n.to_bits(),
+            "{} vs {}",
+            a.force_n,
+            b.force_n
+        );
+        assert_eq!(a.energy_j.to_bits(), b.energy_j.to_bits());
+    }
+    let e = scene.resolve().unwrap_err().to_string();
+    assert!(
+        e.contains("model.energy") && e.contains("unknown density \"cosh\""),
+        "{e}"
+    );
 }
 
 #[test]
@@ -220,10 +254,9 @@ fn sweep_and_design() {
 
 #[test]
 fn study_with_a_registered_density() {
-    install();
     let r = Scene::from_toml(&small("coupled"), "t")
         .unwrap()
-        .resolve()
+        .resolve_with(&registry())
         .unwrap();
     let design = braidmesh::internals::apps::study::Design {
         ns: vec![5, 11],
@@ -242,10 +275,9 @@ fn study_with_a_registered_density() {
 
 #[test]
 fn errors_name_the_field() {
-    install();
     let err = |t: String| {
         Scene::from_toml(&t, "t")
-            .and_then(|s| s.resolve())
+            .and_then(|s| s.resolve_with(&registry()))
             .unwrap_err()
             .to_string()
     };

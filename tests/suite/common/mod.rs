@@ -1,11 +1,11 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use braidmesh::internals::assembly::BraidProblem;
-use braidmesh::internals::discretization::{Ends, PhiMode};
-use braidmesh::internals::model::energy::Builtin;
-use braidmesh::internals::run::simulation::Simulation;
-use braidmesh::internals::scene::Scene;
+use braidmesh::assembly::BraidProblem;
+use braidmesh::discretization::{Ends, PhiMode};
+use braidmesh::io::scene::Scene;
+use braidmesh::run::simulation::Simulation;
+use braidmesh::Builtin;
 
 pub const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");
 
