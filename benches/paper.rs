@@ -3,14 +3,14 @@
 //!
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
-use braidmesh::assembly::{to_local, BraidProblem};
-use braidmesh::io::scene::Scene;
-use braidmesh::model::scaled::Scaled;
-use braidmesh::path::continuation::PathPoint;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::solver::augmented_lagrangian::Augmented;
-use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
-use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};
+use braidmesh::internals::assembly::{to_local, BraidProblem};
+use braidmesh::internals::model::scaled::Scaled;
+use braidmesh::internals::path::continuation::PathPoint;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
+use braidmesh::internals::solver::augmented_lagrangian::Augmented;
+use braidmesh::internals::solver::trust_region::{trust_region_step, BoundedObjective};
+use braidmesh::internals::solver::{solve_constrained, ConstrainedProblem, Memo};
 use braidmesh::Builtin;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
@@ -87,7 +87,7 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p: &BraidProblem<Scaled<Builtin>> = c.sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
     let obj = Augmented::one(p, lambda0, c.sim.settings().penalty, h0 - target);
     let (lo, hi) = p.bounds();

@@ -39,7 +39,7 @@ pub mod model {
     /// Items of `crate::model::energy`.
     pub mod energy {
         pub use crate::model::energy::{
-            quadratic_parts, Builtin, EnergyDensity, Quadratic, Stiffness, Superquadratic,
+            quadratic_parts, EnergyDensity, Quadratic, Stiffness, Superquadratic,
         };
     }
     /// Items of `crate::model::geometry`.
@@ -53,6 +53,10 @@ pub mod model {
     /// Items of `crate::model::registry`.
     pub mod registry {
         pub use crate::model::registry::Registry;
+    }
+    /// Items of `crate::model::scaled`.
+    pub mod scaled {
+        pub use crate::model::scaled::Scaled;
     }
     /// Items of `crate::model::strains`.
     pub mod strains {
@@ -107,7 +111,7 @@ pub mod run {
     }
     /// Items of `crate::run::simulation`.
     pub mod simulation {
-        pub use crate::run::simulation::Simulation;
+        pub use crate::run::simulation::{scales_of, Simulation};
     }
 }
 /// Items of `crate::scene`.

@@ -83,7 +83,6 @@ mod units;
 // The façade: what a user of the library needs.
 pub use discretization::unknowns::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
-pub use io::scene::{Control, EnergyChoice, Resolved, Scene};
 pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 pub use model::registry::{Builtin, Registry};
 pub use run::metrics::PlateauMetrics;

@@ -78,7 +78,7 @@ pub(crate) struct ScaledData<D> {
 impl<D: DualNum<f64> + Copy> Inputs<D> {
     /// The scaled data: the one place where the scene's SI data are nondimensionalized
     /// (the density keeps its SI parameters; `model::scaled::Scaled` scales its W).
-    pub fn scaled(&self) -> ScaledData<D> {
+    pub(crate) fn scaled(&self) -> ScaledData<D> {
         let b1 = self.stiffness[0];
         ScaledData {
             force: force_scale(self.fibers, b1, self.radius),

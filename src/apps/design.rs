@@ -35,7 +35,6 @@ use super::spec::{
     get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
 };
 use crate::error::{Error, Result};
-use crate::io::scene::Scene;
 use crate::model::registry::{Registry, BUILTIN_NAMES};
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;

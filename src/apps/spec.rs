@@ -3,7 +3,6 @@
 //! metrics of one scene through the one pipeline.
 
 use crate::error::{Error, Result};
-use crate::io::scene::Scene;
 use crate::model::registry::Registry;
 use crate::run::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use crate::run::{RunOptions, Simulation};
@@ -85,7 +84,11 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(
 
 /// The base scene of a sweep or design as a TOML table, with the `unset` keys removed.
 /// The file itself must be a valid scene (its density one of `registry`'s).
-pub fn load_base(base_path: &Path, unset: &[String], registry: &Registry) -> Result<toml::Table> {
+pub(crate) fn load_base(
+    base_path: &Path,
+    unset: &[String],
+    registry: &Registry,
+) -> Result<toml::Table> {
     let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
     Scene::from_toml(&text, &base_path.display().to_string())?.resolve_with(registry)?;
     for k in unset {
@@ -116,7 +119,7 @@ pub(crate) fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml:
 /// The plateau metrics of a scene's whole path (no profiles, no output files), the number
 /// of levels solved, and the failure that stopped the path early, if any: one call of the
 /// pipeline ([`Simulation::run_with`]), the scene resolved with `registry`.
-pub fn plateau_of(
+pub(crate) fn plateau_of(
     scene: &Scene,
     registry: &Registry,
     fraction: f64,
@@ -128,7 +131,7 @@ pub fn plateau_of(
 
 /// The run of [`plateau_of`]: the pipeline without profiles, with the plateau metrics at
 /// threshold `fraction`, the scene resolved with `registry`.
-pub fn run_for_metrics(
+pub(crate) fn run_for_metrics(
     scene: &Scene,
     registry: &Registry,
     fraction: f64,

@@ -23,9 +23,8 @@
 
 use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
-use crate::io::output::{csv_header, csv_row};
-use crate::io::scene::Scene;
 use crate::model::registry::Registry;
+use crate::output::{csv_header, csv_row};
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};

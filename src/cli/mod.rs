@@ -10,10 +10,9 @@ use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
-use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
-use crate::io::run_folder::RunFolder;
-use crate::io::scene::Scene;
 use crate::model::registry::Registry;
+use crate::output::run_folder::RunFolder;
+use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
 use crate::scene::Scene;
@@ -351,7 +350,7 @@ pub fn design_command(
     force: bool,
 ) -> Result<()> {
     let design = Design::from_file_with(file, registry.clone())?;
-    crate::io::scene::check_folder_name("name", &design.spec.name)?;
+    crate::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(
         &dir,

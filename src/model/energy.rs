@@ -284,7 +284,7 @@ pub fn quadratic_parts(du: [f64; 3], k: &Stiffness) -> [f64; 3] {
 }
 
 /// The names of [`Superquadratic`]'s parameters, as `[model.superquadratic]` gives them.
-pub const QUARTIC_NAMES: [&str; 3] = ["quartic_nm4[0]", "quartic_nm4[1]", "quartic_nm4[2]"];
+pub(crate) const QUARTIC_NAMES: [&str; 3] = ["quartic_nm4[0]", "quartic_nm4[1]", "quartic_nm4[2]"];
 
 /// A stiffening density
 /// $W = \sum_i \left[\tfrac12 B_i\Delta u_i^2 + \tfrac14 C_i\Delta u_i^4\right]$
@@ -342,7 +342,7 @@ impl EnergyDensity for Superquadratic {
             d2 * d2 * 0.25
         })
     }
-    /// $C_1, C_2, C_3$ by their `[model.superquadratic]` names ([`QUARTIC_NAMES`]).
+    /// $C_1, C_2, C_3$ by their `[model.superquadratic]` names (`QUARTIC_NAMES`).
     fn parameters(&self) -> Vec<(String, f64)> {
         QUARTIC_NAMES
             .iter()

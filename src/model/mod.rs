@@ -7,9 +7,9 @@
 //! The model imports nothing of the crate but `units` and `error`: it sits below the
 //! discretization, the solver and everything built on them.
 
-pub mod energy;
-pub mod geometry;
-pub mod helix;
-pub mod registry;
-pub mod scaled;
-pub mod strains;
+pub(crate) mod energy;
+pub(crate) mod geometry;
+pub(crate) mod helix;
+pub(crate) mod registry;
+pub(crate) mod scaled;
+pub(crate) mod strains;

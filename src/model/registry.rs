@@ -287,7 +287,7 @@ pub(crate) fn relative_gap(a: f64, b: f64) -> f64 {
 /// The largest relative gap, over `points`, between [`EnergyDensity::parametric_density`]
 /// at the stiffnesses `k` and the density's own parameters and [`EnergyDensity::density`],
 /// in value and gradient ([`Dual64`]); `None` when the density gives no parametric form.
-pub fn parametric_gap<W: EnergyDensity + ?Sized>(
+pub(crate) fn parametric_gap<W: EnergyDensity + ?Sized>(
     w: &W,
     k: &Stiffness,
     points: &[[f64; 3]],

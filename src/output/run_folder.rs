@@ -245,7 +245,7 @@ impl RunFolder {
     /// every default written out, [`Scene::with_defaults_of`]), a `run.toml` with
     /// `status = "running"` and the header of `path.csv` into the working folder. `meta`
     /// describes the run (its `levels_solved` and timings are updated as levels arrive).
-    pub fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
+    pub(crate) fn begin(&mut self, scene: &Scene, mut meta: RunMeta) -> Result<()> {
         write_file(&self.work, "scene.toml", &toml_text(scene)?)?;
         meta.status = "running".into();
         meta.levels_solved = 0;

@@ -108,7 +108,7 @@ impl Chain {
     /// which the density (SI units) is evaluated, and, when the key is the density's own
     /// parameter `parameter` (SI, as `[model.<name>]` gives it), that parameter with
     /// $dc_j/dp = 1$.
-    pub fn of(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
+    pub(crate) fn of(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
         let d = seeded.scaled();
         let mut data = Vec::new();
         let mut push = |datum, v: f64| {

@@ -7,7 +7,6 @@ use crate::assembly::BraidProblem;
 use crate::discretization::LockFront;
 use crate::discretization::{Discretization, PhiMode};
 use crate::error::Result;
-use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
@@ -121,7 +120,7 @@ pub(crate) fn inputs_of(scene: &Resolved) -> Inputs<f64> {
 
 /// The name of a scene's density (`[model] energy`): the prefix of the sensitivity keys of
 /// its own parameters, `model.<name>.<parameter>`.
-pub fn energy_name(scene: &Resolved) -> String {
+pub(crate) fn energy_name(scene: &Resolved) -> String {
     match (&scene.custom, scene.quartic) {
         (Some(c), _) => c.registered_name().to_string(),
         (None, Some(_)) => "superquadratic".into(),
@@ -130,7 +129,7 @@ pub fn energy_name(scene: &Resolved) -> String {
 }
 
 /// The scales of a scene: R0, B1, Nf.
-pub(crate) fn scales_of(scene: &Resolved) -> Scales {
+pub fn scales_of(scene: &Resolved) -> Scales {
     Scales {
         length: scene.radius,
         stiffness: scene.stiffness[0],
@@ -140,7 +139,7 @@ pub(crate) fn scales_of(scene: &Resolved) -> Scales {
 
 impl<W: EnergyDensity> Simulation<W> {
     /// Build the problem of a scene with a user-supplied density, written in SI units
-    /// (Δuᵢ in 1/m, Bᵢ in N m², W in J/m; [`crate::model::energy`]) like the built-in
+    /// (Δuᵢ in 1/m, Bᵢ in N m², W in J/m; `crate::model::energy`) like the built-in
     /// ones: the problem holds it in the solver's units of the scene ([`Scaled`]).
     pub fn with_density(scene: &Resolved, density: W) -> Result<Self> {
         let scales = scales_of(scene);
@@ -385,7 +384,8 @@ impl<W: EnergyDensity> Simulation<W> {
         keys: &[String],
         pt: &PathPoint,
     ) -> Result<Vec<f64>> {
-        use crate::run::sensitivities::{registered_parameter, seeded, Chain};
+        use crate::run::sensitivities::{seeded, Chain};
+        use crate::scene::keys::registered_parameter;
         let inputs = inputs_of(&self.scene);
         let energy = energy_name(&self.scene);
         let chains: Vec<Chain> = keys

@@ -10,7 +10,6 @@ use crate::discretization::LockFront;
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
 use crate::model::registry::{Custom, Registry};
-use crate::path::fronts::LockFront;
 use serde::{Deserialize, Serialize};
 
 /// A scene as written in the TOML file.

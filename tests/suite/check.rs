@@ -5,7 +5,7 @@
 use crate::scratch;
 
 use braidmesh::check::{self, SceneCheck};
-use braidmesh::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
+use braidmesh::internals::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use braidmesh::Builtin;
 use braidmesh::{Ends, Scene, Simulation};
 use num_dual::DualNum;
@@ -102,7 +102,7 @@ fn failing_problem_quantities(c: &SceneCheck) -> Vec<&'static str> {
 /// The superquadratic density of the scaled quartic coefficients `c` = C/(B1 R0²) of
 /// scene `s` (its `c` in N m⁴).
 fn quartic_of(s: &braidmesh::Resolved, c: [f64; 3]) -> Superquadratic {
-    let sc = braidmesh::run::simulation::scales_of(s);
+    let sc = braidmesh::internals::run::simulation::scales_of(s);
     Superquadratic {
         c: c.map(|c| c * sc.stiffness * sc.length * sc.length),
     }

@@ -75,13 +75,17 @@ fn run_and_check_both_densities() {
 /// built-in quadratic has none.
 #[test]
 fn the_pipelines_density_reports_the_registered_parameters() {
-    use braidmesh::model::energy::EnergyDensity;
+    use braidmesh::internals::model::energy::EnergyDensity;
     let params = |text: &str| {
         let r = Scene::from_toml(text, "t")
             .unwrap()
             .resolve_with(&registry())
             .unwrap();
-        Simulation::new(&r).unwrap().problem().density.parameters()
+        Simulation::new(&r)
+            .unwrap()
+            .problem()
+            .density()
+            .parameters()
     };
     let coupled = small("coupled").replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 4.5e-7");
     assert_eq!(params(&coupled), vec![("coupling_nm2".to_string(), 4.5e-7)]);

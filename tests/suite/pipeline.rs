@@ -105,8 +105,9 @@ fn written_files_equal_the_result() {
     let mut s = paper();
     s.loading.levels = 11;
     let r = run(&s).unwrap();
-    braidmesh::io::output::prepare_dir(&dir, braidmesh::io::output::Overwrite::Never).unwrap();
-    braidmesh::io::output::write_run(&dir, &s.with_defaults().unwrap(), &r).unwrap();
+    braidmesh::internals::output::prepare_dir(&dir, braidmesh::internals::output::Overwrite::Never)
+        .unwrap();
+    braidmesh::internals::output::write_run(&dir, &s.with_defaults().unwrap(), &r).unwrap();
     let mut rd = csv::Reader::from_path(dir.join("path.csv")).unwrap();
     let rows: Vec<LevelRow> = rd.deserialize().map(|x| x.unwrap()).collect();
     assert_eq!(rows, r.rows);

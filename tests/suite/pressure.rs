@@ -11,7 +11,9 @@ use std::f64::consts::PI;
 
 /// A smooth non-uniform state inside the bounds.
 fn wavy(
-    p: &braidmesh::assembly::BraidProblem<braidmesh::model::scaled::Scaled<braidmesh::Builtin>>,
+    p: &braidmesh::internals::assembly::BraidProblem<
+        braidmesh::internals::model::scaled::Scaled<braidmesh::Builtin>,
+    >,
     amp: f64,
 ) -> Vec<f64> {
     let mut x = p.start_state();

@@ -7,8 +7,8 @@ use crate::scratch;
 
 use crate::custom_cli_example as custom_cli;
 
-use braidmesh::io::scene::Scene;
-use braidmesh::run::sensitivities::column_of;
+use braidmesh::internals::run::sensitivities::column_of;
+use braidmesh::internals::scene::Scene;
 use braidmesh::{Registry, RunResult, Simulation, PAPER_CASE};
 
 /// The paper case, coarse (13 coefficients), six levels to 40 mm (0, 8, …, 40 mm: the

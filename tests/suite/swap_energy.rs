@@ -2,10 +2,10 @@
 //! built-in density, end condition and φ mode; the superquadratic density with C = 0 is the
 //! quadratic one along the paper path.
 
-mod hc_common;
-use braidmesh::assembly::BraidProblem;
-use braidmesh::model::energy::{EnergyDensity, Quadratic, Superquadratic};
-use braidmesh::run::simulation::Simulation;
+use crate::hc_common;
+use braidmesh::internals::assembly::BraidProblem;
+use braidmesh::internals::model::energy::{EnergyDensity, Quadratic, Superquadratic};
+use braidmesh::internals::run::simulation::Simulation;
 use braidmesh::Builtin;
 use hc_common::*;
 use rand::{Rng, SeedableRng};
@@ -117,7 +117,7 @@ fn superquadratic_with_zero_quartic_is_bitwise_the_quadratic_path() {
             ],
         ));
         assert!(matches!(
-            sq.problem().density.inner(),
+            sq.problem().density().inner(),
             Builtin::Superquadratic(_)
         ));
         let a = run_ok(&q);

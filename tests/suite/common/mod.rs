@@ -1,10 +1,10 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use braidmesh::assembly::BraidProblem;
-use braidmesh::discretization::{Ends, PhiMode};
-use braidmesh::io::scene::Scene;
-use braidmesh::run::simulation::Simulation;
+use braidmesh::internals::assembly::BraidProblem;
+use braidmesh::internals::discretization::{Ends, PhiMode};
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use braidmesh::Builtin;
 
 pub const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");
