@@ -1,0 +1,569 @@
+//! The resolution of a scene: every field checked and converted to SI units and radians,
+//! one function per section, composed by [`Scene::resolve_with`].
+
+use super::*;
+use crate::model::registry::Registry;
+
+/// `[mesh]` in SI units (lengths in m, angles in degrees as written).
+struct MeshSi {
+    radius: f64,
+    height: f64,
+    t0: f64,
+    tmin: f64,
+    tmax: f64,
+}
+
+/// `[mesh]`: the radius, height, fiber count and the braid angle with its bounds.
+fn mesh(m: &Mesh) -> Result<MeshSi> {
+    let radius = positive("mesh.radius_mm", m.radius_mm)? * 1e-3;
+    let height = positive("mesh.height_mm", m.height_mm)? * 1e-3;
+    if m.fibers < 2 || m.fibers % 2 != 0 {
+        return Err(Error::field(
+            "mesh.fibers",
+            format!(
+                "must be an even number ≥ 2 (pairs of opposite chirality), got {}",
+                m.fibers
+            ),
+        ));
+    }
+    let t0 = finite("mesh.braid_angle_deg", m.braid_angle_deg)?;
+    if !(t0 > 0.0 && t0 < 90.0) {
+        return Err(Error::field(
+            "mesh.braid_angle_deg",
+            format!("must be in (0, 90) degrees, got {t0}"),
+        ));
+    }
+    let tmin = match m.theta_min_deg {
+        Some(v) => finite("mesh.theta_min_deg", v)?,
+        None if t0 > 45.0 => 90.0 - t0,
+        None => {
+            return Err(Error::field(
+                "mesh.theta_min_deg",
+                format!(
+                    "the default 90° − θ0 = {} is not below θ0 = {t0}°: set it explicitly",
+                    90.0 - t0
+                ),
+            ))
+        }
+    };
+    if !(tmin > 0.0 && tmin < t0) {
+        return Err(Error::field(
+            "mesh.theta_min_deg",
+            format!("must be in (0, braid_angle_deg = {t0}) degrees, got {tmin}"),
+        ));
+    }
+    let tmax = match m.theta_max_deg {
+        Some(v) => finite("mesh.theta_max_deg", v)?,
+        None => t0,
+    };
+    if !(tmax >= t0 && tmax < 90.0) {
+        return Err(Error::field(
+            "mesh.theta_max_deg",
+            format!("must be in [braid_angle_deg = {t0}, 90) degrees, got {tmax}"),
+        ));
+    }
+    Ok(MeshSi {
+        radius,
+        height,
+        t0,
+        tmin,
+        tmax,
+    })
+}
+
+/// `[fiber]` in SI units: the stiffnesses (N m²), the section (d, E, ν) when given.
+struct FiberSi {
+    stiffness: [f64; 3],
+    section_values: Option<[f64; 3]>,
+}
+
+/// `[fiber]`: a section (d, E, ν) or the stiffnesses directly, within double precision
+/// also in the solver's force scale $N_f B_1/R_0^2$ of `fibers` fibers at `radius` (m).
+fn fiber(f: &Fiber, fibers: i64, radius: f64) -> Result<FiberSi> {
+    let section =
+        f.diameter_mm.is_some() || f.young_modulus_gpa.is_some() || f.poisson_ratio.is_some();
+    let direct = f.bending_stiffness_nm2.is_some() || f.torsional_stiffness_nm2.is_some();
+    let mut section_values = None;
+    let stiffness = match (section, direct) {
+        (true, true) => {
+            return Err(Error::field(
+                "fiber",
+                "give either diameter_mm, young_modulus_gpa, poisson_ratio or bending_stiffness_nm2, torsional_stiffness_nm2, not both",
+            ))
+        }
+        (false, false) => {
+            return Err(Error::field(
+                "fiber",
+                "missing: give diameter_mm, young_modulus_gpa and poisson_ratio (or bending_stiffness_nm2 and torsional_stiffness_nm2)",
+            ))
+        }
+        (true, false) => {
+            let need = |name: &str, v: Option<f64>| {
+                v.ok_or_else(|| Error::field(format!("fiber.{name}"), "missing (needed with the fiber section)"))
+            };
+            let d = positive("fiber.diameter_mm", need("diameter_mm", f.diameter_mm)?)? * 1e-3;
+            let e = positive("fiber.young_modulus_gpa", need("young_modulus_gpa", f.young_modulus_gpa)?)? * 1e9;
+            let nu = finite("fiber.poisson_ratio", need("poisson_ratio", f.poisson_ratio)?)?;
+            if !(nu > -1.0 && nu < 0.5) {
+                return Err(Error::field("fiber.poisson_ratio", format!("must be in (-1, 0.5), got {nu}")));
+            }
+            if !e.is_finite() {
+                return Err(Error::field(
+                    "fiber.young_modulus_gpa",
+                    format!("{e:e} Pa is outside double precision: use a physical value"),
+                ));
+            }
+            section_values = Some([d, e, nu]);
+            crate::model::energy::section_stiffness(d, e, nu)
+        }
+        (false, true) => {
+            let b = positive(
+                "fiber.bending_stiffness_nm2",
+                f.bending_stiffness_nm2
+                    .ok_or_else(|| Error::field("fiber.bending_stiffness_nm2", "missing"))?,
+            )?;
+            let t = positive(
+                "fiber.torsional_stiffness_nm2",
+                f.torsional_stiffness_nm2
+                    .ok_or_else(|| Error::field("fiber.torsional_stiffness_nm2", "missing"))?,
+            )?;
+            [b, b, t]
+        }
+    };
+    // Products of huge or tiny inputs must stay within double precision.
+    let section_field = if section {
+        "fiber.diameter_mm"
+    } else {
+        "fiber.bending_stiffness_nm2"
+    };
+    for (i, b) in stiffness.iter().enumerate() {
+        if !(b.is_normal() && b.is_finite()) {
+            let what = if section {
+                "with fiber.young_modulus_gpa, E π d⁴/64"
+            } else {
+                "the stiffness"
+            };
+            return Err(Error::field(
+                if section || i < 2 { section_field } else { "fiber.torsional_stiffness_nm2" },
+                format!("{what} = {b:e} N m² is outside double precision (overflow or underflow): use a physical value"),
+            ));
+        }
+    }
+    // The solver's force and energy scales, Nf B1 / R0² and Nf B1 / R0.
+    let force_scale = fibers as f64 * stiffness[0] / (radius * radius);
+    if !(force_scale.is_normal() && (stiffness[0] / radius).is_normal()) {
+        return Err(Error::field(
+            "mesh.radius_mm",
+            format!(
+                "with the fiber stiffness {:e} N m², the force scale Nf B1 / R0² = {force_scale:e} N is outside double precision: use a physical radius",
+                stiffness[0]
+            ),
+        ));
+    }
+    Ok(FiberSi {
+        stiffness,
+        section_values,
+    })
+}
+
+/// `[model] energy` with `[model.superquadratic]`: the quartic stiffnesses C (N m⁴) of
+/// the superquadratic density, `None` for the others.
+fn superquadratic(model: &Model) -> Result<Option<[f64; 3]>> {
+    let quartic = match (&model.energy, &model.superquadratic) {
+        (EnergyChoice::Custom(_), None) => None,
+        (EnergyChoice::Custom(_), Some(_)) => {
+            return Err(Error::field(
+                "model.superquadratic",
+                "given, but model.energy is not \"superquadratic\"",
+            ))
+        }
+        (EnergyChoice::Quadratic, None) => None,
+        (EnergyChoice::Quadratic, Some(_)) => {
+            return Err(Error::field(
+                "model.superquadratic",
+                "given, but model.energy is \"quadratic\" (set energy = \"superquadratic\")",
+            ))
+        }
+        (EnergyChoice::Superquadratic, Some(s)) => {
+            for (i, c) in s.quartic_nm4.iter().enumerate() {
+                let name = format!("model.superquadratic.quartic_nm4[{i}]");
+                finite(&name, *c)?;
+                if *c < 0.0 {
+                    return Err(Error::field(name, format!("must be ≥ 0, got {c}")));
+                }
+            }
+            Some(s.quartic_nm4)
+        }
+        (EnergyChoice::Superquadratic, None) => {
+            return Err(Error::field(
+                "model.superquadratic",
+                "missing: energy = \"superquadratic\" needs quartic_nm4 = [C1, C2, C3]",
+            ))
+        }
+    };
+    Ok(quartic)
+}
+
+/// `[discretization]`: the coefficient count for the `ends` and the quadrature points.
+fn discretization(d: &DiscretizationSpec, ends: Ends) -> Result<()> {
+    let min_n = ends.min_coefficients() as i64;
+    let max_n = if ends == Ends::Periodic {
+        MAX_COEFFICIENTS_PERIODIC
+    } else {
+        MAX_COEFFICIENTS
+    } as i64;
+    if d.coefficients < min_n || d.coefficients > max_n {
+        return Err(Error::field(
+            "discretization.coefficients",
+            format!(
+                "must be in {min_n}..={max_n} for {} ends, got {} (above {max_n} the Newton solves no longer \
+                 converge reliably, or in reasonable time, at double precision: the bending Hessian's condition \
+                 number grows like n⁴{})",
+                ends.as_str(),
+                d.coefficients,
+                if max_n == MAX_COEFFICIENTS_PERIODIC as i64 {
+                    ", and the periodic Hessian is not banded"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+    let qmax = crate::discretization::quadrature::MAX_POINTS as i64;
+    if !(1..=qmax).contains(&d.quadrature_points) {
+        return Err(Error::field(
+            "discretization.quadrature_points",
+            format!("must be in 1..={qmax}, got {}", d.quadrature_points),
+        ));
+    }
+    Ok(())
+}
+
+/// An error naming `loading.<key>` when it is `set` but only allowed with `allowed`.
+fn only(key: &str, set: bool, allowed: &str) -> Result<()> {
+    if set {
+        Err(Error::field(
+            format!("loading.{key}"),
+            format!("only allowed with {allowed}"),
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// `[loading]` in SI units.
+struct LoadingSi {
+    pressure: f64,
+    axial: Option<AxialHold>,
+    continuation: Continuation,
+    final_load: f64,
+}
+
+/// `[loading]`: the control and its keys (each allowed only where it means something),
+/// the held pressure, the axial condition and the final load; `height_mm` is the mesh's.
+fn loading(l: &Loading, height_mm: f64) -> Result<LoadingSi> {
+    if l.levels < 2 || l.levels > 1_000_000 {
+        return Err(Error::field(
+            "loading.levels",
+            format!("must be in 2..=1000000, got {}", l.levels),
+        ));
+    }
+    let ramped = matches!(l.control, Control::Pressure | Control::Volume);
+    let pv = "control = \"pressure\" or \"volume\"";
+    if !ramped {
+        only("axial", l.axial.is_some(), pv)?;
+        only("displacement_mm", l.displacement_mm.is_some(), pv)?;
+        only("force_n", l.force_n.is_some(), pv)?;
+    } else {
+        only(
+            "pressure_kpa",
+            l.pressure_kpa.is_some(),
+            "control = \"displacement\" or \"force\" (the pressure is ramped or the multiplier)",
+        )?;
+    }
+    if l.control != Control::Pressure {
+        only(
+            "final_pressure_kpa",
+            l.final_pressure_kpa.is_some(),
+            "control = \"pressure\"",
+        )?;
+    }
+    if l.control != Control::Volume {
+        only(
+            "final_volume_change_ml",
+            l.final_volume_change_ml.is_some(),
+            "control = \"volume\"",
+        )?;
+    }
+    let pressure = finite("loading.pressure_kpa", l.pressure_kpa.unwrap_or(0.0))? * 1e3;
+    let axial = if ramped {
+        Some(axial(l, height_mm)?)
+    } else {
+        None
+    };
+    if ramped {
+        only(
+            "final_displacement_mm",
+            l.final_displacement_mm.is_some(),
+            "control = \"displacement\" (use displacement_mm with axial = \"height\")",
+        )?;
+        only(
+            "final_force_n",
+            l.final_force_n.is_some(),
+            "control = \"force\" (use force_n with axial = \"force\")",
+        )?;
+    }
+    let continuation = match (l.control, l.continuation) {
+        (Control::Force | Control::Pressure, c) => c.unwrap_or(Continuation::Arclength),
+        (_, None | Some(Continuation::Levels)) => Continuation::Levels,
+        (_, Some(Continuation::Arclength)) => return Err(Error::field(
+            "loading.continuation",
+            "\"arclength\" is available with control = \"force\" and control = \"pressure\" only \
+                 (a prescribed volume passes the folds of the pressure level by level)",
+        )),
+    };
+    let final_load = final_load(l, height_mm)?;
+    Ok(LoadingSi {
+        pressure,
+        axial,
+        continuation,
+        final_load,
+    })
+}
+
+/// The axial condition of a pressure- or volume-controlled path: a held shortening (m,
+/// below the mesh's `height_mm`) or a held force (N).
+fn axial(l: &Loading, height_mm: f64) -> Result<AxialHold> {
+    Ok(match l.axial.unwrap_or(AxialKind::Height) {
+        AxialKind::Height => {
+            only("force_n", l.force_n.is_some(), "axial = \"force\"")?;
+            let d = finite("loading.displacement_mm", l.displacement_mm.unwrap_or(0.0))?;
+            if d >= height_mm {
+                return Err(Error::field(
+                    "loading.displacement_mm",
+                    format!("must be below the height {} mm, got {d}", height_mm),
+                ));
+            }
+            AxialHold::Height(d * 1e-3)
+        }
+        AxialKind::Force => {
+            only(
+                "displacement_mm",
+                l.displacement_mm.is_some(),
+                "axial = \"height\"",
+            )?;
+            AxialHold::Force(finite("loading.force_n", l.force_n.unwrap_or(0.0))?)
+        }
+    })
+}
+
+/// The final load of the ramp in SI units: the pressure (Pa), the volume change (m³),
+/// the shortening (m, below the mesh's `height_mm`) or the force (N) of the control.
+fn final_load(l: &Loading, height_mm: f64) -> Result<f64> {
+    Ok(match l.control {
+        Control::Pressure => {
+            finite(
+                "loading.final_pressure_kpa",
+                l.final_pressure_kpa.ok_or_else(|| {
+                    Error::field(
+                        "loading.final_pressure_kpa",
+                        "missing (needed with control = \"pressure\")",
+                    )
+                })?,
+            )? * 1e3
+        }
+        Control::Volume => {
+            finite(
+                "loading.final_volume_change_ml",
+                l.final_volume_change_ml.ok_or_else(|| {
+                    Error::field(
+                        "loading.final_volume_change_ml",
+                        "missing (needed with control = \"volume\")",
+                    )
+                })?,
+            )? * 1e-6
+        }
+        Control::Displacement => {
+            if l.final_force_n.is_some() {
+                return Err(Error::field(
+                    "loading.final_force_n",
+                    "only allowed with control = \"force\"",
+                ));
+            }
+            let dmm = finite(
+                "loading.final_displacement_mm",
+                l.final_displacement_mm.unwrap_or(50.0),
+            )?;
+            if dmm >= height_mm {
+                return Err(Error::field(
+                    "loading.final_displacement_mm",
+                    format!("must be below the height {} mm, got {dmm}", height_mm),
+                ));
+            }
+            dmm * 1e-3
+        }
+        Control::Force => {
+            if l.final_displacement_mm.is_some() {
+                return Err(Error::field(
+                    "loading.final_displacement_mm",
+                    "only allowed with control = \"displacement\"",
+                ));
+            }
+            finite(
+                "loading.final_force_n",
+                l.final_force_n.ok_or_else(|| {
+                    Error::field(
+                        "loading.final_force_n",
+                        "missing (needed with control = \"force\")",
+                    )
+                })?,
+            )?
+        }
+    })
+}
+
+/// `[output]`: the probe height fraction and the profile heights (m).
+fn output(o: &Output) -> Result<(f64, Vec<f64>)> {
+    let p = finite("output.probe_v_fraction", o.probe_v_fraction)?;
+    if !(0.0..=1.0).contains(&p) {
+        return Err(Error::field(
+            "output.probe_v_fraction",
+            format!("must be in [0, 1], got {p}"),
+        ));
+    }
+    let mut profiles_at = Vec::new();
+    for (i, v) in o.profiles_at_mm.iter().enumerate() {
+        profiles_at.push(finite(&format!("output.profiles_at_mm[{i}]"), *v)? * 1e-3);
+    }
+    if o.profile_points < 2 || o.profile_points > 1_000_000 {
+        return Err(Error::field(
+            "output.profile_points",
+            format!("must be in 2..=1000000, got {}", o.profile_points),
+        ));
+    }
+    Ok((p, profiles_at))
+}
+
+/// `[solver]`: the gradient, height and front tolerances.
+fn solver(s: &SolverSpec) -> Result<[f64; 3]> {
+    let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
+    let htol = positive("solver.height_tolerance", s.height_tolerance)?;
+    if htol > MAX_HEIGHT_TOLERANCE {
+        return Err(Error::field(
+            "solver.height_tolerance",
+            format!(
+                "must be at most {MAX_HEIGHT_TOLERANCE:e} (relative to H0: a larger one lets each level's height miss its target by more than 0.1 %), got {htol:e}"
+            ),
+        ));
+    }
+    if s.max_newton_iterations < 1 {
+        return Err(Error::field(
+            "solver.max_newton_iterations",
+            format!("must be ≥ 1, got {}", s.max_newton_iterations),
+        ));
+    }
+    let front_tol = positive("solver.front_tolerance", s.front_tolerance)?;
+    if front_tol > MAX_FRONT_TOLERANCE {
+        return Err(Error::field(
+            "solver.front_tolerance",
+            format!(
+                "must be at most {MAX_FRONT_TOLERANCE:e} (relative to H0: a larger one stops the lock fronts 0.1 % of H0 short), got {front_tol:e}"
+            ),
+        ));
+    }
+    Ok([gtol, htol, front_tol])
+}
+
+impl Scene {
+    /// Check every field and convert to SI units, with the built-in densities only
+    /// ([`Scene::resolve_with`] a [`Registry`] of one's own for a scene naming a registered
+    /// density).
+    pub fn resolve(&self) -> Result<Resolved> {
+        self.resolve_with(&Registry::new())
+    }
+
+    /// Check every field and convert to SI units; `[model] energy` may name a density of
+    /// `registry` (or a built-in one), built from its `[model.<name>]` table.
+    pub fn resolve_with(&self, registry: &Registry) -> Result<Resolved> {
+        check_folder_name("name", &self.name)?;
+        let m = &self.mesh;
+        let MeshSi {
+            radius,
+            height,
+            t0,
+            tmin,
+            tmax,
+        } = mesh(m)?;
+        let FiberSi {
+            stiffness,
+            section_values,
+        } = fiber(&self.fiber, m.fibers, radius)?;
+        let quartic = superquadratic(&self.model)?;
+        let custom = self.custom_density(registry)?;
+        let d = &self.discretization;
+        discretization(d, self.model.ends)?;
+        let l = &self.loading;
+        let LoadingSi {
+            pressure,
+            axial,
+            continuation,
+            final_load,
+        } = loading(l, m.height_mm)?;
+        let o = &self.output;
+        let (p, profiles_at) = output(o)?;
+        keys::check_keys(
+            &o.sensitivities,
+            &keys::KeyContext {
+                section: section_values.is_some(),
+                superquadratic: quartic.is_some(),
+                custom: custom.as_ref().map(|c| keys::Registered {
+                    name: c.registered_name(),
+                    parameters: crate::EnergyDensity::parameters(c)
+                        .into_iter()
+                        .map(|(n, _)| n)
+                        .collect(),
+                    parametric: c.parametric(),
+                }),
+                displacement_control: l.control == Control::Displacement,
+            },
+        )?;
+        let s = &self.solver;
+        let [gtol, htol, front_tol] = solver(s)?;
+        Ok(Resolved {
+            name: self.name.clone(),
+            radius,
+            height,
+            fibers: m.fibers as usize,
+            theta0: t0.to_radians(),
+            theta_min: tmin.to_radians(),
+            theta_max: tmax.to_radians(),
+            stiffness,
+            quartic,
+            custom,
+            phi: self.model.phi,
+            ends: self.model.ends,
+            coefficients: d.coefficients as usize,
+            quadrature_points: d.quadrature_points as usize,
+            lock_front: d.lock_front,
+            control: l.control,
+            final_load,
+            pressure,
+            axial,
+            continuation,
+            levels: l.levels as usize,
+            probe_v_fraction: p,
+            profiles_at,
+            profile_points: o.profile_points as usize,
+            gradient_tolerance: gtol,
+            height_tolerance: htol,
+            max_newton: s.max_newton_iterations as u64,
+            front_tolerance: front_tol,
+            section: section_values,
+            sensitivities: o.sensitivities.clone(),
+            theta_bound_rates: [
+                if m.theta_min_deg.is_none() { -1.0 } else { 0.0 },
+                if m.theta_max_deg.is_none() { 1.0 } else { 0.0 },
+            ],
+        })
+    }
+}
