@@ -38,7 +38,7 @@
 //! scene.loading.levels = 6;
 //! scene.loading.final_displacement_mm = Some(20.0);
 //! let resolved = scene.resolve()?;
-//! let custom = Simulation::with_density(&resolved, Stiffer { c2: 1e-8 })?.run();
+//! let custom = Simulation::with_density(&resolved, Stiffer { c2: 2e-10 })?.run();
 //! let paper = Simulation::new(&resolved)?.run();
 //! let (f, f0) = (custom.rows.last().unwrap().force_n, paper.rows.last().unwrap().force_n);
 //! assert!(custom.failure.is_none() && f > f0);
