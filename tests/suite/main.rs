@@ -28,6 +28,7 @@ mod model;
 mod physics;
 mod pipeline;
 mod pressure;
+mod scene_set;
 mod sensitivities;
 mod si_values;
 mod swap_energy;
