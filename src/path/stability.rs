@@ -35,7 +35,7 @@ pub fn negative_eigenvalues<P: ConstrainedProblem>(
 /// [`negative_eigenvalues`] of a problem with several constraints: the Hessian of
 /// $f - \sum_j\lambda_j c_j$ on the free unknowns at `x`, restricted to the tangent space
 /// of the constraints $j$ with `constrained[j]` (the others are loads, their multiplier in
-/// the Hessian only), from the bordered system's inertia ([`Bordered::tangent_inertia`]:
+/// the Hessian only), from the bordered system's inertia (`Bordered::tangent_inertia`:
 /// Haynsworth's formula on the banded LDLᵀ, or where $K$ or the compliance matrix
 /// $A^\top K^{-1}A$ is singular a dense eigen-decomposition of the projected Hessian).
 /// `None` outside the domain.

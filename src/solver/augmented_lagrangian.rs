@@ -250,7 +250,7 @@ pub(crate) fn minimize_bounded<O: BoundedObjective>(
 }
 
 /// Solve $\min f$ s.t. $c = c_\star$ and bounds, from `x0` and multiplier guess `lambda0`:
-/// the one loop ([`solve_equalities_observed`]) with one target, met to
+/// the one loop (`equalities::solve_equalities_observed`) with one target, met to
 /// `s.constraint_tol`.
 ///
 /// The problem is evaluated as given: wrap a costly one in [`crate::solver::Memo`].
