@@ -259,6 +259,23 @@ impl<W: EnergyDensity> BraidProblem<W> {
         Ok((value, grad))
     }
 
+    /// [`Self::integrate`] of `k` values at once: $\sum_q w_q v_{q,i}$, $i < k$ (the
+    /// integrand gives the `k` values of a point).
+    pub fn integrate_values<E>(
+        &self,
+        fields: &[Fields],
+        k: usize,
+        mut integrand: impl FnMut(&QuadPoint, &Fields) -> std::result::Result<Vec<f64>, E>,
+    ) -> std::result::Result<Vec<f64>, E> {
+        let mut values = vec![0.0; k];
+        for (q, f) in self.disc.quad.iter().zip(fields) {
+            for (acc, v) in values.iter_mut().zip(integrand(q, f)?) {
+                *acc += q.weight * v;
+            }
+        }
+        Ok(values)
+    }
+
     /// [`Self::integrate`] of a value alone: $\sum_q w_q v_q$.
     pub fn integrate_value<E>(
         &self,

@@ -273,22 +273,21 @@ pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) ->
         d2x[i] = z[j];
     }
     // d²E_i/dδ² = D²E_i[x', x'] + DE_i[x''] for the parts and the total.
+    // (the total first, then the parts)
     let part_names = p.density.part_names();
-    let mut parts = vec![0.0; part_names.len()];
-    let mut total = 0.0;
-    for (q, f) in p.disc.quad.iter().zip(&fields) {
+    let values = p.integrate_values(&fields, 1 + part_names.len(), |q, f| {
         let chain = p.disc.chain(q);
         let l1 = chain.direction(&fo.dx);
         let l2 = chain.direction(&d2x);
         let y = dual_inputs(f, &l1, &l2, nin);
         let loc = local_of(&y);
         let e = p.energy_integrand(&loc).ok_or_else(inadmissible)?;
-        total += q.weight * (e.eps1eps2 + e.eps3);
         let pi = part_integrands(p, &loc).ok_or_else(inadmissible)?;
-        for (acc, w) in parts.iter_mut().zip(pi) {
-            *acc += q.weight * (w.eps1eps2 + w.eps3);
-        }
-    }
+        let mut v = vec![e.eps1eps2 + e.eps3];
+        v.extend(pi.iter().map(|w| w.eps1eps2 + w.eps3));
+        Ok::<_, Error>(v)
+    })?;
+    let (total, parts) = (values[0], values[1..].to_vec());
     Ok(Tangent {
         frozen: fo.frozen,
         dx: fo.dx,
