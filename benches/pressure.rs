@@ -6,8 +6,9 @@
 //! Run with `cargo bench --bench pressure`.
 
 use braidmesh::io::scene::Scene;
-use braidmesh::path::arclength::follow_arclength;
+use braidmesh::path::arclength::force_arclength;
 use braidmesh::path::continuation::{follow, Load, PathPoint};
+use braidmesh::path::Runner;
 use braidmesh::run::simulation::Simulation;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
@@ -29,7 +30,7 @@ fn phifree() -> &'static (Simulation, Vec<PathPoint>) {
     C.get_or_init(|| {
         let s = sim(PHIFREE);
         let f = 1.5 / s.scales().force();
-        let out = follow_arclength(s.problem(), f, 26, s.settings(), |_| {});
+        let out = Runner::new(force_arclength(s.problem(), f, 26, s.settings())).run();
         assert!(out.failure.is_none(), "{:?}", out.failure);
         (s, out.points)
     })
@@ -61,7 +62,7 @@ fn force_path_arclength(bencher: Bencher) {
     let (s, _) = phifree();
     let f = 1.5 / s.scales().force();
     bencher.bench(|| {
-        let out = follow_arclength(s.problem(), f, 26, s.settings(), |_| {});
+        let out = Runner::new(force_arclength(s.problem(), f, 26, s.settings())).run();
         assert!(out.failure.is_none());
         out.points.len()
     });

@@ -5,6 +5,7 @@ mod hc_common;
 use braidmesh::io::scene::Scene;
 use braidmesh::model::helix::uniform_force;
 use braidmesh::path::continuation::{follow, Load, PathOutcome};
+use braidmesh::path::{PathError, PathErrorKind};
 use braidmesh::run::simulation::Simulation;
 use braidmesh::Error;
 use hc_common::*;
@@ -16,7 +17,15 @@ fn mm(x: f64) -> String {
 }
 
 fn expect_unreachable(out: &PathOutcome, level: usize) -> String {
-    match &out.failure {
+    assert!(
+        matches!(
+            out.failure.as_ref().map(|e| &e.kind),
+            Some(PathErrorKind::Unreachable { .. } | PathErrorKind::PastElasticLimit { .. })
+        ),
+        "{:?}",
+        out.failure
+    );
+    match &out.failure.as_ref().map(PathError::to_error) {
         Some(e @ Error::Unreachable { level: l, .. }) => {
             assert_eq!(*l, level, "{e}");
             let msg = e.to_string();
@@ -612,7 +621,7 @@ fn force_control_through_the_phi_free_plateau_reports_the_snap() {
         "peak {peak} N too close to a force level to predict the snap level"
     );
     let out = s.solve_path(|_| {});
-    match &out.failure {
+    match &out.failure.as_ref().map(PathError::to_error) {
         Some(e @ Error::Snap { level, .. }) => {
             eprintln!("φ-free peak force {peak:.6} N: snap expected at level {expect}");
             assert_eq!(*level, expect, "{e}");

@@ -8,11 +8,12 @@ mod pressure_common;
 use braidmesh::assembly::WithVolume;
 use braidmesh::io::scene::Scene;
 use braidmesh::model::helix::uniform_force;
-use braidmesh::path::continuation::{follow_pressure_observed, Axial, Load, PathProblem};
+use braidmesh::path::continuation::{Axial, Load, LoadStepper, PathProblem};
 use braidmesh::path::stability::negative_eigenvalues_multi;
+use braidmesh::path::Runner;
 use braidmesh::run::simulation::Simulation;
 use braidmesh::run::RunResult;
-use braidmesh::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers};
+use braidmesh::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected};
 use pressure_common::{helix_volume, scene, sim};
 
 fn run(s: &Scene) -> (Simulation, RunResult) {
@@ -278,14 +279,7 @@ fn pressure_control_by_arclength_agrees_with_level_by_level_on_a_monotone_path()
             axial: Axial::Force(0.0),
         })
         .collect();
-    let lv = follow_pressure_observed(
-        sim.problem(),
-        &loads,
-        sim.settings(),
-        &TrObservers::new(),
-        |_, _| None,
-        |_| {},
-    );
+    let lv = Runner::new(LoadStepper::pressure(sim.problem(), loads, sim.settings())).run();
     assert!(lv.failure.is_none(), "{:?}", lv.failure);
     for (a, b) in r.states.iter().zip(&lv.points) {
         assert!(

@@ -214,13 +214,12 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         dir.display()
     );
     match result.failure {
-        Some(f) => match f.to_error() {
+        Some(f) => match (f.to_error(), &f.cause) {
             // A failure stays one line on stderr; the hint is part of it (not where the
             // reason already explains the failure: a load step too large; past the elastic
             // limit the level is unreachable instead).
-            crate::Error::NotConverged { level, reason }
-                if !reason.contains(crate::run::simulation::SMALLER_STEPS) =>
-            {
+            (_, Some(crate::path::PathErrorKind::SmallerSteps { .. })) => Err(f.to_error()),
+            (crate::Error::NotConverged { level, reason }, _) => {
                 Err(crate::Error::NotConverged {
                 level,
                 reason: format!(
@@ -229,7 +228,7 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
                     ),
                 })
             }
-            e => Err(e),
+            (e, _) => Err(e),
         },
         None => Ok(()),
     }

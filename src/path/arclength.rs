@@ -15,7 +15,7 @@
 //!
 //! A path may also hold equality constraints $h_j = h_j^\star$ beside the one it is
 //! followed in (the isometric test holds the height while the pressure, the volume's
-//! multiplier, is ramped: [`follow_pressure_arclength_held`]): their multipliers $\mu_j$
+//! multiplier, is ramped: [`pressure_arclength_held`]): their multipliers $\mu_j$
 //! are unknowns of the corrector, whose matrix gains the borders $-\nabla h_j$ and
 //! $\nabla h_j^\top$; the arclength stays in $(x, \lambda)$.
 //!
@@ -28,19 +28,19 @@
 //! offending unknowns held on their bound, one whose held unknowns are pulled off their
 //! bound is redone with them released. A step that does not converge is halved.
 
-use crate::error::Error;
 use crate::path::continuation::{
-    follow, follow_pressure_observed, ramp, Axial, Load, PathOutcome, PathPoint, PathProblem,
-    PressureLoad,
+    ramp, Axial, Load, LoadStepper, PathPoint, PathProblem, PressureLoad,
+};
+use crate::path::runner::{
+    AttemptError, CorrectorIteration, Halving, Inner, PathError, PathErrorKind, Step, Stepper,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
 use crate::solver::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
-    Settings, TrObservers,
+    Settings, Status,
 };
 use nalgebra::{DMatrix, DVector};
-use std::time::Instant;
 
 /// Newton iterations of one corrector.
 const MAX_CORRECTOR: usize = 25;
@@ -52,7 +52,7 @@ const MAX_CHANGE: f64 = 0.05;
 const MAX_ACTIVE_SET_UPDATES: usize = 8;
 
 /// An accepted step: the state, its free unknowns and the full tangent it used.
-type Step = (State, Vec<usize>, Tangent);
+type Stepped = (State, Vec<usize>, Tangent);
 
 /// A state on the path: unknowns, the multiplier of the curve's constraint (the load
 /// parameter) and those of the held constraints.
@@ -100,9 +100,9 @@ trait Curve {
 
 /// A [`ConstrainedProblem`] as a curve: its constraint's multiplier is the load, nothing
 /// is held.
-struct Single<'a, P>(&'a P);
+struct Single<P>(P);
 
-impl<P: ConstrainedProblem> Curve for Single<'_, P> {
+impl<P: ConstrainedProblem> Curve for Single<P> {
     fn bounds(&self) -> (&[f64], &[f64]) {
         self.0.bounds()
     }
@@ -127,14 +127,14 @@ impl<P: ConstrainedProblem> Curve for Single<'_, P> {
 
 /// Two constraints of a [`MultiConstrainedProblem`]: constraint `curve`'s multiplier is
 /// the load, constraint `held` is held at `target` (its multiplier an unknown).
-struct Held<'a, Q> {
-    problem: &'a Q,
+struct Held<Q> {
+    problem: Q,
     curve: usize,
     held: usize,
     target: f64,
 }
 
-impl<Q: MultiConstrainedProblem> Curve for Held<'_, Q> {
+impl<Q: MultiConstrainedProblem> Curve for Held<Q> {
     fn bounds(&self) -> (&[f64], &[f64]) {
         self.problem.bounds()
     }
@@ -241,7 +241,7 @@ fn tangent<C: Curve>(p: &C, s: &State, free: &[usize]) -> Option<Tangent> {
 
 /// Newton's corrector from the predictor `base + ds t` on the hyperplane
 /// $t^\top(y - y_k) = \Delta s$ (free unknowns `free`, the others fixed at `base`'s values;
-/// the held constraints met to `settings.constraint_tol`).
+/// the held constraints met to `settings.constraint_tol`); `on_step` sees each Newton step.
 fn correct<C: Curve>(
     p: &C,
     base: &State,
@@ -249,6 +249,7 @@ fn correct<C: Curve>(
     ds: f64,
     free: &[usize],
     settings: &Settings,
+    on_step: &mut dyn FnMut(&CorrectorIteration),
 ) -> Option<(State, u64)> {
     let mut y = base.clone();
     for (j, &i) in free.iter().enumerate() {
@@ -288,6 +289,13 @@ fn correct<C: Curve>(
         let neg_r: Vec<f64> = d.r.iter().map(|v| -v).collect();
         let (dx, dl, dm) = bordered_step(&k, &a, &held, tan, &neg_g, &neg_r, -rs)?;
         let step = norm(&dx).max(dl.abs());
+        on_step(&CorrectorIteration {
+            iteration: it,
+            gradient: gn,
+            held: rn,
+            arclength: rs,
+            step,
+        });
         if !step.is_finite() || step > 0.5 || dm.iter().any(|v| !v.is_finite()) {
             return None;
         }
@@ -413,46 +421,39 @@ fn oriented<C: Curve>(
     Some((t, full))
 }
 
-/// Follow the equilibria of $f - \lambda c$ from the start state (λ = 0) by pseudo-arclength
-/// until the load $F = -\lambda$ reaches `final_force` (scaled), in steps of arclength that
-/// start at the tangent length of one load step `final_force / (levels − 1)` and adapt to
-/// the corrector's effort. The last level is solved at exactly `final_force`. Every level
-/// reports its stability (on the free unknowns, no constraint: the load is prescribed) and
-/// its event: a fold where the load rate $\dot\lambda$ of the tangent changed sign since the
-/// previous level, a bifurcation where the inertia changed without one
-/// ([`crate::path::stability`]). At most max(4 · `levels`, 64) levels are solved (a coarse
-/// path's first steps shrink until the corrector converges).
-pub fn follow_arclength<P: PathProblem>(
-    p: &P,
+/// Force control by pseudo-arclength: the equilibria of $f - \lambda c$ followed from the
+/// start state (λ = 0) until the load $F = -\lambda$ reaches `final_force` (scaled), in
+/// steps of arclength that start at the tangent length of one load step
+/// `final_force / (levels − 1)` and adapt to the corrector's effort. The last level is
+/// solved at exactly `final_force`. Every level reports its stability (on the free
+/// unknowns, no constraint: the load is prescribed) and its event: a fold where the load
+/// rate $\dot\lambda$ of the tangent changed sign since the previous level, a bifurcation
+/// where the inertia changed without one ([`crate::path::stability`]). At most
+/// max(4 · `levels`, 64) levels are solved (a coarse path's first steps shrink until the
+/// corrector converges). The problem is wrapped in a [`Memo`] for the whole path.
+pub fn force_arclength<'a, P: PathProblem>(
+    p: &'a P,
     final_force: f64,
     levels: usize,
-    settings: &Settings,
-    on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    follow_arclength_checked(p, final_force, levels, settings, |_, _| None, on_level)
-}
-
-/// [`follow_arclength`] with a `check` of each new level against the levels before it: a
-/// `Some` error ends the path before that level is reported (for example a level whose
-/// tangent stiffness is undefined).
-pub fn follow_arclength_checked<P: PathProblem>(
-    p: &P,
-    final_force: f64,
-    levels: usize,
-    settings: &Settings,
-    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let p = &Memo::new(p);
-    let h0 = p.reference_height();
-    let report = |x: &[f64], lambda: f64, f: f64, c: f64| {
+    settings: &'a Settings,
+) -> impl Stepper + 'a {
+    let curve = Single(Memo::new(p));
+    let start = State {
+        x: curve.0.start_state(),
+        lambda: 0.0,
+        mu: Vec::new(),
+    };
+    let report = |c: &Single<Memo<&P>>, s: &State| {
+        let p = &c.0;
+        let h0 = p.reference_height();
+        let (f, height) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
         let pressure = p.pressure();
-        let volume = p.volume(x);
+        let volume = p.volume(&s.x);
         PathPoint {
             level: 0,
-            displacement: h0 - c,
-            force: -lambda,
-            x: x.to_vec(),
+            displacement: h0 - height,
+            force: -s.lambda,
+            x: s.x.clone(),
             energy: if pressure == 0.0 {
                 f
             } else {
@@ -462,340 +463,556 @@ pub fn follow_arclength_checked<P: PathProblem>(
             volume,
             negative_eigenvalues: None,
             event: None,
-            height: c,
-            newton_iterations: 0,
-            seconds: 0.0,
-        }
-    };
-    let start = State {
-        x: p.start_state(),
-        lambda: 0.0,
-        mu: Vec::new(),
-    };
-    let report_state = |s: &State| {
-        let (f, c) = p.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
-        report(&s.x, s.lambda, f, c)
-    };
-    let stability = |s: &State| negative_eigenvalues(p, &s.x, s.lambda, false);
-    follow_multiplier(
-        &Single(p),
-        start,
-        -final_force,
-        final_force,
-        levels,
-        settings,
-        &report_state,
-        &stability,
-        check,
-        on_level,
-    )
-}
-
-/// How a state of the curve is reported: from the state to the [`PathPoint`] (level,
-/// stability, event, iterations and time are filled in).
-type Report<'a> = dyn Fn(&State) -> PathPoint + 'a;
-
-/// The stability of a state: the negative eigenvalues ([`crate::path::stability`]).
-type Stability<'a> = dyn Fn(&State) -> Option<usize> + 'a;
-
-/// The arclength loop: the equilibria of the curve `p` from the solved state `start` until
-/// λ reaches `target` (see [`follow_arclength`]), each state reported by `report` with its
-/// `stability`; `final_load` is the target as the caller names it (for the message of a
-/// path that does not reach it).
-#[allow(clippy::too_many_arguments)]
-fn follow_multiplier<C: Curve>(
-    p: &C,
-    start: State,
-    target: f64,
-    final_load: f64,
-    levels: usize,
-    settings: &Settings,
-    report: &Report<'_>,
-    stability: &Stability<'_>,
-    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    mut on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let (lo, hi) = p.bounds();
-    let dl_level = (target - start.lambda) / (levels.max(2) - 1) as f64;
-    let mut pts: Vec<PathPoint> = Vec::new();
-    let make = |s: &State, level: usize, iters: u64, secs: f64| PathPoint {
-        level,
-        negative_eigenvalues: stability(s),
-        newton_iterations: iters,
-        seconds: secs,
-        ..report(s)
-    };
-    let fail = |pts: Vec<PathPoint>, level: usize, reason: String| PathOutcome {
-        points: pts,
-        failure: Some(Error::NotConverged { level, reason }),
-    };
-    let mut cur = start;
-    if !p.admissible(&cur.x) {
-        return fail(pts, 0, "starting point outside the admissible set".into());
-    }
-    let first = make(&cur, 0, 0, 0.0);
-    on_level(&first);
-    pts.push(first);
-    if target == cur.lambda {
-        return PathOutcome {
-            points: pts,
-            failure: None,
-        };
-    }
-    let dir = (target - cur.lambda).signum();
-    let free0 = active_set::free(&cur.x, lo, hi);
-    let Some((_, mut along)) = oriented(p, &cur, &free0, None, dir) else {
-        return fail(pts, 1, "the path has no tangent at the start".into());
-    };
-    let mut rate = along.l;
-    let mut ds = (dl_level / rate).abs();
-    if !ds.is_finite() {
-        return fail(pts, 1, "the path has no initial load tangent".into());
-    }
-    let max_levels = (4 * levels).max(64);
-    for level in 1..max_levels {
-        let start = Instant::now();
-        let mut iters = 0u64;
-        let mut attempt = |ds: f64, land: bool| -> Option<Step> {
-            // The active set of this step: the unknowns on a bound are held there.
-            let mut base = cur.clone();
-            let mut free = active_set::free(&base.x, lo, hi);
-            for _ in 0..=MAX_ACTIVE_SET_UPDATES {
-                let (t, tf) = if land {
-                    // the hyperplane λ = target
-                    let flat = |n: usize| Tangent {
-                        x: vec![0.0; n],
-                        l: 1.0,
-                        m: vec![0.0; base.mu.len()],
-                    };
-                    (flat(free.len()), flat(base.x.len()))
-                } else {
-                    oriented(p, &base, &free, Some(&along), dir)?
-                };
-                let (y, it) = correct(p, &base, &t, ds, &free, settings)?;
-                iters += it;
-                let leaving: Vec<usize> = free
-                    .iter()
-                    .copied()
-                    .filter(|&i| y.x[i] < lo[i] || y.x[i] > hi[i])
-                    .collect();
-                if !leaving.is_empty() {
-                    // Hold them on the bound they crossed and redo the step.
-                    for &i in &leaving {
-                        base.x[i] = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
-                    }
-                    free.retain(|i| !leaving.contains(i));
-                    continue;
-                }
-                let d = p.linearize(&y.x, y.lambda, &y.mu)?;
-                let released: Vec<usize> = (0..y.x.len())
-                    .filter(|i| free.binary_search(i).is_err())
-                    .filter(|&i| {
-                        let g = d.g[i];
-                        (active_set::on_lower(y.x[i], lo[i]) && g < 0.0)
-                            || (active_set::on_upper(y.x[i], hi[i]) && g > 0.0)
-                    })
-                    .collect();
-                if !released.is_empty() {
-                    free.extend(released);
-                    free.sort_unstable();
-                    continue;
-                }
-                return Some((y, free, tf));
-            }
-            None
-        };
-        // A step that passes the target load is replaced by the landing on it: the
-        // corrector on the hyperplane λ = target from the last level (the branch of this
-        // step); a step or a landing that does not converge is halved.
-        let mut halvings = 0;
-        let stepped = loop {
-            match attempt(ds, false) {
-                Some(r) if (r.0.lambda - target) * dir < 0.0 => break Ok(r),
-                Some(_) => {
-                    if let Some((y, _, _)) = attempt(target - cur.lambda, true) {
-                        break Err(y);
-                    }
-                }
-                None => {}
-            }
-            halvings += 1;
-            if halvings > MAX_HALVINGS {
-                return fail(
-                    pts,
-                    level,
-                    format!(
-                        "the arclength corrector did not converge (also with the step halved {MAX_HALVINGS} times)"
-                    ),
-                );
-            }
-            ds *= 0.5;
-        };
-        let (next, free, t_used) = match stepped {
-            Ok(r) => r,
-            Err(y) => {
-                let mut pt = make(&y, level, iters, start.elapsed().as_secs_f64());
-                pt.event = bifurcation(pts.last(), &pt);
-                if let Some(e) = check(&pts, &pt) {
-                    return PathOutcome {
-                        points: pts,
-                        failure: Some(e),
-                    };
-                }
-                on_level(&pt);
-                pts.push(pt);
-                return PathOutcome {
-                    points: pts,
-                    failure: None,
-                };
-            }
-        };
-        // The tangent at the new point, for its load rate and the next step's orientation.
-        let Some((_, tn)) = oriented(p, &next, &free, Some(&t_used), dir) else {
-            return fail(
-                pts,
-                level,
-                "the tangent of the equilibrium path is not unique".into(),
-            );
-        };
-        let mut pt = make(&next, level, iters, start.elapsed().as_secs_f64());
-        pt.event = if tn.l * rate < 0.0 {
-            Some(Event::Fold)
-        } else {
-            bifurcation(pts.last(), &pt)
-        };
-        rate = tn.l;
-        along = tn;
-        if let Some(e) = check(&pts, &pt) {
-            return PathOutcome {
-                points: pts,
-                failure: Some(e),
-            };
-        }
-        on_level(&pt);
-        pts.push(pt);
-        cur = next;
-        let ds_now = ds;
-        // Adapt the step: a quick corrector lengthens it, a slow one shortens it, and no
-        // unknown may change by more than MAX_CHANGE in one step.
-        let change = cur
-            .x
-            .iter()
-            .zip(&pts[pts.len() - 2].x)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        if iters <= 3 && halvings == 0 {
-            ds *= 1.5;
-        } else if iters > 8 {
-            ds *= 0.6;
-        }
-        if change > 0.0 {
-            ds = ds.min(ds_now * MAX_CHANGE / change);
-        }
-    }
-    fail(
-        pts,
-        max_levels,
-        format!("the load {final_load:.6e} was not reached within {max_levels} arclength steps"),
-    )
-}
-
-/// Pseudo-arclength in the pressure with a constant compressive axial force `force`
-/// (scaled; 0: free ends, the isotonic test): the equilibria of $E^* + F h - p V$ followed
-/// in $p$ from 0 to `final_pressure` (scaled) through limit points of the pressure, like
-/// [`follow_arclength`] in the force. The constraint of the curve is the volume $V$, its
-/// multiplier the pressure (beyond the problem's own, which `control = "pressure"` does not
-/// have), and the height carries the load $-F$ ([`Selected`] on
-/// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
-/// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
-/// a prescribed pressure and force (no active constraint).
-pub fn follow_pressure_arclength<P: PressureLoad>(
-    p: &P,
-    final_pressure: f64,
-    force: f64,
-    levels: usize,
-    settings: &Settings,
-    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let start = if force == 0.0 {
-        p.start_state()
-    } else {
-        let loads: Vec<Load> = ramp(force, 11).into_iter().map(Load::Force).collect();
-        let pre = follow(p, &loads, settings, |_| {});
-        match (pre.failure, pre.points.last()) {
-            (None, Some(last)) => last.x.clone(),
-            (e, _) => {
-                return PathOutcome {
-                    points: Vec::new(),
-                    failure: Some(Error::NotConverged {
-                        level: 0,
-                        reason: format!(
-                            "the held axial force was not reached without pressure: {}",
-                            e.map_or("no level".into(), |e| e.to_string())
-                        ),
-                    }),
-                }
-            }
-        }
-    };
-    let h0 = p.reference_height();
-    let p0 = p.pressure();
-    let curve = Memo::new(Isotonic {
-        selected: Selected {
-            problem: p.with_volume(),
-            constraint: 1,
-            loads: vec![-force, 0.0],
-        },
-        start,
-        h0,
-    });
-    let report = |x: &[f64], lambda: f64, f: f64, volume: f64| {
-        // The unloaded start is the reference state: its shortening is 0, not the
-        // round-off of the height's quadrature.
-        let unloaded = force == 0.0 && lambda == 0.0;
-        let height = if unloaded {
-            h0
-        } else {
-            p.eval(x).map_or(f64::NAN, |v| v.1)
-        };
-        PathPoint {
-            level: 0,
-            displacement: h0 - height,
-            force,
-            x: x.to_vec(),
-            // f = E − p0 V + F h: the elastic energy is f − F h + p0 V.
-            energy: f - force * height + p0 * volume,
-            pressure: p0 + lambda,
-            volume,
-            negative_eigenvalues: None,
-            event: None,
             height,
             newton_iterations: 0,
             seconds: 0.0,
         }
     };
-    let start = State {
-        x: curve.start_state(),
-        lambda: 0.0,
-        mu: Vec::new(),
-    };
-    let report_state = |s: &State| {
-        let (f, c) = curve.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
-        report(&s.x, s.lambda, f, c)
-    };
-    let stability = |s: &State| negative_eigenvalues(&curve, &s.x, s.lambda, false);
-    follow_multiplier(
-        &Single(&curve),
+    let stability =
+        |c: &Single<Memo<&P>>, s: &State| negative_eigenvalues(&c.0, &s.x, s.lambda, false);
+    ArcStepper::new(
+        curve,
         start,
-        final_pressure - p0,
-        final_pressure,
+        -final_force,
+        final_force,
         levels,
         settings,
-        &report_state,
-        &stability,
-        check,
-        on_level,
+        Box::new(report),
+        Box::new(stability),
     )
+}
+
+/// How a state of the curve `C` is reported: from the state to the [`PathPoint`] (level,
+/// stability, event, iterations and time are filled in).
+type Report<'a, C> = Box<dyn Fn(&C, &State) -> PathPoint + 'a>;
+
+/// The stability of a state: the negative eigenvalues ([`crate::path::stability`]).
+type Stability<'a, C> = Box<dyn Fn(&C, &State) -> Option<usize> + 'a>;
+
+/// The equilibrium pending acceptance: a step, or the landing on the target load.
+enum Pending {
+    Step(Stepped),
+    Landing(State),
+}
+
+/// Pseudo-arclength on the curve `C`, as a stepper: the equilibria of `C` from a solved
+/// state until λ reaches `target` (see [`force_arclength`]). Each level's step is an
+/// arclength ([`Halving::Shorten`] up to 12 times); a step that passes the target is
+/// replaced by the landing on it, which ends the path.
+struct ArcStepper<'a, C: Curve> {
+    curve: C,
+    settings: &'a Settings,
+    report: Report<'a, C>,
+    stability: Stability<'a, C>,
+    /// The λ the path ends at, and the final load as the caller names it (for the message
+    /// of a path that does not reach it).
+    target: f64,
+    final_load: f64,
+    levels: usize,
+    max_levels: usize,
+    /// The last accepted state, the tangent it was reached along and its load rate.
+    cur: State,
+    along: Tangent,
+    rate: f64,
+    dir: f64,
+    /// The arclength of the next step.
+    ds: f64,
+    /// Corrector iterations of the level's converged correctors (the step adaptation's
+    /// measure of effort).
+    iters: u64,
+    pending: Option<Pending>,
+    /// The pending step's state and the tangent there, for the next step.
+    next: Option<(State, Tangent)>,
+    landed: bool,
+    /// An error found at the start that stops the path after its first level.
+    deferred: Option<PathError>,
+}
+
+impl<'a, C: Curve> ArcStepper<'a, C> {
+    /// The stepper of the curve from `start` to λ = `target`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        curve: C,
+        start: State,
+        target: f64,
+        final_load: f64,
+        levels: usize,
+        settings: &'a Settings,
+        report: Report<'a, C>,
+        stability: Stability<'a, C>,
+    ) -> Self {
+        let n = start.x.len();
+        ArcStepper {
+            curve,
+            settings,
+            report,
+            stability,
+            target,
+            final_load,
+            levels,
+            max_levels: (4 * levels).max(64),
+            along: Tangent {
+                x: vec![0.0; n],
+                l: 0.0,
+                m: Vec::new(),
+            },
+            cur: start,
+            rate: 0.0,
+            dir: 0.0,
+            ds: 0.0,
+            iters: 0,
+            pending: None,
+            next: None,
+            landed: false,
+            deferred: None,
+        }
+    }
+
+    /// The reported point of a state (its level, stability and iterations set).
+    fn make(&self, s: &State, level: usize, iters: u64) -> PathPoint {
+        PathPoint {
+            level,
+            negative_eigenvalues: (self.stability)(&self.curve, s),
+            newton_iterations: iters,
+            ..(self.report)(&self.curve, s)
+        }
+    }
+
+    /// One corrector from the last state with the step `ds` (on the hyperplane λ =
+    /// target if `land`), the active set of the bounds updated between redos.
+    fn try_step(&mut self, ds: f64, land: bool, inner: &mut Inner<'_, '_>) -> Option<Stepped> {
+        let p = &self.curve;
+        let (lo, hi) = p.bounds();
+        // The active set of this step: the unknowns on a bound are held there.
+        let mut base = self.cur.clone();
+        let mut free = active_set::free(&base.x, lo, hi);
+        for _ in 0..=MAX_ACTIVE_SET_UPDATES {
+            let (t, tf) = if land {
+                // the hyperplane λ = target
+                let flat = |n: usize| Tangent {
+                    x: vec![0.0; n],
+                    l: 1.0,
+                    m: vec![0.0; base.mu.len()],
+                };
+                (flat(free.len()), flat(base.x.len()))
+            } else {
+                oriented(p, &base, &free, Some(&self.along), self.dir)?
+            };
+            let (y, it) = correct(p, &base, &t, ds, &free, self.settings, &mut |c| {
+                inner.corrector(c)
+            })?;
+            self.iters += it;
+            let leaving: Vec<usize> = free
+                .iter()
+                .copied()
+                .filter(|&i| y.x[i] < lo[i] || y.x[i] > hi[i])
+                .collect();
+            if !leaving.is_empty() {
+                // Hold them on the bound they crossed and redo the step.
+                for &i in &leaving {
+                    base.x[i] = if y.x[i] < lo[i] { lo[i] } else { hi[i] };
+                }
+                free.retain(|i| !leaving.contains(i));
+                continue;
+            }
+            let d = p.linearize(&y.x, y.lambda, &y.mu)?;
+            let released: Vec<usize> = (0..y.x.len())
+                .filter(|i| free.binary_search(i).is_err())
+                .filter(|&i| {
+                    let g = d.g[i];
+                    (active_set::on_lower(y.x[i], lo[i]) && g < 0.0)
+                        || (active_set::on_upper(y.x[i], hi[i]) && g > 0.0)
+                })
+                .collect();
+            if !released.is_empty() {
+                free.extend(released);
+                free.sort_unstable();
+                continue;
+            }
+            return Some((y, free, tf));
+        }
+        None
+    }
+}
+
+impl<C: Curve> Stepper for ArcStepper<'_, C> {
+    fn halving(&self) -> Halving {
+        Halving::Shorten {
+            times: MAX_HALVINGS,
+        }
+    }
+
+    fn start(&mut self, _inner: &mut Inner<'_, '_>) -> Result<Option<PathPoint>, PathError> {
+        if !self.curve.admissible(&self.cur.x) {
+            return Err(PathError::new(
+                0,
+                PathErrorKind::Solver {
+                    status: Status::InfeasibleStart,
+                    halvings: 0,
+                },
+                "starting point outside the admissible set",
+            ));
+        }
+        let first = self.make(&self.cur, 0, 0);
+        if self.target == self.cur.lambda {
+            self.landed = true;
+            return Ok(Some(first));
+        }
+        self.dir = (self.target - self.cur.lambda).signum();
+        let dl_level = (self.target - self.cur.lambda) / (self.levels.max(2) - 1) as f64;
+        let (lo, hi) = self.curve.bounds();
+        let free0 = active_set::free(&self.cur.x, lo, hi);
+        match oriented(&self.curve, &self.cur, &free0, None, self.dir) {
+            None => {
+                self.deferred = Some(PathError::new(
+                    1,
+                    PathErrorKind::Tangent,
+                    "the path has no tangent at the start",
+                ));
+            }
+            Some((_, along)) => {
+                self.rate = along.l;
+                self.along = along;
+                self.ds = (dl_level / self.rate).abs();
+                if !self.ds.is_finite() {
+                    self.deferred = Some(PathError::new(
+                        1,
+                        PathErrorKind::Tangent,
+                        "the path has no initial load tangent",
+                    ));
+                }
+            }
+        }
+        Ok(Some(first))
+    }
+
+    fn next_step(&mut self, accepted: &[PathPoint]) -> Result<Option<Step>, PathError> {
+        if let Some(e) = self.deferred.take() {
+            return Err(e);
+        }
+        if self.landed {
+            return Ok(None);
+        }
+        if accepted.len() >= self.max_levels {
+            let limit = self.max_levels;
+            return Err(PathError::new(
+                limit,
+                PathErrorKind::StepLimit { limit },
+                format!(
+                    "the load {:.6e} was not reached within {limit} arclength steps",
+                    self.final_load
+                ),
+            ));
+        }
+        self.iters = 0;
+        Ok(Some(Step {
+            from: 0.0,
+            to: self.ds,
+            halvings: 0,
+            hidden: false,
+        }))
+    }
+
+    fn attempt(&mut self, step: &Step, inner: &mut Inner<'_, '_>) -> Result<(), AttemptError> {
+        // A step that passes the target load is replaced by the landing on it: the
+        // corrector on the hyperplane λ = target from the last level (the branch of this
+        // step); a step or a landing that does not converge is halved.
+        match self.try_step(step.to, false, inner) {
+            Some(r) if (r.0.lambda - self.target) * self.dir < 0.0 => {
+                self.pending = Some(Pending::Step(r));
+                Ok(())
+            }
+            Some(_) => {
+                let to_target = self.target - self.cur.lambda;
+                match self.try_step(to_target, true, inner) {
+                    Some((y, _, _)) => {
+                        self.pending = Some(Pending::Landing(y));
+                        Ok(())
+                    }
+                    None => Err(AttemptError::Corrector),
+                }
+            }
+            None => Err(AttemptError::Corrector),
+        }
+    }
+
+    fn hide(&mut self, _step: &Step) {}
+
+    fn accept(&mut self, _step: &Step, accepted: &[PathPoint]) -> Result<PathPoint, PathError> {
+        let level = accepted.len();
+        match self.pending.take() {
+            Some(Pending::Landing(y)) => {
+                let mut pt = self.make(&y, level, self.iters);
+                pt.event = bifurcation(accepted.last(), &pt);
+                self.landed = true;
+                self.next = None;
+                Ok(pt)
+            }
+            Some(Pending::Step((next, free, t_used))) => {
+                // The tangent at the new point, for its load rate and the next step's
+                // orientation.
+                let Some((_, tn)) = oriented(&self.curve, &next, &free, Some(&t_used), self.dir)
+                else {
+                    return Err(PathError::new(
+                        level,
+                        PathErrorKind::Tangent,
+                        "the tangent of the equilibrium path is not unique",
+                    ));
+                };
+                let mut pt = self.make(&next, level, self.iters);
+                pt.event = if tn.l * self.rate < 0.0 {
+                    Some(Event::Fold)
+                } else {
+                    bifurcation(accepted.last(), &pt)
+                };
+                self.next = Some((next, tn));
+                Ok(pt)
+            }
+            None => Err(PathError::new(
+                level,
+                PathErrorKind::Other,
+                "no equilibrium to accept",
+            )),
+        }
+    }
+
+    fn commit(&mut self, step: &Step, _pt: &PathPoint, accepted: &[PathPoint]) {
+        let Some((next, tn)) = self.next.take() else {
+            return; // a landing: the path is complete
+        };
+        self.rate = tn.l;
+        self.along = tn;
+        self.cur = next;
+        let ds_now = step.to;
+        self.ds = ds_now;
+        // Adapt the step: a quick corrector lengthens it, a slow one shortens it, and no
+        // unknown may change by more than MAX_CHANGE in one step.
+        let change = match accepted.last() {
+            Some(prev) => self
+                .cur
+                .x
+                .iter()
+                .zip(&prev.x)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs())),
+            None => 0.0,
+        };
+        if self.iters <= 3 && step.halvings == 0 {
+            self.ds *= 1.5;
+        } else if self.iters > 8 {
+            self.ds *= 0.6;
+        }
+        if change > 0.0 {
+            self.ds = self.ds.min(ds_now * MAX_CHANGE / change);
+        }
+    }
+
+    fn failed(&self, level: usize, error: AttemptError, halvings: u32) -> PathError {
+        let kind = match error {
+            AttemptError::Solver(status) => PathErrorKind::Solver { status, halvings },
+            AttemptError::Corrector => PathErrorKind::Corrector { halvings },
+        };
+        PathError::new(
+            level,
+            kind,
+            format!(
+                "the arclength corrector did not converge (also with the step halved {MAX_HALVINGS} times)"
+            ),
+        )
+    }
+}
+
+/// Builds a path's stepper once its preparation (a hidden ramp) ran.
+type Prepare<'a> =
+    Box<dyn FnOnce(&mut Inner<'_, '_>) -> Result<Box<dyn Stepper + 'a>, PathError> + 'a>;
+
+/// A stepper that is built at the start of its path, from the result of a hidden ramp:
+/// the pressure controls by arclength, whose curves start at the held axial condition.
+struct Prepared<'a> {
+    prepare: Option<Prepare<'a>>,
+    stepper: Option<Box<dyn Stepper + 'a>>,
+}
+
+impl<'a> Prepared<'a> {
+    /// The stepper `prepare` builds at the start.
+    fn new(
+        prepare: impl FnOnce(&mut Inner<'_, '_>) -> Result<Box<dyn Stepper + 'a>, PathError> + 'a,
+    ) -> Self {
+        Prepared {
+            prepare: Some(Box::new(prepare)),
+            stepper: None,
+        }
+    }
+    fn not_started() -> PathError {
+        PathError::new(0, PathErrorKind::Other, "the path was not prepared")
+    }
+}
+
+impl Stepper for Prepared<'_> {
+    fn halving(&self) -> Halving {
+        self.stepper.as_ref().map_or(
+            Halving::Shorten {
+                times: MAX_HALVINGS,
+            },
+            |s| s.halving(),
+        )
+    }
+    fn start(&mut self, inner: &mut Inner<'_, '_>) -> Result<Option<PathPoint>, PathError> {
+        let prepare = self.prepare.take().ok_or_else(Prepared::not_started)?;
+        let stepper = self.stepper.insert(prepare(inner)?);
+        stepper.start(inner)
+    }
+    fn next_step(&mut self, accepted: &[PathPoint]) -> Result<Option<Step>, PathError> {
+        match &mut self.stepper {
+            Some(s) => s.next_step(accepted),
+            None => Err(Prepared::not_started()),
+        }
+    }
+    fn attempt(&mut self, step: &Step, inner: &mut Inner<'_, '_>) -> Result<(), AttemptError> {
+        match &mut self.stepper {
+            Some(s) => s.attempt(step, inner),
+            None => Err(AttemptError::Corrector),
+        }
+    }
+    fn hide(&mut self, step: &Step) {
+        if let Some(s) = &mut self.stepper {
+            s.hide(step)
+        }
+    }
+    fn accept(&mut self, step: &Step, accepted: &[PathPoint]) -> Result<PathPoint, PathError> {
+        match &mut self.stepper {
+            Some(s) => s.accept(step, accepted),
+            None => Err(Prepared::not_started()),
+        }
+    }
+    fn commit(&mut self, step: &Step, pt: &PathPoint, accepted: &[PathPoint]) {
+        if let Some(s) = &mut self.stepper {
+            s.commit(step, pt, accepted)
+        }
+    }
+    fn failed(&self, level: usize, error: AttemptError, halvings: u32) -> PathError {
+        match &self.stepper {
+            Some(s) => s.failed(level, error, halvings),
+            None => Prepared::not_started(),
+        }
+    }
+}
+
+/// The hidden ramp of 10 steps without pressure to the held axial condition `last` (a
+/// displacement or a force) of a pressure path by arclength: its last state and the
+/// negative force there, or the error `what` names.
+fn held_start<P: PathProblem>(
+    p: &P,
+    last: Load,
+    what: &str,
+    settings: &Settings,
+    inner: &mut Inner<'_, '_>,
+) -> Result<(Vec<f64>, f64), PathError> {
+    let loads: Vec<Load> = ramp(last.value(), 11)
+        .into_iter()
+        .map(|v| match last {
+            Load::Force(_) => Load::Force(v),
+            _ => Load::Displacement(v),
+        })
+        .collect();
+    let pre = inner
+        .nested(LoadStepper::new(p, loads, settings).without_stability())
+        .run();
+    match (pre.failure, pre.points.last()) {
+        (None, Some(last)) => Ok((last.x.clone(), -last.force)),
+        (e, _) => {
+            let reason = format!(
+                "the held {what} was not reached without pressure: {}",
+                e.as_ref().map_or("no level".into(), |e| e.to_string())
+            );
+            let cause = e.unwrap_or_else(|| PathError::new(0, PathErrorKind::Other, "no level"));
+            Err(PathError::new(
+                0,
+                PathErrorKind::Preparation(Box::new(cause)),
+                reason,
+            ))
+        }
+    }
+}
+
+/// Pseudo-arclength in the pressure with a constant compressive axial force `force`
+/// (scaled; 0: free ends, the isotonic test): the equilibria of $E^* + F h - p V$ followed
+/// in $p$ from 0 to `final_pressure` (scaled) through limit points of the pressure, like
+/// [`force_arclength`] in the force. The constraint of the curve is the volume $V$, its
+/// multiplier the pressure (beyond the problem's own, which `control = "pressure"` does not
+/// have), and the height carries the load $-F$ ([`Selected`] on
+/// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
+/// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
+/// a prescribed pressure and force (no active constraint).
+pub fn pressure_arclength<'a, P: PressureLoad>(
+    p: &'a P,
+    final_pressure: f64,
+    force: f64,
+    levels: usize,
+    settings: &'a Settings,
+) -> impl Stepper + 'a {
+    Prepared::new(move |inner: &mut Inner<'_, '_>| {
+        let start = if force == 0.0 {
+            p.start_state()
+        } else {
+            held_start(p, Load::Force(force), "axial force", settings, inner)?.0
+        };
+        let h0 = p.reference_height();
+        let p0 = p.pressure();
+        let curve = Single(Memo::new(Isotonic {
+            selected: Selected {
+                problem: p.with_volume(),
+                constraint: 1,
+                loads: vec![-force, 0.0],
+            },
+            start,
+            h0,
+        }));
+        let report = move |c: &Single<Memo<Isotonic<P::Volume<'a>>>>, s: &State| {
+            let (f, volume) = c.0.eval(&s.x).unwrap_or((f64::NAN, f64::NAN));
+            // The unloaded start is the reference state: its shortening is 0, not the
+            // round-off of the height's quadrature.
+            let unloaded = force == 0.0 && s.lambda == 0.0;
+            let height = if unloaded {
+                h0
+            } else {
+                p.eval(&s.x).map_or(f64::NAN, |v| v.1)
+            };
+            PathPoint {
+                level: 0,
+                displacement: h0 - height,
+                force,
+                x: s.x.clone(),
+                // f = E − p0 V + F h: the elastic energy is f − F h + p0 V.
+                energy: f - force * height + p0 * volume,
+                pressure: p0 + s.lambda,
+                volume,
+                negative_eigenvalues: None,
+                event: None,
+                height,
+                newton_iterations: 0,
+                seconds: 0.0,
+            }
+        };
+        let stability = |c: &Single<Memo<Isotonic<P::Volume<'a>>>>, s: &State| {
+            negative_eigenvalues(&c.0, &s.x, s.lambda, false)
+        };
+        let start = State {
+            x: curve.0.start_state(),
+            lambda: 0.0,
+            mu: Vec::new(),
+        };
+        let stepper: Box<dyn Stepper + 'a> = Box::new(ArcStepper::new(
+            curve,
+            start,
+            final_pressure - p0,
+            final_pressure,
+            levels,
+            settings,
+            Box::new(report),
+            Box::new(stability),
+        ));
+        Ok(stepper)
+    })
 }
 
 /// Pseudo-arclength in the pressure with the height held at $H_0 - \delta$ (`displacement`
@@ -813,110 +1030,99 @@ pub fn follow_pressure_arclength<P: PressureLoad>(
 /// level reports its stability under its pressure on the tangent space of the held height,
 /// as a level-by-level path does. A start where every unknown the height depends on is
 /// held on a bound (the clamped mesh held at $H_0$ with $\theta_\mathrm{max} = \theta_0$:
-/// the state cannot move) is solved level by level ([`follow_pressure_observed`], `levels`
+/// the state cannot move) is solved level by level ([`LoadStepper::pressure`], `levels`
 /// equal pressure steps).
-pub fn follow_pressure_arclength_held<P: PressureLoad>(
-    p: &P,
+pub fn pressure_arclength_held<'a, P: PressureLoad>(
+    p: &'a P,
     final_pressure: f64,
     displacement: f64,
     levels: usize,
-    settings: &Settings,
-    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let h0 = p.reference_height();
-    let (x0, mu0) = if displacement == 0.0 {
-        (p.start_state(), 0.0)
-    } else {
-        let loads: Vec<Load> = ramp(displacement, 11)
-            .into_iter()
-            .map(Load::Displacement)
-            .collect();
-        let pre = follow(p, &loads, settings, |_| {});
-        match (pre.failure, pre.points.last()) {
-            (None, Some(last)) => (last.x.clone(), -last.force),
-            (e, _) => {
-                return PathOutcome {
-                    points: Vec::new(),
-                    failure: Some(Error::NotConverged {
-                        level: 0,
-                        reason: format!(
-                            "the held height was not reached without pressure: {}",
-                            e.map_or("no level".into(), |e| e.to_string())
-                        ),
-                    }),
-                }
+    settings: &'a Settings,
+) -> impl Stepper + 'a {
+    Prepared::new(move |inner: &mut Inner<'_, '_>| {
+        let h0 = p.reference_height();
+        let (x0, mu0) = if displacement == 0.0 {
+            (p.start_state(), 0.0)
+        } else {
+            held_start(
+                p,
+                Load::Displacement(displacement),
+                "height",
+                settings,
+                inner,
+            )?
+        };
+        let p0 = p.pressure();
+        let curve = Held {
+            problem: p.with_volume(),
+            curve: 1,
+            held: 0,
+            target: h0 - displacement,
+        };
+        // Where every unknown the height depends on is held on a bound (the clamped mesh
+        // held at H0 with θmax = θ0), the state cannot move and the force is not a
+        // function of the free unknowns: such a path is solved level by level.
+        let (lo, hi) = curve.bounds();
+        let free = active_set::free(&x0, lo, hi);
+        let moves = curve.linearize(&x0, 0.0, &[mu0]).is_some_and(|d| {
+            let on_free = norm(&pick(&d.held[0], &free));
+            on_free > 1e-12 * norm(&d.held[0])
+        });
+        if !moves {
+            let loads: Vec<Load> = (0..levels.max(2))
+                .map(|k| Load::Pressure {
+                    pressure: p0 + (final_pressure - p0) * k as f64 / (levels.max(2) - 1) as f64,
+                    axial: Axial::Height(displacement),
+                })
+                .collect();
+            let stepper: Box<dyn Stepper + 'a> =
+                Box::new(LoadStepper::pressure(p, loads, settings));
+            return Ok(stepper);
+        }
+        let report = move |c: &Held<P::Volume<'a>>, s: &State| {
+            // The unloaded start is the reference state: its height is H0, not the
+            // round-off of the height's quadrature.
+            let unloaded = displacement == 0.0 && s.lambda == 0.0 && s.mu[0] == 0.0;
+            let (f, c) = c
+                .problem
+                .eval(&s.x)
+                .unwrap_or((f64::NAN, vec![f64::NAN; 2]));
+            let height = if unloaded { h0 } else { c[0] };
+            PathPoint {
+                level: 0,
+                displacement: h0 - height,
+                force: -s.mu[0],
+                x: s.x.clone(),
+                // f = E − p0 V: the elastic energy is f + p0 V.
+                energy: f + p0 * c[1],
+                pressure: p0 + s.lambda,
+                volume: c[1],
+                negative_eigenvalues: None,
+                event: None,
+                height,
+                newton_iterations: 0,
+                seconds: 0.0,
             }
-        }
-    };
-    let p0 = p.pressure();
-    let with_volume = p.with_volume();
-    let curve = Held {
-        problem: &with_volume,
-        curve: 1,
-        held: 0,
-        target: h0 - displacement,
-    };
-    // Where every unknown the height depends on is held on a bound (the clamped mesh held
-    // at H0 with θmax = θ0), the state cannot move and the force is not a function of the
-    // free unknowns: such a path is solved level by level.
-    let (lo, hi) = curve.bounds();
-    let free = active_set::free(&x0, lo, hi);
-    let moves = curve.linearize(&x0, 0.0, &[mu0]).is_some_and(|d| {
-        let on_free = norm(&pick(&d.held[0], &free));
-        on_free > 1e-12 * norm(&d.held[0])
-    });
-    if !moves {
-        let loads: Vec<Load> = (0..levels.max(2))
-            .map(|k| Load::Pressure {
-                pressure: p0 + (final_pressure - p0) * k as f64 / (levels.max(2) - 1) as f64,
-                axial: Axial::Height(displacement),
-            })
-            .collect();
-        return follow_pressure_observed(p, &loads, settings, &TrObservers::new(), check, on_level);
-    }
-    let report = |s: &State| {
-        // The unloaded start is the reference state: its height is H0, not the round-off
-        // of the height's quadrature.
-        let unloaded = displacement == 0.0 && s.lambda == 0.0 && s.mu[0] == 0.0;
-        let (f, c) = with_volume
-            .eval(&s.x)
-            .unwrap_or((f64::NAN, vec![f64::NAN; 2]));
-        let height = if unloaded { h0 } else { c[0] };
-        PathPoint {
-            level: 0,
-            displacement: h0 - height,
-            force: -s.mu[0],
-            x: s.x.clone(),
-            // f = E − p0 V: the elastic energy is f + p0 V.
-            energy: f + p0 * c[1],
-            pressure: p0 + s.lambda,
-            volume: c[1],
-            negative_eigenvalues: None,
-            event: None,
-            height,
-            newton_iterations: 0,
-            seconds: 0.0,
-        }
-    };
-    let stability =
-        |s: &State| negative_eigenvalues(&p.at_pressure(p0 + s.lambda), &s.x, s.mu[0], true);
-    follow_multiplier(
-        &curve,
-        State {
-            x: x0,
-            lambda: 0.0,
-            mu: vec![mu0],
-        },
-        final_pressure - p0,
-        final_pressure,
-        levels,
-        settings,
-        &report,
-        &stability,
-        check,
-        on_level,
-    )
+        };
+        let stability = move |_: &Held<P::Volume<'a>>, s: &State| {
+            negative_eigenvalues(&p.at_pressure(p0 + s.lambda), &s.x, s.mu[0], true)
+        };
+        let stepper: Box<dyn Stepper + 'a> = Box::new(ArcStepper::new(
+            curve,
+            State {
+                x: x0,
+                lambda: 0.0,
+                mu: vec![mu0],
+            },
+            final_pressure - p0,
+            final_pressure,
+            levels,
+            settings,
+            Box::new(report),
+            Box::new(stability),
+        ));
+        Ok(stepper)
+    })
 }
 
 /// The isotonic curve's problem: the volume as the constraint, the axial force as a load,
@@ -968,6 +1174,7 @@ fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::path::runner::Runner;
     use crate::solver::linalg::SymBanded;
     use crate::solver::Parts;
 
@@ -1044,7 +1251,8 @@ mod tests {
         }
         let s = Start(p0);
         // F = −λ from 0 to −2: λ rises from 0 to 2, through the folds at λ = ∓0.385.
-        let out = follow_arclength(&s, -2.0, 21, &Settings::default(), |_| {});
+        let settings = Settings::default();
+        let out = Runner::new(force_arclength(&s, -2.0, 21, &settings)).run();
         assert!(out.failure.is_none(), "{:?}", out.failure);
         let last = out.points.last().unwrap();
         assert!((last.force + 2.0).abs() < 1e-12);
@@ -1210,8 +1418,8 @@ mod tests {
             held: false,
         };
         // p from 0 to 2: x₀ from −1 to 2, through the folds at p = ±0.128.
-        let out =
-            follow_pressure_arclength(&b, 2.0, 0.0, 41, &Settings::default(), |_, _| None, |_| {});
+        let settings = Settings::default();
+        let out = Runner::new(pressure_arclength(&b, 2.0, 0.0, 41, &settings)).run();
         assert!(out.failure.is_none(), "{:?}", out.failure);
         let last = out.points.last().unwrap();
         assert!((last.pressure - 2.0).abs() < 1e-12);
@@ -1244,15 +1452,8 @@ mod tests {
             held: true,
         };
         // p from 0 to 6: x₀ from −1 to 2, through the folds at p = ±0.385.
-        let out = follow_pressure_arclength_held(
-            &b,
-            6.0,
-            0.0,
-            41,
-            &Settings::default(),
-            |_, _| None,
-            |_| {},
-        );
+        let settings = Settings::default();
+        let out = Runner::new(pressure_arclength_held(&b, 6.0, 0.0, 41, &settings)).run();
         assert!(out.failure.is_none(), "{:?}", out.failure);
         let last = out.points.last().unwrap();
         assert!((last.pressure - 6.0).abs() < 1e-12);

@@ -13,15 +13,17 @@
 //! bounds).
 
 use crate::assembly::{AtPressure, BraidProblem, WithVolume};
-use crate::error::Error;
 use crate::model::energy::EnergyDensity;
+use crate::path::runner::{
+    AttemptError, Halving, Inner, PathError, PathErrorKind, Runner, Step, Stepper, Tally,
+};
 use crate::path::stability::{event_at, negative_eigenvalues, negative_eigenvalues_multi, Event};
 use crate::solver::{
     active_set, solve_constrained_observed, solve_equalities_observed,
     solve_fixed_multiplier_observed, ConstrainedProblem, Equality, Memo, MultiConstrainedProblem,
     Settings, Solution, Status, TrObservers,
 };
-use std::time::Instant;
+use std::rc::Rc;
 
 /// What continuation asks of a problem beyond the solver's [`ConstrainedProblem`]: the
 /// constraint $c$ is the height, the multiplier of $c = h_\star$ the negative force.
@@ -219,13 +221,30 @@ pub struct PathPoint {
     pub seconds: f64,
 }
 
-/// The levels solved, and the failure that stopped the path, if any.
+/// The levels solved, the failure that stopped the path, if any, and the work spent
+/// outside the reported levels.
 #[derive(Debug)]
 pub struct PathOutcome {
     /// The levels solved, in order.
     pub points: Vec<PathPoint>,
-    /// Why the path stopped early, if it did.
-    pub failure: Option<Error>,
+    /// Why the path stopped early, if it did (typed: [`PathErrorKind`]).
+    pub failure: Option<PathError>,
+    /// Attempts, Newton iterations and time not in any reported level: the preparation
+    /// (a hidden ramp to a held axial condition) and the failed level's attempts.
+    pub unreported: Tally,
+}
+
+impl PathOutcome {
+    /// Newton iterations of the whole path: its levels' and [`PathOutcome::unreported`].
+    pub fn newton_iterations(&self) -> u64 {
+        self.points.iter().map(|p| p.newton_iterations).sum::<u64>()
+            + self.unreported.newton_iterations
+    }
+    /// Wall time of the whole path's solves, in s: its levels' and
+    /// [`PathOutcome::unreported`].
+    pub fn seconds(&self) -> f64 {
+        self.points.iter().map(|p| p.seconds).sum::<f64>() + self.unreported.seconds
+    }
 }
 
 /// Control of a path.
@@ -236,7 +255,7 @@ pub enum Load {
     /// Prescribed compressive force (scaled).
     Force(f64),
     /// Prescribed pressure (scaled, internal positive) with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    /// (needs a [`PressureLoad`] problem: [`LoadStepper::pressure`]).
     Pressure {
         /// The pressure $p$ of the objective $E - pV$.
         pressure: f64,
@@ -245,7 +264,7 @@ pub enum Load {
     },
     /// Prescribed change of the enclosed volume (scaled, from the unpressurized state at
     /// the axial condition), its multiplier the pressure, with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`follow_pressure_observed`]).
+    /// (needs a [`PressureLoad`] problem: [`LoadStepper::pressure`]).
     Volume {
         /// $V - V_0$.
         change: f64,
@@ -316,9 +335,9 @@ struct Solved {
 /// stretch of the path), else the secant through the last two; falls back to the last
 /// point if the prediction is not admissible. The multiplier and the pressure are
 /// extrapolated alike.
-fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -> Guess {
-    let n = pts.len();
-    let last = &pts[n - 1];
+fn predict<P: PathProblem>(p: &P, hist: &[(f64, PathPoint)], next: f64) -> Guess {
+    let n = hist.len();
+    let last = &hist[n - 1].1;
     let stay = || Guess {
         x: last.x.clone(),
         lambda: -last.force,
@@ -330,7 +349,7 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
     let (lo, hi) = p.bounds();
     let k = if n >= 3
         && (0..3)
-            .map(|j| active_set::count(&pts[n - 1 - j].x, lo, hi))
+            .map(|j| active_set::count(&hist[n - 1 - j].1.x, lo, hi))
             .collect::<Vec<_>>()
             .windows(2)
             .all(|w| w[0] == w[1])
@@ -339,7 +358,7 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
     } else {
         2
     };
-    let nodes: Vec<f64> = (0..k).map(|j| loads[n - k + j]).collect();
+    let nodes: Vec<f64> = (0..k).map(|j| hist[n - k + j].0).collect();
     for a in 0..k {
         for b in 0..a {
             if (nodes[a] - nodes[b]).abs() < f64::EPSILON {
@@ -356,15 +375,18 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
                 .product()
         })
         .collect();
-    let used = &pts[n - k..];
+    let used = &hist[n - k..];
     let x: Vec<f64> = (0..last.x.len())
         .map(|i| {
-            let v: f64 = used.iter().zip(&w).map(|(pt, wa)| wa * pt.x[i]).sum();
+            let v: f64 = used.iter().zip(&w).map(|((_, pt), wa)| wa * pt.x[i]).sum();
             v.clamp(lo[i], hi[i])
         })
         .collect();
     let extrapolate = |f: &dyn Fn(&PathPoint) -> f64| -> f64 {
-        used.iter().zip(&w).map(|(pt, wa)| wa * f(pt)).sum::<f64>()
+        used.iter()
+            .zip(&w)
+            .map(|((_, pt), wa)| wa * f(pt))
+            .sum::<f64>()
     };
     if p.admissible(&x) {
         Guess {
@@ -378,7 +400,7 @@ fn predict<P: PathProblem>(p: &P, pts: &[PathPoint], loads: &[f64], next: f64) -
 }
 
 /// Follow a path of prescribed loads from the stress-free reference state
-/// ([`PathProblem::start_state`]).
+/// ([`PathProblem::start_state`]): [`LoadStepper`] on the [`Runner`].
 ///
 /// `on_level` is called after each solved level (for progress output).
 pub fn follow<P: PathProblem>(
@@ -387,53 +409,385 @@ pub fn follow<P: PathProblem>(
     settings: &Settings,
     on_level: impl FnMut(&PathPoint),
 ) -> PathOutcome {
-    follow_checked(p, loads, settings, |_, _| None, on_level)
+    Runner::new(LoadStepper::new(p, loads.to_vec(), settings))
+        .on_level(on_level)
+        .run()
 }
 
-/// [`follow`] with a check of each solved level before it is accepted: `check` sees the
-/// levels accepted so far and the new one, and may stop the path with an error (e.g. a
-/// snap-through under force control). A level with a non-finite result always stops it.
-pub fn follow_checked<P: PathProblem>(
-    p: &P,
-    loads: &[Load],
-    settings: &Settings,
-    check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    follow_observed(p, loads, settings, &TrObservers::new(), check, on_level)
+/// The solves of pressure- and volume-controlled loads on a [`PressureLoad`] problem
+/// (the part of [`LoadStepper::pressure`] that needs its types).
+trait PressureSolves {
+    /// The solve of a [`Load::Pressure`] or [`Load::Volume`] load from the guess `g`;
+    /// `v0` is the volume the changes are counted from, `p0` the problem's own pressure.
+    fn solve(
+        &self,
+        load: &Load,
+        g: &Guess,
+        v0: f64,
+        settings: &Settings,
+        observers: &TrObservers,
+    ) -> Result<Solved, Status>;
+    /// The stability of a solved pressure or volume load.
+    fn stability(&self, load: &Load, s: &Solved) -> Option<usize>;
 }
 
-/// [`follow_checked`] with `observers` attached to every trust-region solve (e.g.
-/// [`crate::solver::StderrTrace`] for a per-iteration trace).
+/// [`PressureSolves`] of a problem `p` (its own pressure `p0`).
+struct Pressured<'a, P: PressureLoad + 'a> {
+    p: &'a P,
+    with_volume: P::Volume<'a>,
+}
+
+impl<'a, P: PressureLoad + 'a> PressureSolves for Pressured<'a, P> {
+    fn solve(
+        &self,
+        load: &Load,
+        g: &Guess,
+        v0: f64,
+        settings: &Settings,
+        observers: &TrObservers,
+    ) -> Result<Solved, Status> {
+        let (p, h0) = (self.p, self.p.reference_height());
+        match load {
+            Load::Pressure { pressure, axial } => {
+                let q = Memo::new(p.at_pressure(*pressure));
+                let sol = match axial {
+                    Axial::Height(d) => {
+                        solve_constrained_observed(&q, &g.x, g.lambda, h0 - d, settings, observers)
+                    }
+                    Axial::Force(f) => {
+                        solve_fixed_multiplier_observed(&q, &g.x, -f, settings, observers)
+                    }
+                }?;
+                Ok(Solved {
+                    sol,
+                    pressure: *pressure,
+                })
+            }
+            Load::Volume { change, axial } => {
+                // The volume is met to the height's relative tolerance.
+                let volume_tol = settings.constraint_tol / h0 * v0.abs();
+                let eqs = [
+                    match axial {
+                        Axial::Height(d) => Equality::Target {
+                            value: h0 - d,
+                            tol: settings.constraint_tol,
+                        },
+                        Axial::Force(f) => Equality::Load(-f),
+                    },
+                    Equality::Target {
+                        value: v0 + change,
+                        tol: volume_tol,
+                    },
+                ];
+                let lambda0 = [g.lambda, g.pressure - p.pressure()];
+                let m = solve_equalities_observed(
+                    &self.with_volume,
+                    &g.x,
+                    &lambda0,
+                    &eqs,
+                    settings,
+                    observers,
+                )?;
+                Ok(Solved {
+                    pressure: p.pressure() + m.lambda[1],
+                    sol: Solution {
+                        x: m.x,
+                        lambda: m.lambda[0],
+                        f: m.f,
+                        c: m.c[0],
+                        newton_iterations: m.newton_iterations,
+                        outer_iterations: m.outer_iterations,
+                        projected_gradient: m.projected_gradient,
+                        constraint_violation: m.constraint_violation,
+                    },
+                })
+            }
+            Load::Displacement(_) | Load::Force(_) => Err(Status::Aborted(
+                "a displacement or force load is solved on the problem itself".into(),
+            )),
+        }
+    }
+    fn stability(&self, load: &Load, s: &Solved) -> Option<usize> {
+        match load {
+            Load::Pressure { pressure, .. } => negative_eigenvalues(
+                &self.p.at_pressure(*pressure),
+                &s.sol.x,
+                s.sol.lambda,
+                is_constrained(load),
+            ),
+            _ => negative_eigenvalues_multi(
+                &self.with_volume,
+                &s.sol.x,
+                &[s.sol.lambda, s.pressure - self.p.pressure()],
+                &[is_constrained(load), true],
+            ),
+        }
+    }
+}
+
+/// Displacement, force, pressure and volume control: the stepper of prescribed loads.
 ///
-/// The problem is wrapped in a [`Memo`] for the whole path.
-pub fn follow_observed<P: PathProblem>(
-    p: &P,
-    loads: &[Load],
-    settings: &Settings,
-    observers: &TrObservers,
-    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    mut on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let p = &Memo::new(p);
-    let solve_at = |load: &Load, g: &Guess| solve_plain(p, load, g, settings, observers);
-    let stability_at = |load: &Load, s: &Solved| {
-        negative_eigenvalues(p, &s.sol.x, s.sol.lambda, is_constrained(load))
-    };
-    follow_core(
-        p,
-        loads,
-        None,
-        &solve_at,
-        &stability_at,
-        &mut check,
-        &mut on_level,
-    )
+/// Each level's step goes from the last equilibrium's load to the level's; the predictor
+/// is [`predict`]'s polynomial through the last equilibria (hidden sub-steps included),
+/// the corrector the solve of the load (the height held, the force, the pressure or the
+/// volume prescribed), the halving [`Halving::Bisect`] up to [`MAX_HALVINGS`] deep. Each
+/// level reports its stability ([`crate::path::stability`]) and its event. The problem is
+/// wrapped in a [`Memo`] for the whole path.
+pub struct LoadStepper<'a, P: PathProblem> {
+    problem: Rc<Memo<&'a P>>,
+    settings: &'a Settings,
+    loads: Vec<Load>,
+    /// Every equilibrium found with its load value, hidden sub-steps included: the
+    /// predictor's history.
+    history: Vec<(f64, PathPoint)>,
+    /// An equilibrium to start from (its load that of the first level).
+    seed: Option<PathPoint>,
+    pressured: Option<Box<dyn PressureSolves + 'a>>,
+    /// The hidden ramp to the held axial condition of a pressure path, if any.
+    ramp_to: Option<Load>,
+    /// The volume that volume changes are counted from.
+    v0: f64,
+    stability: bool,
+    /// The end test: the path stops with this error after `end` levels.
+    stop: Option<(usize, PathError)>,
+    /// The level being solved and the pending equilibrium of its last attempt.
+    level: usize,
+    pending: Option<(Load, Solved)>,
+}
+
+impl<'a, P: PathProblem> LoadStepper<'a, P> {
+    /// The levels `loads` (displacements or forces) of `p`.
+    pub fn new(p: &'a P, loads: Vec<Load>, settings: &'a Settings) -> Self {
+        LoadStepper::on(Rc::new(Memo::new(p)), loads, settings)
+    }
+
+    /// The levels `loads` on a shared memoized problem.
+    fn on(problem: Rc<Memo<&'a P>>, loads: Vec<Load>, settings: &'a Settings) -> Self {
+        LoadStepper {
+            problem,
+            settings,
+            loads,
+            history: Vec::new(),
+            seed: None,
+            pressured: None,
+            ramp_to: None,
+            v0: f64::NAN,
+            stability: true,
+            stop: None,
+            level: 0,
+            pending: None,
+        }
+    }
+
+    /// Start from the solved point `seed` (its load that of the first level) instead of
+    /// the reference state.
+    pub fn seeded(mut self, seed: PathPoint) -> Self {
+        self.seed = Some(seed);
+        self
+    }
+
+    /// Skip the stability of each level (hidden ramps, single steps).
+    pub fn without_stability(mut self) -> Self {
+        self.stability = false;
+        self
+    }
+
+    /// The end test of a path cut short: after the first `end` levels the path stops with
+    /// `error` (a load past the reachable range).
+    pub fn stop_after(mut self, end: usize, error: PathError) -> Self {
+        self.stop = Some((end, error));
+        self
+    }
+
+    /// The solve of `load` from the guess `g`.
+    fn solve(&self, load: &Load, g: &Guess, tr: &TrObservers) -> Result<Solved, Status> {
+        match (&self.pressured, load) {
+            (Some(q), Load::Pressure { .. } | Load::Volume { .. }) => {
+                q.solve(load, g, self.v0, self.settings, tr)
+            }
+            _ => Ok(Solved {
+                sol: solve_axial(&*self.problem, load, g, self.settings, tr)?,
+                pressure: self.problem.pressure(),
+            }),
+        }
+    }
+}
+
+impl<'a, P: PressureLoad> LoadStepper<'a, P> {
+    /// Pressure- or volume-controlled levels `loads` of `p`: levels of [`Load::Pressure`]
+    /// are solved on [`PressureLoad::at_pressure`], levels of [`Load::Volume`] on
+    /// [`PressureLoad::with_volume`] with the volume held at $V_0 + \Delta V$ ($V_0$ that
+    /// of the path's first state, the unpressurized equilibrium under the axial
+    /// condition), the others on the problem itself.
+    ///
+    /// A held height away from $H_0$ (or a held force other than 0) is first reached by a
+    /// hidden displacement- (force-) controlled ramp of 10 steps without pressure; the
+    /// first level starts from there.
+    pub fn pressure(p: &'a P, loads: Vec<Load>, settings: &'a Settings) -> Self {
+        let ramp_to = match loads.first().and_then(Load::axial) {
+            Some(Axial::Height(d)) if d != 0.0 => Some(Load::Displacement(d)),
+            Some(Axial::Force(f)) if f != 0.0 => Some(Load::Force(f)),
+            _ => None,
+        };
+        let mut s = LoadStepper::new(p, loads, settings);
+        s.pressured = Some(Box::new(Pressured {
+            p,
+            with_volume: p.with_volume(),
+        }));
+        s.ramp_to = ramp_to;
+        s
+    }
+}
+
+impl<P: PathProblem> Stepper for LoadStepper<'_, P> {
+    fn halving(&self) -> Halving {
+        Halving::Bisect {
+            depth: MAX_HALVINGS,
+        }
+    }
+
+    fn start(&mut self, inner: &mut Inner<'_, '_>) -> Result<Option<PathPoint>, PathError> {
+        if let Some(last) = self.ramp_to {
+            let ramp_loads: Vec<Load> = ramp(last.value(), 11)
+                .into_iter()
+                .map(|v| last.with_value(v))
+                .collect();
+            let hidden = LoadStepper::on(self.problem.clone(), ramp_loads, self.settings)
+                .without_stability();
+            let pre = inner.nested(hidden).run();
+            if let Some(e) = pre.failure {
+                let reason =
+                    format!("the held axial condition was not reached without pressure: {e}");
+                return Err(PathError::new(
+                    0,
+                    PathErrorKind::Preparation(Box::new(e)),
+                    reason,
+                ));
+            }
+            self.seed = pre.points.last().cloned();
+        }
+        if self.pressured.is_some() {
+            self.v0 = self.seed.as_ref().map_or_else(
+                || self.problem.volume(&self.problem.start_state()),
+                |s| s.volume,
+            );
+        }
+        if let (Some(s), Some(first)) = (self.seed.take(), self.loads.first()) {
+            self.history.push((first.value(), s));
+        }
+        Ok(None)
+    }
+
+    fn next_step(&mut self, accepted: &[PathPoint]) -> Result<Option<Step>, PathError> {
+        self.level = accepted.len();
+        if let Some((end, _)) = &self.stop {
+            if self.level >= *end {
+                return Err(self.stop.take().map(|(_, e)| e).unwrap_or_else(|| {
+                    PathError::new(self.level, PathErrorKind::Other, "the path was stopped")
+                }));
+            }
+        }
+        let Some(load) = self.loads.get(self.level) else {
+            return Ok(None);
+        };
+        Ok(Some(Step {
+            from: self.history.last().map_or(0.0, |h| h.0),
+            to: load.value(),
+            halvings: 0,
+            hidden: false,
+        }))
+    }
+
+    fn attempt(&mut self, step: &Step, inner: &mut Inner<'_, '_>) -> Result<(), AttemptError> {
+        let level_load = self.loads[self.level];
+        let load = if step.hidden {
+            level_load.with_value(step.to)
+        } else {
+            level_load
+        };
+        let guess = if self.history.is_empty() {
+            Guess {
+                x: self.problem.start_state(),
+                lambda: 0.0,
+                pressure: self.problem.pressure(),
+            }
+        } else {
+            predict(&*self.problem, &self.history, load.value())
+        };
+        let solved = self
+            .solve(&load, &guess, inner.tr())
+            .map_err(AttemptError::Solver)?;
+        self.pending = Some((load, solved));
+        Ok(())
+    }
+
+    fn hide(&mut self, step: &Step) {
+        if let Some((mid, m)) = self.pending.take() {
+            let mut hp = point_solved(&*self.problem, &mid, &m);
+            hp.force = -m.sol.lambda;
+            self.history.push((step.to, hp));
+        }
+    }
+
+    fn accept(&mut self, _step: &Step, accepted: &[PathPoint]) -> Result<PathPoint, PathError> {
+        let level = self.level;
+        let Some((load, solved)) = self.pending.take() else {
+            return Err(PathError::new(
+                level,
+                PathErrorKind::Other,
+                "no equilibrium to accept",
+            ));
+        };
+        let mut pt = point_solved(&*self.problem, &load, &solved);
+        pt.level = level;
+        if self.stability {
+            pt.negative_eigenvalues = match &self.pressured {
+                Some(q) if matches!(load, Load::Pressure { .. } | Load::Volume { .. }) => {
+                    q.stability(&load, &solved)
+                }
+                _ => negative_eigenvalues(
+                    &*self.problem,
+                    &solved.sol.x,
+                    solved.sol.lambda,
+                    is_constrained(&load),
+                ),
+            };
+            let mut ramped: Vec<f64> = accepted
+                .iter()
+                .map(|q| self.loads[q.level].value())
+                .collect();
+            ramped.push(load.value());
+            let mut inertia: Vec<Option<usize>> =
+                accepted.iter().map(|q| q.negative_eigenvalues).collect();
+            inertia.push(pt.negative_eigenvalues);
+            pt.event = event_at(&ramped, &inertia, accepted.len());
+        }
+        Ok(pt)
+    }
+
+    fn commit(&mut self, _step: &Step, pt: &PathPoint, _accepted: &[PathPoint]) {
+        self.history
+            .push((self.loads[self.level].value(), pt.clone()));
+    }
+
+    fn failed(&self, level: usize, error: AttemptError, halvings: u32) -> PathError {
+        let load = self.loads[self.level];
+        let words = match &error {
+            AttemptError::Solver(s) => describe(s, &load),
+            other => other.to_string(),
+        };
+        let reason = format!("{words} (also with the load step halved {MAX_HALVINGS} times)");
+        let kind = match error {
+            AttemptError::Solver(status) => PathErrorKind::Solver { status, halvings },
+            AttemptError::Corrector => PathErrorKind::Corrector { halvings },
+        };
+        PathError::new(level, kind, reason)
+    }
 }
 
 /// The one solve of a displacement- or force-controlled load on `p` from the guess `g`
 /// (the solves every path shares); a pressure or volume load needs a pressure-loaded
-/// problem ([`follow_pressure_observed`]) and is refused.
+/// problem ([`LoadStepper::pressure`]) and is refused.
 fn solve_axial<P: PathProblem>(
     p: &P,
     load: &Load,
@@ -448,14 +802,14 @@ fn solve_axial<P: PathProblem>(
         }
         Load::Force(f) => solve_fixed_multiplier_observed(p, &g.x, -f, settings, observers),
         Load::Pressure { .. } | Load::Volume { .. } => Err(Status::Aborted(
-            "a pressure or volume load needs a pressure-loaded problem (follow_pressure_observed)"
+            "a pressure or volume load needs a pressure-loaded problem (LoadStepper::pressure)"
                 .into(),
         )),
     }
 }
 
 /// One step of a path from a solved point: `from`, solved at the load `at`, to `load`
-/// (a displacement or a force), by the same test a level of [`follow_observed`] passes
+/// (a displacement or a force), by the same test a level of a [`LoadStepper`] path passes
 /// (warm started from `from`, the step halved up to [`MAX_HALVINGS`] times, a finite
 /// result). Returns the solved point (its level 1, its stability not computed), or the
 /// error a level failing there would report (its level 1).
@@ -466,262 +820,23 @@ pub fn step_from<P: PathProblem>(
     load: Load,
     settings: &Settings,
     observers: &TrObservers,
-) -> Result<PathPoint, Error> {
-    let p = &Memo::new(p);
-    let solve_at = |load: &Load, g: &Guess| solve_plain(p, load, g, settings, observers);
-    let mut out = follow_core(
-        p,
-        &[at, load],
-        Some(from.clone()),
-        &solve_at,
-        &|_, _| None,
-        &mut |_, _| None,
-        &mut |_| {},
-    );
+) -> Result<PathPoint, PathError> {
+    let stepper = LoadStepper::new(p, vec![at, load], settings)
+        .seeded(from.clone())
+        .without_stability();
+    let mut out = Runner::new(stepper).trust_region(observers).run();
     match out.failure {
         Some(e) => Err(e),
-        None => out.points.pop().ok_or_else(|| Error::NotConverged {
-            level: 1,
-            reason: "no point was solved".into(),
-        }),
+        None => out
+            .points
+            .pop()
+            .ok_or_else(|| PathError::new(1, PathErrorKind::Other, "no point was solved")),
     }
-}
-
-/// [`solve_axial`] as a solved load at the problem's own pressure (the solve of every
-/// displacement- or force-controlled level).
-fn solve_plain<P: PathProblem>(
-    p: &P,
-    load: &Load,
-    g: &Guess,
-    settings: &Settings,
-    observers: &TrObservers,
-) -> Result<Solved, Status> {
-    Ok(Solved {
-        sol: solve_axial(p, load, g, settings, observers)?,
-        pressure: p.pressure(),
-    })
 }
 
 /// Whether the height constraint is active under `load`.
 fn is_constrained(load: &Load) -> bool {
     matches!(load, Load::Displacement(_)) || matches!(load.axial(), Some(Axial::Height(_)))
-}
-
-/// [`follow_observed`] for a problem with a pressure load: levels of
-/// [`Load::Pressure`] are solved on [`PressureLoad::at_pressure`], levels of
-/// [`Load::Volume`] on [`PressureLoad::with_volume`] with the volume held at $V_0 +
-/// \Delta V$ ($V_0$ that of the path's first state, the unpressurized equilibrium under
-/// the axial condition), the others on the problem itself.
-///
-/// A held height away from $H_0$ (or a held force other than 0) is first reached by a
-/// hidden displacement- (force-) controlled ramp of 10 steps without pressure; the first
-/// level starts from there.
-pub fn follow_pressure_observed<P: PressureLoad>(
-    p: &P,
-    loads: &[Load],
-    settings: &Settings,
-    observers: &TrObservers,
-    mut check: impl FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    mut on_level: impl FnMut(&PathPoint),
-) -> PathOutcome {
-    let base = &Memo::new(p);
-    let h0 = p.reference_height();
-    let plain = |load: &Load, g: &Guess| solve_plain(base, load, g, settings, observers);
-    let ramp_to = match loads.first().and_then(Load::axial) {
-        Some(Axial::Height(d)) if d != 0.0 => Some(Load::Displacement(d)),
-        Some(Axial::Force(f)) if f != 0.0 => Some(Load::Force(f)),
-        _ => None,
-    };
-    let seed = match ramp_to {
-        Some(last) => {
-            let ramp_loads: Vec<Load> = ramp(last.value(), 11)
-                .into_iter()
-                .map(|v| last.with_value(v))
-                .collect();
-            let pre = follow_core(
-                base,
-                &ramp_loads,
-                None,
-                &plain,
-                &|_, _| None,
-                &mut |_, _| None,
-                &mut |_| {},
-            );
-            if let Some(e) = pre.failure {
-                return PathOutcome {
-                    points: Vec::new(),
-                    failure: Some(Error::NotConverged {
-                        level: 0,
-                        reason: format!(
-                            "the held axial condition was not reached without pressure: {e}"
-                        ),
-                    }),
-                };
-            }
-            pre.points.last().cloned()
-        }
-        None => None,
-    };
-    let v0 = seed
-        .as_ref()
-        .map_or_else(|| base.volume(&base.start_state()), |s| s.volume);
-    // The volume is met to the height's relative tolerance.
-    let volume_tol = settings.constraint_tol / h0 * v0.abs();
-    let with_volume = p.with_volume();
-    let volume_eqs = |change: f64, axial: &Axial| {
-        [
-            match axial {
-                Axial::Height(d) => Equality::Target {
-                    value: h0 - d,
-                    tol: settings.constraint_tol,
-                },
-                Axial::Force(f) => Equality::Load(-f),
-            },
-            Equality::Target {
-                value: v0 + change,
-                tol: volume_tol,
-            },
-        ]
-    };
-    let solve_at = |load: &Load, g: &Guess| match load {
-        Load::Pressure { pressure, axial } => {
-            let q = Memo::new(p.at_pressure(*pressure));
-            let sol = match axial {
-                Axial::Height(d) => {
-                    solve_constrained_observed(&q, &g.x, g.lambda, h0 - d, settings, observers)
-                }
-                Axial::Force(f) => {
-                    solve_fixed_multiplier_observed(&q, &g.x, -f, settings, observers)
-                }
-            }?;
-            Ok(Solved {
-                sol,
-                pressure: *pressure,
-            })
-        }
-        Load::Volume { change, axial } => {
-            let eqs = volume_eqs(*change, axial);
-            let lambda0 = [g.lambda, g.pressure - base.pressure()];
-            let m =
-                solve_equalities_observed(&with_volume, &g.x, &lambda0, &eqs, settings, observers)?;
-            Ok(Solved {
-                pressure: base.pressure() + m.lambda[1],
-                sol: Solution {
-                    x: m.x,
-                    lambda: m.lambda[0],
-                    f: m.f,
-                    c: m.c[0],
-                    newton_iterations: m.newton_iterations,
-                    outer_iterations: m.outer_iterations,
-                    projected_gradient: m.projected_gradient,
-                    constraint_violation: m.constraint_violation,
-                },
-            })
-        }
-        _ => plain(load, g),
-    };
-    let stability_at = |load: &Load, s: &Solved| match load {
-        Load::Pressure { pressure, .. } => negative_eigenvalues(
-            &p.at_pressure(*pressure),
-            &s.sol.x,
-            s.sol.lambda,
-            is_constrained(load),
-        ),
-        Load::Volume { .. } => negative_eigenvalues_multi(
-            &with_volume,
-            &s.sol.x,
-            &[s.sol.lambda, s.pressure - base.pressure()],
-            &[is_constrained(load), true],
-        ),
-        _ => negative_eigenvalues(base, &s.sol.x, s.sol.lambda, is_constrained(load)),
-    };
-    follow_core(
-        base,
-        loads,
-        seed,
-        &solve_at,
-        &stability_at,
-        &mut check,
-        &mut on_level,
-    )
-}
-
-/// Solves a load from a guess.
-type SolveAt<'a> = dyn Fn(&Load, &Guess) -> Result<Solved, Status> + 'a;
-
-/// The level loop shared by [`follow_observed`] and [`follow_pressure_observed`].
-fn follow_core<P: PathProblem>(
-    p: &P,
-    loads: &[Load],
-    seed: Option<PathPoint>,
-    solve_at: &SolveAt<'_>,
-    stability_at: &dyn Fn(&Load, &Solved) -> Option<usize>,
-    check: &mut dyn FnMut(&[PathPoint], &PathPoint) -> Option<Error>,
-    on_level: &mut dyn FnMut(&PathPoint),
-) -> PathOutcome {
-    let mut pts: Vec<PathPoint> = Vec::with_capacity(loads.len());
-    // Every equilibrium found, including hidden sub-steps: the predictor's history.
-    let mut hist: Vec<PathPoint> = Vec::new();
-    let mut hist_loads: Vec<f64> = Vec::new();
-    if let (Some(s), Some(first)) = (seed, loads.first()) {
-        hist.push(s);
-        hist_loads.push(first.value());
-    }
-    for (level, load) in loads.iter().enumerate() {
-        let start = Instant::now();
-        let solved = solve_level(p, &mut hist, &mut hist_loads, *load, solve_at, MAX_HALVINGS);
-        let solved = match solved {
-            Ok(s) => s,
-            Err(e) => {
-                return PathOutcome {
-                    points: pts,
-                    failure: Some(Error::NotConverged {
-                        level,
-                        reason: format!(
-                            "{} (also with the load step halved {MAX_HALVINGS} times)",
-                            describe(&e, load)
-                        ),
-                    }),
-                }
-            }
-        };
-        let mut pt = point_solved(p, load, &solved);
-        pt.level = level;
-        pt.negative_eigenvalues = stability_at(load, &solved);
-        let mut ramped: Vec<f64> = pts.iter().map(|q| loads[q.level].value()).collect();
-        ramped.push(load.value());
-        let mut inertia: Vec<Option<usize>> = pts.iter().map(|q| q.negative_eigenvalues).collect();
-        inertia.push(pt.negative_eigenvalues);
-        pt.event = event_at(&ramped, &inertia, pts.len());
-        pt.seconds = start.elapsed().as_secs_f64();
-        let finite = pt.displacement.is_finite()
-            && pt.force.is_finite()
-            && pt.energy.is_finite()
-            && pt.pressure.is_finite()
-            && pt.x.iter().all(|v| v.is_finite());
-        let rejected = if finite {
-            check(&pts, &pt)
-        } else {
-            Some(Error::NotConverged {
-                level,
-                reason: "the solver returned a non-finite result".into(),
-            })
-        };
-        if let Some(e) = rejected {
-            return PathOutcome {
-                points: pts,
-                failure: Some(e),
-            };
-        }
-        on_level(&pt);
-        hist.push(pt.clone());
-        hist_loads.push(load.value());
-        pts.push(pt);
-    }
-    PathOutcome {
-        points: pts,
-        failure: None,
-    }
 }
 
 /// The path point of a solved load (level, stability, event, iterations and time to be
@@ -785,46 +900,6 @@ fn point_at<P: PathProblem>(p: &P, load: &Load, sol: &Solution, pressure: f64) -
 
 /// How many times a load step may be halved (hidden sub-steps) before a level fails.
 pub const MAX_HALVINGS: u32 = 6;
-
-/// Solve one load from the history's last equilibrium (or the reference state); if the
-/// solve fails, reach the load through a hidden intermediate load first (step halving).
-/// Hidden sub-steps join the history (for the predictor) but are not reported as levels.
-fn solve_level<P: PathProblem>(
-    p: &P,
-    hist: &mut Vec<PathPoint>,
-    hist_loads: &mut Vec<f64>,
-    load: Load,
-    solve_at: &SolveAt<'_>,
-    halvings: u32,
-) -> Result<Solved, Status> {
-    let guess = if hist.is_empty() {
-        Guess {
-            x: p.start_state(),
-            lambda: 0.0,
-            pressure: p.pressure(),
-        }
-    } else {
-        predict(p, hist, hist_loads, load.value())
-    };
-    let err = match solve_at(&load, &guess) {
-        Ok(s) => return Ok(s),
-        Err(e) => e,
-    };
-    let from = hist_loads.last().copied().unwrap_or(0.0);
-    if halvings == 0 || (load.value() - from).abs() <= 1e-12 * (1.0 + from.abs()) {
-        return Err(err);
-    }
-    let mid_value = 0.5 * (from + load.value());
-    let mid = load.with_value(mid_value);
-    let m = solve_level(p, hist, hist_loads, mid, solve_at, halvings - 1)?;
-    let mut hp = point_solved(p, &mid, &m);
-    hp.force = -m.sol.lambda;
-    hist.push(hp);
-    hist_loads.push(mid_value);
-    let mut s = solve_level(p, hist, hist_loads, load, solve_at, halvings - 1)?;
-    s.sol.newton_iterations += m.sol.newton_iterations;
-    Ok(s)
-}
 
 /// `levels` equally spaced loads from 0 to `last` (inclusive).
 pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
@@ -975,6 +1050,10 @@ mod tests {
         assert!((pt.force - 0.5 * p.k * 0.35).abs() < 1e-8, "{pt:?}");
         // past the bounds it fails as that level would
         let far = step_from(&p, &pt, to, Load::Displacement(1.5), &s, &obs).unwrap_err();
-        assert!(matches!(far, Error::NotConverged { level: 1, .. }), "{far}");
+        assert_eq!(far.level, 1, "{far}");
+        assert!(
+            matches!(far.kind, PathErrorKind::Solver { halvings, .. } if halvings > 0),
+            "{far}"
+        );
     }
 }

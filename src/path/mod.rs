@@ -3,7 +3,11 @@
 //! of a fully locked state), [`fronts`] (lock fronts fitted by knots), [`reach`] (the
 //! reachable height range), [`snap`] (snap-through detection under force control),
 //! [`arclength`] (force and pressure control through folds) and [`stability`] (the inertia of each
-//! level, folds and bifurcations).
+//! level, folds and bifurcations). Every path is followed by the one [`runner::Runner`]: a
+//! control is a [`runner::Stepper`] ([`continuation::LoadStepper`] for displacement, force,
+//! pressure and volume; the steppers of [`arclength`]), progress and `--trace` are
+//! [`runner::PathObserver`]s, and a path that stops early says why in a typed
+//! [`runner::PathError`].
 
 pub mod arclength;
 pub mod continuation;
@@ -11,6 +15,9 @@ pub mod fronts;
 pub mod locking;
 pub mod parameters;
 pub mod reach;
+pub mod runner;
 pub mod sensitivity;
 pub mod snap;
 pub mod stability;
+
+pub use runner::{PathError, PathErrorKind, PathObserver, Runner, Stepper, Tally};

@@ -5,6 +5,7 @@ use super::metrics::PlateauMetrics;
 use super::report::{nearest_index, LevelRow, ProfilePoint, PATH_COLUMNS};
 use crate::error::Error;
 use crate::path::continuation::PathPoint;
+use crate::path::runner::{PathError, PathErrorKind};
 use serde::Serialize;
 
 /// When to compute the reachable height range (two optimizations over the admissible set,
@@ -71,10 +72,24 @@ pub struct RunFailure {
     pub reason: String,
     /// The whole message, as [`Error`]'s `Display` gives it.
     pub message: String,
+    /// The typed cause, when the path layer stopped the path ([`PathErrorKind`]: the
+    /// solver's status, the unreachable limit, a non-finite result, …); `None` for a
+    /// failure found after the path (a result that cannot be written, sensitivities not
+    /// defined).
+    #[serde(skip)]
+    pub cause: Option<PathErrorKind>,
 }
 
 impl RunFailure {
-    /// From the error that stopped a path.
+    /// From the typed error that stopped a path (its kind kept as [`RunFailure::cause`]).
+    pub fn from_path(e: &PathError) -> Self {
+        RunFailure {
+            cause: Some(e.kind.clone()),
+            ..RunFailure::from_error(&e.to_error())
+        }
+    }
+
+    /// From the error that stopped a path (no typed cause).
     pub fn from_error(e: &Error) -> Self {
         let (level, kind, reason) = match e {
             Error::Unreachable { level, reason } => (*level, FailureKind::Unreachable, reason),
@@ -86,6 +101,7 @@ impl RunFailure {
                     kind: FailureKind::Other,
                     reason: other.to_string(),
                     message: other.to_string(),
+                    cause: None,
                 }
             }
         };
@@ -94,6 +110,7 @@ impl RunFailure {
             kind,
             reason: reason.clone(),
             message: e.to_string(),
+            cause: None,
         }
     }
 

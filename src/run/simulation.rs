@@ -10,14 +10,13 @@ use crate::io::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::model::energy::{Builtin, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
-use crate::path::arclength::{
-    follow_arclength_checked, follow_pressure_arclength, follow_pressure_arclength_held,
-};
+use crate::path::arclength::{force_arclength, pressure_arclength, pressure_arclength_held};
 use crate::path::continuation::{
-    follow_observed, follow_pressure_observed, ramp, step_from, Axial, Load, PathOutcome, PathPoint,
+    ramp, step_from, Axial, Load, LoadStepper, PathOutcome, PathPoint,
 };
-use crate::path::fronts::{lower_bound_active, FrontTracker, LockFront};
+use crate::path::fronts::{lower_bound_active, FrontTracker, LockFront, SharedDensity};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
+use crate::path::runner::{PathError, PathErrorKind, Runner};
 use crate::path::snap::SnapCheck;
 use crate::solver::Settings;
 use crate::solver::{StderrTrace, TrObservers};
@@ -38,6 +37,17 @@ pub struct Simulation<W = Builtin> {
     /// The elastic limit of the compressive path, located at most once (only when a level
     /// fails where the end layer folds flat).
     elastic: OnceLock<ElasticLimit>,
+}
+
+/// One solved level of a run: its row, energy parts, state (the fitted one for a refined
+/// locked level), fitted problem and sensitivities. A run keeps its levels in one vector
+/// (truncated as one) and splits it into the columns of [`RunResult`] at the end.
+struct RunLevel<'p, W> {
+    row: LevelRow,
+    parts: Vec<f64>,
+    point: PathPoint,
+    fitted: Option<BraidProblem<SharedDensity<'p, W>>>,
+    sensitivities: Vec<f64>,
 }
 
 /// The elastic limit of a compressive path under displacement control (scaled units): the
@@ -229,15 +239,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
     /// levels before it and the failure.
     pub fn run_with(&self, options: &RunOptions, mut on_level: impl FnMut(&LevelRow)) -> RunResult {
         let t0 = Instant::now();
-        let mut rows: Vec<LevelRow> = Vec::with_capacity(self.scene.levels);
         let probe = self.scene.probe_v_fraction;
-        let mut observers = TrObservers::new();
-        if options.trace {
-            observers.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
-        }
         // Fitted lock fronts: each locked level of the path is refined on a discretization
-        // whose knots sit at the fronts (crate::path::fronts); its row, profile and state
-        // are those of the fitted problem.
+        // whose knots sit at the fronts (crate::path::fronts), by an observer of the path
+        // (the path itself goes on from the coefficient-bound state); the level's row,
+        // profile and state are those of the fitted problem.
         let fit = self.fits_lock_fronts();
         let mut tracker = FrontTracker::new(
             &self.problem,
@@ -247,10 +253,13 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         );
         let loads = self.loads();
         let h0 = self.problem.disc.basis.length();
-        let mut fitted = Vec::new();
+        let mut levels: Vec<RunLevel<'_, W>> = Vec::with_capacity(self.scene.levels);
         let mut unfitted = Vec::new();
-        let mut part_energies = Vec::with_capacity(self.scene.levels);
-        let mut outcome = self.solve_path_observed(&observers, |pt| {
+        let mut trace = TrObservers::new();
+        if options.trace {
+            trace.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
+        }
+        let observe = |pt: &PathPoint| {
             let refined = if fit {
                 let target = match loads.get(pt.level) {
                     Some(Load::Displacement(d)) => h0 - d,
@@ -261,27 +270,33 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 None
             };
             if fit && refined.is_none() && lower_bound_active(&self.problem, &pt.x) {
-                unfitted.push(rows.len());
+                unfitted.push(levels.len());
             }
             let (row, parts) = match &refined {
                 Some((p, q)) => level_row_and_parts(p, &self.scales, probe, q),
                 None => level_row_and_parts(&self.problem, &self.scales, probe, pt),
             };
             on_level(&row);
-            rows.push(row);
-            part_energies.push(parts);
-            fitted.push(refined);
-        });
-        let mut fitted_discretizations = Vec::with_capacity(fitted.len());
-        for (pt, f) in outcome.points.iter_mut().zip(&fitted) {
-            if let Some((p, q)) = f {
-                *pt = q.clone();
-                fitted_discretizations.push(Some(p.disc.clone()));
-            } else {
-                fitted_discretizations.push(None);
-            }
+            let (fitted, point) = match refined {
+                Some((p, q)) => (Some(p), q),
+                None => (None, pt.clone()),
+            };
+            levels.push(RunLevel {
+                row,
+                parts,
+                point,
+                fitted,
+                sensitivities: Vec::new(),
+            });
+        };
+        let mut runner = self.path_runner().on_level(observe);
+        if options.trace {
+            runner = runner.trace();
         }
-        let solve_seconds = outcome.points.iter().map(|p| p.seconds).sum();
+        let outcome = self.finish_path(runner.run(), &trace);
+        let solve_seconds =
+            levels.iter().map(|l| l.point.seconds).sum::<f64>() + outcome.unreported.seconds;
+        let rows: Vec<LevelRow> = levels.iter().map(|l| l.row.clone()).collect();
         let metrics = options
             .plateau_fraction
             .and_then(|f| PlateauMetrics::from_path(&rows, self.scene.theta_min.to_degrees(), f));
@@ -292,16 +307,18 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 .iter()
                 .map(|d| d / self.scales.length)
                 .collect();
-            nearest_levels(&outcome.points, &targets)
+            let states: Vec<PathPoint> = levels.iter().map(|l| l.point.clone()).collect();
+            nearest_levels(&states, &targets)
                 .into_iter()
                 .map(|i| {
-                    let pt = &outcome.points[i];
+                    let l = &levels[i];
+                    let pt = &l.point;
                     let n = self.scene.profile_points;
                     Profile {
                         level: pt.level,
                         displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
-                        points: match fitted.get(i).and_then(|f| f.as_ref()) {
-                            Some((p, _)) => profile(p, &self.scales, pt, n),
+                        points: match &l.fitted {
+                            Some(p) => profile(p, &self.scales, pt, n),
                             None => profile(&self.problem, &self.scales, pt, n),
                         },
                     }
@@ -314,55 +331,68 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             self.reachable();
         }
         // dF/dp of the requested keys at each solved level; a level where they are not
-        // defined ends the path there (the rows before it are kept).
-        let mut sensitivities = Vec::new();
-        let mut failure = outcome.failure.as_ref().map(RunFailure::from_error);
+        // defined ends the path there (the levels before it are kept).
+        let mut failure = outcome.failure.as_ref().map(RunFailure::from_path);
         if !self.scene.sensitivities.is_empty() {
-            for (k, pt) in outcome.points.iter().enumerate() {
-                let keys = &self.scene.sensitivities;
-                let value = match fitted.get(k).and_then(|f| f.as_ref()) {
-                    Some((p, _)) => self.sensitivities_on(p, keys, pt),
-                    None => self.sensitivities_on(&self.problem, keys, pt),
+            let keys = &self.scene.sensitivities;
+            for k in 0..levels.len() {
+                let l = &levels[k];
+                let value = match &l.fitted {
+                    Some(p) => self.sensitivities_on(p, keys, &l.point),
+                    None => self.sensitivities_on(&self.problem, keys, &l.point),
                 };
                 match value {
-                    Ok(v) => sensitivities.push(v),
+                    Ok(v) => levels[k].sensitivities = v,
                     Err(e) => {
-                        let reason = format!("output.sensitivities at level {}: {e}", pt.level);
+                        let level = l.point.level;
+                        let reason = format!("output.sensitivities at level {level}: {e}");
                         failure = Some(RunFailure {
-                            level: pt.level,
+                            level,
                             kind: crate::run::FailureKind::Other,
                             message: reason.clone(),
                             reason,
+                            cause: None,
                         });
-                        rows.truncate(k);
-                        part_energies.truncate(k);
-                        fitted_discretizations.truncate(k);
-                        outcome.points.truncate(k);
+                        levels.truncate(k);
                         break;
                     }
                 }
             }
         }
-        RunResult {
+        let newton_iterations = levels.iter().map(|l| l.row.iterations).sum::<u64>()
+            + outcome.unreported.newton_iterations;
+        let mut result = RunResult {
             scene: self.scene.name.clone(),
             description: self.describe(),
             levels_requested: self.scene.levels,
-            newton_iterations: rows.iter().map(|r| r.iterations).sum(),
-            rows,
+            newton_iterations,
+            rows: Vec::with_capacity(levels.len()),
             profiles,
             metrics,
             failure,
             reach: self.reach.get().map(|r| self.reachable_si(r)),
             solve_seconds,
-            total_seconds: t0.elapsed().as_secs_f64(),
-            states: outcome.points,
+            total_seconds: 0.0,
+            states: Vec::with_capacity(levels.len()),
             part_names: self.problem.density.part_names(),
-            part_energies,
-            fitted: fitted_discretizations,
+            part_energies: Vec::with_capacity(levels.len()),
+            fitted: Vec::with_capacity(levels.len()),
             sensitivity_keys: self.scene.sensitivities.clone(),
-            sensitivities,
+            sensitivities: Vec::new(),
             unfitted_levels: unfitted,
+        };
+        let with_sensitivities = !self.scene.sensitivities.is_empty();
+        for l in levels {
+            result.rows.push(l.row);
+            result.part_energies.push(l.parts);
+            result.fitted.push(l.fitted.map(|p| p.disc.clone()));
+            result.states.push(l.point);
+            if with_sensitivities {
+                result.sensitivities.push(l.sensitivities);
+            }
         }
+        result.total_seconds = t0.elapsed().as_secs_f64();
+        result
     }
 
     /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
@@ -452,108 +482,115 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         observers: &TrObservers,
         on_level: impl FnMut(&PathPoint),
     ) -> PathOutcome {
+        let out = self
+            .path_runner()
+            .trust_region(observers)
+            .on_level(on_level)
+            .run();
+        self.finish_path(out, observers)
+    }
+
+    /// The runner of the scene's path: the stepper of its control and the checks of its
+    /// levels (see [`Simulation::solve_path`]), without observers.
+    pub fn path_runner(&self) -> Runner<'_> {
+        let s = &self.scene;
         let loads = self.loads();
-        match self.scene.control {
+        match s.control {
             Control::Displacement => {
-                // The full range search only when some target lies beyond the heights
-                // that are certainly reachable.
-                let (lo, hi) = certain_heights(&self.problem);
-                let h0 = self.problem.disc.basis.length();
-                let inside = loads.iter().all(|l| match l {
-                    Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
-                    _ => true,
-                });
-                let certain = HeightRange {
-                    min: lo,
-                    max: hi,
-                    min_attained: false,
-                    max_attained: false,
-                    x_min: Vec::new(),
-                    x_max: Vec::new(),
-                    converged: false,
-                    change: 0.0,
-                };
-                let range = if inside { &certain } else { self.reachable() };
-                let stop = self.first_unreachable(&loads, range);
-                let end = stop.as_ref().map_or(loads.len(), |(k, _)| *k);
-                let mut out = follow_observed(
-                    &self.problem,
-                    &loads[..end],
-                    &self.settings,
-                    observers,
-                    |_, _| None,
-                    on_level,
-                );
-                if let Some(e) = self.past_the_elastic_limit(&loads, &out, observers) {
-                    out.failure = Some(e);
-                }
-                if out.failure.is_none() {
-                    out.failure = stop.map(|(_, e)| e);
-                }
-                out
+                let stepper = LoadStepper::new(&self.problem, loads.clone(), &self.settings);
+                Runner::new(match self.unreachable_stop(&loads) {
+                    Some((end, e)) => stepper.stop_after(end, e),
+                    None => stepper,
+                })
             }
-            Control::Force if self.scene.continuation == Continuation::Arclength => {
-                follow_arclength_checked(
+            Control::Force if s.continuation == Continuation::Arclength => {
+                Runner::new(force_arclength(
                     &self.problem,
-                    self.scene.final_load / self.scales.force(),
-                    self.scene.levels,
+                    s.final_load / self.scales.force(),
+                    s.levels,
                     &self.settings,
-                    |_, new| self.rigid(new),
-                    on_level,
-                )
+                ))
+                .check(|_, new| self.rigid(new))
             }
             Control::Force => {
                 let mut snap = SnapCheck::new(&self.problem, &self.settings, &self.scales);
-                follow_observed(
-                    &self.problem,
-                    &loads,
-                    &self.settings,
-                    observers,
-                    |acc, new| snap.check(acc, new).or_else(|| self.rigid(new)),
-                    on_level,
+                Runner::new(LoadStepper::new(&self.problem, loads, &self.settings)).check(
+                    move |acc, new| {
+                        snap.check(acc, new)
+                            .map(PathError::from)
+                            .or_else(|| self.rigid(new))
+                    },
                 )
             }
-            Control::Pressure if self.scene.continuation == Continuation::Arclength => {
-                let final_pressure = self.scene.final_load / self.scales.pressure();
-                match self.scene.axial {
-                    Some(AxialHold::Height(d)) => follow_pressure_arclength_held(
+            Control::Pressure if s.continuation == Continuation::Arclength => {
+                let final_pressure = s.final_load / self.scales.pressure();
+                match s.axial {
+                    Some(AxialHold::Height(d)) => Runner::new(pressure_arclength_held(
                         &self.problem,
                         final_pressure,
                         d / self.scales.length,
-                        self.scene.levels,
+                        s.levels,
                         &self.settings,
-                        |_, _| None,
-                        on_level,
-                    ),
-                    other => follow_pressure_arclength(
+                    )),
+                    other => Runner::new(pressure_arclength(
                         &self.problem,
                         final_pressure,
                         match other {
                             Some(AxialHold::Force(f)) => f / self.scales.force(),
                             _ => 0.0,
                         },
-                        self.scene.levels,
+                        s.levels,
                         &self.settings,
-                        |_, _| None,
-                        on_level,
-                    ),
+                    )),
                 }
             }
-            Control::Pressure | Control::Volume => follow_pressure_observed(
-                &self.problem,
-                &loads,
-                &self.settings,
-                observers,
-                |_, _| None,
-                on_level,
-            ),
+            Control::Pressure | Control::Volume => {
+                Runner::new(LoadStepper::pressure(&self.problem, loads, &self.settings))
+            }
         }
+    }
+
+    /// Under displacement control, the end test of a path whose loads leave the reachable
+    /// height range: the first unreachable level and its error
+    /// ([`Simulation::first_unreachable`]). The full range search runs only when some
+    /// target lies beyond the heights that are certainly reachable.
+    fn unreachable_stop(&self, loads: &[Load]) -> Option<(usize, PathError)> {
+        let (lo, hi) = certain_heights(&self.problem);
+        let h0 = self.problem.disc.basis.length();
+        let inside = loads.iter().all(|l| match l {
+            Load::Displacement(d) => (lo..=hi).contains(&(h0 - d)),
+            _ => true,
+        });
+        let certain = HeightRange {
+            min: lo,
+            max: hi,
+            min_attained: false,
+            max_attained: false,
+            x_min: Vec::new(),
+            x_max: Vec::new(),
+            converged: false,
+            change: 0.0,
+        };
+        let range = if inside { &certain } else { self.reachable() };
+        self.first_unreachable(loads, range)
+    }
+
+    /// A displacement-controlled path that failed where the end layer folds flat is past
+    /// the elastic limit ([`Simulation::past_the_elastic_limit`], the bisection's solves
+    /// observed by `observers`); any other outcome is returned as it is.
+    fn finish_path(&self, mut out: PathOutcome, observers: &TrObservers) -> PathOutcome {
+        if self.scene.control == Control::Displacement {
+            if let Some(e) = self.past_the_elastic_limit(&self.loads(), &out, observers) {
+                out.failure = Some(e);
+            }
+        }
+        out
     }
 
     /// Under force control: `Some` error if the tangent stiffness of a solved level is
     /// undefined, which happens where every θ coefficient is held on a bound (under
     /// tension at θ = θmax the mesh cannot extend: the stiffness is unbounded).
-    fn rigid(&self, pt: &PathPoint) -> Option<crate::Error> {
+    fn rigid(&self, pt: &PathPoint) -> Option<PathError> {
         let k = crate::path::sensitivity::tangent_stiffness(&self.problem, &pt.x, -pt.force);
         if k.as_ref().is_ok_and(|k| k.is_finite()) {
             return None;
@@ -574,10 +611,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 k.err().map_or("not finite".into(), |e| e.to_string())
             )
         };
-        Some(crate::Error::Unreachable {
-            level: pt.level,
+        Some(PathError::new(
+            pt.level,
+            PathErrorKind::Unreachable { limit: None },
             reason,
-        })
+        ))
     }
 
     /// The least embeddability margin $1 - R_0^2\tan^2\theta_0\,\theta_{,v}^2$ of the state
@@ -613,8 +651,13 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         loads: &[Load],
         out: &PathOutcome,
         observers: &TrObservers,
-    ) -> Option<crate::Error> {
-        let Some(crate::Error::NotConverged { level, reason }) = &out.failure else {
+    ) -> Option<PathError> {
+        let Some(PathError {
+            level,
+            kind: PathErrorKind::Solver { .. } | PathErrorKind::NotFinite,
+            reason,
+        }) = &out.failure
+        else {
             return None;
         };
         let (Some(&Load::Displacement(failed)), Some(last)) =
@@ -637,16 +680,19 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 let mm = self.scales.length * 1e3;
                 if l.failed == failed {
                     // No trial failed: the level is reached in smaller steps.
-                    return Some(crate::Error::NotConverged {
-                        level: *level,
-                        reason: format!(
+                    return Some(PathError::new(
+                        *level,
+                        PathErrorKind::SmallerSteps {
+                            reached: l.displacement,
+                        },
+                        format!(
                             "{reason}; {SMALLER_STEPS} (δ = {:.6} mm) it converges up to \
                              {:.6} mm ({} trial levels, to the height tolerance): raise loading.levels",
                             solved * mm,
                             l.displacement * mm,
                             l.trials
                         ),
-                    });
+                    ));
                 }
                 if l.margin >= 0.05 {
                     return None; // the failure is not the end layer folding flat
@@ -655,9 +701,12 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             }
         };
         let mm = self.scales.length * 1e3;
-        Some(crate::Error::Unreachable {
-            level: *level,
-            reason: format!(
+        Some(PathError::new(
+            *level,
+            PathErrorKind::PastElasticLimit {
+                limit: limit.displacement,
+            },
+            format!(
                 "unreachable: a shortening of {:.6} mm is past the elastic limit of this model, δ* = {:.6} mm \
                  (height {:.6} mm, F = {:.6} N; located by bisection to the height tolerance {:.1e} mm in {} trial levels: \
                  δ* + {:.1e} mm fails), \
@@ -676,7 +725,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
                 range.min * mm,
                 (h0 - range.min) * mm,
             ),
-        })
+        ))
     }
 
     /// Bisection in the prescribed shortening between the solved level `last` (at
@@ -770,7 +819,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         &self,
         loads: &[Load],
         range: &HeightRange,
-    ) -> Option<(usize, crate::Error)> {
+    ) -> Option<(usize, PathError)> {
         let h0 = self.problem.disc.basis.length();
         let tol = self.settings.constraint_tol.max(1e-12 * h0);
         let mm = self.scales.length * 1e3;
@@ -778,6 +827,11 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             let Load::Displacement(d) = l else { continue };
             let h = h0 - d;
             let s = &self.scene;
+            let limit = if h < range.min - tol {
+                range.min
+            } else {
+                range.max
+            };
             let reason = if h < range.min - tol {
                 format!(
                     "unreachable: a shortening of {:.6} mm needs a height of {:.6} mm, below the lowest height \
@@ -805,7 +859,8 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             } else {
                 continue;
             };
-            return Some((k, crate::Error::Unreachable { level: k, reason }));
+            let kind = PathErrorKind::Unreachable { limit: Some(limit) };
+            return Some((k, PathError::new(k, kind, reason)));
         }
         None
     }
