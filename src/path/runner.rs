@@ -641,3 +641,237 @@ impl Level<'_, '_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A stepper on a line: the equilibrium of the load v is x = v, found by two corrector
+    /// steps; a step longer than `reach` fails, a load above 5 gives a non-finite state.
+    /// Under [`Halving::Shorten`] the step is the increment (`to` from 0) and one level
+    /// follows the start.
+    struct Line {
+        loads: Vec<f64>,
+        reach: f64,
+        halving: Halving,
+        at: f64,
+        pending: Option<f64>,
+        hidden: Vec<f64>,
+        tried: Vec<(f64, f64)>,
+    }
+
+    impl Line {
+        fn new(loads: &[f64], reach: f64, halving: Halving) -> Self {
+            Line {
+                loads: loads.to_vec(),
+                reach,
+                halving,
+                at: 0.0,
+                pending: None,
+                hidden: Vec::new(),
+                tried: Vec::new(),
+            }
+        }
+        fn point(x: f64) -> PathPoint {
+            PathPoint {
+                level: usize::MAX,
+                displacement: x,
+                force: x,
+                x: vec![if x > 5.0 { f64::NAN } else { x }],
+                energy: 0.0,
+                pressure: 0.0,
+                volume: f64::NAN,
+                negative_eigenvalues: None,
+                event: None,
+                height: 1.0 - x,
+                newton_iterations: 0,
+                seconds: 0.0,
+            }
+        }
+    }
+
+    impl Stepper for Line {
+        fn halving(&self) -> Halving {
+            self.halving
+        }
+        fn next_step(&mut self, accepted: &[PathPoint]) -> Result<Option<Step>, PathError> {
+            let Some(&to) = self.loads.get(accepted.len()) else {
+                return Ok(None);
+            };
+            let bisect = matches!(self.halving, Halving::Bisect { .. });
+            Ok(Some(Step {
+                from: if bisect { self.at } else { 0.0 },
+                to: if bisect { to } else { to - self.at },
+                halvings: 0,
+                hidden: false,
+            }))
+        }
+        fn attempt(&mut self, step: &Step, inner: &mut Inner<'_, '_>) -> Result<(), AttemptError> {
+            self.tried.push((step.from, step.to));
+            for iteration in 1..=2 {
+                inner.corrector(&CorrectorIteration {
+                    iteration,
+                    gradient: 0.0,
+                    held: 0.0,
+                    arclength: 0.0,
+                    step: 0.0,
+                });
+            }
+            if (step.to - step.from).abs() > self.reach {
+                return Err(AttemptError::Corrector);
+            }
+            self.pending = Some(match self.halving {
+                Halving::Bisect { .. } => step.to,
+                Halving::Shorten { .. } => self.at + step.to,
+            });
+            Ok(())
+        }
+        fn hide(&mut self, _step: &Step) {
+            if let Some(x) = self.pending.take() {
+                self.hidden.push(x);
+                self.at = x;
+            }
+        }
+        fn accept(
+            &mut self,
+            _step: &Step,
+            _accepted: &[PathPoint],
+        ) -> Result<PathPoint, PathError> {
+            let x = self.pending.take().unwrap_or(f64::NAN);
+            Ok(Line::point(x))
+        }
+        fn commit(&mut self, _step: &Step, pt: &PathPoint, _accepted: &[PathPoint]) {
+            self.at = pt.displacement;
+        }
+        fn failed(&self, level: usize, _error: AttemptError, halvings: u32) -> PathError {
+            PathError::new(level, PathErrorKind::Corrector { halvings }, "too far")
+        }
+    }
+
+    /// Counts the level events.
+    struct Levels(Rc<std::cell::Cell<usize>>);
+    impl PathObserver for Levels {
+        fn level(&mut self, _pt: &PathPoint) {
+            self.0.set(self.0.get() + 1);
+        }
+    }
+    use std::rc::Rc;
+
+    #[test]
+    fn bisection_reaches_the_load_through_hidden_midpoints_as_the_recursion_did() {
+        let mut line = Line::new(&[0.0, 1.0], 0.3, Halving::Bisect { depth: 6 });
+        let levels = Rc::new(std::cell::Cell::new(0));
+        let out = {
+            let stepper = &mut line;
+            Runner::new(ByRef(stepper))
+                .observe(Levels(levels.clone()))
+                .run()
+        };
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        assert_eq!(levels.get(), 2);
+        assert_eq!(out.points[1].displacement, 1.0);
+        // solve(1) fails; solve(0.5) fails, solve(0.25) and then 0.5 hold; solve(1) from
+        // 0.5 fails, 0.75 and then 1 hold.
+        let expected = [
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (0.0, 0.5),
+            (0.0, 0.25),
+            (0.25, 0.5),
+            (0.5, 1.0),
+            (0.5, 0.75),
+            (0.75, 1.0),
+        ];
+        assert_eq!(line.tried, expected);
+        assert_eq!(line.hidden, [0.25, 0.5, 0.75]);
+        // Every attempt's two iterations are the level's, the three failed ones included.
+        assert_eq!(out.points[1].newton_iterations, 2 * 7);
+        assert_eq!(out.points[0].newton_iterations, 2);
+        assert_eq!(out.unreported, Tally::default());
+    }
+
+    #[test]
+    fn shortening_lands_the_level_where_the_shorter_step_does() {
+        let mut line = Line::new(&[0.0, 1.0], 0.3, Halving::Shorten { times: 12 });
+        let out = Runner::new(ByRef(&mut line)).run();
+        assert!(out.failure.is_none(), "{:?}", out.failure);
+        assert_eq!(out.points[1].displacement, 0.25);
+        assert_eq!(
+            line.tried,
+            [(0.0, 0.0), (0.0, 1.0), (0.0, 0.5), (0.0, 0.25)]
+        );
+        assert!(line.hidden.is_empty());
+    }
+
+    #[test]
+    fn a_level_that_fails_is_counted_outside_the_reported_levels() {
+        let mut line = Line::new(&[0.0, 1.0], 0.1, Halving::Shorten { times: 2 });
+        let out = Runner::new(ByRef(&mut line)).run();
+        let e = out.failure.clone().expect("fails");
+        assert_eq!(e.level, 1);
+        assert_eq!(e.kind, PathErrorKind::Corrector { halvings: 2 });
+        assert_eq!(out.points.len(), 1);
+        assert_eq!(out.unreported.attempts, 3);
+        assert_eq!(out.unreported.failed, 3);
+        assert_eq!(out.unreported.newton_iterations, 6);
+        assert!(out.unreported.seconds > 0.0);
+        assert_eq!(out.newton_iterations(), 2 + 6);
+        // Round-off steps are not bisected: a failing step of 1e-13 fails at once.
+        let mut tiny = Line::new(&[0.0, 1e-13], 1e-14, Halving::Bisect { depth: 6 });
+        let out = Runner::new(ByRef(&mut tiny)).run();
+        assert_eq!(
+            out.failure.map(|e| e.kind),
+            Some(PathErrorKind::Corrector { halvings: 0 })
+        );
+        assert_eq!(tiny.tried.len(), 2);
+    }
+
+    #[test]
+    fn a_non_finite_or_rejected_level_stops_the_path_before_it_is_reported() {
+        let mut line = Line::new(&[0.0, 1.0, 6.0], 10.0, Halving::Bisect { depth: 6 });
+        let out = Runner::new(ByRef(&mut line)).run();
+        let e = out.failure.expect("fails");
+        assert_eq!((e.level, &e.kind), (2, &PathErrorKind::NotFinite));
+        assert_eq!(out.points.len(), 2);
+        assert_eq!(out.unreported.attempts, 1);
+        let mut line = Line::new(&[0.0, 1.0, 2.0], 10.0, Halving::Bisect { depth: 6 });
+        let levels = Rc::new(std::cell::Cell::new(0));
+        let out = Runner::new(ByRef(&mut line))
+            .observe(Levels(levels.clone()))
+            .check(|acc, pt| {
+                (pt.displacement > 1.5)
+                    .then(|| PathError::new(acc.len(), PathErrorKind::Snap, "jumped"))
+            })
+            .run();
+        let e = out.failure.expect("rejected");
+        assert_eq!((e.level, &e.kind), (2, &PathErrorKind::Snap));
+        assert_eq!(e.to_string(), "level 2: snap-through: jumped");
+        assert_eq!(levels.get(), 2, "the rejected level is not reported");
+    }
+
+    /// A borrowed stepper is a stepper (so that a test can look at it after the run).
+    struct ByRef<'s, S>(&'s mut S);
+    impl<S: Stepper> Stepper for ByRef<'_, S> {
+        fn halving(&self) -> Halving {
+            self.0.halving()
+        }
+        fn next_step(&mut self, accepted: &[PathPoint]) -> Result<Option<Step>, PathError> {
+            self.0.next_step(accepted)
+        }
+        fn attempt(&mut self, step: &Step, inner: &mut Inner<'_, '_>) -> Result<(), AttemptError> {
+            self.0.attempt(step, inner)
+        }
+        fn hide(&mut self, step: &Step) {
+            self.0.hide(step)
+        }
+        fn accept(&mut self, step: &Step, accepted: &[PathPoint]) -> Result<PathPoint, PathError> {
+            self.0.accept(step, accepted)
+        }
+        fn commit(&mut self, step: &Step, pt: &PathPoint, accepted: &[PathPoint]) {
+            self.0.commit(step, pt, accepted)
+        }
+        fn failed(&self, level: usize, error: AttemptError, halvings: u32) -> PathError {
+            self.0.failed(level, error, halvings)
+        }
+    }
+}
