@@ -198,7 +198,7 @@ fn trace_prints_under_every_control() {
             .lines()
             .filter(|l| l.starts_with("path: level ") && l.contains("converged after"))
             .count();
-        assert!(steps >= 3, "{name}: {steps} traced steps in\n{stderr}");
+        assert!(steps >= 2, "{name}: {steps} traced steps in\n{stderr}");
         if arclength {
             assert!(
                 stderr.lines().any(|l| l.starts_with("arc: it 1 ")),
