@@ -787,7 +787,10 @@ mod tests {
         // Every attempt's two iterations are the level's, the three failed ones included.
         assert_eq!(out.points[1].newton_iterations, 2 * 7);
         assert_eq!(out.points[0].newton_iterations, 2);
-        assert_eq!((out.unreported.attempts, out.unreported.newton_iterations), (0, 0));
+        assert_eq!(
+            (out.unreported.attempts, out.unreported.newton_iterations),
+            (0, 0)
+        );
     }
 
     #[test]

@@ -301,29 +301,7 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             .plateau_fraction
             .and_then(|f| PlateauMetrics::from_path(&rows, self.scene.theta_min.to_degrees(), f));
         let profiles = if options.profiles {
-            let targets: Vec<f64> = self
-                .scene
-                .profiles_at
-                .iter()
-                .map(|d| d / self.scales.length)
-                .collect();
-            let states: Vec<PathPoint> = levels.iter().map(|l| l.point.clone()).collect();
-            nearest_levels(&states, &targets)
-                .into_iter()
-                .map(|i| {
-                    let l = &levels[i];
-                    let pt = &l.point;
-                    let n = self.scene.profile_points;
-                    Profile {
-                        level: pt.level,
-                        displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
-                        points: match &l.fitted {
-                            Some(p) => profile(p, &self.scales, pt, n),
-                            None => profile(&self.problem, &self.scales, pt, n),
-                        },
-                    }
-                })
-                .collect()
+            self.profiles_of(&levels)
         } else {
             Vec::new()
         };
@@ -332,33 +310,9 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         }
         // dF/dp of the requested keys at each solved level; a level where they are not
         // defined ends the path there (the levels before it are kept).
-        let mut failure = outcome.failure.as_ref().map(RunFailure::from_path);
-        if !self.scene.sensitivities.is_empty() {
-            let keys = &self.scene.sensitivities;
-            for k in 0..levels.len() {
-                let l = &levels[k];
-                let value = match &l.fitted {
-                    Some(p) => self.sensitivities_on(p, keys, &l.point),
-                    None => self.sensitivities_on(&self.problem, keys, &l.point),
-                };
-                match value {
-                    Ok(v) => levels[k].sensitivities = v,
-                    Err(e) => {
-                        let level = l.point.level;
-                        let reason = format!("output.sensitivities at level {level}: {e}");
-                        failure = Some(RunFailure {
-                            level,
-                            kind: crate::run::FailureKind::Other,
-                            message: reason.clone(),
-                            reason,
-                            cause: None,
-                        });
-                        levels.truncate(k);
-                        break;
-                    }
-                }
-            }
-        }
+        let failure = self
+            .add_sensitivities(&mut levels)
+            .or_else(|| outcome.failure.as_ref().map(RunFailure::from_path));
         let newton_iterations = levels.iter().map(|l| l.row.iterations).sum::<u64>()
             + outcome.unreported.newton_iterations;
         let mut result = RunResult {
@@ -393,6 +347,67 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
         }
         result.total_seconds = t0.elapsed().as_secs_f64();
         result
+    }
+
+    /// The profiles at the scene's `output.profiles_at_mm`: of the level nearest to each,
+    /// on its fitted discretization where it has one.
+    fn profiles_of(&self, levels: &[RunLevel<'_, W>]) -> Vec<Profile> {
+        let targets: Vec<f64> = self
+            .scene
+            .profiles_at
+            .iter()
+            .map(|d| d / self.scales.length)
+            .collect();
+        let states: Vec<PathPoint> = levels.iter().map(|l| l.point.clone()).collect();
+        nearest_levels(&states, &targets)
+            .into_iter()
+            .map(|i| {
+                let l = &levels[i];
+                let pt = &l.point;
+                let n = self.scene.profile_points;
+                Profile {
+                    level: pt.level,
+                    displacement_mm: pt.displacement * (self.scales.length * 1e3), // as in its rows and `path.csv`
+                    points: match &l.fitted {
+                        Some(p) => profile(p, &self.scales, pt, n),
+                        None => profile(&self.problem, &self.scales, pt, n),
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// The sensitivities of `[output] sensitivities` at each level (on its fitted problem
+    /// where it has one); the first level where they are not defined ends the path there:
+    /// it and the levels after it are dropped, and its failure returned.
+    fn add_sensitivities(&self, levels: &mut Vec<RunLevel<'_, W>>) -> Option<RunFailure> {
+        let keys = &self.scene.sensitivities;
+        if keys.is_empty() {
+            return None;
+        }
+        for k in 0..levels.len() {
+            let l = &levels[k];
+            let value = match &l.fitted {
+                Some(p) => self.sensitivities_on(p, keys, &l.point),
+                None => self.sensitivities_on(&self.problem, keys, &l.point),
+            };
+            match value {
+                Ok(v) => levels[k].sensitivities = v,
+                Err(e) => {
+                    let level = l.point.level;
+                    let reason = format!("output.sensitivities at level {level}: {e}");
+                    levels.truncate(k);
+                    return Some(RunFailure {
+                        level,
+                        kind: crate::run::FailureKind::Other,
+                        message: reason.clone(),
+                        reason,
+                        cause: None,
+                    });
+                }
+            }
+        }
+        None
     }
 
     /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
@@ -455,19 +470,22 @@ impl<W: crate::model::energy::EnergyDensity> Simulation<W> {
             .collect())
     }
 
-    /// Solve the whole path in scaled units; `on_level` sees each solved level.
+    /// Solve the whole path in scaled units; `on_level` sees each solved level. The path is
+    /// followed by the one [`Runner`] ([`Simulation::path_runner`]: the stepper of the
+    /// control and its checks); it stops early with a typed [`PathError`].
     ///
     /// Under displacement control the path is first checked against the reachable height
     /// range ([`Simulation::reachable`]): the levels before the first unreachable one are
-    /// solved, and the path stops there with [`crate::Error::Unreachable`]. Under force
+    /// solved, and the path stops there ([`PathErrorKind::Unreachable`] with the limit
+    /// passed). Under force
     /// control the path is followed by pseudo-arclength through folds
     /// ([`crate::path::arclength`]; its levels are its adaptive steps), or, with
     /// `continuation = "levels"`, level by level with a snap-through check
     /// ([`crate::path::snap`]). Under pressure control the path is followed by
     /// pseudo-arclength in the pressure, with a held axial force
-    /// ([`crate::path::arclength::follow_pressure_arclength`]) or a held height, the force
+    /// ([`crate::path::arclength::pressure_arclength`]) or a held height, the force
     /// an unknown beside the pressure
-    /// ([`crate::path::arclength::follow_pressure_arclength_held`]), or, with
+    /// ([`crate::path::arclength::pressure_arclength_held`]), or, with
     /// `continuation = "levels"`, each level solves the problem at its pressure. Under
     /// volume control each level holds the volume (and the height, or the axial force) and
     /// reports the pressure, its multiplier.
