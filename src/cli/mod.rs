@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::io::run_folder::RunFolder;
 use crate::io::scene::Scene;
+use crate::path::PathErrorKind;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
 use std::path::{Path, PathBuf};
@@ -214,23 +215,26 @@ pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Resu
         dir.display()
     );
     match result.failure {
-        Some(f) => match (f.to_error(), &f.cause) {
-            // A failure stays one line on stderr; the hint is part of it (not where the
-            // reason already explains the failure: a load step too large; past the elastic
-            // limit the level is unreachable instead).
-            (_, Some(crate::path::PathErrorKind::SmallerSteps { .. })) => Err(f.to_error()),
-            (crate::Error::NotConverged { level, reason }, _) => {
-                Err(crate::Error::NotConverged {
-                level,
-                reason: format!(
-                    "{reason} (hint: `braidmesh check SCENE` compares the energy density's exact \
-                     derivatives with finite differences; a wrong derivative makes the solver fail like this)"
-                    ),
-                })
-            }
-            (e, _) => Err(e),
-        },
+        Some(f) => Err(failure_error(&f)),
         None => Ok(()),
+    }
+}
+
+/// The error a failed run ends the command with: one line on stderr, with the hint at a
+/// wrong derivative where the solver did not converge, not where the typed cause already
+/// explains the failure (a load step too large: [`PathErrorKind::SmallerSteps`]; past the
+/// elastic limit the level is unreachable instead).
+fn failure_error(f: &crate::run::RunFailure) -> Error {
+    match (f.to_error(), &f.cause) {
+        (e, Some(PathErrorKind::SmallerSteps { .. })) => e,
+        (Error::NotConverged { level, reason }, _) => Error::NotConverged {
+            level,
+            reason: format!(
+                "{reason} (hint: `braidmesh check SCENE` compares the energy density's exact \
+                 derivatives with finite differences; a wrong derivative makes the solver fail like this)"
+            ),
+        },
+        (e, _) => e,
     }
 }
 
@@ -454,4 +458,50 @@ pub fn study_accuracy_command(
         out.display()
     );
     Ok(study)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::path::PathError;
+    use crate::run::RunFailure;
+    use crate::solver::Status;
+
+    /// The hint at a wrong derivative follows the typed cause, not the words.
+    #[test]
+    fn the_hint_follows_the_typed_cause() {
+        let status = Status::IterationLimit {
+            iterations: 200,
+            projected_gradient: 1.0,
+        };
+        let solver = PathError::new(
+            3,
+            PathErrorKind::Solver {
+                status,
+                halvings: 6,
+            },
+            "Newton iterations stopped",
+        );
+        let hinted = failure_error(&RunFailure::from_path(&solver)).to_string();
+        assert!(hinted.starts_with("level 3 did not converge: Newton iterations stopped (hint: "));
+        // The same words with the cause "smaller steps" (or none known to be it) differ.
+        let smaller = PathError::new(
+            3,
+            PathErrorKind::SmallerSteps { reached: 0.5 },
+            "Newton iterations stopped; in smaller steps it converges",
+        );
+        let plain = failure_error(&RunFailure::from_path(&smaller)).to_string();
+        assert_eq!(
+            plain,
+            "level 3 did not converge: Newton iterations stopped; in smaller steps it converges"
+        );
+        let unreachable = PathError::new(
+            2,
+            PathErrorKind::PastElasticLimit { limit: 0.1 },
+            "unreachable: past the elastic limit",
+        );
+        let e = failure_error(&RunFailure::from_path(&unreachable));
+        assert!(matches!(e, Error::Unreachable { level: 2, .. }), "{e}");
+        assert!(!e.to_string().contains("hint"));
+    }
 }
