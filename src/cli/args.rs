@@ -41,7 +41,8 @@ enum Command {
         /// and record it in run.toml.
         #[arg(long)]
         reach: bool,
-        /// Print one line per trust-region (Newton) iteration to stderr.
+        /// Print one line per load-step attempt, per trust-region (Newton) iteration and per
+        /// arclength corrector step to stderr (under every control).
         #[arg(long)]
         trace: bool,
     },

@@ -215,7 +215,8 @@ pub struct PathPoint {
     pub event: Option<Event>,
     /// Scaled height h.
     pub height: f64,
-    /// Newton iterations spent on the level (hidden sub-steps included).
+    /// Newton iterations spent on the level: every attempt's (hidden sub-steps and failed
+    /// attempts included; [`Runner`] counts them).
     pub newton_iterations: u64,
     /// Wall time of the level, in seconds.
     pub seconds: f64,

@@ -13,6 +13,13 @@
 //! A failed path ends with a typed [`PathError`]: the level and its [`PathErrorKind`] (the
 //! solver's [`Status`] unchanged, the unreachable limit, a non-finite result, …) beside the
 //! words the command line prints.
+//!
+//! A new control is a new [`Stepper`]: its predictor and corrector in
+//! [`Stepper::attempt`], its end test in [`Stepper::next_step`], its halving rule; the
+//! runner gives it the observers, the checks, the timing and the accounting every other
+//! control has. The iterations of the trust-region solves are counted by an observer the
+//! runner attaches to every solve ([`Inner::tr`]), those of a corrector that is not a
+//! trust-region solve by [`Inner::corrector`].
 
 use crate::error::Error;
 use crate::path::continuation::{PathOutcome, PathPoint};

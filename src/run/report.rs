@@ -55,7 +55,7 @@ pub struct LevelRow {
     pub max_abs_phi_deg: f64,
     /// Length of the locked core (θ within [`LOCK_TOL`] of θmin), in mm.
     pub locked_length_mm: f64,
-    /// Newton iterations of the level (hidden sub-steps included).
+    /// Newton iterations of the level (hidden sub-steps and failed attempts included).
     pub iterations: u64,
     /// Wall time of the level's solve, in ms.
     pub solve_ms: f64,

@@ -30,8 +30,9 @@ pub struct RunOptions {
     pub plateau_fraction: Option<f64>,
     /// When to compute the reachable range.
     pub reach: Reach,
-    /// Print one line per trust-region iteration to stderr
-    /// ([`crate::solver::StderrTrace`]; default false).
+    /// Print one line per load-step attempt, per trust-region iteration and per arclength
+    /// corrector step to stderr, under every control ([`crate::path::Runner::trace`];
+    /// default false).
     pub trace: bool,
 }
 
@@ -223,9 +224,11 @@ pub struct RunResult {
     pub failure: Option<RunFailure>,
     /// The reachable height range, when it was computed.
     pub reach: Option<ReachableRange>,
-    /// Newton iterations over the whole path.
+    /// Newton iterations over the whole path: every attempt's, the failed ones, a failed
+    /// level's and a hidden preparation's (the ramp to a held axial condition) included.
     pub newton_iterations: u64,
-    /// Wall time of the path's solves alone, in s.
+    /// Wall time of the path's solves alone, in s, a failed level's and a hidden
+    /// preparation's included.
     pub solve_seconds: f64,
     /// Wall time of the whole run (solves, reports, profiles, metrics, reach), in s.
     pub total_seconds: f64,
