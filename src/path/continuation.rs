@@ -529,7 +529,8 @@ impl<'a, P: PressureLoad + 'a> PressureSolves for Pressured<'a, P> {
 /// Displacement, force, pressure and volume control: the stepper of prescribed loads.
 ///
 /// Each level's step goes from the last equilibrium's load to the level's; the predictor
-/// is [`predict`]'s polynomial through the last equilibria (hidden sub-steps included),
+/// is a polynomial through the last equilibria (hidden sub-steps included; quadratic on a
+/// smooth stretch, else the secant, projected on the bounds),
 /// the corrector the solve of the load (the height held, the force, the pressure or the
 /// volume prescribed), the halving [`Halving::Bisect`] up to [`MAX_HALVINGS`] deep. Each
 /// level reports its stability ([`crate::path::stability`]) and its event. The problem is

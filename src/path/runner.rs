@@ -8,7 +8,9 @@
 //! `--trace`, the fitted lock fronts) and keeps the accounting of every attempt, failed
 //! ones included ([`Tally`]). Displacement, force, pressure and volume control are one
 //! stepper over prescribed loads ([`crate::path::continuation::LoadStepper`]); the
-//! pseudo-arclength controls are [`crate::path::arclength::Arclength`].
+//! pseudo-arclength controls are the steppers of [`crate::path::arclength`]
+//! ([`crate::path::arclength::force_arclength`], [`crate::path::arclength::pressure_arclength`],
+//! [`crate::path::arclength::pressure_arclength_held`]).
 //!
 //! A failed path ends with a typed [`PathError`]: the level and its [`PathErrorKind`] (the
 //! solver's [`Status`] unchanged, the unreachable limit, a non-finite result, …) beside the
