@@ -3,14 +3,14 @@
 //!
 //! Run with `cargo bench --bench paper` (divan runs each benchmark on one thread).
 
-use braidmesh::assembly::{to_local, BraidProblem};
-use braidmesh::io::scene::Scene;
-use braidmesh::model::energy::Builtin;
-use braidmesh::path::continuation::PathPoint;
-use braidmesh::run::simulation::Simulation;
-use braidmesh::solver::augmented_lagrangian::Augmented;
-use braidmesh::solver::trust_region::{trust_region_step, BoundedObjective};
-use braidmesh::solver::{solve_constrained, ConstrainedProblem, Memo};
+use braidmesh::internals::assembly::{to_local, BraidProblem};
+use braidmesh::internals::model::energy::Builtin;
+use braidmesh::internals::path::continuation::PathPoint;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
+use braidmesh::internals::solver::augmented_lagrangian::Augmented;
+use braidmesh::internals::solver::trust_region::{trust_region_step, BoundedObjective};
+use braidmesh::internals::solver::{solve_constrained, ConstrainedProblem, Memo};
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 
@@ -86,7 +86,7 @@ fn hessian_assembly(bencher: Bencher, phi_free: bool) {
 fn newton_step(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p: &BraidProblem<Builtin> = c.sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let (x0, lambda0, target) = predicted(c, LEVEL);
     let obj = Augmented {
         problem: p,
@@ -123,7 +123,7 @@ fn predicted(c: &Case, k: usize) -> (Vec<f64>, f64, f64) {
 fn one_level(bencher: Bencher, phi_free: bool) {
     let c = case(phi_free);
     let p = c.sim.problem();
-    let h0 = p.disc.basis.length();
+    let h0 = p.disc().basis().length();
     let (x0, lambda0, d) = predicted(c, LEVEL);
     bencher.bench(|| {
         let m = Memo::new(p);

@@ -5,11 +5,11 @@
 //!
 //! Run with `cargo bench --bench pressure`.
 
-use braidmesh::io::scene::Scene;
-use braidmesh::path::arclength::force_arclength;
-use braidmesh::path::continuation::{follow, Load, PathPoint};
-use braidmesh::path::Runner;
-use braidmesh::run::simulation::Simulation;
+use braidmesh::internals::path::arclength::force_arclength;
+use braidmesh::internals::path::continuation::{follow, Load, PathPoint};
+use braidmesh::internals::path::runner::Runner;
+use braidmesh::internals::run::simulation::Simulation;
+use braidmesh::internals::scene::Scene;
 use divan::{black_box, Bencher};
 use std::sync::OnceLock;
 
@@ -50,7 +50,7 @@ fn assembly_phifree(bencher: Bencher, pressure: bool) {
 #[divan::bench(args = [false, true])]
 fn assembly_darboux(bencher: Bencher, pressure: bool) {
     let s = sim(DARBOUX);
-    let x = s.problem().disc.uniform_state(s.scene().theta0());
+    let x = s.problem().disc().uniform_state(s.scene().theta0());
     let p = pressure.then(|| 2e3 / s.scales().pressure());
     bencher.bench(|| s.problem().assemble_parts_at(black_box(&x), p));
 }
@@ -99,7 +99,7 @@ fn paper_path(bencher: Bencher, pressure: bool) {
     );
     let s = sim(&text);
     let loads = s.loads();
-    let iterations = |out: &braidmesh::path::continuation::PathOutcome| {
+    let iterations = |out: &braidmesh::internals::path::continuation::PathOutcome| {
         out.points.iter().map(|p| p.newton_iterations).sum::<u64>()
     };
     let once = follow(s.problem(), &loads, s.settings(), |_| {});

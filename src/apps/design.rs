@@ -35,11 +35,11 @@ use super::spec::{
     get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
 };
 use crate::error::{Error, Result};
-use crate::io::scene::Scene;
 use crate::model::registry::BUILTIN_NAMES;
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
-use crate::run::sensitivities::{column_of, SENSITIVITY_KEYS};
+use crate::scene::keys::{column_of, SENSITIVITY_KEYS};
+use crate::scene::Scene;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::DMatrix;
@@ -103,7 +103,7 @@ pub struct Search {
 /// The gradient search stops once a step moves no parameter by more than this fraction of
 /// its range: the plateau width jumps where the lock onset moves from level to level, and
 /// steps this small only probe that jump.
-pub const MIN_STEP: f64 = 1e-6;
+pub(crate) const MIN_STEP: f64 = 1e-6;
 
 /// `[search] method`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -116,7 +116,7 @@ pub enum Method {
     /// two residuals of the misfit, with their Jacobian from the exact force sensitivities
     /// of each evaluated path ([`crate::run::metrics::plateau_derivatives`]): one path
     /// solve per step tried. Every `[vary]` key needs exact sensitivities
-    /// ([`crate::run::sensitivities::SENSITIVITY_KEYS`], or the own parameter
+    /// ([`crate::scene::keys::SENSITIVITY_KEYS`], or the own parameter
     /// `model.<name>.<key>` of a registered density that gives them).
     Gradient,
 }
@@ -620,7 +620,7 @@ pub fn log_csv(design: &Design) -> Result<String> {
         ]
         .map(String::from),
     );
-    let mut s = crate::io::output::csv_header(&cols)?;
+    let mut s = crate::output::csv_header(&cols)?;
     s.push('\n');
     let log = design.log.lock().unwrap_or_else(|e| e.into_inner());
     for (i, e) in log.iter().enumerate() {
@@ -636,7 +636,7 @@ pub fn log_csv(design: &Design) -> Result<String> {
             lock_onset_mm: m.and_then(|m| m.lock_onset_mm),
             message: &e.message,
         };
-        s.push_str(&crate::io::output::csv_row(&row)?);
+        s.push_str(&crate::output::csv_row(&row)?);
         s.push('\n');
     }
     Ok(s)
@@ -644,7 +644,8 @@ pub fn log_csv(design: &Design) -> Result<String> {
 
 /// The contents of `design.toml`: the search's outcome.
 #[derive(Clone, Debug, serde::Serialize)]
-pub struct DesignSummary {
+#[cfg_attr(not(feature = "cli"), allow(dead_code))]
+pub(crate) struct DesignSummary {
     /// The design's name.
     pub design: String,
     /// Designs evaluated.
@@ -665,9 +666,10 @@ pub struct DesignSummary {
     pub parameters: toml::Table,
 }
 
+#[cfg_attr(not(feature = "cli"), allow(dead_code))] // written by the command line only
 impl DesignSummary {
     /// The summary of a finished search with best evaluation `best`.
-    pub fn new(design: &Design, best: &Evaluation) -> Self {
+    pub(crate) fn new(design: &Design, best: &Evaluation) -> Self {
         let t = design.spec.target;
         let evaluations = design.log.lock().map(|l| l.len()).unwrap_or(0);
         DesignSummary {

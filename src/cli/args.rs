@@ -7,8 +7,8 @@
 use super::RunFlags;
 use crate::apps::sweep::Shard;
 use crate::error::Result;
-use crate::io::scene::Scene;
 use crate::model::registry::Registry;
+use crate::scene::Scene;
 use crate::PAPER_CASE;
 use clap::{Parser, Subcommand};
 use std::ffi::OsString;
@@ -162,7 +162,7 @@ where
 /// arguments, run the command, print an error and exit with 1 when it fails.
 ///
 /// ```no_run
-/// use braidmesh::model::registry::Registry;
+/// use braidmesh::Registry;
 /// let registry = Registry::new(); // .register("cosh", ...) your densities here
 /// braidmesh::cli::main_with(registry);
 /// ```

@@ -1,7 +1,7 @@
 //! The command line's presentation layer (feature `cli`): what `braidmesh run`, `sweep`,
 //! `design` and `study accuracy` print, their progress bars, and where their results go.
-//! The computing is done by [`crate::run`](mod@crate::run) and [`crate::apps`]; the files are written by
-//! [`crate::io::output`]. The argument parsing is [`main_with`], which `src/main.rs` calls.
+//! The computing is done by `crate::run` and `crate::apps`; the files are written by
+//! `crate::output`. The argument parsing is [`main_with`], which `src/main.rs` calls.
 
 mod args;
 pub use args::{main_with, main_with_args};
@@ -10,12 +10,12 @@ use crate::apps::design::{log_csv, Design, DesignSummary};
 use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
-use crate::io::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
-use crate::io::run_folder::RunFolder;
-use crate::io::scene::Scene;
+use crate::output::run_folder::RunFolder;
+use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::path::PathErrorKind;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
+use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -53,7 +53,7 @@ macro_rules! say {
 pub const RESERVED_FOLDERS: &[&str] = &["sweeps", "designs", "studies"];
 
 /// `braidmesh run`: solve a scene's path, print one line per level, write the result
-/// folder (`out`, default `results/<scene name>/`) as a unit ([`RunFolder`]); see
+/// folder (`out`, default `results/<scene name>/`) as a unit (`RunFolder`); see
 /// [`RunFlags`]. Returns the failure of a path that stopped early as the error (after
 /// writing the levels solved).
 pub fn run_command(scene: &Scene, out: Option<PathBuf>, flags: RunFlags) -> Result<()> {
@@ -339,7 +339,7 @@ pub fn sweep_command(
 /// `braidmesh design`: the plateau design search, then the best design's full run.
 pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
     let design = Design::from_file(file)?;
-    crate::io::scene::check_folder_name("name", &design.spec.name)?;
+    crate::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
     prepare_dir(
         &dir,
@@ -408,7 +408,7 @@ pub fn design_command(file: &Path, out: Option<PathBuf>, force: bool) -> Result<
 /// `braidmesh study accuracy`: run the study with a progress bar and write
 /// `accuracy.md`, `accuracy.csv` and `accuracy.svg` (with `.png` and `.pdf`) into `out`.
 pub fn study_accuracy_command(
-    base: &crate::io::scene::Resolved,
+    base: &crate::scene::Resolved,
     out: &Path,
     design: crate::apps::study::Design,
 ) -> Result<Study> {
@@ -463,7 +463,7 @@ pub fn study_accuracy_command(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::path::PathError;
+    use crate::path::runner::PathError;
     use crate::run::RunFailure;
     use crate::solver::Status;
 

@@ -28,6 +28,7 @@
 //! offending unknowns held on their bound, one whose held unknowns are pulled off their
 //! bound is redone with them released. A step that does not converge is halved.
 
+use crate::linalg::{dot, norm, SymBanded};
 use crate::path::continuation::{
     ramp, Axial, Load, LoadStepper, PathPoint, PathProblem, PressureLoad,
 };
@@ -35,7 +36,6 @@ use crate::path::runner::{
     AttemptError, CorrectorIteration, Halving, Inner, PathError, PathErrorKind, Step, Stepper,
 };
 use crate::path::stability::{negative_eigenvalues, Event};
-use crate::solver::linalg::{dot, norm, SymBanded};
 use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, Status,
@@ -428,7 +428,7 @@ fn oriented<C: Curve>(
 /// solved at exactly `final_force`. Every level reports its stability (on the free
 /// unknowns, no constraint: the load is prescribed) and its event: a fold where the load
 /// rate $\dot\lambda$ of the tangent changed sign since the previous level, a bifurcation
-/// where the inertia changed without one ([`crate::path::stability`]). At most
+/// where the inertia changed without one (`crate::path::stability`). At most
 /// max(4 · `levels`, 64) levels are solved (a coarse path's first steps shrink until the
 /// corrector converges). The problem is wrapped in a [`Memo`] for the whole path.
 pub fn force_arclength<'a, P: PathProblem>(
@@ -940,7 +940,7 @@ fn held_start<P: PathProblem>(
 /// [`force_arclength`] in the force. The constraint of the curve is the volume $V$, its
 /// multiplier the pressure (beyond the problem's own, which `control = "pressure"` does not
 /// have), and the height carries the load $-F$ ([`Selected`] on
-/// [`PressureLoad::with_volume`]). A force other than 0 is first reached without pressure
+/// `PressureLoad::with_volume`). A force other than 0 is first reached without pressure
 /// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
 /// a prescribed pressure and force (no active constraint).
 pub fn pressure_arclength<'a, P: PressureLoad>(
@@ -1020,7 +1020,7 @@ pub fn pressure_arclength<'a, P: PressureLoad>(
 /// followed in $p$ from 0 to `final_pressure` (scaled) through limit points of the
 /// pressure. The curve's constraint is the volume $V$, its multiplier the pressure (beyond
 /// the problem's own), and the held height's multiplier, the negative force, is an unknown
-/// of the arclength system beside it ([`PressureLoad::with_volume`]): each corrector solves
+/// of the arclength system beside it (`PressureLoad::with_volume`): each corrector solves
 /// $$\begin{bmatrix}K & -\nabla V & -\nabla h\\\\ \nabla h^\top & 0 & 0\\\\ \dot x^\top &
 /// \dot\lambda & 0\end{bmatrix}\begin{bmatrix}dx\\\\ d\lambda\\\\ d\mu\end{bmatrix} = -
 /// \begin{bmatrix}g\\\\ h - h_\star\\\\ t^\top(y - y_k) - \Delta s\end{bmatrix},$$
@@ -1174,8 +1174,8 @@ fn bifurcation(prev: Option<&PathPoint>, pt: &PathPoint) -> Option<Event> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::SymBanded;
     use crate::path::runner::Runner;
-    use crate::solver::linalg::SymBanded;
     use crate::solver::Parts;
 
     /// f = x₀⁴/4 − x₀²/2 + ½(x₁ − x₀)², c = x₀ + 1: equilibria λ = x₀³ − x₀ with folds at

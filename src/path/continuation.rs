@@ -39,7 +39,7 @@ pub trait PathProblem: ConstrainedProblem {
     }
     /// The multiplier to report for a solved state of displacement control (by default
     /// `lambda` itself; a problem whose fully locked states admit an interval of
-    /// multipliers reports one of them, see [`crate::path::locking`]).
+    /// multipliers reports one of them, see `crate::path::locking`).
     fn reported_multiplier(&self, _x: &[f64], lambda: f64) -> f64 {
         lambda
     }
@@ -209,7 +209,7 @@ pub struct PathPoint {
     /// Scaled enclosed volume $V$ (NaN if the problem has none).
     pub volume: f64,
     /// Negative eigenvalues of the Hessian of the Lagrangian on the free unknowns, on the
-    /// tangent space of the active constraint ([`crate::path::stability`]); `None` if unknown.
+    /// tangent space of the active constraint (`crate::path::stability`); `None` if unknown.
     pub negative_eigenvalues: Option<usize>,
     /// A fold or a bifurcation between the previous level and this one.
     pub event: Option<Event>,
@@ -256,7 +256,7 @@ pub enum Load {
     /// Prescribed compressive force (scaled).
     Force(f64),
     /// Prescribed pressure (scaled, internal positive) with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`LoadStepper::pressure`]).
+    /// (needs a `PressureLoad` problem: [`LoadStepper::pressure`]).
     Pressure {
         /// The pressure $p$ of the objective $E - pV$.
         pressure: f64,
@@ -265,7 +265,7 @@ pub enum Load {
     },
     /// Prescribed change of the enclosed volume (scaled, from the unpressurized state at
     /// the axial condition), its multiplier the pressure, with an axial condition held
-    /// (needs a [`PressureLoad`] problem: [`LoadStepper::pressure`]).
+    /// (needs a `PressureLoad` problem: [`LoadStepper::pressure`]).
     Volume {
         /// $V - V_0$.
         change: f64,
@@ -532,8 +532,8 @@ impl<'a, P: PressureLoad + 'a> PressureSolves for Pressured<'a, P> {
 /// is a polynomial through the last equilibria (hidden sub-steps included; quadratic on a
 /// smooth stretch, else the secant, projected on the bounds),
 /// the corrector the solve of the load (the height held, the force, the pressure or the
-/// volume prescribed), the halving [`Halving::Bisect`] up to [`MAX_HALVINGS`] deep. Each
-/// level reports its stability ([`crate::path::stability`]) and its event. The problem is
+/// volume prescribed), the halving [`Halving::Bisect`] up to `MAX_HALVINGS` (6) deep. Each
+/// level reports its stability (`crate::path::stability`) and its event. The problem is
 /// wrapped in a [`Memo`] for the whole path.
 pub struct LoadStepper<'a, P: PathProblem> {
     problem: Rc<Memo<&'a P>>,
@@ -815,7 +815,7 @@ fn solve_axial<P: PathProblem>(
 /// (warm started from `from`, the step halved up to [`MAX_HALVINGS`] times, a finite
 /// result). Returns the solved point (its level 1, its stability not computed), or the
 /// error a level failing there would report (its level 1).
-pub fn step_from<P: PathProblem>(
+pub(crate) fn step_from<P: PathProblem>(
     p: &P,
     from: &PathPoint,
     at: Load,
@@ -846,7 +846,7 @@ fn is_constrained(load: &Load) -> bool {
 /// field (pressure, volume, …) is set the same way wherever a level is solved. The
 /// reported pressure is the load's (a held or ramped pressure); under volume control, whose
 /// pressure is a multiplier of the solution, the path uses its own solved pressure.
-pub fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
+pub(crate) fn point<P: PathProblem>(p: &P, load: &Load, sol: &Solution) -> PathPoint {
     let pressure = match load {
         Load::Pressure { pressure, .. } => *pressure,
         _ => p.pressure(),
@@ -901,10 +901,10 @@ fn point_at<P: PathProblem>(p: &P, load: &Load, sol: &Solution, pressure: f64) -
 }
 
 /// How many times a load step may be halved (hidden sub-steps) before a level fails.
-pub const MAX_HALVINGS: u32 = 6;
+pub(crate) const MAX_HALVINGS: u32 = 6;
 
 /// `levels` equally spaced loads from 0 to `last` (inclusive).
-pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
+pub(crate) fn ramp(last: f64, levels: usize) -> Vec<f64> {
     (0..levels)
         .map(|k| last * k as f64 / (levels.max(2) - 1) as f64)
         .collect()
@@ -913,7 +913,7 @@ pub fn ramp(last: f64, levels: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::linalg::SymBanded;
+    use crate::linalg::SymBanded;
     use crate::solver::Parts;
 
     /// Two independent springs: f = ½k Σ(x_i − ½)², "height" c = Σ x_i, H0 = 1.

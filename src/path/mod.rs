@@ -9,15 +9,15 @@
 //! [`runner::PathObserver`]s, and a path that stops early says why in a typed
 //! [`runner::PathError`].
 
-pub mod arclength;
-pub mod continuation;
-pub mod fronts;
-pub mod locking;
-pub mod parameters;
-pub mod reach;
-pub mod runner;
-pub mod sensitivity;
-pub mod snap;
-pub mod stability;
+pub(crate) mod arclength;
+pub(crate) mod continuation;
+pub(crate) mod fronts;
+pub(crate) mod locking;
+pub(crate) mod parameters;
+pub(crate) mod reach;
+pub(crate) mod runner;
+pub(crate) mod sensitivity;
+pub(crate) mod snap;
+pub(crate) mod stability;
 
-pub use runner::{PathError, PathErrorKind, PathObserver, Runner, Stepper, Tally};
+pub(crate) use runner::PathErrorKind;

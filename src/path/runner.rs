@@ -278,7 +278,7 @@ impl<F: FnMut(&PathPoint)> PathObserver for OnLevel<F> {
 }
 
 /// `--trace`: one line on stderr per attempt and per arclength corrector step (the
-/// trust-region iterations are printed by [`StderrTrace`], which [`Runner::trace`]
+/// trust-region iterations are printed by `StderrTrace`, which [`Runner::trace`]
 /// attaches to every solve).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Trace;

@@ -47,174 +47,16 @@
 //! [`crate::EnergyDensity::parametric_density`], its parameters and the fiber keys (the
 //! error says what to implement).
 
-use crate::error::{Error, Result};
 use crate::model::energy::{section_stiffness, SolverScale};
 use crate::path::parameters::Datum;
+pub use crate::scene::keys::column_of;
 use crate::units::{pressure_scale, Inputs};
 use num_dual::Dual64;
-
-/// The keys of `[output] sensitivities`, each with its unit.
-pub const SENSITIVITY_KEYS: &[(&str, &str)] = &[
-    ("fiber.diameter_mm", "N/mm"),
-    ("fiber.young_modulus_gpa", "N/GPa"),
-    ("fiber.poisson_ratio", "N"),
-    ("fiber.bending_stiffness_nm2", "N/(N m²)"),
-    ("fiber.torsional_stiffness_nm2", "N/(N m²)"),
-    ("mesh.fibers", "N per fiber"),
-    ("mesh.radius_mm", "N/mm"),
-    ("mesh.height_mm", "N/mm"),
-    ("mesh.braid_angle_deg", "N/degree"),
-    ("model.superquadratic.quartic_nm4[0]", "N/(N m⁴)"),
-    ("model.superquadratic.quartic_nm4[1]", "N/(N m⁴)"),
-    ("model.superquadratic.quartic_nm4[2]", "N/(N m⁴)"),
-];
-
-/// The `path.csv` column of key `key`: `dforce_d_<key>` with `.`, `[` and `]` replaced by
-/// `_` (the trailing one dropped), e.g. `dforce_d_fiber_diameter_mm`,
-/// `dforce_d_model_superquadratic_quartic_nm4_0`.
-pub fn column_of(key: &str) -> String {
-    let k: String = key
-        .chars()
-        .map(|c| if matches!(c, '.' | '[' | ']') { '_' } else { c })
-        .collect();
-    format!("dforce_d_{}", k.trim_end_matches('_'))
-}
-
-/// What [`check_keys`] needs to know about a registered density.
-pub(crate) struct Registered<'a> {
-    /// Its name (`[model] energy`).
-    pub name: &'a str,
-    /// The names of its own parameters ([`crate::EnergyDensity::parameters`]).
-    pub parameters: Vec<String>,
-    /// Whether it gives [`crate::EnergyDensity::parametric_density`].
-    pub parametric: bool,
-}
-
-/// What [`check_keys`] needs to know about the scene.
-pub(crate) struct KeyContext<'a> {
-    /// The fiber is given by its section (diameter, modulus, Poisson ratio).
-    pub section: bool,
-    /// The density is the superquadratic one.
-    pub superquadratic: bool,
-    /// The registered density, if the scene uses one.
-    pub custom: Option<Registered<'a>>,
-    /// Displacement control (a held pressure allowed).
-    pub displacement_control: bool,
-}
-
-/// What a registered density must implement to give the sensitivities that need it.
-const OPT_IN: &str = "implement EnergyDensity::parameters and EnergyDensity::parametric_density (W with its stiffnesses and parameters as dual numbers) for it";
-
-/// The index of key `key` among the own parameters `parameters` of the registered density `name`
-/// (`model.<name>.<parameter>`), if it names one.
-pub(crate) fn registered_parameter(key: &str, name: &str, parameters: &[String]) -> Option<usize> {
-    let own = key
-        .strip_prefix("model.")?
-        .strip_prefix(name)?
-        .strip_prefix('.')?;
-    parameters.iter().position(|p| p == own)
-}
-
-fn refuse(reason: String) -> Error {
-    Error::field("output.sensitivities", reason)
-}
-
-/// Validate `[output] sensitivities`: known keys, once each, and a scene whose force
-/// sensitivities this module computes.
-pub(crate) fn check_keys(keys: &[String], ctx: &KeyContext) -> Result<()> {
-    if keys.is_empty() {
-        return Ok(());
-    }
-    let allowed: Vec<&str> = SENSITIVITY_KEYS.iter().map(|(k, _)| *k).collect();
-    for (i, k) in keys.iter().enumerate() {
-        if keys[..i].contains(k) {
-            return Err(refuse(format!("\"{k}\" is listed twice")));
-        }
-        if !allowed.contains(&k.as_str()) {
-            if let Some(r) = ctx
-                .custom
-                .as_ref()
-                .filter(|r| k.starts_with(&format!("model.{}.", r.name)))
-            {
-                if registered_parameter(k, r.name, &r.parameters).is_none() {
-                    let list: Vec<String> = r
-                        .parameters
-                        .iter()
-                        .map(|p| format!("\"model.{}.{p}\"", r.name))
-                        .collect();
-                    return Err(refuse(if list.is_empty() {
-                        format!(
-                            "\"{k}\": the registered density \"{}\" names no parameters; {OPT_IN}",
-                            r.name
-                        )
-                    } else {
-                        format!(
-                            "\"{k}\" is not a parameter of the registered density \"{}\" (its parameters: {})",
-                            r.name,
-                            list.join(", ")
-                        )
-                    }));
-                }
-                if !r.parametric {
-                    return Err(refuse(format!(
-                        "\"{k}\": the registered density \"{}\" gives no exact derivative in its parameters; {OPT_IN}",
-                        r.name
-                    )));
-                }
-                continue;
-            }
-            return Err(refuse(format!(
-                "unknown key \"{k}\"; allowed: {}{}",
-                allowed.join(", "),
-                match &ctx.custom {
-                    Some(r) => r
-                        .parameters
-                        .iter()
-                        .map(|p| format!(", model.{}.{p}", r.name))
-                        .collect::<String>(),
-                    None => String::new(),
-                }
-            )));
-        }
-        let section_key = matches!(
-            k.as_str(),
-            "fiber.diameter_mm" | "fiber.young_modulus_gpa" | "fiber.poisson_ratio"
-        );
-        let direct_key = k.starts_with("fiber.") && !section_key;
-        if section_key && !ctx.section {
-            return Err(refuse(format!(
-                "\"{k}\" needs the fiber given by its section (diameter_mm, young_modulus_gpa, poisson_ratio)"
-            )));
-        }
-        if direct_key && ctx.section {
-            return Err(refuse(format!(
-                "\"{k}\" needs the fiber given by its stiffnesses (bending_stiffness_nm2, torsional_stiffness_nm2)"
-            )));
-        }
-        if k.starts_with("model.superquadratic.") && !ctx.superquadratic {
-            return Err(refuse(format!("\"{k}\" needs energy = \"superquadratic\"")));
-        }
-        if let Some(r) = &ctx.custom {
-            if k.starts_with("fiber.") && !r.parametric {
-                return Err(refuse(format!(
-                    "\"{k}\" moves the stiffnesses of the registered density \"{}\", which gives no exact derivative in them; {OPT_IN}",
-                    r.name
-                )));
-            }
-        }
-    }
-    if !ctx.displacement_control {
-        return Err(refuse(
-            "needs loading.control = \"displacement\" (the force is the prescribed load under force, pressure or volume control)".into(),
-        ));
-    }
-    Ok(())
-}
 
 /// The SI data of a scene with the key's derivative seeded: [`Inputs`] whose dual parts
 /// are $d(\cdot)/dp$ per unit of the key. `section` is (d, E, ν) in SI units when the
 /// fiber is given by its section.
-pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
+pub(crate) fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
     let c = |v: f64| Dual64::from_re(v);
     let dv = |v: f64, per: f64| Dual64::new(v, per);
     let mut s = Inputs {
@@ -254,7 +96,7 @@ pub fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inp
 /// The chain from the scaled sensitivities to $dF/dp$ of one key: the data its
 /// [`Inputs`] move, with their derivatives, and the derivative of the force scale.
 #[derive(Clone, Debug)]
-pub struct Chain {
+pub(crate) struct Chain {
     /// Force scale $S$ (N) and $dS/dp$.
     pub force_scale: (f64, f64),
     /// The moved data with $dq_j/dp$; the displacement's entry is per metre of the
@@ -264,7 +106,7 @@ pub struct Chain {
 
 impl Chain {
     /// The chain of one key from its seeded [`Inputs`].
-    pub fn of(seeded: &Inputs<Dual64>) -> Chain {
+    pub(crate) fn of(seeded: &Inputs<Dual64>) -> Chain {
         let d = seeded.scaled();
         let mut data = Vec::new();
         let mut push = |datum, v: Dual64| {
@@ -291,7 +133,7 @@ impl Chain {
     /// (`stiffness[0]`, as [`crate::run::simulation::scales_of`]) at which the density is
     /// evaluated, and, when the key is its own parameter `parameter` (SI, as its table),
     /// that parameter with $dc_j/dp = 1$.
-    pub fn of_registered(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
+    pub(crate) fn of_registered(seeded: &Inputs<Dual64>, parameter: Option<usize>) -> Chain {
         let mut chain = Chain::of(seeded);
         let mut push = |datum, v: f64| {
             if v != 0.0 {
@@ -313,7 +155,7 @@ impl Chain {
     /// scene: the scaled pressure $\tilde p = p R_0^4/(N_f B_\mathrm{ref})$ of the objective
     /// moves with $R_0$, $N_f$ and $B_\mathrm{ref}$ ([`crate::units::pressure_scale`]),
     /// $d\tilde p/dp$ from the seeded [`Inputs`].
-    pub fn with_pressure(mut self, seeded: &Inputs<Dual64>, pressure: f64) -> Chain {
+    pub(crate) fn with_pressure(mut self, seeded: &Inputs<Dual64>, pressure: f64) -> Chain {
         let scaled = Dual64::from_re(pressure)
             / pressure_scale(seeded.fibers, seeded.stiffness[0], seeded.radius);
         if scaled.eps != 0.0 {
@@ -325,7 +167,10 @@ impl Chain {
     /// The chain of `mesh.braid_angle_deg` with the force scale `force_scale` (N) and the
     /// rates $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$ of the
     /// scene's θ bounds.
-    pub fn braid_angle(force_scale: f64, [theta_min_rate, theta_max_rate]: [f64; 2]) -> Chain {
+    pub(crate) fn braid_angle(
+        force_scale: f64,
+        [theta_min_rate, theta_max_rate]: [f64; 2],
+    ) -> Chain {
         Chain {
             force_scale: (force_scale, 0.0),
             data: vec![(
@@ -339,13 +184,13 @@ impl Chain {
     }
 
     /// The scaled data whose $\partial\tilde F/\partial q$ this chain needs.
-    pub fn data(&self) -> Vec<Datum> {
+    pub(crate) fn data(&self) -> Vec<Datum> {
         self.data.iter().map(|(d, _)| *d).collect()
     }
 
     /// $dF/dp$ (N per unit of the key) at a level of scaled force `force` and shortening
     /// `delta` (m), from $\partial\tilde F/\partial q$ in the order of [`Chain::data`].
-    pub fn combine(&self, force: f64, delta: f64, dforce_dq: &[f64]) -> f64 {
+    pub(crate) fn combine(&self, force: f64, delta: f64, dforce_dq: &[f64]) -> f64 {
         let (s, ds) = self.force_scale;
         let inner: f64 = self
             .data

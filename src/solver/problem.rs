@@ -6,7 +6,7 @@
 //! then one banded update away ([`Parts::combine`]), which lets [`crate::solver::Memo`]
 //! serve every multiplier from one assembly.
 
-use crate::solver::linalg::SymBanded;
+use crate::linalg::SymBanded;
 
 /// Values and derivatives at a point, with the Hessian of the Lagrangian part for one ν.
 #[derive(Clone, Debug)]
@@ -146,7 +146,7 @@ impl MultiParts {
 
 /// A smooth bound-constrained problem with several equality constraints $c_j(x)$ (each
 /// either prescribed, with an unknown multiplier, or loaded by a prescribed multiplier:
-/// [`crate::solver::equalities::Equality`]).
+/// `crate::solver::equalities::Equality`).
 pub trait MultiConstrainedProblem {
     /// Number of unknowns.
     fn dim(&self) -> usize;
