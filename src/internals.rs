@@ -71,17 +71,26 @@ pub mod output {
 pub mod path {
     /// Items of `crate::path::arclength`.
     pub mod arclength {
-        pub use crate::path::arclength::follow_arclength;
+        pub use crate::path::arclength::{
+            force_arclength, pressure_arclength, pressure_arclength_held,
+        };
     }
     /// Items of `crate::path::continuation`.
     pub mod continuation {
         pub use crate::path::continuation::{
-            follow, follow_pressure_observed, Axial, Load, PathOutcome, PathPoint, PathProblem,
+            follow, Axial, Load, LoadStepper, PathOutcome, PathPoint, PathProblem,
         };
     }
     /// Items of `crate::path::locking`.
     pub mod locking {
         pub use crate::path::locking::locked_multipliers;
+    }
+    /// Items of `crate::path::runner`.
+    pub mod runner {
+        pub use crate::path::runner::{
+            AttemptError, AttemptReport, CorrectorIteration, Halving, Inner, OnLevel, PathError,
+            PathErrorKind, PathObserver, Runner, Step, Stepper, Tally, Trace,
+        };
     }
     /// Items of `crate::path::sensitivity`.
     pub mod sensitivity {

@@ -84,13 +84,15 @@ mod units;
 pub use discretization::unknowns::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
 pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
-pub use model::registry::{Builtin, Registry};
+pub use model::registry::Registry;
+pub use path::runner::{PathError, PathErrorKind};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{
     run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, Simulation,
 };
 pub use scene::{AxialKind, Continuation, Control, EnergyChoice, Resolved, Scene};
+pub use solver::augmented_lagrangian::Status as SolverStatus;
 
 /// The built-in paper case (`paper_cases/paper-darboux-clamped.toml`: Darboux hypothesis
 /// φ ≡ 0, clamped ends, 41 levels to δ = 50 mm), which `braidmesh` runs with no command.

@@ -5,6 +5,7 @@ use super::metrics::PlateauMetrics;
 use super::report::{nearest_index, LevelRow, ProfilePoint, PATH_COLUMNS};
 use crate::error::Error;
 use crate::path::continuation::PathPoint;
+use crate::path::runner::{PathError, PathErrorKind};
 use serde::Serialize;
 
 /// When to compute the reachable height range (two optimizations over the admissible set,
@@ -29,8 +30,9 @@ pub struct RunOptions {
     pub plateau_fraction: Option<f64>,
     /// When to compute the reachable range.
     pub reach: Reach,
-    /// Print one line per trust-region iteration to stderr
-    /// (`crate::solver::StderrTrace`; default false).
+    /// Print one line per load-step attempt, per trust-region iteration and per arclength
+    /// corrector step to stderr, under every control (`Runner::trace`;
+    /// default false).
     pub trace: bool,
 }
 
@@ -71,10 +73,24 @@ pub struct RunFailure {
     pub reason: String,
     /// The whole message, as [`Error`]'s `Display` gives it.
     pub message: String,
+    /// The typed cause, when the path layer stopped the path ([`PathErrorKind`]: the
+    /// solver's status, the unreachable limit, a non-finite result, …); `None` for a
+    /// failure found after the path (a result that cannot be written, sensitivities not
+    /// defined).
+    #[serde(skip)]
+    pub cause: Option<PathErrorKind>,
 }
 
 impl RunFailure {
-    /// From the error that stopped a path.
+    /// From the typed error that stopped a path (its kind kept as [`RunFailure::cause`]).
+    pub fn from_path(e: &PathError) -> Self {
+        RunFailure {
+            cause: Some(e.kind.clone()),
+            ..RunFailure::from_error(&e.to_error())
+        }
+    }
+
+    /// From the error that stopped a path (no typed cause).
     pub fn from_error(e: &Error) -> Self {
         let (level, kind, reason) = match e {
             Error::Unreachable { level, reason } => (*level, FailureKind::Unreachable, reason),
@@ -86,6 +102,7 @@ impl RunFailure {
                     kind: FailureKind::Other,
                     reason: other.to_string(),
                     message: other.to_string(),
+                    cause: None,
                 }
             }
         };
@@ -94,6 +111,7 @@ impl RunFailure {
             kind,
             reason: reason.clone(),
             message: e.to_string(),
+            cause: None,
         }
     }
 
@@ -206,9 +224,11 @@ pub struct RunResult {
     pub failure: Option<RunFailure>,
     /// The reachable height range, when it was computed.
     pub reach: Option<ReachableRange>,
-    /// Newton iterations over the whole path.
+    /// Newton iterations over the whole path: every attempt's, the failed ones, a failed
+    /// level's and a hidden preparation's (the ramp to a held axial condition) included.
     pub newton_iterations: u64,
-    /// Wall time of the path's solves alone, in s.
+    /// Wall time of the path's solves alone, in s, a failed level's and a hidden
+    /// preparation's included.
     pub solve_seconds: f64,
     /// Wall time of the whole run (solves, reports, profiles, metrics, reach), in s.
     pub total_seconds: f64,

@@ -93,7 +93,7 @@ impl Solution {
     }
 }
 
-/// How a solve ended. The solvers return [`Solution`] on convergence and the other
+/// How a solve ended. The solvers return `Solution` on convergence and the other
 /// variants as errors.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {

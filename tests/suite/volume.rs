@@ -7,16 +7,13 @@ use crate::pressure_common;
 
 use braidmesh::internals::assembly::WithVolume;
 use braidmesh::internals::model::helix::uniform_force;
-use braidmesh::internals::path::continuation::{
-    follow_pressure_observed, Axial, Load, PathProblem,
-};
+use braidmesh::internals::path::continuation::{Axial, Load, LoadStepper, PathProblem};
+use braidmesh::internals::path::runner::Runner;
 use braidmesh::internals::path::stability::negative_eigenvalues_multi;
 use braidmesh::internals::run::simulation::Simulation;
 use braidmesh::internals::run::RunResult;
 use braidmesh::internals::scene::Scene;
-use braidmesh::internals::solver::{
-    ConstrainedProblem, MultiConstrainedProblem, Selected, TrObservers,
-};
+use braidmesh::internals::solver::{ConstrainedProblem, MultiConstrainedProblem, Selected};
 use pressure_common::{helix_volume, scene, sim};
 
 fn run(s: &Scene) -> (Simulation, RunResult) {
@@ -282,14 +279,7 @@ fn pressure_control_by_arclength_agrees_with_level_by_level_on_a_monotone_path()
             axial: Axial::Force(0.0),
         })
         .collect();
-    let lv = follow_pressure_observed(
-        sim.problem(),
-        &loads,
-        sim.settings(),
-        &TrObservers::new(),
-        |_, _| None,
-        |_| {},
-    );
+    let lv = Runner::new(LoadStepper::pressure(sim.problem(), loads, sim.settings())).run();
     assert!(lv.failure.is_none(), "{:?}", lv.failure);
     for (a, b) in r.states.iter().zip(&lv.points) {
         assert!(
