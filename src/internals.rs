@@ -71,9 +71,7 @@ pub mod output {
 pub mod path {
     /// Items of `crate::path::arclength`.
     pub mod arclength {
-        pub use crate::path::arclength::{
-            force_arclength, pressure_arclength, pressure_arclength_held,
-        };
+        pub use crate::path::arclength::force_arclength;
     }
     /// Items of `crate::path::continuation`.
     pub mod continuation {
@@ -87,10 +85,7 @@ pub mod path {
     }
     /// Items of `crate::path::runner`.
     pub mod runner {
-        pub use crate::path::runner::{
-            AttemptError, AttemptReport, CorrectorIteration, Halving, Inner, OnLevel, PathError,
-            PathErrorKind, PathObserver, Runner, Step, Stepper, Tally, Trace,
-        };
+        pub use crate::path::runner::{AttemptReport, CorrectorIteration, PathObserver, Runner};
     }
     /// Items of `crate::path::sensitivity`.
     pub mod sensitivity {
@@ -131,7 +126,7 @@ pub mod scene {
 }
 /// Items of `crate::solver`.
 pub mod solver {
-    pub use crate::solver::augmented_lagrangian::{solve_constrained, TrObservers};
+    pub use crate::solver::augmented_lagrangian::solve_constrained;
     pub use crate::solver::memo::Memo;
     pub use crate::solver::problem::{ConstrainedProblem, MultiConstrainedProblem, Selected};
     /// Items of `crate::solver::active_set`.

@@ -84,7 +84,7 @@ mod units;
 pub use discretization::unknowns::{Ends, LockFront, PhiMode};
 pub use error::{Error, Result};
 pub use model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
-pub use model::registry::Registry;
+pub use model::registry::{Builtin, Registry};
 pub use path::runner::{PathError, PathErrorKind};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::model::registry::Registry;
 use crate::output::run_folder::RunFolder;
 use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
-use crate::path::PathErrorKind;
+use crate::path::runner::PathErrorKind;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, Simulation};
 use crate::scene::Scene;

@@ -41,7 +41,7 @@ use crate::solver::{
     active_set, ConstrainedProblem, Derivatives, Memo, MultiConstrainedProblem, Parts, Selected,
     Settings, Status,
 };
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// Newton iterations of one corrector.
 const MAX_CORRECTOR: usize = 25;
@@ -876,7 +876,7 @@ fn held_start<P: PathProblem>(
 /// `PressureLoad::with_volume`). A force other than 0 is first reached without pressure
 /// by a hidden force-controlled ramp of 10 steps. Every level reports its stability under
 /// a prescribed pressure and force (no active constraint).
-pub fn pressure_arclength<'a, P: PressureLoad>(
+pub(crate) fn pressure_arclength<'a, P: PressureLoad>(
     p: &'a P,
     final_pressure: f64,
     force: f64,
@@ -965,7 +965,7 @@ pub fn pressure_arclength<'a, P: PressureLoad>(
 /// held on a bound (the clamped mesh held at $H_0$ with $\theta_\mathrm{max} = \theta_0$:
 /// the state cannot move) is solved level by level ([`LoadStepper::pressure`], `levels`
 /// equal pressure steps).
-pub fn pressure_arclength_held<'a, P: PressureLoad>(
+pub(crate) fn pressure_arclength_held<'a, P: PressureLoad>(
     p: &'a P,
     final_pressure: f64,
     displacement: f64,

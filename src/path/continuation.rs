@@ -532,7 +532,7 @@ impl<'a, P: PressureLoad + 'a> PressureSolves for Pressured<'a, P> {
 /// is a polynomial through the last equilibria (hidden sub-steps included; quadratic on a
 /// smooth stretch, else the secant, projected on the bounds),
 /// the corrector the solve of the load (the height held, the force, the pressure or the
-/// volume prescribed), the halving [`Halving::Bisect`] up to `MAX_HALVINGS` (6) deep. Each
+/// volume prescribed), the halving `Halving::Bisect` up to `MAX_HALVINGS` (6) deep. Each
 /// level reports its stability (`crate::path::stability`) and its event. The problem is
 /// wrapped in a [`Memo`] for the whole path.
 pub struct LoadStepper<'a, P: PathProblem> {

@@ -19,5 +19,3 @@ pub(crate) mod runner;
 pub(crate) mod sensitivity;
 pub(crate) mod snap;
 pub(crate) mod stability;
-
-pub(crate) use runner::PathErrorKind;

@@ -269,7 +269,7 @@ pub trait PathObserver {
 }
 
 /// A closure that sees each accepted level, as an observer.
-pub struct OnLevel<F>(pub F);
+pub(crate) struct OnLevel<F>(pub F);
 
 impl<F: FnMut(&PathPoint)> PathObserver for OnLevel<F> {
     fn level(&mut self, pt: &PathPoint) {
@@ -281,7 +281,7 @@ impl<F: FnMut(&PathPoint)> PathObserver for OnLevel<F> {
 /// trust-region iterations are printed by `StderrTrace`, which [`Runner::trace`]
 /// attaches to every solve).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Trace;
+pub(crate) struct Trace;
 
 impl PathObserver for Trace {
     fn attempt(&mut self, a: &AttemptReport) {

@@ -10,6 +10,8 @@ use crate::error::Result;
 use crate::model::energy::{EnergyDensity, Quadratic, Stiffness, Superquadratic};
 use crate::model::geometry::Reference;
 use crate::model::helix::initial_stiffness;
+use crate::model::registry::Builtin;
+use crate::model::scaled::Scaled;
 use crate::path::arclength::{force_arclength, pressure_arclength, pressure_arclength_held};
 use crate::path::continuation::{
     ramp, step_from, Axial, Load, LoadStepper, PathOutcome, PathPoint,
@@ -261,7 +263,7 @@ impl<W: EnergyDensity> Simulation<W> {
         );
         let loads = self.loads();
         let h0 = self.problem.disc.basis.length();
-        let mut levels: Vec<RunLevel<'_, W>> = Vec::with_capacity(self.scene.levels);
+        let mut levels: Vec<RunLevel<'_, Scaled<W>>> = Vec::with_capacity(self.scene.levels);
         let mut unfitted = Vec::new();
         let mut trace = TrObservers::new();
         if options.trace {
@@ -359,7 +361,7 @@ impl<W: EnergyDensity> Simulation<W> {
 
     /// The profiles at the scene's `output.profiles_at_mm`: of the level nearest to each,
     /// on its fitted discretization where it has one.
-    fn profiles_of(&self, levels: &[RunLevel<'_, W>]) -> Vec<Profile> {
+    fn profiles_of(&self, levels: &[RunLevel<'_, Scaled<W>>]) -> Vec<Profile> {
         let targets: Vec<f64> = self
             .scene
             .profiles_at
@@ -388,7 +390,7 @@ impl<W: EnergyDensity> Simulation<W> {
     /// The sensitivities of `[output] sensitivities` at each level (on its fitted problem
     /// where it has one); the first level where they are not defined ends the path there:
     /// it and the levels after it are dropped, and its failure returned.
-    fn add_sensitivities(&self, levels: &mut Vec<RunLevel<'_, W>>) -> Option<RunFailure> {
+    fn add_sensitivities(&self, levels: &mut Vec<RunLevel<'_, Scaled<W>>>) -> Option<RunFailure> {
         let keys = &self.scene.sensitivities;
         if keys.is_empty() {
             return None;

@@ -171,7 +171,7 @@ impl std::fmt::Display for Status {
 }
 
 /// Observers of the inner trust-region iterations (argmin's container; empty: none).
-pub type TrObservers = Observers<TrState>;
+pub(crate) type TrObservers = Observers<TrState>;
 
 /// A converged bound-constrained minimization ([`minimize_bounded`]).
 #[derive(Clone, Debug)]

@@ -29,6 +29,7 @@ mod physics;
 mod pipeline;
 mod pressure;
 mod runner;
+mod scene_set;
 mod sensitivities;
 mod si_values;
 mod swap_energy;
