@@ -901,3 +901,26 @@ impl<W: EnergyDensity> crate::solver::MultiConstrainedProblem for WithVolume<'_,
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The seeded gradient of g = y₀ y₁ + y₂² at (1, 2, 3): (2, 1, 6); inputs past `nin`
+    /// are zero for `g` and get no entry; the integrand's error is passed on.
+    #[test]
+    fn input_gradient_seeds_one_input_at_a_time() {
+        let f = [1.0, 2.0, 3.0, 4.0, 5.0];
+        let g = |y: &[Dual64; 5]| Ok::<_, ()>(y[0] * y[1] + y[2] * y[2] + y[3]);
+        assert_eq!(input_gradient(&f, 3, g), Ok([2.0, 1.0, 6.0, 0.0, 0.0]));
+        // with four inputs y₃ counts
+        assert_eq!(input_gradient(&f, 4, g), Ok([2.0, 1.0, 6.0, 1.0, 0.0]));
+        // a shorter input array: θ and θ_v only
+        let v = |y: &[Dual64; 2]| Ok::<_, ()>(y[0] * y[0] * y[1]);
+        assert_eq!(input_gradient(&f, 2, v), Ok([4.0, 1.0, 0.0, 0.0, 0.0]));
+        assert_eq!(
+            input_gradient(&f, 2, |_: &[Dual64; 2]| Err::<Dual64, _>("no")),
+            Err("no")
+        );
+    }
+}

@@ -492,6 +492,24 @@ mod tests {
         }
     }
 
+    /// The gain of the dual step is used only where it is positive definite: by its
+    /// symmetric part, and never for a NaN (for one target, the gain μ + κ > 0).
+    #[test]
+    fn the_dual_gain_must_be_positive_definite() {
+        let m = |n: usize, v: &[f64]| DMatrix::from_row_slice(n, n, v);
+        assert!(positive_definite(&m(1, &[0.5])));
+        assert!(!positive_definite(&m(1, &[0.0])));
+        assert!(!positive_definite(&m(1, &[-1.0])));
+        assert!(!positive_definite(&m(1, &[f64::NAN])));
+        assert!(positive_definite(&m(2, &[2.0, 1.0, 1.0, 2.0])));
+        // eigenvalues 3 and −1
+        assert!(!positive_definite(&m(2, &[1.0, 2.0, 2.0, 1.0])));
+        // symmetric part [[1, 1], [1, 1]]: singular
+        assert!(!positive_definite(&m(2, &[1.0, 3.0, -1.0, 1.0])));
+        // symmetric part [[1, 0.5], [0.5, 1]]
+        assert!(positive_definite(&m(2, &[1.0, 2.0, -1.0, 1.0])));
+    }
+
     #[test]
     fn two_targets_and_a_target_with_a_load_meet_the_kkt_conditions() {
         let p = Two {
