@@ -109,10 +109,6 @@ pub mod run {
             level_row, nearest_index, profile, ProfilePoint, PATH_COLUMNS, PATH_TEXT_COLUMNS,
         };
     }
-    /// Items of `crate::run::sensitivities`.
-    pub mod sensitivities {
-        pub use crate::run::sensitivities::column_of;
-    }
     /// Items of `crate::run::simulation`.
     pub mod simulation {
         pub use crate::run::simulation::{scales_of, Simulation};

@@ -44,10 +44,12 @@
 //! 13. `apps`: sweeps, the plateau design search, the accuracy study.
 //! 14. `cli` (feature `cli`): what the command line prints.
 //!
-//! Where a change goes: a new energy density is an [`EnergyDensity`] (registered by name
-//! in a [`model::registry::Registry`]); a new load is a control of the path layer; a new
-//! effect is a term of the assembly plus a scene key; a new output is a column of
-//! `run` and a writer in `output`. `docs/architecture.md` says more.
+//! Where a change goes: a new energy density is an [`EnergyDensity`], in SI units
+//! (registered by name in a [`Registry`]); a new load is a stepper (`path::runner::Stepper`:
+//! predict, correct, accept one load step) that the one runner (`path::runner::Runner`)
+//! drives, with the ramp, step halving, observers, timing and the accounting of every
+//! attempt; a new effect is a term of the assembly plus a scene key; a new output is a
+//! column of `run` and a writer in `output`. `docs/architecture.md` says more.
 //!
 //! Internally lengths are scaled by $R_0$ and energies by $N_f B_1/R_0$ (`units`), so
 //! that tolerances mean the same for any mesh; results are reported in SI units.
@@ -91,7 +93,8 @@ pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{
     run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, Simulation,
 };
-pub use scene::{AxialKind, Continuation, Control, EnergyChoice, Resolved, Scene};
+pub use scene::keys::Sensitivity;
+pub use scene::{AxialKind, Continuation, Control, EnergyChoice, Param, Resolved, Scene};
 pub use solver::augmented_lagrangian::Status as SolverStatus;
 
 /// The built-in paper case (`paper_cases/paper-darboux-clamped.toml`: Darboux hypothesis

@@ -443,14 +443,14 @@ fn sweep_columns(py: Python<'_>, path: PathBuf, jobs: usize) -> PyResult<Py<PyDi
             .map(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
             .collect();
         match (ints, floats) {
-            (Some(v), _) => out.set_item(&axis.key, PyArray1::from_vec(py, v))?,
-            (None, Some(v)) => out.set_item(&axis.key, f64_array(py, v))?,
+            (Some(v), _) => out.set_item(axis.key.as_str(), PyArray1::from_vec(py, v))?,
+            (None, Some(v)) => out.set_item(axis.key.as_str(), f64_array(py, v))?,
             (None, None) => {
                 let items = values
                     .iter()
                     .map(|v| toml_to_py(py, v))
                     .collect::<PyResult<Vec<_>>>()?;
-                out.set_item(&axis.key, PyList::new(py, items)?)?;
+                out.set_item(axis.key.as_str(), PyList::new(py, items)?)?;
             }
         }
     }

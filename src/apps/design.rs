@@ -31,14 +31,13 @@
 //! `[search] method = "gradient"` it is a projected Levenberg–Marquardt iteration with the
 //! Jacobian of the metrics from the exact force sensitivities ([`Method::Gradient`]).
 
-use super::spec::{
-    get_key, load_base, metrics_of, read_toml, run_for_metrics, set_key, toml_number, MetricsSpec,
-};
+use super::spec::{load_base, metrics_of, read_toml, run_for_metrics, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
 use crate::model::registry::{Registry, BUILTIN_NAMES};
 use crate::run::metrics::plateau_derivatives;
 use crate::run::metrics::PlateauMetrics;
-use crate::scene::keys::{column_of, SENSITIVITY_KEYS};
+use crate::scene::keys::{builtin_key, builtin_names};
+use crate::scene::Param;
 use crate::scene::Scene;
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
@@ -140,7 +139,7 @@ impl Default for Search {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Parameter {
     /// The dotted scene key (e.g. `mesh.braid_angle_deg`); integer keys are rounded.
-    pub key: String,
+    pub key: Param,
     /// Lower bound, in the scene file's units.
     pub min: f64,
     /// Upper bound, in the scene file's units.
@@ -202,8 +201,9 @@ impl Design {
             return Err(Error::field("vary", "needs at least one parameter"));
         }
         let mut parameters = Vec::new();
-        for (key, v) in &spec.vary {
-            let field = format!("vary.\"{key}\"");
+        for (text, v) in &spec.vary {
+            let field = format!("vary.\"{text}\"");
+            let key: Param = text.parse().map_err(|e: String| Error::field(&field, e))?;
             let tab = v.as_table().ok_or_else(|| {
                 Error::field(&field, "must be { min, max } (and optionally start)")
             })?;
@@ -227,35 +227,33 @@ impl Design {
                 ));
             }
             let start = num("start")
-                .or_else(|| get_key(&base, key).and_then(toml_number))
+                .or_else(|| key.get(&base).and_then(toml_number))
                 .unwrap_or(0.5 * (min + max))
                 .clamp(min, max);
             parameters.push(Parameter {
-                key: key.clone(),
+                key,
                 min,
                 max,
                 start,
             });
         }
         if spec.search.method == Method::Gradient {
-            let allowed: Vec<&str> = SENSITIVITY_KEYS.iter().map(|(k, _)| *k).collect();
             // A registered density's own parameters (`model.<name>.<key>`) are checked by
             // the scene rules of `[output] sensitivities` when the start is resolved below.
-            let registered = |k: &str| {
-                k.strip_prefix("model.")
-                    .and_then(|r| r.split_once('.'))
-                    .is_some_and(|(name, _)| !BUILTIN_NAMES.contains(&name))
+            let registered = |k: &Param| {
+                let t = k.tables();
+                t.len() >= 2 && t[0] == "model" && !BUILTIN_NAMES.contains(&t[1].as_str())
             };
             if let Some(p) = parameters
                 .iter()
-                .find(|p| !allowed.contains(&p.key.as_str()) && !registered(&p.key))
+                .find(|p| builtin_key(&p.key).is_none() && !registered(&p.key))
             {
                 return Err(Error::field(
                     "search.method",
                     format!(
                         "\"gradient\" needs exact sensitivities of every [vary] key; \"{}\" has none (keys with them: {})",
                         p.key,
-                        allowed.join(", ")
+                        builtin_names().join(", ")
                     ),
                 ));
             }
@@ -276,13 +274,15 @@ impl Design {
     pub fn scene(&self, values: &[f64]) -> Result<Scene> {
         let mut t = self.base.clone();
         for (p, v) in self.parameters.iter().zip(values) {
-            let is_int = matches!(get_key(&self.base, &p.key), Some(toml::Value::Integer(_)));
+            let is_int = matches!(p.key.get(&self.base), Some(toml::Value::Integer(_)));
             let val = if is_int {
                 toml::Value::Integer(v.round() as i64)
             } else {
                 toml::Value::Float(*v)
             };
-            set_key(&mut t, &p.key, val)?;
+            p.key
+                .set(&mut t, val)
+                .map_err(|e| Error::field(format!("vary.\"{}\"", p.key), e))?;
         }
         t.insert("name".into(), toml::Value::String(self.spec.name.clone()));
         let text = toml::to_string(&t).map_err(|e| Error::field("vary", e.to_string()))?;
@@ -294,7 +294,8 @@ impl Design {
     fn evaluated_scene(&self, values: &[f64]) -> Result<Scene> {
         let mut scene = self.scene(values)?;
         if self.spec.search.method == Method::Gradient {
-            scene.output.sensitivities = self.parameters.iter().map(|p| p.key.clone()).collect();
+            scene.output.sensitivities =
+                self.parameters.iter().map(|p| p.key.to_string()).collect();
         }
         Ok(scene)
     }
@@ -317,7 +318,7 @@ impl Design {
                 r.sensitivity_keys
                     .iter()
                     .map(|k| {
-                        let col = r.column(&column_of(k))?;
+                        let col = r.column(&k.column())?;
                         let (df, dw) = plateau_derivatives(&r.rows, &col, fraction)?;
                         Some([df, dw])
                     })
@@ -615,7 +616,7 @@ struct EvaluationRow<'a> {
 /// CSV of the evaluation log (`evaluations.csv`).
 pub fn log_csv(design: &Design) -> Result<String> {
     let mut cols: Vec<String> = vec!["evaluation".into()];
-    cols.extend(design.parameters.iter().map(|p| p.key.clone()));
+    cols.extend(design.parameters.iter().map(|p| p.key.to_string()));
     cols.extend(
         [
             "misfit",
@@ -692,7 +693,7 @@ impl DesignSummary {
                 .parameters
                 .iter()
                 .zip(&best.values)
-                .map(|(p, v)| (p.key.clone(), toml::Value::Float(*v)))
+                .map(|(p, v)| (p.key.to_string(), toml::Value::Float(*v)))
                 .collect(),
         }
     }

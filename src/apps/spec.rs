@@ -1,4 +1,4 @@
-//! What sweep and design files share: their dotted scene keys (`mesh.braid_angle_deg`),
+//! What sweep and design files share: setting their dotted scene keys ([`Param`]),
 //! reading a spec file and its base scene, the `[metrics]` table, and the plateau
 //! metrics of one scene through the one pipeline.
 
@@ -6,26 +6,9 @@ use crate::error::{Error, Result};
 use crate::model::registry::Registry;
 use crate::run::metrics::{PlateauMetrics, DEFAULT_FRACTION};
 use crate::run::{RunOptions, Simulation};
-use crate::scene::Scene;
+use crate::scene::{Param, Scene};
 use serde::Deserialize;
 use std::path::Path;
-
-/// Remove a dotted key from a TOML table; error if it is not there.
-pub(crate) fn unset_key(table: &mut toml::Table, key: &str) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let mut t = table;
-    for p in &parts[..parts.len() - 1] {
-        t = t
-            .get_mut(*p)
-            .and_then(|v| v.as_table_mut())
-            .ok_or_else(|| {
-                Error::field(format!("unset \"{key}\""), "is not a key of the base scene")
-            })?;
-    }
-    t.remove(parts[parts.len() - 1])
-        .map(|_| ())
-        .ok_or_else(|| Error::field(format!("unset \"{key}\""), "is not a key of the base scene"))
-}
 
 /// `[metrics]` of a sweep or design file.
 #[derive(Clone, Debug, Deserialize)]
@@ -47,29 +30,10 @@ impl Default for MetricsSpec {
     }
 }
 
-/// Set a dotted key (`mesh.braid_angle_deg`) in a TOML table, creating sub-tables.
-pub(crate) fn set_key(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(Error::field(
-            format!("grid.\"{key}\""),
-            "is not a dotted scene key",
-        ));
-    }
-    let mut t = table;
-    for p in &parts[..parts.len() - 1] {
-        let entry = t
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = entry.as_table_mut().ok_or_else(|| {
-            Error::field(
-                format!("grid.\"{key}\""),
-                format!("`{p}` is not a table in the scene"),
-            )
-        })?;
-    }
-    t.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
+/// Set the value of axis key `key` in a scene table (the errors name `grid."<key>"`).
+pub(crate) fn set_key(table: &mut toml::Table, key: &Param, value: toml::Value) -> Result<()> {
+    key.set(table, value)
+        .map_err(|e| Error::field(format!("grid.\"{key}\""), e))
 }
 
 /// Parse a TOML file into `T`; errors name the file.
@@ -92,7 +56,13 @@ pub(crate) fn load_base(
     let (mut base, text): (toml::Table, String) = read_toml(base_path)?;
     Scene::from_toml(&text, &base_path.display().to_string())?.resolve_with(registry)?;
     for k in unset {
-        unset_key(&mut base, k)?;
+        let field = format!("unset \"{k}\"");
+        let key: Param = k.parse().map_err(|e: String| Error::field(&field, e))?;
+        match key.remove(&mut base) {
+            Ok(Some(_)) => {}
+            Ok(None) => return Err(Error::field(field, "is not a key of the base scene")),
+            Err(e) => return Err(Error::field(field, e)),
+        }
     }
     Ok(base)
 }
@@ -104,16 +74,6 @@ pub(crate) fn toml_number(v: &toml::Value) -> Option<f64> {
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     }
-}
-
-/// The value at a dotted key of a TOML table.
-pub(crate) fn get_key<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-    let mut t = table;
-    let parts: Vec<&str> = key.split('.').collect();
-    for p in &parts[..parts.len() - 1] {
-        t = t.get(*p)?.as_table()?;
-    }
-    t.get(parts[parts.len() - 1])
 }
 
 /// The plateau metrics of a scene's whole path (no profiles, no output files), the number

@@ -26,6 +26,7 @@ use crate::error::{Error, Result};
 use crate::model::registry::Registry;
 use crate::output::{csv_header, csv_row};
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
+use crate::scene::Param;
 use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -67,7 +68,7 @@ pub(crate) const HASH_COLUMN: &str = "scene_hash";
 #[derive(Clone, Debug, PartialEq)]
 pub struct Axis {
     /// The dotted scene key the axis sets (e.g. `mesh.braid_angle_deg`).
-    pub key: String,
+    pub key: Param,
     /// The values it takes, in order, in the scene file's units (never empty).
     pub values: Vec<toml::Value>,
 }
@@ -180,7 +181,9 @@ impl Sweep {
             .iter()
             .map(|(k, v)| {
                 Ok(Axis {
-                    key: k.clone(),
+                    key: k
+                        .parse()
+                        .map_err(|e: String| Error::field(format!("grid.\"{k}\""), e))?,
                     values: axis_values(k, v)?,
                 })
             })
@@ -262,7 +265,7 @@ impl Sweep {
     /// CSV header of the result rows.
     pub fn header(&self) -> String {
         let mut cols: Vec<String> = vec!["index".into()];
-        cols.extend(self.axes.iter().map(|a| a.key.clone()));
+        cols.extend(self.axes.iter().map(|a| a.key.to_string()));
         cols.extend(["status".into(), "levels_solved".into()]);
         cols.extend(METRIC_COLUMNS.split(',').map(String::from));
         cols.extend(["solve_ms".into(), "message".into(), HASH_COLUMN.into()]);

@@ -15,8 +15,8 @@ use crate::output::run_folder::RunFolder;
 use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
 use crate::path::runner::PathErrorKind;
 use crate::run::report::LevelRow;
-use crate::run::{Reach, RunOptions, Simulation};
-use crate::scene::Scene;
+use crate::run::{Reach, RunOptions, RunResult, Simulation};
+use crate::scene::{Resolved, Scene};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -76,21 +76,7 @@ pub fn run_command(
     } else {
         Overwrite::OwnOutput
     };
-    let dir = match out {
-        Some(d) => d,
-        None => {
-            if RESERVED_FOLDERS.contains(&resolved.name()) {
-                return Err(Error::field(
-                    "name",
-                    format!(
-                        "`{}` is the folder of another command under results/: rename the scene or pass --out",
-                        resolved.name()
-                    ),
-                ));
-            }
-            Path::new("results").join(resolved.name())
-        }
-    };
+    let dir = output_dir(&resolved, out)?;
     let sim = Simulation::new(&resolved)?;
     let mut folder = RunFolder::open(&dir, policy)?;
     if let Some(i) = folder.interrupted() {
@@ -117,18 +103,7 @@ pub fn run_command(
     };
     folder.begin(&scene.with_defaults_of(&resolved), meta.clone())?;
     say!("scene `{}`: {}", resolved.name(), sim.describe());
-    say!(
-        "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",
-        "level",
-        "δ [mm]",
-        "F [N]",
-        "E [mJ]",
-        "θp [°]",
-        "θmin [°]",
-        "lock [mm]",
-        "iter",
-        "ms"
-    );
+    print_header();
     let options = RunOptions {
         reach: if reach {
             Reach::Always
@@ -162,36 +137,9 @@ pub fn run_command(
             );
             return Err(e);
         }
-        // A level that cannot be written (a non-finite value) ends the path there.
-        result.rows.truncate(written);
-        result.metrics = crate::run::metrics::PlateauMetrics::from_path(
-            &result.rows,
-            resolved.theta_min().to_degrees(),
-            crate::run::metrics::DEFAULT_FRACTION,
-        );
-        result.failure = Some(crate::run::RunFailure::from_error(&Error::NotConverged {
-            level: written,
-            reason: format!("its results are not finite: {e}"),
-        }));
+        end_at_unwritable(&mut result, &resolved, written, &e);
     }
-    for (i, &d) in resolved.profiles_at().iter().enumerate() {
-        let mm = d * 1e3;
-        let (lo, hi) = result
-            .rows
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
-                (lo.min(r.displacement_mm), hi.max(r.displacement_mm))
-            });
-        if lo.is_finite() && (mm < lo - 1e-9 || mm > hi + 1e-9) {
-            let near = if mm < lo { lo } else { hi };
-            say!(
-                "note: output.profiles_at_mm[{i}] = {mm} mm is outside the solved path ({:.4} to {:.4} mm): its profile is the nearest level's, at {:.4} mm",
-                tidy(lo),
-                tidy(hi),
-                tidy(near)
-            );
-        }
-    }
+    note_profiles_outside(&resolved, &result);
     if let Some(r) = &result.reach {
         say!("{}", r.describe());
     }
@@ -223,6 +171,81 @@ pub fn run_command(
     match result.failure {
         Some(f) => Err(failure_error(&f)),
         None => Ok(()),
+    }
+}
+
+/// The result folder of `braidmesh run`: `out`, or `results/<scene name>/` (refused for a
+/// name that is the folder of another command).
+fn output_dir(resolved: &Resolved, out: Option<PathBuf>) -> Result<PathBuf> {
+    Ok(match out {
+        Some(d) => d,
+        None => {
+            if RESERVED_FOLDERS.contains(&resolved.name()) {
+                return Err(Error::field(
+                    "name",
+                    format!(
+                        "`{}` is the folder of another command under results/: rename the scene or pass --out",
+                        resolved.name()
+                    ),
+                ));
+            }
+            Path::new("results").join(resolved.name())
+        }
+    })
+}
+
+/// The header of the per-level lines of `braidmesh run`.
+fn print_header() {
+    say!(
+        "{:>5} {:>10} {:>11} {:>11} {:>9} {:>9} {:>10} {:>5} {:>8}",
+        "level",
+        "δ [mm]",
+        "F [N]",
+        "E [mJ]",
+        "θp [°]",
+        "θmin [°]",
+        "lock [mm]",
+        "iter",
+        "ms"
+    );
+}
+
+/// A level that cannot be written (a non-finite value, error `e`) ends the path of
+/// `result` at the `written` levels written: the rows after them dropped, the metrics
+/// redone, the failure said.
+fn end_at_unwritable(result: &mut RunResult, resolved: &Resolved, written: usize, e: &Error) {
+    result.rows.truncate(written);
+    result.metrics = crate::run::metrics::PlateauMetrics::from_path(
+        &result.rows,
+        resolved.theta_min().to_degrees(),
+        crate::run::metrics::DEFAULT_FRACTION,
+    );
+    result.failure = Some(crate::run::RunFailure::from_error(&Error::NotConverged {
+        level: written,
+        reason: format!("its results are not finite: {e}"),
+    }));
+}
+
+/// A note for each `output.profiles_at_mm` outside the solved path of `result` (its
+/// profile is the nearest level's).
+fn note_profiles_outside(resolved: &Resolved, result: &RunResult) {
+    for (i, &d) in resolved.profiles_at().iter().enumerate() {
+        let mm = d * 1e3;
+        let (lo, hi) = result
+            .rows
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+                (lo.min(r.displacement_mm), hi.max(r.displacement_mm))
+            });
+        if lo.is_finite() && (mm < lo - 1e-9 || mm > hi + 1e-9) {
+            let near = if mm < lo { lo } else { hi };
+            say!(
+                "note: output.profiles_at_mm[{i}] = {mm} mm is outside the solved path ({:.4} to {:.4} mm): its profile is the nearest level's, at {:.4} mm",
+                tidy(lo),
+                tidy(hi),
+                tidy(near)
+            );
+        }
     }
 }
 

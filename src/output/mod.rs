@@ -258,12 +258,7 @@ pub fn path_csv(result: &RunResult) -> Result<String> {
         return csv_text::<LevelRow>(PATH_COLUMNS, &result.rows);
     }
     let mut columns = path_columns(&result.part_names);
-    columns.extend(
-        result
-            .sensitivity_keys
-            .iter()
-            .map(|k| crate::run::sensitivities::column_of(k)),
-    );
+    columns.extend(result.sensitivity_keys.iter().map(|k| k.column()));
     let first = PATH_COLUMNS
         .split(',')
         .position(|c| c == "energy_bend1_J")

@@ -305,69 +305,10 @@ pub(crate) fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
             } else {
                 [d[0], d[1]]
             }
-        } else if point {
-            // One front: the secant on g_c = ∂L/∂v_a + ∂L/∂v_b.
-            let gc = g[0] + g[1];
-            if let Some((fp, gp)) = prev {
-                let (ds, dy) = (f[0] - fp[0], gc - (gp[0] + gp[1]));
-                if ds != 0.0 && dy != 0.0 {
-                    jac = Some([[dy / ds, 0.0], [0.0, dy / ds]]);
-                }
-            }
-            let d = match jac {
-                Some(j) if j[0][0] != 0.0 && j[0][0].is_finite() => -gc / j[0][0],
-                _ => -0.01 * h * gc.signum(),
-            };
-            [d, d]
         } else {
-            if let Some((fp, gp)) = prev {
-                let s = [f[0] - fp[0], f[1] - fp[1]];
-                let y = [g[0] - gp[0], g[1] - gp[1]];
-                let ss = s[0] * s[0] + s[1] * s[1];
-                if ss > 0.0 {
-                    let j = jac.unwrap_or_else(|| {
-                        // First secant: a diagonal estimate from the joint step.
-                        [
-                            [if s[0] != 0.0 { y[0] / s[0] } else { 1.0 }, 0.0],
-                            [0.0, if s[1] != 0.0 { y[1] / s[1] } else { 1.0 }],
-                        ]
-                    });
-                    let js = [
-                        j[0][0] * s[0] + j[0][1] * s[1],
-                        j[1][0] * s[0] + j[1][1] * s[1],
-                    ];
-                    let r = [(y[0] - js[0]) / ss, (y[1] - js[1]) / ss];
-                    jac = Some([
-                        [j[0][0] + r[0] * s[0], j[0][1] + r[0] * s[1]],
-                        [j[1][0] + r[1] * s[0], j[1][1] + r[1] * s[1]],
-                    ]);
-                }
-            }
-            match jac {
-                Some(j) => {
-                    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-                    if det.abs() > 0.0 && det.is_finite() {
-                        [
-                            -(j[1][1] * g[0] - j[0][1] * g[1]) / det,
-                            -(-j[1][0] * g[0] + j[0][0] * g[1]) / det,
-                        ]
-                    } else {
-                        [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()]
-                    }
-                }
-                // A first probe of a hundredth of a span against the gradient.
-                None => [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()],
-            }
+            quasi_newton_step(point, f, g, prev, &mut jac, h)
         };
-        let cap = 2.0 * h;
-        let mut step = [step[0].clamp(-cap, cap), step[1].clamp(-cap, cap)];
-        // An interval shrinks to at most half its width per iteration, so that a short
-        // contact (at the onset) is approached geometrically instead of overshot.
-        let (w, dw) = (f[1] - f[0], step[1] - step[0]);
-        if !point && w + dw < 0.5 * w {
-            let t = -0.5 * w / dw;
-            step = [t * step[0], t * step[1]];
-        }
+        let step = limited(step, f, point, h);
         if it + 1 == MAX_FRONT_ITERATIONS {
             return Ok(None);
         }
@@ -390,6 +331,90 @@ pub(crate) fn solve_fitted<'a, W: EnergyDensity, V: EnergyDensity>(
         p = np;
     }
     Ok(None)
+}
+
+/// The quasi-Newton step of the fronts `f` at front gradient `g` (the fallback of the
+/// exact Newton step in [`solve_fitted`]), from the previous fronts and gradient `prev`:
+/// for one front (`point`) the secant on $g_c = \partial L/\partial v_a + \partial L/\partial v_b$,
+/// for two Broyden's update of the Jacobian `jac` (first a diagonal estimate from the
+/// joint step); without a Jacobian a probe of a hundredth of a span `h` against the
+/// gradient.
+fn quasi_newton_step(
+    point: bool,
+    f: [f64; 2],
+    g: [f64; 2],
+    prev: Option<([f64; 2], [f64; 2])>,
+    jac: &mut Option<[[f64; 2]; 2]>,
+    h: f64,
+) -> [f64; 2] {
+    if point {
+        // One front: the secant on g_c = ∂L/∂v_a + ∂L/∂v_b.
+        let gc = g[0] + g[1];
+        if let Some((fp, gp)) = prev {
+            let (ds, dy) = (f[0] - fp[0], gc - (gp[0] + gp[1]));
+            if ds != 0.0 && dy != 0.0 {
+                *jac = Some([[dy / ds, 0.0], [0.0, dy / ds]]);
+            }
+        }
+        let d = match *jac {
+            Some(j) if j[0][0] != 0.0 && j[0][0].is_finite() => -gc / j[0][0],
+            _ => -0.01 * h * gc.signum(),
+        };
+        return [d, d];
+    }
+    if let Some((fp, gp)) = prev {
+        let s = [f[0] - fp[0], f[1] - fp[1]];
+        let y = [g[0] - gp[0], g[1] - gp[1]];
+        let ss = s[0] * s[0] + s[1] * s[1];
+        if ss > 0.0 {
+            let j = jac.unwrap_or_else(|| {
+                // First secant: a diagonal estimate from the joint step.
+                [
+                    [if s[0] != 0.0 { y[0] / s[0] } else { 1.0 }, 0.0],
+                    [0.0, if s[1] != 0.0 { y[1] / s[1] } else { 1.0 }],
+                ]
+            });
+            let js = [
+                j[0][0] * s[0] + j[0][1] * s[1],
+                j[1][0] * s[0] + j[1][1] * s[1],
+            ];
+            let r = [(y[0] - js[0]) / ss, (y[1] - js[1]) / ss];
+            *jac = Some([
+                [j[0][0] + r[0] * s[0], j[0][1] + r[0] * s[1]],
+                [j[1][0] + r[1] * s[0], j[1][1] + r[1] * s[1]],
+            ]);
+        }
+    }
+    match *jac {
+        Some(j) => {
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            if det.abs() > 0.0 && det.is_finite() {
+                [
+                    -(j[1][1] * g[0] - j[0][1] * g[1]) / det,
+                    -(-j[1][0] * g[0] + j[0][0] * g[1]) / det,
+                ]
+            } else {
+                [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()]
+            }
+        }
+        // A first probe of a hundredth of a span against the gradient.
+        None => [-0.01 * h * g[0].signum(), -0.01 * h * g[1].signum()],
+    }
+}
+
+/// A front step `step` at fronts `f` limited to two spans `h` per front and, for an
+/// interval (not `point`), to at most half its width of shrinking.
+fn limited(step: [f64; 2], f: [f64; 2], point: bool, h: f64) -> [f64; 2] {
+    let cap = 2.0 * h;
+    let mut step = [step[0].clamp(-cap, cap), step[1].clamp(-cap, cap)];
+    // An interval shrinks to at most half its width per iteration, so that a short
+    // contact (at the onset) is approached geometrically instead of overshot.
+    let (w, dw) = (f[1] - f[0], step[1] - step[0]);
+    if !point && w + dw < 0.5 * w {
+        let t = -0.5 * w / dw;
+        step = [t * step[0], t * step[1]];
+    }
+    step
 }
 
 /// Follows the lock fronts along a load path: refines each locked level of a

@@ -245,7 +245,7 @@ pub struct RunResult {
     /// ([`crate::run::Simulation::problem`]).
     pub fitted: Vec<Option<crate::discretization::Discretization>>,
     /// The keys of `[output] sensitivities` (empty when none were asked for).
-    pub sensitivity_keys: Vec<String>,
+    pub sensitivity_keys: Vec<crate::scene::Param>,
     /// Per row, $dF/dp$ of each key of `sensitivity_keys`, in N per unit of the key (per
     /// mm, per GPa, per fiber, ...; `crate::run::sensitivities`); `path.csv` writes them
     /// as the columns `dforce_d_<key>`. Empty when no sensitivities were asked for.
@@ -279,7 +279,7 @@ impl RunResult {
         if let Some(k) = self
             .sensitivity_keys
             .iter()
-            .position(|key| crate::run::sensitivities::column_of(key) == name)
+            .position(|key| key.column() == name)
         {
             return Some(self.sensitivities.iter().map(|r| r[k]).collect());
         }

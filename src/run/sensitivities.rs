@@ -51,14 +51,18 @@
 
 use crate::model::energy::{section_stiffness, SolverScale};
 use crate::path::parameters::Datum;
-pub use crate::scene::keys::column_of;
+use crate::scene::keys::Moves;
 use crate::units::{pressure_scale, Inputs};
 use num_dual::Dual64;
 
-/// The SI data of a scene with the key's derivative seeded: [`Inputs`] whose dual parts
-/// are $d(\cdot)/dp$ per unit of the key. `section` is (d, E, ν) in SI units when the
-/// fiber is given by its section.
-pub(crate) fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str) -> Inputs<Dual64> {
+/// The SI data of a scene with the derivative of the key moving `moves` seeded:
+/// [`Inputs`] whose dual parts are $d(\cdot)/dp$ per unit of the key. `section` is
+/// (d, E, ν) in SI units when the fiber is given by its section.
+pub(crate) fn seeded(
+    inputs: &Inputs<f64>,
+    section: Option<[f64; 3]>,
+    moves: Moves,
+) -> Inputs<Dual64> {
     let c = |v: f64| Dual64::from_re(v);
     let dv = |v: f64, per: f64| Dual64::new(v, per);
     let mut s = Inputs {
@@ -68,24 +72,24 @@ pub(crate) fn seeded(inputs: &Inputs<f64>, section: Option<[f64; 3]>, key: &str)
         stiffness: inputs.stiffness.map(c),
     };
     let sect = |d: Dual64, e: Dual64, nu: Dual64| section_stiffness(d, e, nu);
-    match (key, section) {
-        ("fiber.diameter_mm", Some([d, e, nu])) => s.stiffness = sect(dv(d, 1e-3), c(e), c(nu)),
-        ("fiber.young_modulus_gpa", Some([d, e, nu])) => {
-            s.stiffness = sect(c(d), dv(e, 1e9), c(nu))
-        }
-        ("fiber.poisson_ratio", Some([d, e, nu])) => s.stiffness = sect(c(d), c(e), dv(nu, 1.0)),
-        ("fiber.bending_stiffness_nm2", _) => {
+    match (moves, section) {
+        (Moves::Diameter, Some([d, e, nu])) => s.stiffness = sect(dv(d, 1e-3), c(e), c(nu)),
+        (Moves::YoungModulus, Some([d, e, nu])) => s.stiffness = sect(c(d), dv(e, 1e9), c(nu)),
+        (Moves::PoissonRatio, Some([d, e, nu])) => s.stiffness = sect(c(d), c(e), dv(nu, 1.0)),
+        (Moves::Bending, _) => {
             let [b1, b2, _] = inputs.stiffness;
             s.stiffness[0] = dv(b1, 1.0);
             s.stiffness[1] = dv(b2, 1.0);
         }
-        ("fiber.torsional_stiffness_nm2", _) => s.stiffness[2] = dv(inputs.stiffness[2], 1.0),
-        ("mesh.fibers", _) => s.fibers = dv(inputs.fibers, 1.0),
-        ("mesh.radius_mm", _) => s.radius = dv(inputs.radius, 1e-3),
-        ("mesh.height_mm", _) => s.height = dv(inputs.height, 1e-3),
+        (Moves::Torsional, _) => s.stiffness[2] = dv(inputs.stiffness[2], 1.0),
+        (Moves::Fibers, _) => s.fibers = dv(inputs.fibers, 1.0),
+        (Moves::Radius, _) => s.radius = dv(inputs.radius, 1e-3),
+        (Moves::Height, _) => s.height = dv(inputs.height, 1e-3),
         // A density's own parameter (`quartic_nm4[j]` of the superquadratic too) is a datum
-        // of its own ([`Chain::of`]), not a scaled input.
-        _ => {}
+        // of its own ([`Chain::of`]), not a scaled input; θ0 moves the geometry
+        // ([`Chain::braid_angle`]); a section key without a section is refused at resolve.
+        (Moves::Own(_) | Moves::BraidAngle, _)
+        | (Moves::Diameter | Moves::YoungModulus | Moves::PoissonRatio, None) => {}
     }
     s
 }

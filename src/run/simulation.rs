@@ -20,6 +20,7 @@ use crate::path::fronts::{lower_bound_active, FrontTracker, SharedDensity};
 use crate::path::reach::{certain_heights, height_range, HeightRange};
 use crate::path::runner::{PathError, PathErrorKind, Runner};
 use crate::path::snap::SnapCheck;
+use crate::scene::keys::{Moves, Sensitivity};
 use crate::scene::{AxialHold, Continuation, Control, Resolved};
 use crate::solver::Settings;
 use crate::solver::{StderrTrace, TrObservers};
@@ -125,16 +126,6 @@ pub(crate) fn inputs_of(scene: &Resolved) -> Inputs<f64> {
         height: scene.height,
         fibers: scene.fibers as f64,
         stiffness: scene.stiffness,
-    }
-}
-
-/// The name of a scene's density (`[model] energy`): the prefix of the sensitivity keys of
-/// its own parameters, `model.<name>.<parameter>`.
-pub(crate) fn energy_name(scene: &Resolved) -> String {
-    match (&scene.custom, scene.quartic) {
-        (Some(c), _) => c.registered_name().to_string(),
-        (None, Some(_)) => "superquadratic".into(),
-        (None, None) => "quadratic".into(),
     }
 }
 
@@ -341,7 +332,12 @@ impl<W: EnergyDensity> Simulation<W> {
             part_names: self.problem.density.part_names(),
             part_energies: Vec::with_capacity(levels.len()),
             fitted: Vec::with_capacity(levels.len()),
-            sensitivity_keys: self.scene.sensitivities.clone(),
+            sensitivity_keys: self
+                .scene
+                .sensitivities
+                .iter()
+                .map(|k| k.param().clone())
+                .collect(),
             sensitivities: Vec::new(),
             unfitted_levels: unfitted,
         };
@@ -420,34 +416,29 @@ impl<W: EnergyDensity> Simulation<W> {
         None
     }
 
-    /// $dF/dp$ (N per unit of the key) of each key `keys` (validated by the scene rules
-    /// of `[output] sensitivities`) at a solved level `pt` of `problem`: the scene's
-    /// problem, or the fitted problem of a locked level (`crate::run::sensitivities`).
-    pub fn sensitivities_on<V: crate::model::energy::EnergyDensity>(
+    /// $dF/dp$ (N per unit of the key) of each key `keys` (the typed keys of `[output]
+    /// sensitivities`) at a solved level `pt` of `problem`: the scene's problem, or the
+    /// fitted problem of a locked level (`crate::run::sensitivities`).
+    pub(crate) fn sensitivities_on<V: crate::model::energy::EnergyDensity>(
         &self,
         problem: &BraidProblem<V>,
-        keys: &[String],
+        keys: &[Sensitivity],
         pt: &PathPoint,
     ) -> Result<Vec<f64>> {
         use crate::run::sensitivities::{seeded, Chain};
-        use crate::scene::keys::registered_parameter;
         let inputs = inputs_of(&self.scene);
-        let energy = energy_name(&self.scene);
         let chains: Vec<Chain> = keys
             .iter()
-            .map(|k| match k.as_str() {
-                "mesh.braid_angle_deg" => {
+            .map(|k| match k.moves {
+                Moves::BraidAngle => {
                     Chain::braid_angle(self.scales.force(), self.scene.theta_bound_rates)
                 }
-                _ => {
-                    let seeded = seeded(&inputs, self.scene.section, k);
-                    let names: Vec<String> = problem
-                        .density
-                        .parameters()
-                        .into_iter()
-                        .map(|(n, _)| n)
-                        .collect();
-                    let own = registered_parameter(k, &energy, &names);
+                moves => {
+                    let seeded = seeded(&inputs, self.scene.section, moves);
+                    let own = match moves {
+                        Moves::Own(j) => Some(j),
+                        _ => None,
+                    };
                     let chain = Chain::of(&seeded, own);
                     match problem.pressure {
                         Some(_) => chain.with_pressure(&seeded, self.scene.pressure),

@@ -5,12 +5,14 @@
 
 pub(crate) mod input_errors;
 pub(crate) mod keys;
+pub(crate) mod param;
 mod resolve;
 
 use crate::discretization::LockFront;
 use crate::discretization::{Ends, PhiMode};
 use crate::error::{Error, Result};
 use crate::model::registry::{Custom, Registry};
+pub use param::Param;
 use serde::{Deserialize, Serialize};
 
 /// A scene as written in the TOML file.
@@ -441,7 +443,7 @@ pub struct Resolved {
     pub(crate) max_newton: u64,
     pub(crate) front_tolerance: f64,
     pub(crate) section: Option<[f64; 3]>,
-    pub(crate) sensitivities: Vec<String>,
+    pub(crate) sensitivities: Vec<keys::Sensitivity>,
     /// $d\theta_\mathrm{min}/d\theta_0$, $d\theta_\mathrm{max}/d\theta_0$: −1 and 1 where the
     /// bounds are the defaults 90° − θ0 and θ0, 0 where the scene gives them.
     pub(crate) theta_bound_rates: [f64; 2],
@@ -562,8 +564,8 @@ impl Resolved {
     pub fn front_tolerance(&self) -> f64 {
         self.front_tolerance
     }
-    /// The keys of `[output] sensitivities` (validated).
-    pub fn sensitivities(&self) -> &[String] {
+    /// The keys of `[output] sensitivities`, validated and typed.
+    pub fn sensitivities(&self) -> &[keys::Sensitivity] {
         &self.sensitivities
     }
     /// The fiber section (diameter in m, Young's modulus in Pa, Poisson ratio) when the
@@ -666,39 +668,17 @@ impl Scene {
     }
 
     /// [`Scene::set`] (`Some`) or [`Scene::unset`] (`None`): the scene as a TOML table,
-    /// the key changed in it, re-read.
+    /// the key ([`Param`]) changed in it, re-read.
     fn edit(&mut self, key: &str, value: Option<toml::Value>) -> Result<()> {
-        let parts: Vec<&str> = key.split('.').collect();
-        if parts.iter().any(|p| p.is_empty()) {
-            return Err(Error::field(
-                key,
-                "is not a dotted scene key such as `fiber.diameter_mm`",
-            ));
-        }
+        let param: Param = key.parse().map_err(|e: String| Error::field(key, e))?;
         let text = toml::to_string(self).map_err(|e| Error::field(key, e.to_string()))?;
         let mut table: toml::Table =
             toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
-        let (last, path) = parts.split_last().unwrap_or((&"", &[]));
-        let mut t = &mut table;
-        for (i, p) in path.iter().enumerate() {
-            let entry = t
-                .entry(p.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            t = entry.as_table_mut().ok_or_else(|| {
-                Error::field(
-                    key,
-                    format!("`{}` is a value, not a table", parts[..=i].join(".")),
-                )
-            })?;
-        }
         match value {
-            Some(v) => {
-                t.insert(last.to_string(), v);
-            }
-            None => {
-                t.remove(*last);
-            }
+            Some(v) => param.set(&mut table, v),
+            None => param.remove(&mut table).map(|_| ()),
         }
+        .map_err(|e| Error::field(key, e))?;
         let text = toml::to_string(&table).map_err(|e| Error::field(key, e.to_string()))?;
         *self = toml::from_str(&text).map_err(|e| Error::field(key, e.message().to_string()))?;
         Ok(())

@@ -511,7 +511,7 @@ impl Scene {
         } = loading(l, m.height_mm)?;
         let o = &self.output;
         let (p, profiles_at) = output(o)?;
-        keys::check_keys(
+        let sensitivities = keys::check_keys(
             &o.sensitivities,
             &keys::KeyContext {
                 section: section_values.is_some(),
@@ -559,7 +559,7 @@ impl Scene {
             max_newton: s.max_newton_iterations as u64,
             front_tolerance: front_tol,
             section: section_values,
-            sensitivities: o.sensitivities.clone(),
+            sensitivities,
             theta_bound_rates: [
                 if m.theta_min_deg.is_none() { -1.0 } else { 0.0 },
                 if m.theta_max_deg.is_none() { 1.0 } else { 0.0 },

@@ -7,7 +7,6 @@ use crate::scratch;
 
 use crate::custom_cli_example as custom_cli;
 
-use braidmesh::internals::run::sensitivities::column_of;
 use braidmesh::internals::scene::Scene;
 use braidmesh::{Registry, RunResult, Simulation, PAPER_CASE};
 
@@ -107,7 +106,9 @@ fn check_keys(scene: &Scene, keys: &[(&str, f64)]) -> RunResult {
     assert_eq!(r.rows.len(), 6);
     let richardson = scene.loading.pressure_kpa.is_some_and(|p| p != 0.0);
     for &(key, h) in keys {
-        let exact = r.column(&column_of(key)).expect("the column");
+        let exact = r
+            .column(&key.parse::<braidmesh::Param>().unwrap().column())
+            .expect("the column");
         let central = |h: f64| {
             let plus = solved(&nudge(scene, key, h));
             let minus = solved(&nudge(scene, key, -h));
