@@ -106,3 +106,36 @@ fn ranges_are_checked_on_resolve() {
     let e = s.resolve().unwrap_err().to_string();
     assert!(e.contains("fiber.diameter_mm"), "{e}");
 }
+
+/// An element of an array is a key of its own (`quartic_nm4[1]`, as `[output]
+/// sensitivities`, sweep axes and design parameters name it): set in place, refused past
+/// the array's end or where the array is absent, and not removable alone.
+#[test]
+fn an_array_element_is_a_key_by_its_index() {
+    let mut s = paper();
+    s.set("model.energy", "superquadratic").unwrap();
+    s.set("model.superquadratic.quartic_nm4", vec![0.0, 1e-9, 0.0])
+        .unwrap();
+    s.set("model.superquadratic.quartic_nm4[1]", 3e-9).unwrap();
+    s.set("model.superquadratic.quartic_nm4[2]", 4e-9).unwrap();
+    let q = s.model.superquadratic.as_ref().unwrap().quartic_nm4;
+    assert_eq!(q, [0.0, 3e-9, 4e-9]);
+    let before = s.clone();
+    for (key, reason) in [
+        ("model.superquadratic.quartic_nm4[3]", "no element 3"),
+        ("output.sensitivities[0]", "no element 0"),
+        (
+            "model.superquadratic.quartic_nm4[x]",
+            "not a dotted scene key",
+        ),
+    ] {
+        let e = s.set(key, 1.0).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains(reason), "{key}: {e}");
+    }
+    let e = s
+        .unset("model.superquadratic.quartic_nm4[1]")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("whole array"), "{e}");
+    assert_eq!(s, before);
+}
