@@ -214,7 +214,7 @@ fn print_header() {
 /// `result` at the `written` levels written: the rows after them dropped, the metrics
 /// redone, the failure said.
 fn end_at_unwritable(result: &mut RunResult, resolved: &Resolved, written: usize, e: &Error) {
-    result.rows.truncate(written);
+    result.keep_levels(written);
     result.metrics = crate::run::metrics::PlateauMetrics::from_path(
         &result.rows,
         resolved.theta_min().to_degrees(),

@@ -257,6 +257,19 @@ pub struct RunResult {
 }
 
 impl RunResult {
+    /// Keep the first `n` levels: every per-level field (rows, states, energy parts,
+    /// fitted discretizations, sensitivities, the unfitted levels and the profiles of
+    /// dropped levels) cut together, so that they never disagree in length.
+    pub(crate) fn keep_levels(&mut self, n: usize) {
+        self.rows.truncate(n);
+        self.states.truncate(n);
+        self.part_energies.truncate(n);
+        self.fitted.truncate(n);
+        self.sensitivities.truncate(n);
+        self.unfitted_levels.retain(|&l| l < n);
+        self.profiles.retain(|p| p.level < n);
+    }
+
     /// Whether every requested level was solved.
     pub fn is_complete(&self) -> bool {
         self.failure.is_none()

@@ -359,8 +359,39 @@ fn bounded_step(
         }
         free = keep;
     }
-    // Projected Cauchy step.
+    let cauchy = projected_cauchy(m, x, lo, hi, radius);
+    let mut candidates = vec![newton, cauchy];
+    if let Some(p0) = first {
+        // projected first step, and the first step truncated at the nearest bound
+        candidates.push(
+            (0..n)
+                .map(|i| (x[i] + p0[i]).clamp(lo[i], hi[i]) - x[i])
+                .collect(),
+        );
+        let mut alpha = 1.0f64;
+        for i in 0..n {
+            if p0[i] > 0.0 && x[i] + p0[i] > hi[i] {
+                alpha = alpha.min((hi[i] - x[i]) / p0[i]);
+            } else if p0[i] < 0.0 && x[i] + p0[i] < lo[i] {
+                alpha = alpha.min((lo[i] - x[i]) / p0[i]);
+            }
+        }
+        candidates.push(p0.iter().map(|v| alpha.max(0.0) * v).collect());
+    }
+    candidates
+        .into_iter()
+        .map(|s| (model_change(m, &s), s))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, s)| s)
+        .unwrap_or_else(|| vec![0.0; n])
+}
+
+/// The projected Cauchy step of [`bounded_step`]: along $P(x - t g)$, $t$ halved from
+/// `radius`/‖g‖ until the step is inside the radius and decreases the model by at least a
+/// tenth of its first-order prediction (zero if no such $t$ in 60 halvings).
+fn projected_cauchy(m: &Model, x: &[f64], lo: &[f64], hi: &[f64], radius: f64) -> Vec<f64> {
     let gnorm = norm(&m.g);
+    let n = x.len();
     let mut cauchy = vec![0.0; n];
     if gnorm > 0.0 {
         // Variables at a bound with the gradient pointing out stay there for every t; while
@@ -399,30 +430,7 @@ fn bounded_step(
             t *= 0.5;
         }
     }
-    let mut candidates = vec![newton, cauchy];
-    if let Some(p0) = first {
-        // projected first step, and the first step truncated at the nearest bound
-        candidates.push(
-            (0..n)
-                .map(|i| (x[i] + p0[i]).clamp(lo[i], hi[i]) - x[i])
-                .collect(),
-        );
-        let mut alpha = 1.0f64;
-        for i in 0..n {
-            if p0[i] > 0.0 && x[i] + p0[i] > hi[i] {
-                alpha = alpha.min((hi[i] - x[i]) / p0[i]);
-            } else if p0[i] < 0.0 && x[i] + p0[i] < lo[i] {
-                alpha = alpha.min((lo[i] - x[i]) / p0[i]);
-            }
-        }
-        candidates.push(p0.iter().map(|v| alpha.max(0.0) * v).collect());
-    }
-    candidates
-        .into_iter()
-        .map(|s| (model_change(m, &s), s))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, s)| s)
-        .unwrap_or_else(|| vec![0.0; n])
+    cauchy
 }
 
 /// A factorization of $H + \sigma I$, the low-rank terms by Sherman–Morrison (one) or
