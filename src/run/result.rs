@@ -260,6 +260,7 @@ impl RunResult {
     /// Keep the first `n` levels: every per-level field (rows, states, energy parts,
     /// fitted discretizations, sensitivities, the unfitted levels and the profiles of
     /// dropped levels) cut together, so that they never disagree in length.
+    #[cfg_attr(not(feature = "cli"), allow(dead_code))]
     pub(crate) fn keep_levels(&mut self, n: usize) {
         self.rows.truncate(n);
         self.states.truncate(n);
