@@ -2,8 +2,8 @@
 
 For every scene folder in both A and B, and each of `path.csv` and `profiles.csv`, prints
 the worst difference of the numeric columns, each relative to the largest magnitude of its
-column (timing and iteration columns are not compared: they are reported as totals of
-`newton_iterations`, with the levels where they differ). Exit status 1 when a difference
+column (timing and iteration columns are not compared: they are reported as totals of the
+Newton iterations (column `iterations`), with the levels where they differ). Exit status 1 when a difference
 exceeds TOL or a file or column is missing on one side.
 
     python3 compare.py A B [TOL]
@@ -13,7 +13,8 @@ import math
 import pathlib
 import sys
 
-SKIP = ("solve_ms", "newton_iterations", "corrector_steps", "attempts", "time")
+SKIP = ("solve_ms", "iterations", "corrector_steps", "attempts", "time")
+ITERS = "iterations"  # the Newton iterations of a level in path.csv
 
 
 def table(path):
@@ -54,9 +55,9 @@ def compare(a_path, b_path):
         if d > worst:
             worst, where = d, col
     iters = None
-    if "newton_iterations" in a[0] and "newton_iterations" in b[0]:
-        ia = [int(float(r["newton_iterations"])) for r in a]
-        ib = [int(float(r["newton_iterations"])) for r in b]
+    if ITERS in a[0] and ITERS in b[0]:
+        ia = [int(float(r[ITERS])) for r in a]
+        ib = [int(float(r[ITERS])) for r in b]
         diff = [(i, x, y) for i, (x, y) in enumerate(zip(ia, ib)) if x != y]
         iters = (sum(ia), sum(ib), diff)
     return worst, where, iters
