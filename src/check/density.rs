@@ -5,8 +5,7 @@ use super::judge::{judge, judge_values, Candidate, Tolerance, DEFAULT_STEP, STEP
 use super::report::{Condition, DensityReport};
 use crate::model::energy::{EnergyDensity, Stiffness};
 use crate::model::registry::parametric_gap;
-use nalgebra::{Matrix3, SVector};
-use num_dual::{hessian, Dual2SVec64, HyperHyperDual64};
+use num_dual::HyperHyperDual64;
 
 /// The largest relative gap allowed between [`EnergyDensity::parametric_density`] and
 /// [`EnergyDensity::density`] (written once, they agree to round-off).
@@ -24,23 +23,7 @@ fn parametric_condition(gap: f64) -> Condition {
     }
 }
 
-/// Value, gradient and Hessian of W at Δu from second-order dual numbers.
-pub(crate) fn w_hessian<W: EnergyDensity>(
-    w: &W,
-    k: &Stiffness,
-    du: [f64; 3],
-) -> (f64, [f64; 3], [[f64; 3]; 3]) {
-    let x = SVector::<f64, 3>::from(du);
-    let (v, g, h) = hessian(
-        |y: SVector<Dual2SVec64<3>, 3>| w.density([y[0], y[1], y[2]], k),
-        &x,
-    );
-    (
-        v,
-        [g[0], g[1], g[2]],
-        std::array::from_fn(|a| std::array::from_fn(|b| h[(a, b)])),
-    )
-}
+pub(crate) use crate::model::energy::w_hessian;
 
 /// $\partial^3 W/\partial\Delta u_a\partial\Delta u_b\partial\Delta u_c$ and the value, from
 /// one hyper-hyper-dual evaluation (the number type of [`crate::path::sensitivity`]).
@@ -109,8 +92,7 @@ pub fn density_with<W: EnergyDensity>(
 ) -> DensityReport {
     let mut pts = vec![[0.0; 3]];
     pts.extend(points.iter().filter(|p| p.iter().all(|v| v.is_finite())));
-    let bmax = k.b.iter().fold(0.0f64, |m, b| m.max(b.abs())).max(1e-300);
-    let mut contract = contract_at_zero(w, k, bmax);
+    let mut contract = contract_at_zero(w, k);
 
     // A density that opts in to the sensitivities: its parametric form is W.
     if let Some(gap) = parametric_gap(w, k, &pts) {
@@ -137,50 +119,20 @@ pub fn density_with<W: EnergyDensity>(
     }
 }
 
-/// The contract at 0: W(0) = 0, ∇W(0) = 0 and the Hessian at 0 symmetric and positive
-/// definite, each held to $10^{-12}$ times the largest stiffness `bmax` (or the Hessian's
-/// size).
-fn contract_at_zero<W: EnergyDensity>(w: &W, k: &Stiffness, bmax: f64) -> Vec<Condition> {
-    let (w0, g0, h0) = w_hessian(w, k, [0.0; 3]);
-    let w0_64 = w.density([0.0; 3], k);
-    let mut contract = Vec::new();
-    let lim = 1e-12 * bmax;
-    let v = w0.abs().max(w0_64.abs());
-    contract.push(Condition {
-        what: "W(0) = 0".into(),
-        value: v,
-        limit: lim,
-        holds: v <= lim,
-    });
-    let v = g0.iter().fold(0.0f64, |m, g| m.max(g.abs()));
-    contract.push(Condition {
-        what: "∇W(0) = 0 (largest |∂W/∂Δu_i|)".into(),
-        value: v,
-        limit: lim,
-        holds: v <= lim,
-    });
-    let hmax = h0.iter().flatten().fold(0.0f64, |m, h| m.max(h.abs()));
-    let asym = (0..3)
-        .flat_map(|a| (0..3).map(move |b| (a, b)))
-        .fold(0.0f64, |m, (a, b)| m.max((h0[a][b] - h0[b][a]).abs()));
-    contract.push(Condition {
-        what: "Hessian at 0 symmetric (largest |H_ab − H_ba|)".into(),
-        value: asym,
-        limit: 1e-12 * hmax.max(bmax),
-        holds: asym <= 1e-12 * hmax.max(bmax),
-    });
-    let sym = Matrix3::from_fn(|a, b| 0.5 * (h0[a][b] + h0[b][a]));
-    let eig = sym.symmetric_eigenvalues();
-    let lmin = eig.iter().copied().fold(f64::INFINITY, f64::min);
-    let lmax = eig.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let limit = 1e-12 * lmax.abs().max(bmax);
-    contract.push(Condition {
-        what: "Hessian at 0 positive definite (smallest eigenvalue)".into(),
-        value: lmin,
-        limit,
-        holds: lmin.is_finite() && lmin > limit,
-    });
-    contract
+/// The contract at 0 ([`crate::model::energy::ZeroState::conditions`], the same
+/// conditions a scene is refused on when it is resolved): W(0) = 0, ∇W(0) = 0 and the
+/// Hessian at 0 symmetric and positive definite.
+fn contract_at_zero<W: EnergyDensity>(w: &W, k: &Stiffness) -> Vec<Condition> {
+    crate::model::energy::ZeroState::of(w, k)
+        .conditions()
+        .into_iter()
+        .map(|(what, value, limit, holds)| Condition {
+            what: what.into(),
+            value,
+            limit,
+            holds,
+        })
+        .collect()
 }
 
 /// The parts: one per name, summing to W at every point of `pts`.

@@ -100,10 +100,24 @@ pub fn derivatives_with<W: EnergyDensity>(
         .assemble_parts(state)
         .ok_or_else(|| not_embeddable("the state"))?;
     let (e64, h64) = problem
-        .energy_and_height(state)
+        .objective_and_height(state)
         .ok_or_else(|| not_embeddable("the state"))?;
-    let (me, mh, mge, mgh) =
+    let (mut me, mh, mut mge, mgh) =
         term_magnitudes(problem, state).ok_or_else(|| not_embeddable("the state"))?;
+    // Under a held pressure the solver minimizes E − pV: E, its gradient and Hessian
+    // here are those of E − pV, and the magnitudes count the pressure's terms.
+    if let Some(p) = problem.pressure {
+        let v = problem
+            .volume(state)
+            .ok_or_else(|| not_embeddable("the state"))?;
+        let bare = problem
+            .assemble_parts_at(state, None)
+            .ok_or_else(|| not_embeddable("the state"))?;
+        me += (p * v).abs();
+        for (m, (a, b)) in mge.iter_mut().zip(p0.grad_f.iter().zip(&bare.grad_f)) {
+            *m += (a - b).abs();
+        }
+    }
     let steps: Vec<f64> = STEP_FACTORS.iter().map(|f| f * step).collect();
     let fd = Differences::of(problem, state, &steps);
     fd.require_neighbours(&names)?;
@@ -203,11 +217,11 @@ impl Differences {
             for j in 0..n {
                 xp[j] = state[j] + h;
                 let plus = problem
-                    .energy_and_height(&xp)
+                    .objective_and_height(&xp)
                     .zip(problem.assemble_parts(&xp));
                 xp[j] = state[j] - h;
                 let minus = problem
-                    .energy_and_height(&xp)
+                    .objective_and_height(&xp)
                     .zip(problem.assemble_parts(&xp));
                 xp[j] = state[j];
                 let (Some(((ep, hp), gp)), Some(((em, hm), gm))) = (plus, minus) else {

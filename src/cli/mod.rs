@@ -272,7 +272,7 @@ fn failure_error(f: &crate::run::RunFailure) -> Error {
 /// ([`crate::check::simulation`]); prints the report and returns an error when a check
 /// fails. The scene's density may be one of `registry`'s.
 pub fn check_command(scene: &Scene, registry: &Registry) -> Result<()> {
-    let resolved = scene.resolve_with(registry)?;
+    let resolved = scene.resolve_for_check(registry)?;
     let sim = Simulation::new(&resolved)?;
     println!("scene `{}`: {}", resolved.name(), sim.describe());
     let report = crate::check::simulation(&sim);

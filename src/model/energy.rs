@@ -363,3 +363,118 @@ impl EnergyDensity for Superquadratic {
         ))
     }
 }
+
+/// What a density's contract at $\Delta u = 0$ measures: $|W(0)|$, the largest
+/// $|\partial W/\partial\Delta u_i|$, the Hessian's asymmetry and its extreme eigenvalues
+/// (from second-order dual numbers, in the density's own units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ZeroState {
+    /// $|W(0)|$ (the larger of the dual and the plain `f64` evaluation).
+    pub w0: f64,
+    /// The largest $|\partial W/\partial\Delta u_i|$ at 0.
+    pub grad: f64,
+    /// The largest $|H_{ab} - H_{ba}|$ at 0.
+    pub asym: f64,
+    /// The largest $|H_{ab}|$ at 0.
+    pub hmax: f64,
+    /// The smallest eigenvalue of the symmetric part of the Hessian at 0.
+    pub lmin: f64,
+    /// The largest one.
+    pub lmax: f64,
+    /// The largest $|B_i|$ (the scale of the limits).
+    pub bmax: f64,
+}
+
+/// Value, gradient and Hessian of W at Δu from second-order dual numbers.
+pub(crate) fn w_hessian<W: EnergyDensity>(
+    w: &W,
+    k: &Stiffness,
+    du: [f64; 3],
+) -> (f64, [f64; 3], [[f64; 3]; 3]) {
+    use nalgebra::SVector;
+    use num_dual::{hessian, Dual2SVec64};
+    let x = SVector::<f64, 3>::from(du);
+    let (v, g, h) = hessian(
+        |y: SVector<Dual2SVec64<3>, 3>| w.density([y[0], y[1], y[2]], k),
+        &x,
+    );
+    (
+        v,
+        [g[0], g[1], g[2]],
+        std::array::from_fn(|a| std::array::from_fn(|b| h[(a, b)])),
+    )
+}
+
+impl ZeroState {
+    /// The density `w` at $\Delta u = 0$ with stiffnesses `k`.
+    pub(crate) fn of<W: EnergyDensity>(w: &W, k: &Stiffness) -> Self {
+        let (w0, g0, h0) = w_hessian(w, k, [0.0; 3]);
+        let w0_64 = w.density([0.0; 3], k);
+        let hmax = h0.iter().flatten().fold(0.0f64, |m, h| m.max(h.abs()));
+        let asym = (0..3)
+            .flat_map(|a| (0..3).map(move |b| (a, b)))
+            .fold(0.0f64, |m, (a, b)| m.max((h0[a][b] - h0[b][a]).abs()));
+        let sym = nalgebra::Matrix3::from_fn(|a, b| 0.5 * (h0[a][b] + h0[b][a]));
+        let eig = sym.symmetric_eigenvalues();
+        ZeroState {
+            w0: w0.abs().max(w0_64.abs()),
+            grad: g0.iter().fold(0.0f64, |m, g| m.max(g.abs())),
+            asym,
+            hmax,
+            lmin: eig.iter().copied().fold(f64::INFINITY, f64::min),
+            lmax: eig.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            bmax: k.b.iter().fold(0.0f64, |m, b| m.max(b.abs())).max(1e-300),
+        }
+    }
+
+    /// The four conditions of the contract, each as (what is required, the measured
+    /// value, its limit, whether it holds): W(0) = 0 and ∇W(0) = 0 to $10^{-12}$ times
+    /// the largest stiffness, the Hessian symmetric and positive definite to $10^{-12}$
+    /// times its size.
+    pub(crate) fn conditions(&self) -> [(&'static str, f64, f64, bool); 4] {
+        let lim = 1e-12 * self.bmax;
+        let asym_lim = 1e-12 * self.hmax.max(self.bmax);
+        let pd_lim = 1e-12 * self.lmax.abs().max(self.bmax);
+        [
+            ("W(0) = 0", self.w0, lim, self.w0 <= lim),
+            (
+                "∇W(0) = 0 (largest |∂W/∂Δu_i|)",
+                self.grad,
+                lim,
+                self.grad <= lim,
+            ),
+            (
+                "Hessian at 0 symmetric (largest |H_ab − H_ba|)",
+                self.asym,
+                asym_lim,
+                self.asym <= asym_lim,
+            ),
+            (
+                "Hessian at 0 positive definite (smallest eigenvalue)",
+                self.lmin,
+                pd_lim,
+                self.lmin.is_finite() && self.lmin > pd_lim,
+            ),
+        ]
+    }
+}
+
+/// The density's contract at $\Delta u = 0$ (the unstrained helix is the stress-free
+/// reference: W(0) = 0, ∇W(0) = 0, a positive-definite Hessian), as `braidmesh check`
+/// states it ([`ZeroState::conditions`]): an error naming the first condition that fails,
+/// with its value and limit. Run when a scene is resolved and when a density is handed to
+/// a simulation, so that a density that breaks it is refused before a path is solved.
+pub(crate) fn check_zero_state<W: EnergyDensity>(w: &W, k: &Stiffness) -> crate::error::Result<()> {
+    let z = ZeroState::of(w, k);
+    match z.conditions().into_iter().find(|c| !c.3) {
+        None => Ok(()),
+        Some((what, value, limit, _)) => Err(crate::error::Error::field(
+            "model.energy",
+            format!(
+                "the density `{}` breaks its contract at Δu = 0: {what} fails ({value:e} against the limit {limit:e});                  the unstrained helix must be its stress-free, stable reference (`braidmesh check SCENE` reports \
+                 every condition)",
+                w.name()
+            ),
+        )),
+    }
+}

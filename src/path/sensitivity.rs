@@ -233,6 +233,38 @@ pub(crate) fn tangent_stiffness_at<W: EnergyDensity>(
     Ok(-first_order(p, x, lambda, pressure)?.dlambda)
 }
 
+/// At a vertex, a state where every unknown is held on a bound (a height held at $H_0$
+/// with $\theta_0 = \theta_{max}$ under an external pressure: every θ on θmax), the height
+/// multiplier is not unique: every λ for which each bound still holds (each
+/// $g_i - \lambda a_i$ points out of the box, $g = \nabla(E - pV)$, $a = \nabla h$) is an
+/// equilibrium force. Returns the one the path leaves the vertex with as the compression
+/// starts: the smallest such λ (the largest compressive force $F = -\lambda$, the limit
+/// of the force as $\delta \to 0^+$), where the first bound lets go; `None` at a state
+/// that is not a vertex, or where no bound lets go under compression.
+pub(crate) fn vertex_threshold<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    x: &[f64],
+    lambda: f64,
+    pressure: Option<f64>,
+) -> Option<f64> {
+    let der = p.assemble_parts_at(x, pressure)?;
+    let (lo, hi) = p.bounds();
+    let mut threshold = f64::NEG_INFINITY;
+    for i in 0..x.len() {
+        let (g, a) = (der.grad_f[i], der.grad_c[i]);
+        if !active_set::held(x[i], lo[i], hi[i], g - lambda * a, DEGENERATE_MULTIPLIER) {
+            return None;
+        }
+        // Held on the upper bound while g − λa < 0, on the lower one while g − λa > 0:
+        // the bound with a > 0 (upper) or a < 0 (lower) lets go as λ falls to g/a.
+        let upper = active_set::on_upper(x[i], hi[i]);
+        if a != 0.0 && (upper == (a > 0.0)) {
+            threshold = threshold.max(g / a);
+        }
+    }
+    threshold.is_finite().then_some(threshold)
+}
+
 /// Full first- and second-order sensitivity at an equilibrium `x` with height multiplier
 /// `lambda` (= −F), see the module documentation.
 pub fn tangent<W: EnergyDensity>(p: &BraidProblem<W>, x: &[f64], lambda: f64) -> Result<Tangent> {

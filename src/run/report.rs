@@ -57,8 +57,12 @@ pub struct LevelRow {
     pub iterations: u64,
     /// Wall time of the level's solve, in ms.
     pub solve_ms: f64,
-    /// Exact tangent stiffness dF/dδ, in N/mm (`crate::path::sensitivity`; NaN where the
-    /// tangent is not unique).
+    /// Exact tangent stiffness dF/dδ, in N/mm (`crate::path::sensitivity`). At a state
+    /// with every θ coefficient held on a bound (level 0 under an external pressure when
+    /// θ0 = θmax), where the force is not unique, the force column holds the force the
+    /// path leaves that state with as the compression starts (the limit δ → 0⁺) and this
+    /// one the stiffness there. A level where it is not defined (a singular tangent
+    /// system) is a failed level: the run ends before it.
     #[serde(rename = "stiffness_N_per_mm")]
     pub stiffness_n_per_mm: f64,
     /// Pressure of the level, in kPa (internal positive; 0 without a pressure load).
@@ -138,11 +142,12 @@ pub(crate) fn level_row_and_parts<W: EnergyDensity>(
     let ext = extremes_of(p, &ev);
     let probe = ev.at(probe_v_fraction * h0)[0];
     let mm = sc.length * 1e3;
+    let (force, stiffness) = force_and_stiffness(p, pt);
     let row = LevelRow {
         level: pt.level,
         displacement_mm: pt.displacement * mm,
         height_mm: pt.height * mm,
-        force_n: pt.force * sc.force(),
+        force_n: force * sc.force(),
         energy_j: pt.energy * sc.energy(),
         energy_bend1_j: part(DEFAULT_PARTS[0]),
         energy_bend2_j: part(DEFAULT_PARTS[1]),
@@ -153,13 +158,7 @@ pub(crate) fn level_row_and_parts<W: EnergyDensity>(
         locked_length_mm: ext.locked_length * mm,
         iterations: pt.newton_iterations,
         solve_ms: pt.seconds * 1e3,
-        stiffness_n_per_mm: crate::path::sensitivity::tangent_stiffness_at(
-            p,
-            &pt.x,
-            -pt.force,
-            (pt.pressure != 0.0).then_some(pt.pressure),
-        )
-        .map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
+        stiffness_n_per_mm: stiffness.map_or(f64::NAN, |k| k * sc.force() / sc.length * 1e-3),
         pressure_kpa: pt.pressure * sc.pressure() * 1e-3,
         volume_ml: pt.volume * sc.volume() * 1e6,
         negative_eigenvalues: pt.negative_eigenvalues.map_or(-1, |n| n as i64),
@@ -170,6 +169,54 @@ pub(crate) fn level_row_and_parts<W: EnergyDensity>(
         },
     };
     (row, parts)
+}
+
+impl LevelRow {
+    /// The first column (its `path.csv` name) whose value is not finite, if any.
+    pub fn non_finite_column(&self) -> Option<&'static str> {
+        [
+            ("displacement_mm", self.displacement_mm),
+            ("height_mm", self.height_mm),
+            ("force_N", self.force_n),
+            ("energy_J", self.energy_j),
+            ("energy_bend1_J", self.energy_bend1_j),
+            ("energy_bend2_J", self.energy_bend2_j),
+            ("energy_twist_J", self.energy_twist_j),
+            ("theta_probe_deg", self.theta_probe_deg),
+            ("min_theta_deg", self.min_theta_deg),
+            ("max_abs_phi_deg", self.max_abs_phi_deg),
+            ("locked_length_mm", self.locked_length_mm),
+            ("solve_ms", self.solve_ms),
+            ("stiffness_N_per_mm", self.stiffness_n_per_mm),
+            ("pressure_kPa", self.pressure_kpa),
+            ("volume_ml", self.volume_ml),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(name, _)| name)
+    }
+}
+
+/// The force and tangent stiffness a level reports (scaled): the solver's multiplier and
+/// $dF/d\delta$ there; at a vertex, where every unknown is held on a bound and the force
+/// is not unique, the force the path leaves it with as the compression starts and the
+/// stiffness there ([`crate::path::sensitivity::vertex_threshold`]).
+fn force_and_stiffness<W: EnergyDensity>(
+    p: &BraidProblem<W>,
+    pt: &PathPoint,
+) -> (f64, Option<f64>) {
+    use crate::path::sensitivity::{tangent_stiffness_at, vertex_threshold};
+    let pressure = (pt.pressure != 0.0).then_some(pt.pressure);
+    match tangent_stiffness_at(p, &pt.x, -pt.force, pressure) {
+        Ok(k) => (pt.force, Some(k)),
+        Err(_) => match vertex_threshold(p, &pt.x, -pt.force, pressure) {
+            Some(lambda) => (
+                -lambda,
+                tangent_stiffness_at(p, &pt.x, lambda, pressure).ok(),
+            ),
+            None => (pt.force, None),
+        },
+    }
 }
 
 /// One row of `profiles.csv`: the fields at one height coordinate of one level.

@@ -294,7 +294,34 @@ impl<W: EnergyDensity> Simulation<W> {
         if options.trace {
             runner = runner.trace();
         }
-        let outcome = self.finish_path(runner.run(), &trace);
+        let mut outcome = self.finish_path(runner.run(), &trace);
+        // A level with a value that is not finite is a failed level, here as in the
+        // CLI's writer and in Python: the path ends before it.
+        if let Some((k, column)) = levels
+            .iter()
+            .enumerate()
+            .find_map(|(k, l)| l.row.non_finite_column().map(|c| (k, c)))
+        {
+            let level = levels[k].row.level;
+            for l in &levels[k..] {
+                outcome.unreported.seconds += l.point.seconds;
+                outcome.unreported.newton_iterations += l.row.iterations;
+            }
+            outcome.failure = Some(PathError::new(
+                level,
+                PathErrorKind::NotFinite,
+                format!(
+                    "its result is not finite (`{column}` of path.csv{})",
+                    if column == "stiffness_N_per_mm" {
+                        ": the tangent system is singular there"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+            levels.truncate(k);
+            unfitted.retain(|&l| l < k);
+        }
         let solve_seconds =
             levels.iter().map(|l| l.point.seconds).sum::<f64>() + outcome.unreported.seconds;
         let rows: Vec<LevelRow> = levels.iter().map(|l| l.row.clone()).collect();

@@ -583,6 +583,13 @@ pub const MAX_COEFFICIENTS: usize = 1000;
 /// its corners: a level at n = 400 takes seconds, at n = 1000 minutes).
 pub const MAX_COEFFICIENTS_PERIODIC: usize = 400;
 
+/// The fewest Gauss points per span: two integrate the bending terms of a cubic B-spline
+/// (θ_vv² is quadratic per span) exactly and keep the Hessian's rank; one does neither.
+pub(crate) const MIN_QUADRATURE_POINTS: i64 = 2;
+
+/// The smallest `solver.gradient_tolerance` and `solver.height_tolerance` a scene may give.
+pub(crate) const MIN_TOLERANCE: f64 = 1e-14;
+
 /// The largest `solver.height_tolerance` a scene may give (relative to H0).
 pub(crate) const MAX_HEIGHT_TOLERANCE: f64 = 1e-3;
 

@@ -230,10 +230,18 @@ fn discretization(d: &DiscretizationSpec, ends: Ends) -> Result<()> {
         ));
     }
     let qmax = crate::discretization::quadrature::MAX_POINTS as i64;
-    if !(1..=qmax).contains(&d.quadrature_points) {
+    if !(MIN_QUADRATURE_POINTS..=qmax).contains(&d.quadrature_points) {
         return Err(Error::field(
             "discretization.quadrature_points",
-            format!("must be in 1..={qmax}, got {}", d.quadrature_points),
+            format!(
+                "must be in {MIN_QUADRATURE_POINTS}..={qmax}, got {}{}",
+                d.quadrature_points,
+                if d.quadrature_points == 1 {
+                    " (one Gauss point per span does not integrate θ_v² of a cubic B-spline, a quartic per span:                      the bending energy is underestimated and its Hessian is rank-deficient; on the paper case                      the final force comes out 4.04 N instead of 4.28 N)"
+                } else {
+                    ""
+                }
+            ),
         ));
     }
     Ok(())
@@ -444,10 +452,110 @@ fn output(o: &Output) -> Result<(f64, Vec<f64>)> {
     Ok((p, profiles_at))
 }
 
+/// The largest magnitude a scaled datum may have (a length by R0, a pressure by
+/// N_f B1/R0⁴, a force by N_f B1/R0², a stiffness ratio B_i/B1): beyond it the scaled
+/// problem's terms differ by more than double precision can carry through a Newton step.
+pub(crate) const MAX_SCALED: f64 = 1e8;
+
+/// The scales of the scene and its loads within what double precision resolves: the SI
+/// scales finite and non-zero, H0/R0, B2/B1, B3/B1 and the scaled pressure and final
+/// load at most [`MAX_SCALED`] (and H0/R0, B_i/B1 at least its inverse).
+fn data_limits(
+    radius: f64,
+    height: f64,
+    (stiffness, stiffness_key): ([f64; 3], &str),
+    fibers: i64,
+    pressure: f64,
+    final_load: f64,
+    l: &Loading,
+) -> Result<()> {
+    let sc = crate::units::Scales {
+        length: radius,
+        stiffness: stiffness[0],
+        fibers: fibers as f64,
+    };
+    for (what, v) in [
+        ("energy", sc.energy()),
+        ("force", sc.force()),
+        ("pressure", sc.pressure()),
+    ] {
+        if !(v.is_finite() && v > f64::MIN_POSITIVE * 1e8) {
+            return Err(Error::field(
+                stiffness_key,
+                format!(
+                    "the {what} scale N_f B1 / R0^k = {v:e} (SI) is not a finite, normal number: B1 = {:e} N m²,                      R0 = {radius:e} m and {fibers} fibers are outside what double precision carries",
+                    stiffness[0]
+                ),
+            ));
+        }
+    }
+    let within = |v: f64| v.is_finite() && v.abs() <= MAX_SCALED;
+    let ratio = height / radius;
+    if !(within(ratio) && ratio >= 1.0 / MAX_SCALED) {
+        return Err(Error::field(
+            "mesh.height_mm",
+            format!(
+                "H0 / R0 = {ratio:e} is outside [{:e}, {MAX_SCALED:e}]",
+                1.0 / MAX_SCALED
+            ),
+        ));
+    }
+    for (i, b) in stiffness.iter().enumerate().skip(1) {
+        let r = b / stiffness[0];
+        if !(within(r) && r >= 1.0 / MAX_SCALED) {
+            return Err(Error::field(
+                stiffness_key,
+                format!(
+                    "B{} / B1 = {r:e} is outside [{:e}, {MAX_SCALED:e}]",
+                    i + 1,
+                    1.0 / MAX_SCALED
+                ),
+            ));
+        }
+    }
+    let p = pressure / sc.pressure();
+    if !within(p) {
+        return Err(Error::field(
+            "loading.pressure_kpa",
+            format!(
+                "{:e} kPa is {p:e} in the solver's units (pressure scale N_f B1/R0⁴ = {:e} kPa), beyond {MAX_SCALED:e}",
+                pressure * 1e-3,
+                sc.pressure() * 1e-3
+            ),
+        ));
+    }
+    let (key, scaled) = match l.control {
+        Control::Displacement => ("loading.final_displacement_mm", final_load / sc.length),
+        Control::Force => ("loading.final_force_n", final_load / sc.force()),
+        Control::Pressure => ("loading.final_pressure_kpa", final_load / sc.pressure()),
+        Control::Volume => ("loading.final_volume_change_ml", final_load / sc.volume()),
+    };
+    if !within(scaled) {
+        return Err(Error::field(
+            key,
+            format!("is {scaled:e} in the solver's units, beyond {MAX_SCALED:e}"),
+        ));
+    }
+    Ok(())
+}
+
 /// `[solver]`: the gradient, height and front tolerances.
 fn solver(s: &SolverSpec) -> Result<[f64; 3]> {
     let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
     let htol = positive("solver.height_tolerance", s.height_tolerance)?;
+    for (name, v) in [
+        ("solver.gradient_tolerance", gtol),
+        ("solver.height_tolerance", htol),
+    ] {
+        if v < MIN_TOLERANCE {
+            return Err(Error::field(
+                name,
+                format!(
+                    "must be at least {MIN_TOLERANCE:e}, got {v:e}: below it the round-off of the scaled energy's                      gradient (about 1e-16 times its terms) decides whether a level converges"
+                ),
+            ));
+        }
+    }
     if htol > MAX_HEIGHT_TOLERANCE {
         return Err(Error::field(
             "solver.height_tolerance",
@@ -484,7 +592,21 @@ impl Scene {
 
     /// Check every field and convert to SI units; `[model] energy` may name a density of
     /// `registry` (or a built-in one), built from its `[model.<name>]` table.
+    ///
+    /// A registered density must keep its contract at Δu = 0 (W(0) = 0, ∇W(0) = 0, a
+    /// positive-definite Hessian: the cheap part of `braidmesh check`); one that breaks
+    /// it is refused here, with the condition, its value and its limit.
     pub fn resolve_with(&self, registry: &Registry) -> Result<Resolved> {
+        self.resolve_checked(registry, true)
+    }
+
+    /// [`Scene::resolve_with`] without the density's contract (`braidmesh check`, which
+    /// reports it with the rest).
+    pub(crate) fn resolve_for_check(&self, registry: &Registry) -> Result<Resolved> {
+        self.resolve_checked(registry, false)
+    }
+
+    fn resolve_checked(&self, registry: &Registry, contract: bool) -> Result<Resolved> {
         check_folder_name("name", &self.name)?;
         let m = &self.mesh;
         let MeshSi {
@@ -500,6 +622,12 @@ impl Scene {
         } = fiber(&self.fiber, m.fibers, radius)?;
         let quartic = superquadratic(&self.model)?;
         let custom = self.custom_density(registry)?;
+        if let Some(c) = custom.as_ref().filter(|_| contract) {
+            crate::model::energy::check_zero_state(
+                c,
+                &crate::model::energy::Stiffness { b: stiffness },
+            )?;
+        }
         let d = &self.discretization;
         discretization(d, self.model.ends)?;
         let l = &self.loading;
@@ -509,6 +637,20 @@ impl Scene {
             continuation,
             final_load,
         } = loading(l, m.height_mm)?;
+        let stiffness_key = if self.fiber.bending_stiffness_nm2.is_some() {
+            "fiber.bending_stiffness_nm2"
+        } else {
+            "fiber.young_modulus_gpa"
+        };
+        data_limits(
+            radius,
+            height,
+            (stiffness, stiffness_key),
+            m.fibers,
+            pressure,
+            final_load,
+            l,
+        )?;
         let o = &self.output;
         let (p, profiles_at) = output(o)?;
         let sensitivities = keys::check_keys(

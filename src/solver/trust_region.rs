@@ -120,6 +120,8 @@ pub(crate) struct ProjectedTrustRegion {
     current: Option<Model>,
     pg: f64,
     collapsed: bool,
+    /// Whether this solve has put unknowns on their bounds (`settle`, once per solve).
+    snapped: bool,
     /// Whether `next_iter` returns its key-value pairs (see the module docs); the
     /// drivers of [`crate::solver::augmented_lagrangian`] turn it off when nothing observes.
     pub report: bool,
@@ -135,6 +137,7 @@ impl ProjectedTrustRegion {
             current: None,
             pg: f64::INFINITY,
             collapsed: false,
+            snapped: false,
             report: true,
         }
     }
@@ -146,6 +149,68 @@ impl ProjectedTrustRegion {
     pub(crate) fn projected_gradient(&self) -> f64 {
         self.pg
     }
+
+    /// At a point that passes the convergence test, put on its bound every unknown that
+    /// sits within `tol` of it with the gradient pushing it there ([`snap_to_bounds`]),
+    /// if that does not raise the objective beyond round-off; the projected gradient is
+    /// then that of the snapped point (it may fail the test again: the iterations go on).
+    /// Once per solve: the iterations after it may leave unknowns a round-off short of
+    /// a bound again, and snapping those back and forth would not end.
+    ///
+    /// Without it, unknowns a few `tol` short of a bound pass the test (the projected
+    /// gradient of such an unknown is its distance to the bound, whatever the push) and
+    /// stay there: under an augmented Lagrangian whose constraint can only be met with
+    /// them on the bound (a height held where every θ is on θmax), the outer loop then
+    /// raises the multiplier without the inner solve ever moving, and fails.
+    fn settle<O: BoundedObjective>(
+        &mut self,
+        problem: &mut Problem<O>,
+        x: Vec<f64>,
+        m: Model,
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Result<(Vec<f64>, Model), Error> {
+        if self.pg > self.tol || self.snapped {
+            return Ok((x, m));
+        }
+        let Some(xs) = snap_to_bounds(&x, &m.g, lo, hi, self.tol) else {
+            return Ok((x, m));
+        };
+        let Some(ms) = problem.problem("model", |o| Ok(o.model(&xs)))? else {
+            return Ok((x, m));
+        };
+        if !(ms.f <= m.f + 1e-13 * m.f.abs().max(1.0)) {
+            return Ok((x, m));
+        }
+        self.pg = projected_gradient_norm(&xs, &ms.g, lo, hi);
+        self.snapped = true;
+        Ok((xs, ms))
+    }
+}
+
+/// `x` with every unknown that is off its bound by at most `tol` and pushed towards it
+/// by the gradient ($x_i - g_i$ beyond the bound) put on the bound; `None` if there is no
+/// such unknown.
+pub(crate) fn snap_to_bounds(
+    x: &[f64],
+    g: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    tol: f64,
+) -> Option<Vec<f64>> {
+    let mut y = x.to_vec();
+    let mut moved = false;
+    for i in 0..x.len() {
+        let (gap_lo, gap_hi) = (x[i] - lo[i], hi[i] - x[i]);
+        if gap_lo > 0.0 && gap_lo <= tol && x[i] - g[i] < lo[i] {
+            y[i] = lo[i];
+            moved = true;
+        } else if gap_hi > 0.0 && gap_hi <= tol && x[i] - g[i] > hi[i] {
+            y[i] = hi[i];
+            moved = true;
+        }
+    }
+    moved.then_some(y)
 }
 
 impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
@@ -170,10 +235,12 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
             Ok((l.to_vec(), h.to_vec()))
         })?;
         self.pg = projected_gradient_norm(&x, &m.g, &lo, &hi);
+        self.collapsed = false;
+        self.snapped = false;
+        let (x, m) = self.settle(problem, x, m, &lo, &hi)?;
         let f = m.f;
         self.current = Some(m);
-        self.collapsed = false;
-        Ok((state.cost(f), None))
+        Ok((state.param(x).cost(f), None))
     }
 
     fn next_iter(
@@ -239,6 +306,7 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
                 .problem("model", |o| Ok(o.model(&trial)))?
                 .ok_or_else(|| Error::msg("accepted point outside the domain"))?;
             self.pg = projected_gradient_norm(&trial, &mt.g, &lo, &hi);
+            let (trial, mt) = self.settle(problem, trial, mt, &lo, &hi)?;
             let f = mt.f;
             self.current = Some(mt);
             Ok((state.param(trial).cost(f), kv))
@@ -615,5 +683,18 @@ mod tests {
         let state = TrState::new();
         assert!(StderrTrace.observe_iter(&state, &kv).is_ok());
         assert!(StderrTrace.observe_iter(&state, &KV::new()).is_ok());
+    }
+
+    #[test]
+    fn snap_puts_only_near_and_pushed_unknowns_on_their_bound() {
+        let lo = [0.0; 5];
+        let hi = [1.0; 5];
+        // near the lower bound and pushed down; near it but pushed up; far from it;
+        // near the upper bound and pushed up; already on the upper bound.
+        let x = [5e-10, 5e-10, 0.5, 1.0 - 5e-10, 1.0];
+        let g = [1.0, -1.0, 1.0, -1.0, -1.0];
+        let y = snap_to_bounds(&x, &g, &lo, &hi, 1e-9).unwrap();
+        assert_eq!(y, vec![0.0, 5e-10, 0.5, 1.0, 1.0]);
+        assert!(snap_to_bounds(&x, &g, &lo, &hi, 1e-10).is_none());
     }
 }

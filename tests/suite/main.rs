@@ -14,6 +14,7 @@ mod scratch;
 mod bad_input;
 mod check;
 mod cli;
+mod converge;
 mod curvature;
 mod custom_cli;
 mod derivatives;

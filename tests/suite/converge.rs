@@ -1,0 +1,179 @@
+//! Every load converges, or says exactly why (issue 24): the scenes that failed with the
+//! default `[solver]` settings, each as a fixture, and the data refused at resolve time.
+
+use crate::common::paper_scene;
+use crate::custom_cli_example as custom_cli;
+use braidmesh::cli::main_with_args;
+use braidmesh::{run, Error, Scene, Simulation};
+
+const PAPER_PHIFREE: &str = include_str!("../../paper_cases/paper-phifree-clamped.toml");
+
+/// The paper scene (φ ≡ 0 or φ free) with a held pressure and `levels` levels to `mm`.
+fn pressurized(phi_free: bool, kpa: f64, levels: usize, mm: f64) -> Scene {
+    let text = if phi_free {
+        PAPER_PHIFREE.to_string()
+    } else {
+        crate::common::PAPER.to_string()
+    };
+    let text = text
+        .replace(
+            "levels = 41",
+            &format!("levels = {levels}\npressure_kpa = {kpa}"),
+        )
+        .replace(
+            "final_displacement_mm = 50.0",
+            &format!("final_displacement_mm = {mm}"),
+        );
+    assert!(text.contains("pressure_kpa"), "edit target missing");
+    Scene::from_toml(&text, "test").unwrap()
+}
+
+/// Tondu–Lopez: the axial force of an ideal McKibben muscle held at its length, with
+/// the fiber angle α from the axis, the radius r and the pressure p (tension positive).
+fn tondu_lopez(p_pa: f64, r_m: f64, theta_deg: f64) -> f64 {
+    let alpha = (90.0 - theta_deg).to_radians();
+    std::f64::consts::PI * r_m * r_m * p_pa * (3.0 * alpha.cos().powi(2) - 1.0)
+        / alpha.sin().powi(2)
+}
+
+/// 100 kPa, a typical actuator pressure, failed at level 0 with the default tolerances
+/// ("height constraint violated by −3.1e-9 after all multiplier updates"): every θ sits on
+/// θmax there, and the solver stopped a few 1e-10 short of the bound. Level 0's force is
+/// the ideal muscle's (the fibers' bending adds nothing at the helix).
+#[test]
+fn a_typical_actuator_pressure_runs_from_level_0() {
+    for phi_free in [false, true] {
+        for kpa in [100.0, 3.0, 500.0] {
+            let r = run(&pressurized(phi_free, kpa, 5, 20.0)).unwrap();
+            assert!(
+                r.failure.is_none(),
+                "φ free {phi_free}, {kpa} kPa: {:?}",
+                r.failure
+            );
+            assert_eq!(r.rows.len(), 5);
+            let f0 = -r.rows[0].force_n;
+            let want = tondu_lopez(kpa * 1e3, 4e-3, 71.0);
+            assert!(
+                (f0 - want).abs() <= 1e-6 * want,
+                "{kpa} kPa: F0 = {f0} N, Tondu–Lopez {want} N"
+            );
+            assert!(r.rows.iter().all(|row| row.stiffness_n_per_mm.is_finite()));
+        }
+    }
+}
+
+/// An external pressure (negative `pressure_kpa`) pushes every θ onto θmax at level 0:
+/// the stiffness there was NaN ("results are not finite") and the force any multiplier
+/// that holds the bounds. Level 0 reports the force the path leaves it with (the ideal
+/// muscle's, compressive) and a finite stiffness, which the next levels continue.
+#[test]
+fn an_external_pressure_runs_from_level_0_at_its_threshold_force() {
+    for kpa in [-0.001, -5.0] {
+        let r = run(&pressurized(false, kpa, 21, 5.0)).unwrap();
+        assert!(r.failure.is_none(), "{kpa} kPa: {:?}", r.failure);
+        assert_eq!(r.rows.len(), 21);
+        let f0 = r.rows[0].force_n;
+        let want = -tondu_lopez(kpa * 1e3, 4e-3, 71.0);
+        assert!(
+            (f0 - want).abs() <= 1e-6 * want.abs(),
+            "{kpa} kPa: F0 = {f0} N, Tondu–Lopez {want} N"
+        );
+        let k0 = r.rows[0].stiffness_n_per_mm;
+        assert!(k0.is_finite(), "{kpa} kPa: k0 = {k0}");
+        // The first step's secant lies between the tangents at its ends (to 10 % of
+        // their spread plus 1e-3 N/mm).
+        let secant = (r.rows[1].force_n - f0) / r.rows[1].displacement_mm;
+        let k1 = r.rows[1].stiffness_n_per_mm;
+        let slack = 0.1 * (k0 - k1).abs() + 1e-3;
+        assert!(
+            secant >= k0.min(k1) - slack && secant <= k0.max(k1) + slack,
+            "{kpa} kPa: k0 {k0}, secant {secant}, k1 {k1}"
+        );
+    }
+}
+
+fn refused(scene: &Scene, field: &str, words: &str) {
+    match scene.resolve() {
+        Err(Error::InvalidField { field: f, reason }) => {
+            assert_eq!(f, field, "{reason}");
+            assert!(reason.contains(words), "{field}: {reason}");
+        }
+        other => panic!("{field}: expected a field error, got {other:?}"),
+    }
+}
+
+/// One Gauss point per span gave 4.04 N instead of 4.28 N without a word.
+#[test]
+fn one_quadrature_point_is_refused_with_its_error() {
+    let s = paper_scene(&[("quadrature_points = 3", "quadrature_points = 1")]);
+    refused(&s, "discretization.quadrature_points", "rank-deficient");
+    let s = paper_scene(&[("quadrature_points = 3", "quadrature_points = 2")]);
+    assert!(s.resolve().is_ok());
+}
+
+/// Data beyond what double precision carries are refused at resolve time, naming the
+/// field, instead of "did not converge" with a hint to run `check`.
+#[test]
+fn data_beyond_double_precision_are_refused_at_resolve() {
+    let s = paper_scene(&[("height_mm = 95.0", "height_mm = 1e300")]);
+    refused(&s, "mesh.height_mm", "H0 / R0");
+    let s = paper_scene(&[(
+        "[fiber]\ndiameter_mm = 0.275\nyoung_modulus_gpa = 4.0\npoisson_ratio = 0.43",
+        "[fiber]\nbending_stiffness_nm2 = 1e300\ntorsional_stiffness_nm2 = 1e300",
+    )]);
+    refused(&s, "fiber.bending_stiffness_nm2", "scale");
+    let s = paper_scene(&[("levels = 41", "levels = 41\npressure_kpa = 1e12")]);
+    refused(&s, "loading.pressure_kpa", "solver's units");
+    let s = paper_scene(&[(
+        "[output]",
+        "[solver]\ngradient_tolerance = 1e-20\n\n[output]",
+    )]);
+    refused(&s, "solver.gradient_tolerance", "round-off");
+    let s = paper_scene(&[("[output]", "[solver]\nheight_tolerance = 1e-20\n\n[output]")]);
+    refused(&s, "solver.height_tolerance", "round-off");
+}
+
+/// A registered density whose Hessian at 0 is indefinite (coupling C² > B1 B3) ran to
+/// exit 0 with a negative initial stiffness; only `check` noticed. Resolving refuses it
+/// with the condition `check` names; `check` itself still reports every condition.
+#[test]
+fn a_density_breaking_its_contract_is_refused_before_a_path() {
+    let text = std::fs::read_to_string("paper_cases/custom-coupled.toml")
+        .unwrap()
+        .replace("coupling_nm2 = 3.0e-7", "coupling_nm2 = 3.0e-5");
+    let scene = Scene::from_toml(&text, "test").unwrap();
+    let registry = custom_cli::registry().unwrap();
+    match scene.resolve_with(&registry) {
+        Err(Error::InvalidField { field, reason }) => {
+            assert_eq!(field, "model.energy");
+            assert!(reason.contains("positive definite"), "{reason}");
+        }
+        other => panic!("expected the contract refused, got {other:?}"),
+    }
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("converge-contract");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("scene.toml");
+    std::fs::write(&file, &text).unwrap();
+    let out = main_with_args(
+        custom_cli::registry().unwrap(),
+        ["custom_cli", "check", file.to_str().unwrap()],
+    );
+    assert!(matches!(out, Err(Error::CheckFailed(_))), "{out:?}");
+    // The committed C² < B1 B3 passes.
+    let ok = std::fs::read_to_string("paper_cases/custom-coupled.toml").unwrap();
+    assert!(Scene::from_toml(&ok, "ok")
+        .unwrap()
+        .resolve_with(&registry)
+        .is_ok());
+}
+
+/// `check` under a held pressure compared E with the derivatives of E − pV and failed on
+/// the built-in density; it checks the functional the solver minimizes.
+#[test]
+fn check_passes_the_builtin_density_under_a_held_pressure() {
+    for kpa in [20.0, -5.0] {
+        let s = pressurized(false, kpa, 5, 10.0).resolve().unwrap();
+        let report = braidmesh::check::simulation(&Simulation::new(&s).unwrap());
+        assert!(report.passed(), "{kpa} kPa:\n{report}");
+    }
+}
