@@ -179,7 +179,8 @@ impl ProjectedTrustRegion {
         let Some(ms) = problem.problem("model", |o| Ok(o.model(&xs)))? else {
             return Ok((x, m));
         };
-        if !(ms.f <= m.f + 1e-13 * m.f.abs().max(1.0)) {
+        // (a NaN value is no decrease either)
+        if ms.f.is_nan() || ms.f > m.f + 1e-13 * m.f.abs().max(1.0) {
             return Ok((x, m));
         }
         self.pg = projected_gradient_norm(&xs, &ms.g, lo, hi);
