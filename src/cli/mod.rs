@@ -169,7 +169,7 @@ pub fn run_command(
         dir.display()
     );
     match result.failure {
-        Some(f) => Err(failure_error(&f)),
+        Some(f) => Err(failure_error(&f, resolved.custom_density().is_some())),
         None => Ok(()),
     }
 }
@@ -249,18 +249,27 @@ fn note_profiles_outside(resolved: &Resolved, result: &RunResult) {
     }
 }
 
-/// The error a failed run ends the command with: one line on stderr, with the hint at a
-/// wrong derivative where the solver did not converge, not where the typed cause already
+/// The error a failed run ends the command with: one line on stderr. Where the solver did
+/// not converge it adds a hint: with a user-written density (`user_density`), at a wrong
+/// derivative (`braidmesh check`); with a built-in one, whose derivatives the test suite
+/// checks, at `--trace` and smaller load steps. None where the typed cause already
 /// explains the failure (a load step too large: [`PathErrorKind::SmallerSteps`]; past the
 /// elastic limit the level is unreachable instead).
-fn failure_error(f: &crate::run::RunFailure) -> Error {
+fn failure_error(f: &crate::run::RunFailure, user_density: bool) -> Error {
     match (f.to_error(), &f.cause) {
         (e, Some(PathErrorKind::SmallerSteps { .. })) => e,
-        (Error::NotConverged { level, reason }, _) => Error::NotConverged {
+        (Error::NotConverged { level, reason }, _) if user_density => Error::NotConverged {
             level,
             reason: format!(
                 "{reason} (hint: `braidmesh check SCENE` compares the energy density's exact \
                  derivatives with finite differences; a wrong derivative makes the solver fail like this)"
+            ),
+        },
+        (Error::NotConverged { level, reason }, _) => Error::NotConverged {
+            level,
+            reason: format!(
+                "{reason} (hint: `braidmesh run --trace SCENE` prints every Newton iteration of the level; \
+                 more `loading.levels` make the load steps smaller)"
             ),
         },
         (e, _) => e,
@@ -520,15 +529,22 @@ mod tests {
             },
             "Newton iterations stopped",
         );
-        let hinted = failure_error(&RunFailure::from_path(&solver)).to_string();
+        let hinted = failure_error(&RunFailure::from_path(&solver), true).to_string();
         assert!(hinted.starts_with("level 3 did not converge: Newton iterations stopped (hint: "));
+        assert!(hinted.contains("braidmesh check"), "{hinted}");
+        // A built-in density: no word of a wrong derivative.
+        let builtin = failure_error(&RunFailure::from_path(&solver), false).to_string();
+        assert!(
+            builtin.contains("--trace") && !builtin.contains("braidmesh check"),
+            "{builtin}"
+        );
         // The same words with the cause "smaller steps" (or none known to be it) differ.
         let smaller = PathError::new(
             3,
             PathErrorKind::SmallerSteps { reached: 0.5 },
             "Newton iterations stopped; in smaller steps it converges",
         );
-        let plain = failure_error(&RunFailure::from_path(&smaller)).to_string();
+        let plain = failure_error(&RunFailure::from_path(&smaller), true).to_string();
         assert_eq!(
             plain,
             "level 3 did not converge: Newton iterations stopped; in smaller steps it converges"
@@ -538,7 +554,7 @@ mod tests {
             PathErrorKind::PastElasticLimit { limit: 0.1 },
             "unreachable: past the elastic limit",
         );
-        let e = failure_error(&RunFailure::from_path(&unreachable));
+        let e = failure_error(&RunFailure::from_path(&unreachable), true);
         assert!(matches!(e, Error::Unreachable { level: 2, .. }), "{e}");
         assert!(!e.to_string().contains("hint"));
     }

@@ -471,7 +471,8 @@ pub(crate) fn check_zero_state<W: EnergyDensity>(w: &W, k: &Stiffness) -> crate:
         Some((what, value, limit, _)) => Err(crate::error::Error::field(
             "model.energy",
             format!(
-                "the density `{}` breaks its contract at Δu = 0: {what} fails ({value:e} against the limit {limit:e});                  the unstrained helix must be its stress-free, stable reference (`braidmesh check SCENE` reports \
+                "the density `{}` breaks its contract at Δu = 0: {what} fails ({value:e} against the limit {limit:e}); \
+                 the unstrained helix must be its stress-free, stable reference (`braidmesh check SCENE` reports \
                  every condition)",
                 w.name()
             ),

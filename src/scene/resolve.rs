@@ -539,6 +539,46 @@ fn data_limits(
     Ok(())
 }
 
+/// Under volume control, the target volume $V_0 + \Delta V$ strictly inside the volumes
+/// the fibers can enclose: with $r = R_0\cos\theta/\cos\theta_0$ and
+/// $z_{,v} = \sin\theta/\sin\theta_0$, $V = \pi R_0^2\int_0^{H_0} f(\theta)\,dv / f(\theta_0)$
+/// with $f = \cos^2\theta\sin\theta$, so every state's volume lies between $V_0$ times
+/// the least and the largest $f/f(\theta_0)$ over $[\theta_{min}, \theta_{max}]$ (the largest
+/// at the magic angle $\arctan(1/\sqrt2) = 35.26°$ where it is inside). `angles` are
+/// θ0, θmin, θmax in degrees; `dv` in m³.
+fn volume_reachable(radius: f64, height: f64, angles: [f64; 3], dv: f64) -> Result<()> {
+    let f = |deg: f64| {
+        let t = deg.to_radians();
+        t.cos().powi(2) * t.sin()
+    };
+    let [t0, tmin, tmax] = angles;
+    let magic = (1.0 / 2f64.sqrt()).atan().to_degrees();
+    let mut values = vec![f(tmin), f(tmax)];
+    if tmin < magic && magic < tmax {
+        values.push(f(magic));
+    }
+    let v0 = std::f64::consts::PI * radius * radius * height;
+    let lo = v0 * values.iter().copied().fold(f64::INFINITY, f64::min) / f(t0);
+    let hi = v0 * values.iter().copied().fold(f64::NEG_INFINITY, f64::max) / f(t0);
+    let target = v0 + dv;
+    if !(target > lo && target < hi) {
+        return Err(Error::field(
+            "loading.final_volume_change_ml",
+            format!(
+                "{} ml takes the volume from {:.6} ml to {:.6} ml, outside the {:.6} .. {:.6} ml the fibers can \
+                 enclose with θ in [θmin, θmax] (the volume of a state lies between V0 times the least and the \
+                 largest cos²θ sinθ / cos²θ0 sinθ0 there)",
+                dv * 1e6,
+                v0 * 1e6,
+                target * 1e6,
+                lo * 1e6,
+                hi * 1e6
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// `[solver]`: the gradient, height and front tolerances.
 fn solver(s: &SolverSpec) -> Result<[f64; 3]> {
     let gtol = positive("solver.gradient_tolerance", s.gradient_tolerance)?;
@@ -651,6 +691,9 @@ impl Scene {
             final_load,
             l,
         )?;
+        if l.control == Control::Volume {
+            volume_reachable(radius, height, [t0, tmin, tmax], final_load)?;
+        }
         let o = &self.output;
         let (p, profiles_at) = output(o)?;
         let sensitivities = keys::check_keys(

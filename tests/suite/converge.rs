@@ -177,3 +177,29 @@ fn check_passes_the_builtin_density_under_a_held_pressure() {
         assert!(report.passed(), "{kpa} kPa:\n{report}");
     }
 }
+
+/// A volume the fibers cannot enclose (−10 ml from 4.8 ml) said "did not converge" and
+/// pointed at `check`; it is refused at resolve time with the reachable range.
+#[test]
+fn an_impossible_volume_is_refused_with_the_reachable_range() {
+    let volume = |ml: f64| {
+        paper_scene(&[
+            ("control = \"displacement\"", "control = \"volume\""),
+            (
+                "final_displacement_mm = 50.0",
+                &format!("final_volume_change_ml = {ml}"),
+            ),
+        ])
+    };
+    refused(
+        &volume(-10.0),
+        "loading.final_volume_change_ml",
+        "can enclose",
+    );
+    refused(
+        &volume(100.0),
+        "loading.final_volume_change_ml",
+        "can enclose",
+    );
+    assert!(volume(0.5).resolve().is_ok());
+}
