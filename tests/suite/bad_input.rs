@@ -242,12 +242,12 @@ bad!(
 bad!(
     quadrature_zero,
     [("discretization.quadrature_points", "0")],
-    ["discretization.quadrature_points", "1..=16"]
+    ["discretization.quadrature_points", "2..=16"]
 );
 bad!(
     quadrature_too_many,
     [("discretization.quadrature_points", "17")],
-    ["discretization.quadrature_points", "1..=16"]
+    ["discretization.quadrature_points", "2..=16"]
 );
 // NaN and infinite values
 bad!(

@@ -209,7 +209,7 @@ proptest! {
 /// regressions file replays the raw proptest seeds). So far 1500 fuzz cases found none
 /// (docs/testing.md), so the corpus holds boundary scenes chosen by hand: θ0 near 90°,
 /// the fewest fibers and coefficients, a snap under force control, an extension with
-/// θmax = θ0 (unreachable at level 1), a quartic W with periodic ends, one Gauss point.
+/// θmax = θ0 (unreachable at level 1), a quartic W with periodic ends, two Gauss points (the fewest allowed).
 #[test]
 fn replay_pipeline_cases() {
     let cases = [
@@ -252,7 +252,7 @@ fn replay_pipeline_cases() {
             (45.0, 30.0, 45.0),
             (4.0, 20.0, 36),
             ("zero", "pinned", None),
-            (4, 1),
+            (4, 2),
             (false, 2.0, 3),
         ),
     ];
