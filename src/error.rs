@@ -13,6 +13,14 @@ pub enum Error {
         /// What is wrong with its value.
         reason: String,
     },
+    /// A command-line option has a value that cannot be used (e.g. `--out /`).
+    #[error("option `{option}`: {reason}")]
+    InvalidOption {
+        /// The option as typed, e.g. `--out`.
+        option: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
     /// The scene file could not be parsed (syntax, wrong type, unknown key).
     #[error("scene {path}: {message}")]
     SceneParse {
@@ -97,6 +105,13 @@ impl Error {
     pub fn field(field: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidField {
             field: field.into(),
+            reason: reason.into(),
+        }
+    }
+    /// Shorthand for [`Error::InvalidOption`].
+    pub fn option(option: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidOption {
+            option: option.into(),
             reason: reason.into(),
         }
     }

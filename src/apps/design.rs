@@ -144,9 +144,12 @@ pub struct Parameter {
     pub min: f64,
     /// Upper bound, in the scene file's units.
     pub max: f64,
-    /// Starting value, between `min` and `max`: `start` if given, else the base scene's
-    /// value, else the midpoint.
+    /// Starting value, between `min` and `max`: `start` if given (an error outside the
+    /// bounds), else the base scene's value (clamped into the bounds), else the midpoint.
     pub start: f64,
+    /// Whether the key takes integers (e.g. `mesh.fibers`): its trial values are rounded,
+    /// and recorded as used.
+    pub integer: bool,
 }
 
 /// One evaluated design.
@@ -162,6 +165,24 @@ pub struct Evaluation {
     pub metrics: Option<PlateauMetrics>,
     /// Why the path stopped early or the scene was invalid; empty otherwise.
     pub message: String,
+}
+
+/// Whether the scene key `key` takes integers: its value in `base` is one, or (absent
+/// there) a scene refuses a real number for it and takes an integer.
+fn takes_integers(base: &toml::Table, key: &Param) -> bool {
+    match key.get(base) {
+        Some(v) => matches!(v, toml::Value::Integer(_)),
+        None => {
+            let parses = |v: toml::Value| {
+                let mut t = base.clone();
+                key.set(&mut t, v).is_ok()
+                    && toml::to_string(&t)
+                        .ok()
+                        .is_some_and(|text| Scene::from_toml(&text, "probe").is_ok())
+            };
+            !parses(toml::Value::Float(1.5)) && parses(toml::Value::Integer(1))
+        }
+    }
 }
 
 /// A loaded design problem.
@@ -226,16 +247,39 @@ impl Design {
                     format!("needs finite min < max, got {min}, {max}"),
                 ));
             }
+            let integer = takes_integers(&base, &key);
+            if let Some(st) = num("start") {
+                if !(st >= min && st <= max) {
+                    return Err(Error::field(
+                        format!("{field}.start"),
+                        format!("{st} is outside the bounds [{min}, {max}]"),
+                    ));
+                }
+            }
             let start = num("start")
                 .or_else(|| key.get(&base).and_then(toml_number))
                 .unwrap_or(0.5 * (min + max))
                 .clamp(min, max);
+            let start = if integer { start.round() } else { start };
+            if integer && min.ceil() > max.floor() {
+                return Err(Error::field(
+                    &field,
+                    format!("takes integers, and there is none in [{min}, {max}]"),
+                ));
+            }
             parameters.push(Parameter {
                 key,
                 min,
                 max,
                 start,
+                integer,
             });
+        }
+        if spec.search.max_evaluations == 0 {
+            return Err(Error::field(
+                "search.max_evaluations",
+                "must be at least 1 (the number of designs evaluated)",
+            ));
         }
         if spec.search.method == Method::Gradient {
             // A registered density's own parameters (`model.<name>.<key>`) are checked by
@@ -270,12 +314,20 @@ impl Design {
         Ok(d)
     }
 
-    /// The scene with parameter values `values`.
+    /// The values as a scene uses them: those of integer keys rounded.
+    pub fn as_used(&self, values: &[f64]) -> Vec<f64> {
+        self.parameters
+            .iter()
+            .zip(values)
+            .map(|(p, &v)| if p.integer { v.round() } else { v })
+            .collect()
+    }
+
+    /// The scene with parameter values `values` (those of integer keys rounded).
     pub fn scene(&self, values: &[f64]) -> Result<Scene> {
         let mut t = self.base.clone();
         for (p, v) in self.parameters.iter().zip(values) {
-            let is_int = matches!(p.key.get(&self.base), Some(toml::Value::Integer(_)));
-            let val = if is_int {
+            let val = if p.integer {
                 toml::Value::Integer(v.round() as i64)
             } else {
                 toml::Value::Float(*v)
@@ -308,6 +360,7 @@ impl Design {
     /// [`Design::evaluate`] and, under `method = "gradient"` for a complete path with a
     /// plateau, the Jacobian $(d\bar F/dp_j, dw/dp_j)$ per parameter (scene units).
     pub fn evaluate_with_jacobian(&self, values: &[f64]) -> (Evaluation, Option<Vec<[f64; 2]>>) {
+        let values = &self.as_used(values);
         let fraction = self.spec.metrics.plateau_fraction;
         let mut jacobian = None;
         type Outcome = (PlateauMetrics, Option<String>, Option<Vec<[f64; 2]>>);
@@ -693,7 +746,14 @@ impl DesignSummary {
                 .parameters
                 .iter()
                 .zip(&best.values)
-                .map(|(p, v)| (p.key.to_string(), toml::Value::Float(*v)))
+                .map(|(p, v)| {
+                    let v = if p.integer {
+                        toml::Value::Integer(v.round() as i64)
+                    } else {
+                        toml::Value::Float(*v)
+                    };
+                    (p.key.to_string(), v)
+                })
                 .collect(),
         }
     }

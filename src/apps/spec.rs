@@ -38,7 +38,7 @@ pub(crate) fn set_key(table: &mut toml::Table, key: &Param, value: toml::Value) 
 
 /// Parse a TOML file into `T`; errors name the file.
 pub(crate) fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(T, String)> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::scene::read_input(path)?;
     let value = toml::from_str(&text).map_err(|e| Error::SceneParse {
         path: path.display().to_string(),
         message: e.message().to_string(),

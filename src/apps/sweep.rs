@@ -24,6 +24,7 @@
 use super::spec::{load_base, plateau_of, read_toml, set_key, toml_number, MetricsSpec};
 use crate::error::{Error, Result};
 use crate::model::registry::Registry;
+use crate::output::run_folder::{lock, write_file, FolderLock};
 use crate::output::{csv_header, csv_row};
 use crate::run::metrics::{MetricColumns, PlateauMetrics, METRIC_COLUMNS};
 use crate::scene::Param;
@@ -485,7 +486,7 @@ struct Rows {
 }
 
 /// The complete rows of a result file (written under `header`).
-fn read_rows(path: &Path, header: &str) -> Result<Rows> {
+fn read_rows(path: &Path, header: &str, hint: &str) -> Result<Rows> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Rows::default()),
@@ -505,7 +506,7 @@ fn read_rows(path: &Path, header: &str) -> Result<Rows> {
             })
         }
         Some(h) => {
-            let hint = if h.split(',').any(|c| c == HASH_COLUMN) {
+            let why = if h.split(',').any(|c| c == HASH_COLUMN) {
                 "header differs: another grid"
             } else {
                 "written by an earlier braidmesh, without the scene_hash column"
@@ -513,7 +514,7 @@ fn read_rows(path: &Path, header: &str) -> Result<Rows> {
             return Err(Error::field(
                 "sweep",
                 format!(
-                    "{} was written by a different sweep ({hint}); start over with --force or use another --out",
+                    "{} was written by a different sweep ({why}); {hint}",
                     path.display()
                 ),
             ));
@@ -541,9 +542,56 @@ fn read_rows(path: &Path, header: &str) -> Result<Rows> {
     })
 }
 
+/// What to do about a shard file that cannot be resumed or merged: start the shard over.
+fn rerun_hint(shard: Shard) -> String {
+    let flag = if shard.n == 1 {
+        String::new()
+    } else {
+        format!(" --shard {}/{}", shard.k, shard.n)
+    };
+    format!("start it over with `sweep{flag} --force` or use another --out")
+}
+
+/// The shard of a shard file's name `points.shard-K-of-N.csv`, if it is one.
+fn shard_of(name: &str) -> Option<Shard> {
+    let rest = name.strip_prefix("points.shard-")?.strip_suffix(".csv")?;
+    let (k, n) = rest.split_once("-of-")?;
+    Some(Shard {
+        k: k.parse().ok()?,
+        n: n.parse().ok()?,
+    })
+    .filter(|s| s.k >= 1 && s.k <= s.n)
+}
+
+/// Refuse a result file that has two rows of one point (a file edited or concatenated by
+/// hand): which one counts is not known.
+fn duplicates(file: &Path, rows: &[(usize, String, String)]) -> Result<()> {
+    let mut seen: std::collections::BTreeMap<usize, usize> = Default::default();
+    for (k, (i, _, _)) in rows.iter().enumerate() {
+        if let Some(first) = seen.insert(*i, k) {
+            return Err(Error::field(
+                "sweep",
+                format!(
+                    "{} has two rows of point {i} (data rows {} and {}): remove one by hand, or start that shard over with --force",
+                    file.display(),
+                    first + 1,
+                    k + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The rows of `rows` whose point now computes something else (another scene or metric
 /// settings): an error listing them, or `Ok`.
-fn check_hashes(sweep: &Sweep, file: &Path, rows: &[(usize, String, String)]) -> Result<()> {
+fn check_hashes(
+    sweep: &Sweep,
+    file: &Path,
+    rows: &[(usize, String, String)],
+    hint: &str,
+) -> Result<()> {
+    duplicates(file, rows)?;
     let stale: Vec<usize> = rows
         .iter()
         .filter(|(i, _, h)| *i >= sweep.len() || sweep.point_hash(*i) != *h)
@@ -557,7 +605,7 @@ fn check_hashes(sweep: &Sweep, file: &Path, rows: &[(usize, String, String)]) ->
         "sweep",
         format!(
             "{} of the {} rows of {} were computed by a different sweep or base scene: their points' scenes or metric \
-             settings have changed since (points {}{}); start over with --force or use another --out",
+             settings have changed since (points {}{}); {hint}",
             stale.len(),
             rows.len(),
             file.display(),
@@ -581,20 +629,44 @@ pub fn run(
     jobs: usize,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SweepReport> {
+    run_with(sweep, dir, shard, jobs, false, progress)
+}
+
+/// [`run`]; `force`: start the shard over (`--force`): its own result file is removed,
+/// under that file's lock, and nothing else (other shards' files, a user's files, a
+/// merged `points.csv` of another shard count) is touched.
+pub(crate) fn run_with(
+    sweep: &Sweep,
+    dir: &Path,
+    shard: Shard,
+    jobs: usize,
+    force: bool,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<SweepReport> {
     if jobs > MAX_JOBS {
-        return Err(Error::field(
+        return Err(Error::option(
             "--jobs",
             format!("must be at most {MAX_JOBS} worker threads (0 = all cores), got {jobs}"),
         ));
     }
+    // The folder's lock, shared with the other shards (a `run` into the folder is
+    // refused), then the shard file's own.
+    let _folder = FolderLock::take_shared(dir)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let file = dir.join(shard.file_name());
-    let _lock =
-        crate::output::run_folder::lock(&dir.join(format!(".{}.lock", shard.file_name())), &file)?;
-    crate::output::run_folder::write_file(dir, "sweep.toml", &sweep.text)?;
+    let _lock = lock(&dir.join(format!(".{}.lock", shard.file_name())), &file)?;
+    if force {
+        match std::fs::remove_file(&file) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(Error::io(&file, e)),
+        }
+    }
+    write_file(dir, "sweep.toml", &sweep.text)?;
     let header = sweep.header();
-    let old = read_rows(&file, &header)?;
-    check_hashes(sweep, &file, &old.rows)?;
+    let hint = rerun_hint(shard);
+    let old = read_rows(&file, &header, &hint)?;
+    check_hashes(sweep, &file, &old.rows, &hint)?;
     let done: BTreeSet<usize> = old.rows.iter().map(|r| r.0).collect();
     let mut f = std::fs::OpenOptions::new()
         .create(true)
@@ -633,7 +705,7 @@ pub fn run(
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(jobs)
             .build()
-            .map_err(|e| Error::field("--jobs", e.to_string()))?;
+            .map_err(|e| Error::option("--jobs", e.to_string()))?;
         pool.install(|| {
             use rayon::prelude::*;
             todo.par_iter().for_each(|&i| work(i));
@@ -649,7 +721,7 @@ pub fn run(
         return Err(e);
     }
     drop(out);
-    let now = read_rows(&file, &header)?;
+    let now = read_rows(&file, &header, &hint)?;
     let count = |s: &str| now.rows.iter().filter(|r| r.1 == s).count();
     Ok(SweepReport {
         file,
@@ -686,25 +758,50 @@ pub fn merge(sweep: &Sweep, dir: &Path) -> Result<PathBuf> {
 /// files are never removed, and their rows must carry the points' current scene hashes.
 pub(crate) fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<PathBuf> {
     let header = sweep.header();
-    let mut rows: std::collections::BTreeMap<usize, String> = Default::default();
+    let _folder = FolderLock::take_shared(dir)?;
+    let merged = dir.join("points.csv");
+    // The lock of points.csv: an unsharded run writing it (or another merge) is waited for.
+    let _lock = lock(&dir.join(".points.csv.lock"), &merged)?;
+    // Each row's line and the shard file it came from.
+    let mut rows: std::collections::BTreeMap<usize, (String, String)> = Default::default();
     let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
-    for e in rd.flatten() {
-        let name = e.file_name().to_string_lossy().to_string();
-        if !(name.starts_with("points.shard-") && name.ends_with(".csv")) {
-            continue;
-        }
-        check_hashes(sweep, &e.path(), &read_rows(&e.path(), &header)?.rows)?;
-        let text = std::fs::read_to_string(e.path()).map_err(|er| Error::io(e.path(), er))?;
+    let mut files: Vec<(String, PathBuf)> = rd
+        .flatten()
+        .map(|e| (e.file_name().to_string_lossy().to_string(), e.path()))
+        .filter(|(n, _)| n.starts_with("points.shard-") && n.ends_with(".csv"))
+        .collect();
+    files.sort();
+    for (name, path) in files {
+        let hint = match shard_of(&name) {
+            Some(s) => format!(
+                "rerun that shard with `sweep --shard {}/{} --force`, then merge again",
+                s.k, s.n
+            ),
+            None => "move that file out of the folder, then merge again".into(),
+        };
+        // A shard still running holds its file's lock: refused, not merged half-done.
+        let _shard_lock = lock(&dir.join(format!(".{name}.lock")), &path)?;
+        let parsed = read_rows(&path, &header, &hint)?;
+        check_hashes(sweep, &path, &parsed.rows, &hint)?;
+        let text = std::fs::read_to_string(&path).map_err(|er| Error::io(&path, er))?;
         let mut lines = text.lines();
         if lines.next() != Some(header.as_str()) {
             return Err(Error::field(
                 "sweep",
-                format!("{name} was written by a different sweep"),
+                format!("{name} was written by a different sweep; {hint}"),
             ));
         }
         for l in lines {
             if let Some(i) = l.split(',').next().and_then(|i| i.parse::<usize>().ok()) {
-                rows.insert(i, l.to_string());
+                if let Some((_, other)) = rows.get(&i) {
+                    return Err(Error::field(
+                        "sweep",
+                        format!(
+                            "point {i} has a row in both {other} and {name} (shard files of different shard counts?): move the files of the other count out of the folder, then merge again"
+                        ),
+                    ));
+                }
+                rows.insert(i, (l.to_string(), name.clone()));
             }
         }
     }
@@ -723,7 +820,7 @@ pub(crate) fn merge_with(sweep: &Sweep, dir: &Path, replace: bool) -> Result<Pat
     }
     let mut text = header;
     text.push('\n');
-    for r in rows.values() {
+    for (r, _) in rows.values() {
         text.push_str(r);
         text.push('\n');
     }

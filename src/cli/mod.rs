@@ -11,8 +11,8 @@ use crate::apps::study::{loglog_slope, Study};
 use crate::apps::sweep::{Progress, Shard, Sweep};
 use crate::error::{Error, Result};
 use crate::model::registry::Registry;
-use crate::output::run_folder::RunFolder;
-use crate::output::{prepare_dir, toml_text, write_atomic, Overwrite, RunMeta};
+use crate::output::run_folder::{FolderLock, RunFolder};
+use crate::output::{toml_text, Overwrite, RunMeta};
 use crate::path::runner::PathErrorKind;
 use crate::run::report::LevelRow;
 use crate::run::{Reach, RunOptions, RunResult, Simulation};
@@ -63,11 +63,7 @@ pub fn run_command(
     out: Option<PathBuf>,
     flags: RunFlags,
 ) -> Result<()> {
-    let RunFlags {
-        force,
-        reach,
-        trace,
-    } = flags;
+    let force = flags.force;
     let resolved = scene.resolve_with(registry)?;
     let policy = if force {
         Overwrite::Force
@@ -77,8 +73,33 @@ pub fn run_command(
         Overwrite::OwnOutput
     };
     let dir = output_dir(&resolved, out)?;
-    let sim = Simulation::new(&resolved)?;
-    let mut folder = RunFolder::open(&dir, policy)?;
+    let lock = FolderLock::take(&dir)?;
+    run_locked(scene, &resolved, &dir, lock, policy, flags, &[])
+}
+
+/// [`run_command`] into `dir`, whose lock `lock` the caller holds, with `policy`; the
+/// files `extra` (name, contents) are written into the folder with the run's, as the
+/// command's own.
+fn run_locked(
+    scene: &Scene,
+    resolved: &Resolved,
+    dir: &Path,
+    lock: FolderLock,
+    policy: Overwrite,
+    flags: RunFlags,
+    extra: &[(&str, String)],
+) -> Result<()> {
+    let RunFlags { reach, trace, .. } = flags;
+    let sim = Simulation::new(resolved)?;
+    let names: Vec<&str> = extra.iter().map(|(n, _)| *n).collect();
+    let mut folder = RunFolder::open_locked(lock, policy, &names)?;
+    if folder.carried_back() > 0 {
+        say!(
+            "{} of your files that an interrupted run had moved are back in {}",
+            folder.carried_back(),
+            dir.display()
+        );
+    }
     if let Some(i) = folder.interrupted() {
         say!(
             "an interrupted run into {} had solved {} levels: kept in {}",
@@ -86,6 +107,12 @@ pub fn run_command(
             i.levels_solved,
             i.folder.display()
         );
+    }
+    for (name, text) in extra {
+        if let Err(e) = folder.write_extra(name, text) {
+            say!("{}", folder.abandon(&e));
+            return Err(e);
+        }
     }
     let mut meta = RunMeta {
         braidmesh_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -101,8 +128,16 @@ pub fn run_command(
         failure_level: None,
         reach: None,
     };
-    folder.begin(&scene.with_defaults_of(&resolved), meta.clone())?;
+    if let Err(e) = folder.begin(&scene.with_defaults_of(resolved), meta.clone()) {
+        say!("{}", folder.abandon(&e));
+        return Err(e);
+    }
     say!("scene `{}`: {}", resolved.name(), sim.describe());
+    if reach {
+        say!(
+            "searching the reachable height range first (--reach; at large n this takes a while)…"
+        );
+    }
     print_header();
     let options = RunOptions {
         reach: if reach {
@@ -131,15 +166,12 @@ pub fn run_command(
     let written = folder.levels_written();
     if let Some(e) = folder.take_error() {
         if matches!(e, Error::Io { .. }) {
-            say!(
-                "the {written} levels written so far are in {}",
-                folder.working().display()
-            );
+            say!("{}", folder.abandon(&e));
             return Err(e);
         }
-        end_at_unwritable(&mut result, &resolved, written, &e);
+        end_at_unwritable(&mut result, resolved, written, &e);
     }
-    note_profiles_outside(&resolved, &result);
+    note_profiles_outside(resolved, &result);
     if let Some(r) = &result.reach {
         say!("{}", r.describe());
     }
@@ -150,14 +182,16 @@ pub fn run_command(
         say!("replacing the earlier output in {}", dir.display());
     }
     meta = RunMeta::of(&result);
-    let work = folder.working().to_path_buf();
-    if let Err(e) = folder.finish(&result, meta) {
-        say!(
-            "{} is unchanged; the {written} levels solved are in {}",
-            dir.display(),
-            work.display()
-        );
-        return Err(e);
+    match folder.finish(&result, meta) {
+        Ok(notes) => {
+            for n in notes {
+                say!("note: {n}");
+            }
+        }
+        Err(u) => {
+            say!("{}", u.state);
+            return Err(u.error);
+        }
     }
     say!(
         "{} levels in {:.1} ms ({:.1} ms solving; {} Newton iterations, {:.2} per level); results in {}",
@@ -307,16 +341,8 @@ pub fn sweep_command(
         say!("merged {} points into {}", sweep.len(), p.display());
         return Ok(());
     }
-    if force {
-        if let Ok(rd) = std::fs::read_dir(&dir) {
-            for e in rd.flatten() {
-                let n = e.file_name().to_string_lossy().to_string();
-                if n == "sweep.toml" || (n.starts_with("points") && n.ends_with(".csv")) {
-                    std::fs::remove_file(e.path()).map_err(|er| Error::io(e.path(), er))?;
-                }
-            }
-        }
-    }
+    // --force starts this shard over: only its own file is removed, under its lock
+    // (`crate::apps::sweep::run_with`); other shards' files and the user's are kept.
     let shard = shard.unwrap_or(Shard::ALL);
     let axes: Vec<String> = sweep
         .axes
@@ -340,7 +366,7 @@ pub fn sweep_command(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let t0 = Instant::now();
-    let report = crate::apps::sweep::run(&sweep, &dir, shard, jobs, &|p| match p {
+    let report = crate::apps::sweep::run_with(&sweep, &dir, shard, jobs, force, &|p| match p {
         Progress::Start { todo } => bar.set_length(todo),
         Progress::Done => bar.inc(1),
     })?;
@@ -367,6 +393,9 @@ pub fn sweep_command(
     Ok(())
 }
 
+/// The files `braidmesh design` writes beside a run's.
+const DESIGN_FILES: [&str; 2] = ["evaluations.csv", "design.toml"];
+
 /// `braidmesh design`: the plateau design search, then the best design's full run; its
 /// scenes are resolved with `registry`.
 pub fn design_command(
@@ -378,14 +407,15 @@ pub fn design_command(
     let design = Design::from_file_with(file, registry.clone())?;
     crate::scene::check_folder_name("name", &design.spec.name)?;
     let dir = out.unwrap_or_else(|| Path::new("results/designs").join(&design.spec.name));
-    prepare_dir(
-        &dir,
-        if force {
-            Overwrite::Force
-        } else {
-            Overwrite::Never
-        },
-    )?;
+    // The folder's lock for the whole command: a second design (or run) into it is
+    // refused before its search, not mixed into this one's files.
+    let lock = FolderLock::take(&dir)?;
+    let policy = if force {
+        Overwrite::Force
+    } else {
+        Overwrite::Never
+    };
+    lock.check(policy, &DESIGN_FILES)?;
     let t = design.spec.target;
     let vary: Vec<String> = design
         .parameters
@@ -409,7 +439,11 @@ pub fn design_command(
         best.misfit
     );
     for (p, v) in design.parameters.iter().zip(&best.values) {
-        println!("  {} = {:.6}", p.key, v);
+        if p.integer {
+            println!("  {} = {}", p.key, v.round());
+        } else {
+            println!("  {} = {:.6}", p.key, v);
+        }
     }
     if let Some(m) = &best.metrics {
         println!(
@@ -421,23 +455,26 @@ pub fn design_command(
             t.plateau_width_mm
         );
     }
-    // The search's own results first: they are kept even if the best path fails below.
-    write_atomic(&dir, "evaluations.csv", &log_csv(&design)?)?;
-    write_atomic(
-        &dir,
-        "design.toml",
-        &toml_text(&DesignSummary::new(&design, &best))?,
-    )?;
+    // The search's own results are written with the best design's path, as one folder
+    // (kept even if that path fails).
+    let extra = [
+        (DESIGN_FILES[0], log_csv(&design)?),
+        (
+            DESIGN_FILES[1],
+            toml_text(&DesignSummary::new(&design, &best))?,
+        ),
+    ];
     println!("the path of the best design:");
     let scene = design.scene(&best.values)?;
-    run_command(
+    let resolved = scene.resolve_with(registry)?;
+    run_locked(
         &scene,
-        registry,
-        Some(dir.clone()),
-        RunFlags {
-            force: true,
-            ..RunFlags::default()
-        },
+        &resolved,
+        &dir,
+        lock,
+        policy,
+        RunFlags::default(),
+        &extra,
     )?;
     println!("design, evaluation log and best path in {}", dir.display());
     Ok(())
@@ -451,6 +488,8 @@ pub fn study_accuracy_command(
     design: crate::apps::study::Design,
 ) -> Result<Study> {
     use indicatif::{ProgressBar, ProgressStyle};
+    // The folder's lock for the whole study: a second writer of `out` is refused.
+    let _lock = FolderLock::take(out)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let total = design
         .settings(crate::apps::study::Setting {

@@ -260,6 +260,10 @@ impl<W: EnergyDensity> Simulation<W> {
         if options.trace {
             trace.push(StderrTrace, argmin::core::observers::ObserverMode::Always);
         }
+        if options.reach == Reach::Always {
+            // First, so that a long search is not hidden after the last level.
+            self.reachable_traced(options.trace);
+        }
         let observe = |pt: &PathPoint| {
             let refined = if fit {
                 let target = match loads.get(pt.level) {
@@ -306,9 +310,6 @@ impl<W: EnergyDensity> Simulation<W> {
         } else {
             Vec::new()
         };
-        if options.reach == Reach::Always {
-            self.reachable();
-        }
         // dF/dp of the requested keys at each solved level; a level where they are not
         // defined ends the path there (the levels before it are kept).
         let failure = self
@@ -806,6 +807,28 @@ impl<W: EnergyDensity> Simulation<W> {
     pub fn reachable(&self) -> &HeightRange {
         self.reach
             .get_or_init(|| height_range(&self.problem, 1e-10))
+    }
+
+    /// [`Simulation::reachable`], with a line on stderr before and after the search when
+    /// `trace` is set and the range is not known yet (the search takes minutes at large n).
+    fn reachable_traced(&self, trace: bool) -> &HeightRange {
+        if !trace || self.reach.get().is_some() {
+            return self.reachable();
+        }
+        eprintln!(
+            "reach: searching the reachable height range ({} coefficients)…",
+            self.scene.coefficients
+        );
+        let t = Instant::now();
+        let r = self.reachable();
+        let si = self.reachable_si(r);
+        eprintln!(
+            "reach: heights {:.6} to {:.6} mm, found in {:.2} s",
+            si.min_height_mm,
+            si.max_height_mm,
+            t.elapsed().as_secs_f64()
+        );
+        r
     }
 
     /// [`Simulation::reachable`] in mm.

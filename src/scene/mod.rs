@@ -634,7 +634,7 @@ impl Scene {
 
     /// Read and parse a scene file.
     pub fn from_file(path: &std::path::Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = read_input(path)?;
         Scene::from_toml(&text, &path.display().to_string())
     }
 
@@ -765,4 +765,47 @@ impl Scene {
         };
         registry.build(name, &table).map(Some)
     }
+}
+
+/// The largest input file braidmesh reads (a scene, sweep or design file), in bytes: the
+/// paper's scenes are about 2 kB; a file beyond this (or a device such as `/dev/zero`)
+/// is refused before more than this much is read.
+pub(crate) const MAX_INPUT_BYTES: u64 = 4 << 20;
+
+/// The text of the input file `path` (a scene, sweep or design file), read up to
+/// [`MAX_INPUT_BYTES`] (refused beyond, naming the limit); not UTF-8 is an error naming
+/// the byte position and line of the first invalid byte.
+pub(crate) fn read_input(path: &std::path::Path) -> Result<String> {
+    use std::io::Read;
+    let too_big = || Error::SceneParse {
+        path: path.display().to_string(),
+        message: format!(
+            "larger than the {} MiB an input file may have",
+            MAX_INPUT_BYTES >> 20
+        ),
+    };
+    let f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    if f.metadata()
+        .is_ok_and(|m| m.is_file() && m.len() > MAX_INPUT_BYTES)
+    {
+        return Err(too_big());
+    }
+    let mut bytes = Vec::new();
+    f.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(too_big());
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+        Error::SceneParse {
+            path: path.display().to_string(),
+            message: format!(
+                "not UTF-8 text: invalid byte 0x{:02x} at byte {at} (line {line}); save the file as UTF-8",
+                e.as_bytes()[at]
+            ),
+        }
+    })
 }

@@ -172,7 +172,8 @@ fn a_full_disk_leaves_earlier_results_intact() {
             before,
             "{file}: earlier results intact"
         );
-        let work = d.join(".out.partial");
+        // The working folder of a run that ended at a write error (issue 25, row 10).
+        let work = d.join(".out.failed");
         let tmp: Vec<_> = std::fs::read_dir(&work)
             .unwrap()
             .flatten()

@@ -25,6 +25,7 @@ mod fuzz_pipeline;
 mod hard_cases;
 mod lock_front;
 mod model;
+mod nothing_lost;
 mod physics;
 mod pipeline;
 mod pressure;
