@@ -91,7 +91,8 @@ pub use path::runner::{PathError, PathErrorKind};
 pub use run::metrics::PlateauMetrics;
 pub use run::report::{LevelRow, ProfilePoint};
 pub use run::{
-    run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, Simulation,
+    run, FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult,
+    Simulation, StopFlag,
 };
 pub use scene::keys::Sensitivity;
 pub use scene::{AxialKind, Continuation, Control, EnergyChoice, Param, Resolved, Scene};

@@ -4,12 +4,15 @@
 
 use braidmesh::internals::apps::sweep::{run_in_memory, Sweep};
 use braidmesh::internals::run::report::PATH_COLUMNS;
-use braidmesh::{Error, Reach, RunOptions, Simulation};
+use braidmesh::{Error, Reach, RunOptions, Simulation, StopFlag};
 use numpy::PyArray1;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 pyo3::create_exception!(
@@ -374,22 +377,47 @@ fn convert(py: Python<'_>, r: braidmesh::RunResult) -> PyResult<RunResult> {
     })
 }
 
-/// The library call that `run` wraps: validate, build, solve the path, report.
+/// Set when a Ctrl-C was seen between the levels of a run ([`library_run`]): the run
+/// stops before its next level.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The library call that `run` wraps: validate, build, solve the path, report. Between
+/// levels the GIL is taken for a moment to run Python's signal handlers: a Ctrl-C stops
+/// the path there ([`INTERRUPTED`]).
 fn library_run(scene: &braidmesh::Scene, reach: bool) -> braidmesh::Result<braidmesh::RunResult> {
-    if reach {
-        let options = RunOptions {
-            reach: Reach::Always,
-            ..RunOptions::default()
-        };
-        Ok(Simulation::new(&scene.resolve()?)?.run_with(&options, |_| {}))
-    } else {
-        braidmesh::run(scene)
-    }
+    let options = RunOptions {
+        reach: if reach {
+            Reach::Always
+        } else {
+            Reach::WhenNeeded
+        },
+        stop: Some(StopFlag(&INTERRUPTED)),
+        ..RunOptions::default()
+    };
+    let sim = Simulation::new(&scene.resolve()?)?;
+    Ok(sim.run_with(&options, |_| {
+        if Python::attach(|py| py.check_signals()).is_err() {
+            INTERRUPTED.store(true, Ordering::SeqCst);
+        }
+    }))
 }
 
+/// Run a scene with the GIL released; a Ctrl-C during the run raises `KeyboardInterrupt`
+/// with the levels solved so far as its attribute `result` (a `RunResult`).
 fn run_scene(py: Python<'_>, scene: &braidmesh::Scene, reach: bool) -> PyResult<RunResult> {
+    INTERRUPTED.store(false, Ordering::SeqCst);
     let r = py.detach(|| library_run(scene, reach)).map_err(py_err)?;
-    convert(py, r)
+    let levels = r.rows.len();
+    let interrupted = INTERRUPTED.swap(false, Ordering::SeqCst);
+    let result = convert(py, r)?;
+    if interrupted {
+        let err = PyKeyboardInterrupt::new_err(format!(
+            "interrupted after {levels} levels; they are in this exception's `result`"
+        ));
+        err.value(py).setattr("result", Py::new(py, result)?)?;
+        return Err(err);
+    }
+    Ok(result)
 }
 
 /// A scene argument: a ``Scene``, a path (``os.PathLike``, or a ``str`` without a newline
@@ -506,6 +534,9 @@ fn _library_run_seconds(
 /// The native part of the ``braidmesh`` package.
 #[pymodule]
 fn _braidmesh(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // NumPy's C API now, at import: loaded later (at a run's first array) it could meet a
+    // pending KeyboardInterrupt and fail as a Rust panic.
+    let _ = PyArray1::<f64>::from_vec(m.py(), Vec::new());
     m.add("SceneError", m.py().get_type::<SceneError>())?;
     m.add_class::<Scene>()?;
     m.add_class::<RunResult>()?;

@@ -253,3 +253,26 @@ def test_solves_release_the_gil():
     th.join()
     assert ticks > 1000
     assert longest_pause < 0.5 * one_run, (longest_pause, one_run)
+
+
+def test_ctrl_c_interrupts_a_run_and_keeps_its_levels():
+    # Ctrl-C (as `_thread.interrupt_main` delivers it) during a long run: the run stops
+    # between levels with KeyboardInterrupt, the levels solved so far in its `result`.
+    import _thread
+
+    scene = braidmesh.Scene.from_toml(
+        PAPER.read_text().replace("levels = 41", "levels = 100000")
+    )
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt) as caught:
+        scene.run()
+    timer.join()
+    assert time.perf_counter() - t0 < 30
+    r = caught.value.result
+    solved = len(r.path["level"])
+    assert 0 < solved < 100000
+    assert r.failure is not None and r.failure[0] == solved
+    # The next run is not interrupted by the one before.
+    assert braidmesh.Scene.from_toml(PAPER.read_text()).run().complete

@@ -28,7 +28,7 @@ use crate::path::continuation::{PathOutcome, PathPoint};
 use crate::solver::{Status, StderrTrace, TrObservers};
 use argmin::core::observers::{Observe, ObserverMode};
 use argmin::core::KV;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -82,6 +82,9 @@ pub enum PathErrorKind {
     /// The held axial condition of a pressure- or volume-controlled path was not reached
     /// by its hidden ramp without pressure; the ramp's own error.
     Preparation(Box<PathError>),
+    /// The run was asked to stop before this level ([`Runner::stop_when`]; e.g. Ctrl-C in
+    /// Python): the levels before it are solved.
+    Interrupted,
     /// Anything else (the words say what).
     Other,
 }
@@ -352,6 +355,7 @@ impl<'r, 'a> Inner<'r, 'a> {
             stepper: Box::new(stepper),
             observers: Vec::new(),
             check: None,
+            stop: None,
             tr: self.tr.clone(),
             counter: self.counter.clone(),
         }
@@ -404,6 +408,7 @@ pub struct Runner<'a> {
     stepper: Box<dyn Stepper + 'a>,
     observers: Vec<Box<dyn PathObserver + 'a>>,
     check: Option<Check<'a>>,
+    stop: Option<&'a AtomicBool>,
     tr: TrObservers,
     counter: Arc<AtomicU64>,
 }
@@ -423,6 +428,7 @@ impl<'a> Runner<'a> {
             stepper,
             observers: Vec::new(),
             check: None,
+            stop: None,
             tr,
             counter,
         }
@@ -454,6 +460,14 @@ impl<'a> Runner<'a> {
     pub fn trace(mut self) -> Self {
         self.tr.push(StderrTrace, ObserverMode::Always);
         self.observe(Trace)
+    }
+
+    /// Stop the path before the next level once `flag` is set (from another thread, or
+    /// from an observer: a Ctrl-C seen between levels); the path ends with
+    /// [`PathErrorKind::Interrupted`] and keeps the levels solved.
+    pub fn stop_when(mut self, flag: &'a AtomicBool) -> Self {
+        self.stop = Some(flag);
+        self
     }
 
     /// Check each accepted level before it is reported: `check` sees the levels accepted
@@ -500,6 +514,7 @@ impl<'a> Runner<'a> {
                 let mut level = Level {
                     stepper: self.stepper.as_mut(),
                     check: &mut self.check,
+                    stop: self.stop,
                 };
                 level.follow(&mut pts, &mut inner, &mut unreported)
             }
@@ -521,6 +536,7 @@ impl<'a> Runner<'a> {
 struct Level<'s, 'a> {
     stepper: &'s mut (dyn Stepper + 'a),
     check: &'s mut Option<Check<'a>>,
+    stop: Option<&'a AtomicBool>,
 }
 
 impl Level<'_, '_> {
@@ -532,6 +548,13 @@ impl Level<'_, '_> {
         unreported: &mut Tally,
     ) -> Option<PathError> {
         loop {
+            if self.stop.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                return Some(PathError::new(
+                    pts.len(),
+                    PathErrorKind::Interrupted,
+                    "interrupted: the run was asked to stop",
+                ));
+            }
             let step = match self.stepper.next_step(pts) {
                 Ok(Some(s)) => s,
                 Ok(None) => return None,

@@ -13,7 +13,9 @@ pub(crate) mod result;
 pub(crate) mod sensitivities;
 pub(crate) mod simulation;
 
-pub use result::{FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult};
+pub use result::{
+    FailureKind, Profile, Reach, ReachableRange, RunFailure, RunOptions, RunResult, StopFlag,
+};
 pub use simulation::Simulation;
 
 use crate::error::Result;

@@ -34,6 +34,20 @@ pub struct RunOptions {
     /// corrector step to stderr, under every control (`Runner::trace`;
     /// default false).
     pub trace: bool,
+    /// Stop the path before the next level once this flag is set (e.g. by a Ctrl-C
+    /// handler); the result keeps the levels solved, its failure says "interrupted".
+    /// Default none.
+    pub stop: Option<StopFlag>,
+}
+
+/// A flag that asks a run to stop ([`RunOptions::stop`]); equal when it is the same flag.
+#[derive(Clone, Copy, Debug)]
+pub struct StopFlag(pub &'static std::sync::atomic::AtomicBool);
+
+impl PartialEq for StopFlag {
+    fn eq(&self, other: &Self) -> bool {
+        std::ptr::eq(self.0, other.0)
+    }
 }
 
 impl Default for RunOptions {
@@ -43,6 +57,7 @@ impl Default for RunOptions {
             plateau_fraction: Some(super::metrics::DEFAULT_FRACTION),
             reach: Reach::WhenNeeded,
             trace: false,
+            stop: None,
         }
     }
 }
@@ -260,6 +275,7 @@ impl RunResult {
     /// Keep the first `n` levels: every per-level field (rows, states, energy parts,
     /// fitted discretizations, sensitivities, the unfitted levels and the profiles of
     /// dropped levels) cut together, so that they never disagree in length.
+    #[cfg_attr(not(feature = "cli"), allow(dead_code))] // the command line's end at an unwritable level
     pub(crate) fn keep_levels(&mut self, n: usize) {
         self.rows.truncate(n);
         self.states.truncate(n);

@@ -298,6 +298,9 @@ impl<W: EnergyDensity> Simulation<W> {
         if options.trace {
             runner = runner.trace();
         }
+        if let Some(flag) = options.stop {
+            runner = runner.stop_when(flag.0);
+        }
         let outcome = self.finish_path(runner.run(), &trace);
         let solve_seconds =
             levels.iter().map(|l| l.point.seconds).sum::<f64>() + outcome.unreported.seconds;

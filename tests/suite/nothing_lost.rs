@@ -690,3 +690,31 @@ fn messages_name_options_and_byte_positions() {
         &["not UTF-8", &format!("at byte {at} (line 2)")],
     );
 }
+
+/// Row 11, the library's part: a run asked to stop ([`braidmesh::RunOptions::stop`], what
+/// a Ctrl-C in Python sets) ends before its next level, keeping the levels solved, and
+/// says why.
+#[test]
+fn a_run_asked_to_stop_ends_between_levels_with_its_levels() {
+    use braidmesh::{PathErrorKind, RunOptions, Scene, Simulation, StopFlag};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let scene = Scene::from_toml(&small(40), "stop").unwrap();
+    let sim = Simulation::new(&scene.resolve().unwrap()).unwrap();
+    let options = RunOptions {
+        stop: Some(StopFlag(&STOP)),
+        ..RunOptions::default()
+    };
+    let mut seen = 0;
+    let r = sim.run_with(&options, |_| {
+        seen += 1;
+        if seen == 3 {
+            STOP.store(true, Ordering::SeqCst);
+        }
+    });
+    assert_eq!(r.rows.len(), 3);
+    let f = r.failure.expect("stopped");
+    assert_eq!(f.cause, Some(PathErrorKind::Interrupted));
+    assert_eq!(f.level, 3);
+    assert!(f.message.contains("interrupted"), "{}", f.message);
+}
