@@ -718,3 +718,85 @@ fn a_run_asked_to_stop_ends_between_levels_with_its_levels() {
     assert_eq!(f.level, 3);
     assert!(f.message.contains("interrupted"), "{}", f.message);
 }
+
+/// Sweep rows by index, without the timing column.
+fn rows_by_index(path: &Path) -> std::collections::BTreeMap<usize, String> {
+    let text = read(path);
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let header = rdr.headers().unwrap().clone();
+    let ms = header.iter().position(|c| c == "solve_ms").unwrap();
+    rdr.records()
+        .map(|r| {
+            let r = r.unwrap();
+            let f: Vec<&str> = r
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != ms)
+                .map(|(_, x)| x)
+                .collect();
+            (f[0].parse().unwrap(), f.join(","))
+        })
+        .collect()
+}
+
+/// The stress test of the issue: the three shards of a sweep run together, are killed at
+/// random moments and requeued, some with `--force`; once each has run to its end, the
+/// merged table equals the unsharded run's.
+#[test]
+fn shards_killed_and_requeued_at_random_merge_to_the_unsharded_result() {
+    use rand::{Rng, SeedableRng};
+    let d = scratch::scratch("lost", "stress");
+    write(&d, "base.toml", &small(9));
+    write(
+        &d,
+        "sweep.toml",
+        r#"
+name = "stress"
+base = "base.toml"
+unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
+[grid]
+"mesh.braid_angle_deg" = { from = 66.0, to = 74.0, steps = 6 }
+"model.ends" = ["clamped", "pinned"]
+"#,
+    );
+    let o = bin(&d, &["sweep", "sweep.toml", "--out", "ref", "--jobs", "1"]);
+    sane(&o);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let reference = rows_by_index(&d.join("ref/points.csv"));
+    assert_eq!(reference.len(), 12);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(25);
+    let spawn = |k: usize, force: bool| {
+        let shard = format!("{k}/3");
+        let mut args = vec!["sweep", "sweep.toml", "--out", "st", "--shard", &shard];
+        args.extend(["--jobs", "1"]);
+        if force {
+            args.push("--force");
+        }
+        cmd(&d, &args, &[])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    for round in 0..6 {
+        let children: Vec<Child> = (1..=3).map(|k| spawn(k, rng.random_bool(0.3))).collect();
+        std::thread::sleep(Duration::from_millis(rng.random_range(20..400)));
+        for mut c in children {
+            if rng.random_bool(0.7) {
+                let _ = c.kill();
+            }
+            let o = c.wait_with_output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(!err.contains("panicked"), "round {round}: {err}");
+        }
+    }
+    for k in 1..=3 {
+        let o = spawn(k, false).wait_with_output().unwrap();
+        sane(&o);
+        assert!(o.status.success(), "shard {k}: {:?}", text(&o));
+    }
+    let o = bin(&d, &["sweep", "sweep.toml", "--out", "st", "--merge"]);
+    sane(&o);
+    assert!(o.status.success(), "{:?}", text(&o));
+    assert_eq!(rows_by_index(&d.join("st/points.csv")), reference);
+}
