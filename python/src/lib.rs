@@ -79,8 +79,11 @@ fn py_to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
             .map(|x| py_to_toml(key, &x?))
             .collect::<PyResult<Vec<_>>>()?;
         Ok(toml::Value::Array(items))
+    } else if let Ok(i) = v.extract::<i64>() {
+        // numpy integer scalars (`numpy.int64(144)`) and other integers (`__index__`)
+        Ok(toml::Value::Integer(i))
     } else if let Ok(x) = v.extract::<f64>() {
-        // numpy scalars and other numbers
+        // numpy float scalars and other numbers
         Ok(toml::Value::Float(x))
     } else {
         Err(PyTypeError::new_err(format!(
@@ -395,12 +398,23 @@ fn library_run(scene: &braidmesh::Scene, reach: bool) -> braidmesh::Result<braid
         ..RunOptions::default()
     };
     let sim = Simulation::new(&scene.resolve()?)?;
+    // Python runs signal handlers on its main thread only: a run on another thread does
+    // not take the GIL between its levels. On the main thread, at most every 20 ms.
+    let main = MAIN_THREAD.get() == Some(&std::thread::current().id());
+    let mut checked = Instant::now();
     Ok(sim.run_with(&options, |_| {
-        if Python::attach(|py| py.check_signals()).is_err() {
-            INTERRUPTED.store(true, Ordering::SeqCst);
+        if main && checked.elapsed().as_secs_f64() > 0.02 {
+            checked = Instant::now();
+            if Python::attach(|py| py.check_signals()).is_err() {
+                INTERRUPTED.store(true, Ordering::SeqCst);
+            }
         }
     }))
 }
+
+/// The thread that imported the module (Python's main thread, where signals are
+/// handled).
+static MAIN_THREAD: std::sync::OnceLock<std::thread::ThreadId> = std::sync::OnceLock::new();
 
 /// Run a scene with the GIL released; a Ctrl-C during the run raises `KeyboardInterrupt`
 /// with the levels solved so far as its attribute `result` (a `RunResult`).
@@ -537,6 +551,7 @@ fn _braidmesh(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // NumPy's C API now, at import: loaded later (at a run's first array) it could meet a
     // pending KeyboardInterrupt and fail as a Rust panic.
     let _ = PyArray1::<f64>::from_vec(m.py(), Vec::new());
+    let _ = MAIN_THREAD.set(std::thread::current().id());
     m.add("SceneError", m.py().get_type::<SceneError>())?;
     m.add_class::<Scene>()?;
     m.add_class::<RunResult>()?;

@@ -276,3 +276,11 @@ def test_ctrl_c_interrupts_a_run_and_keeps_its_levels():
     assert r.failure is not None and r.failure[0] == solved
     # The next run is not interrupted by the one before.
     assert braidmesh.Scene.from_toml(PAPER.read_text()).run().complete
+
+
+def test_numpy_integer_scalars_set_integer_keys():
+    s = braidmesh.Scene.from_toml(braidmesh.PAPER_CASE)
+    s.set("mesh.fibers", np.int64(120))
+    assert s.get("mesh.fibers") == 120 and isinstance(s.get("mesh.fibers"), int)
+    s.set("fiber.diameter_mm", np.float32(0.25))
+    assert abs(s.get("fiber.diameter_mm") - 0.25) < 1e-6
