@@ -4,12 +4,15 @@
 
 use braidmesh::internals::apps::sweep::{run_in_memory, Sweep};
 use braidmesh::internals::run::report::PATH_COLUMNS;
-use braidmesh::{Error, Reach, RunOptions, Simulation};
+use braidmesh::{Error, Reach, RunOptions, Simulation, StopFlag};
 use numpy::PyArray1;
-use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyKeyboardInterrupt, PyOSError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 pyo3::create_exception!(
@@ -76,8 +79,11 @@ fn py_to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
             .map(|x| py_to_toml(key, &x?))
             .collect::<PyResult<Vec<_>>>()?;
         Ok(toml::Value::Array(items))
+    } else if let Ok(i) = v.extract::<i64>() {
+        // numpy integer scalars (`numpy.int64(144)`) and other integers (`__index__`)
+        Ok(toml::Value::Integer(i))
     } else if let Ok(x) = v.extract::<f64>() {
-        // numpy scalars and other numbers
+        // numpy float scalars and other numbers
         Ok(toml::Value::Float(x))
     } else {
         Err(PyTypeError::new_err(format!(
@@ -374,22 +380,58 @@ fn convert(py: Python<'_>, r: braidmesh::RunResult) -> PyResult<RunResult> {
     })
 }
 
-/// The library call that `run` wraps: validate, build, solve the path, report.
+/// Set when a Ctrl-C was seen between the levels of a run ([`library_run`]): the run
+/// stops before its next level.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The library call that `run` wraps: validate, build, solve the path, report. Between
+/// levels the GIL is taken for a moment to run Python's signal handlers: a Ctrl-C stops
+/// the path there ([`INTERRUPTED`]).
 fn library_run(scene: &braidmesh::Scene, reach: bool) -> braidmesh::Result<braidmesh::RunResult> {
-    if reach {
-        let options = RunOptions {
-            reach: Reach::Always,
-            ..RunOptions::default()
-        };
-        Ok(Simulation::new(&scene.resolve()?)?.run_with(&options, |_| {}))
-    } else {
-        braidmesh::run(scene)
-    }
+    let options = RunOptions {
+        reach: if reach {
+            Reach::Always
+        } else {
+            Reach::WhenNeeded
+        },
+        stop: Some(StopFlag(&INTERRUPTED)),
+        ..RunOptions::default()
+    };
+    let sim = Simulation::new(&scene.resolve()?)?;
+    // Python runs signal handlers on its main thread only: a run on another thread does
+    // not take the GIL between its levels. On the main thread, at most every 20 ms.
+    let main = MAIN_THREAD.get() == Some(&std::thread::current().id());
+    let mut checked = Instant::now();
+    Ok(sim.run_with(&options, |_| {
+        if main && checked.elapsed().as_secs_f64() > 0.02 {
+            checked = Instant::now();
+            if Python::attach(|py| py.check_signals()).is_err() {
+                INTERRUPTED.store(true, Ordering::SeqCst);
+            }
+        }
+    }))
 }
 
+/// The thread that imported the module (Python's main thread, where signals are
+/// handled).
+static MAIN_THREAD: std::sync::OnceLock<std::thread::ThreadId> = std::sync::OnceLock::new();
+
+/// Run a scene with the GIL released; a Ctrl-C during the run raises `KeyboardInterrupt`
+/// with the levels solved so far as its attribute `result` (a `RunResult`).
 fn run_scene(py: Python<'_>, scene: &braidmesh::Scene, reach: bool) -> PyResult<RunResult> {
+    INTERRUPTED.store(false, Ordering::SeqCst);
     let r = py.detach(|| library_run(scene, reach)).map_err(py_err)?;
-    convert(py, r)
+    let levels = r.rows.len();
+    let interrupted = INTERRUPTED.swap(false, Ordering::SeqCst);
+    let result = convert(py, r)?;
+    if interrupted {
+        let err = PyKeyboardInterrupt::new_err(format!(
+            "interrupted after {levels} levels; they are in this exception's `result`"
+        ));
+        err.value(py).setattr("result", Py::new(py, result)?)?;
+        return Err(err);
+    }
+    Ok(result)
 }
 
 /// A scene argument: a ``Scene``, a path (``os.PathLike``, or a ``str`` without a newline
@@ -506,6 +548,10 @@ fn _library_run_seconds(
 /// The native part of the ``braidmesh`` package.
 #[pymodule]
 fn _braidmesh(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // NumPy's C API now, at import: loaded later (at a run's first array) it could meet a
+    // pending KeyboardInterrupt and fail as a Rust panic.
+    let _ = PyArray1::<f64>::from_vec(m.py(), Vec::new());
+    let _ = MAIN_THREAD.set(std::thread::current().id());
     m.add("SceneError", m.py().get_type::<SceneError>())?;
     m.add_class::<Scene>()?;
     m.add_class::<RunResult>()?;
