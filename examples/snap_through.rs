@@ -73,18 +73,19 @@ fn main() -> Res<()> {
     }
     plot.x_range = Some((0.0, 40.0));
     plot.save(&dir, "snap_through")?;
-    let rows: Vec<Vec<f64>> = f
+    // level and negative_eigenvalues are integers, fold is true or false.
+    let rows: Vec<(usize, f64, f64, f64, i64, bool)> = f
         .reports
         .iter()
         .map(|r| {
-            vec![
-                r.level as f64,
+            (
+                r.level,
                 r.displacement_mm,
                 r.force_n,
                 r.stiffness_n_per_mm,
-                r.negative_eigenvalues as f64,
-                f64::from(u8::from(r.event == "fold")),
-            ]
+                r.negative_eigenvalues,
+                r.event == "fold",
+            )
         })
         .collect();
     write_csv(

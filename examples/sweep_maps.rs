@@ -141,7 +141,7 @@ fn heat_map(
 }
 
 fn draw(
-    root: DrawingArea<SVGBackend, plotters::coord::Shift>,
+    root: DrawingArea<Svg<'_>, plotters::coord::Shift>,
     title: &str,
     unit_label: &str,
     cells: &[Cell],

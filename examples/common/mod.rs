@@ -120,7 +120,7 @@ pub fn run_case(file: &str, levels: Option<usize>, edit: &dyn Fn(String) -> Stri
 }
 
 /// Write a CSV file (header line + rows) through the library's writer.
-pub fn write_csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> Res<()> {
+pub fn write_csv<T: serde::Serialize>(dir: &Path, name: &str, header: &str, rows: &[T]) -> Res<()> {
     let text = braidmesh::internals::output::csv_text(header, rows)?;
     braidmesh::internals::output::write_atomic(dir, name, &text)?;
     Ok(())

@@ -49,6 +49,11 @@ def small_scene(tmp_path, name="small", **replace):
     return f
 
 
+def written(v):
+    """A float as the result files write it: 12 significant digits (src/output/mod.rs)."""
+    return float(f"{float(v):.11e}")
+
+
 def read_csv(path):
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -77,7 +82,7 @@ def test_paper_case_force_at_50_mm():
         assert p["v_mm"][-1] == pytest.approx(95.0, rel=1e-12)
 
 
-def test_results_equal_the_command_lines_files_bit_for_bit(tmp_path):
+def test_results_equal_the_command_lines_files_to_the_digits_written(tmp_path):
     scene = small_scene(tmp_path, "bits")
     out = tmp_path / "out"
     cli("run", scene, "--out", out)
@@ -97,16 +102,16 @@ def test_results_equal_the_command_lines_files_bit_for_bit(tmp_path):
                 assert np.isnan(col[i]), f"{name}[{i}]: file empty, python {col[i]!r}"
                 continue
             cell = float(row[k]) if col.dtype.kind == "f" else int(row[k])
-            assert cell == col[i], f"{name}[{i}]: file {row[k]}, python {col[i]!r}"
-            if col.dtype.kind == "f":
-                assert np.float64(cell).tobytes() == col[i].tobytes()
+            want = written(col[i]) if col.dtype.kind == "f" else col[i]
+            assert cell == want, f"{name}[{i}]: file {row[k]}, python {col[i]!r}"
     header, rows = read_csv(out / "profiles.csv")
     flat = {k: np.concatenate([p[k] for p in r.profiles]) for k in header if k != "displacement_mm"}
     flat["displacement_mm"] = np.concatenate(
         [np.full(len(p["v_mm"]), p["displacement_mm"]) for p in r.profiles]
     )
     for k, name in enumerate(header):
-        assert np.array_equal(np.array([float(row[k]) for row in rows]), flat[name]), name
+        want = np.array([written(v) for v in flat[name]])
+        assert np.array_equal(np.array([float(row[k]) for row in rows]), want), name
     assert json.loads((out / "metrics.json").read_text()) == r.metrics
 
 
@@ -209,7 +214,7 @@ def test_a_sweep_in_memory_equals_the_command_lines_points_csv(tmp_path):
             elif row[k] == "":
                 assert np.isnan(v), f"{name}[{i}]"
             else:
-                assert float(row[k]) == v, f"{name}[{i}]: {row[k]} vs {v!r}"
+                assert float(row[k]) == written(v), f"{name}[{i}]: {row[k]} vs {v!r}"
     # pandas, when installed, gets the same columns
     if _has_pandas():
         df = braidmesh.sweep(spec, jobs=1)

@@ -160,15 +160,68 @@ pub(crate) fn csv_row<T: Serialize>(row: &T) -> Result<String> {
 
 fn finish(w: csv::Writer<Vec<u8>>) -> Result<String> {
     let bytes = w.into_inner().map_err(csv_error)?;
-    let mut s = String::from_utf8(bytes).map_err(csv_error)?;
+    let mut s = clean_csv(&String::from_utf8(bytes).map_err(csv_error)?)?;
     while s.ends_with(['\n', '\r']) {
         s.pop();
     }
     Ok(s)
 }
 
+/// A number as the result files write it: rounded to 12 significant digits (more than a
+/// solve carries: its tolerances are 1e-9 to 1e-10 relative, and round-off in the
+/// scaling back to mm and N leaves ~1e-14), then in the shortest form that reads back
+/// as that value: `1.25`, not `1.2499999999999858`; `71`, not `70.99999999999999`;
+/// `1.2345e-7` below 1e-5 and from 1e16; `0` for ±0. Non-finite values are written as
+/// Rust writes them (`NaN`, `inf`; the run files refuse them, [`ensure_finite_csv`]).
+pub(crate) fn clean_number(v: f64) -> String {
+    if !v.is_finite() {
+        return v.to_string();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let r: f64 = format!("{v:.11e}").parse().unwrap_or(v);
+    if (1e-5..1e16).contains(&r.abs()) {
+        format!("{r}")
+    } else {
+        format!("{r:e}")
+    }
+}
+
+/// Whether the field `text` is the float `v` as csv writes it (ryu's shortest form:
+/// `1.0`, `1.2499999999999858`, `3.1e-8`), so neither an integer (`144`) nor text that
+/// happens to parse as a number (a hexadecimal hash such as `00000000001e0000`).
+fn written_float(v: f64, text: &str) -> bool {
+    v.is_finite() && ryu::Buffer::new().format_finite(v) == text
+}
+
+/// A CSV text with each field that is a float as csv writes it (`1.2499999999999858`,
+/// `1.0`, `3.1e-8`) rewritten by [`clean_number`]; integers, booleans, words, hashes
+/// and empty fields stay as they are, and so does the quoting of text fields.
+pub(crate) fn clean_csv(text: &str) -> Result<String> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_writer(Vec::with_capacity(text.len()));
+    for record in reader.records() {
+        let record = record.map_err(csv_error)?;
+        let fields = record.iter().map(|f| match f.parse::<f64>() {
+            Ok(v) if written_float(v, f) => clean_number(v),
+            _ => f.to_string(),
+        });
+        w.write_record(fields).map_err(csv_error)?;
+    }
+    let bytes = w.into_inner().map_err(csv_error)?;
+    String::from_utf8(bytes).map_err(csv_error)
+}
+
 /// CSV text of `rows` under the header `columns` (comma-separated names; written even
-/// when there are no rows), one serde-serialized row per line.
+/// when there are no rows), one serde-serialized row per line, numbers as
+/// [`clean_number`] writes them.
 pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
     let mut w = csv_writer(64 * (rows.len() + 1));
     w.write_record(columns.split(',')).map_err(csv_error)?;
@@ -176,7 +229,7 @@ pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
         w.serialize(r).map_err(csv_error)?;
     }
     let bytes = w.into_inner().map_err(csv_error)?;
-    String::from_utf8(bytes).map_err(csv_error)
+    clean_csv(&String::from_utf8(bytes).map_err(csv_error)?)
 }
 
 /// TOML text of a value.
@@ -270,9 +323,9 @@ pub fn path_csv(result: &RunResult) -> Result<String> {
         // sensitivities appended.
         let line = csv_row(r)?;
         let mut fields: Vec<String> = line.split(',').map(str::to_string).collect();
-        fields.splice(first..first + 3, parts.iter().map(|v| format!("{v:e}")));
+        fields.splice(first..first + 3, parts.iter().map(|v| clean_number(*v)));
         if let Some(s) = result.sensitivities.get(i) {
-            fields.extend(s.iter().map(|v| format!("{v:e}")));
+            fields.extend(s.iter().map(|v| clean_number(*v)));
         }
         w.write_record(&fields).map_err(csv_error)?;
     }
@@ -303,4 +356,43 @@ pub fn write_run(dir: &Path, scene: &Scene, result: &RunResult) -> Result<()> {
         write_unchecked(dir, "metrics.json", &m)?;
     }
     write_unchecked(dir, "run.toml", &meta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_written_with_the_digits_they_carry() {
+        assert_eq!(clean_number(1.2499999999999858), "1.25");
+        assert_eq!(clean_number(70.99999999999999), "71");
+        assert_eq!(clean_number(10.000000000000053), "10");
+        assert_eq!(clean_number(0.1 + 0.2), "0.3");
+        assert_eq!(clean_number(-0.0), "0");
+        assert_eq!(clean_number(1.234_567_890_123_4e-7), "1.23456789012e-7");
+        assert_eq!(clean_number(4.278_712_345_678_9), "4.27871234568");
+        assert_eq!(clean_number(2.5e20), "2.5e20");
+    }
+
+    #[test]
+    fn csv_floats_are_cleaned_and_integers_booleans_and_hashes_kept() {
+        let rows = [(
+            144usize,
+            1.2499999999999858f64,
+            true,
+            "00000000001e0000",
+            -3i64,
+            1.0f64,
+        )];
+        let text = csv_text("n,d,fold,hash,k,x", &rows).unwrap();
+        assert_eq!(
+            text,
+            "n,d,fold,hash,k,x\n144,1.25,true,00000000001e0000,-3,1\n"
+        );
+        // One row as the run and the sweep write it, without a line end.
+        assert_eq!(
+            csv_row(&(12u32, 29.580000000000002f64, "ok")).unwrap(),
+            "12,29.58,ok"
+        );
+    }
 }

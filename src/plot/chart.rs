@@ -20,6 +20,8 @@ struct Frame {
     x: (f64, f64),
     /// y range.
     y: (f64, f64),
+    /// The chart's data-to-pixel map, sub-pixel.
+    map: PxMap,
 }
 
 /// How a series is drawn.
@@ -173,11 +175,8 @@ impl Plot {
     }
 
     /// Draw into a plotters drawing area.
-    pub fn draw<DB: DrawingBackend>(
-        &self,
-        root: DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    pub fn draw(&self, root: DrawingArea<Svg<'_>, Shift>) -> std::result::Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let entries: Vec<Entry> = self.series.iter().filter_map(Entry::of).collect();
         let (root, bar_area) = match &self.colorbar {
@@ -233,6 +232,12 @@ impl Plot {
         let frame = Frame {
             x: (x0, x1),
             y: (y0, y1),
+            map: PxMap::new(
+                (x0, x1),
+                (y0, y1),
+                chart.plotting_area().get_pixel_range(),
+                (false, false),
+            ),
         };
         self.draw_bands(&mut chart, &frame)?;
         self.draw_hlines(&mut chart, &frame)?;
@@ -266,12 +271,12 @@ impl Plot {
     }
 
     /// The shaded bands and their centred labels.
-    fn draw_bands<DB: DrawingBackend>(
+    fn draw_bands(
         &self,
-        chart: &mut Chart<'_, DB>,
+        chart: &mut Chart<'_, Svg<'_>>,
         frame: &Frame,
     ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         let (y0, y1) = frame.y;
         for (a, b, label, c) in &self.bands {
             chart
@@ -298,23 +303,18 @@ impl Plot {
     }
 
     /// The dashed horizontal reference lines and their labels.
-    fn draw_hlines<DB: DrawingBackend>(
+    fn draw_hlines(
         &self,
-        chart: &mut Chart<'_, DB>,
+        chart: &mut Chart<'_, Svg<'_>>,
         frame: &Frame,
     ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
         for (y, label, c) in &self.hlines {
-            let (on, off) = dash(THIN_PX);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(x0, *y), (x1, *y)],
-                    on,
-                    off,
-                    c.stroke_width(THIN_PX),
-                ))
-                .map_err(e)?;
+            for r in clip_polyline(&[(x0, *y), (x1, *y)], frame.x, frame.y) {
+                let path = FinePath::on(&frame.map, &r, *c, THIN_PX).dashed(dash(THIN_PX));
+                chart.plotting_area().draw(&path).map_err(e)?;
+            }
             if !label.is_empty() {
                 chart
                     .draw_series(std::iter::once(Text::new(
@@ -341,14 +341,14 @@ impl Plot {
 
     /// The dashed vertical reference lines; a label goes right of its line unless it would
     /// reach the frame or the next line (`width_px`: the plotting area's width).
-    fn draw_vlines<DB: DrawingBackend>(
+    fn draw_vlines(
         &self,
-        chart: &mut Chart<'_, DB>,
+        chart: &mut Chart<'_, Svg<'_>>,
         frame: &Frame,
-        root: &DrawingArea<DB, Shift>,
+        root: &DrawingArea<Svg<'_>, Shift>,
         width_px: f64,
     ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
         let per_px = (x1 - x0) / width_px;
         let note_font: TextStyle = (FAMILY, NOTE_PX).into();
@@ -364,15 +364,10 @@ impl Plot {
                     .vlines
                     .iter()
                     .any(|o| o.0 > *x && o.0 < *x + 0.016 * (x1 - x0) + w);
-            let (on, off) = dash(THIN_PX);
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(*x, y0), (*x, y1)],
-                    on,
-                    off,
-                    c.stroke_width(THIN_PX),
-                ))
-                .map_err(e)?;
+            for r in clip_polyline(&[(*x, y0), (*x, y1)], frame.x, frame.y) {
+                let path = FinePath::on(&frame.map, &r, *c, THIN_PX).dashed(dash(THIN_PX));
+                chart.plotting_area().draw(&path).map_err(e)?;
+            }
             if !label.is_empty() {
                 let y = if self.vline_labels_top {
                     y1 - (0.04 + 0.07 * j as f64) * (y1 - y0)
@@ -400,48 +395,42 @@ impl Plot {
     }
 
     /// The series: lines clipped to the frame, dots inside it.
-    fn draw_series<DB: DrawingBackend>(
+    fn draw_series(
         &self,
-        chart: &mut Chart<'_, DB>,
+        chart: &mut Chart<'_, Svg<'_>>,
         frame: &Frame,
     ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         let ((x0, x1), (y0, y1)) = (frame.x, frame.y);
         let inside = |p: &(f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
+        let area = chart.plotting_area();
         for s in &self.series {
-            let style = s.color.stroke_width(s.width);
-            let dots: Vec<(f64, f64)> = s.pts.iter().copied().filter(inside).collect();
             if s.kind != Kind::Dots {
                 for r in clip_polyline(&s.pts, (x0, x1), (y0, y1)) {
+                    let mut path = FinePath::on(&frame.map, &r, s.color, s.width);
                     if s.kind == Kind::Dashed {
-                        let (on, off) = dash(s.width);
-                        chart
-                            .draw_series(DashedLineSeries::new(r, on, off, style))
-                            .map_err(e)?;
-                    } else {
-                        chart.draw_series(LineSeries::new(r, style)).map_err(e)?;
+                        path = path.dashed(dash(s.width));
                     }
+                    area.draw(&path).map_err(e)?;
                 }
             }
             if matches!(s.kind, Kind::Markers | Kind::Dots) {
-                chart
-                    .draw_series(
-                        dots.iter()
-                            .map(|p| Circle::new(*p, DOT_PX, s.color.filled())),
-                    )
-                    .map_err(e)?;
+                for p in s.pts.iter().filter(|p| inside(p)) {
+                    area.draw(&FineDot::on(&frame.map, *p, DOT_PX, s.color))
+                        .map_err(e)?;
+                }
             }
         }
         Ok(())
     }
 
     /// The notes and the scale bar.
-    fn draw_notes<DB: DrawingBackend>(
+    fn draw_notes(
         &self,
-        chart: &mut Chart<'_, DB>,
+        chart: &mut Chart<'_, Svg<'_>>,
         frame: &Frame,
     ) -> std::result::Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         let (y0, y1) = frame.y;
         for (x, y, t) in &self.notes {
             chart
@@ -456,12 +445,9 @@ impl Plot {
                 .map_err(e)?;
         }
         if let Some((x, y, len, label)) = &self.scale_bar {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(*x, *y), (*x + *len, *y)],
-                    INK.stroke_width(LINE_PX + 1),
-                )))
-                .map_err(e)?;
+            let bar = [(*x, *y), (*x + *len, *y)];
+            let path = FinePath::on(&frame.map, &bar, INK, LINE_PX + 1);
+            chart.plotting_area().draw(&path).map_err(e)?;
             chart
                 .draw_series(std::iter::once(Text::new(
                     label.clone(),

@@ -18,6 +18,7 @@
 mod chart;
 mod legend;
 mod render;
+mod svg;
 
 pub use chart::{clip_polyline, Kind, Plot, Series};
 pub use legend::{
@@ -25,6 +26,7 @@ pub use legend::{
     COLORBAR_PX,
 };
 pub use render::{pdf, png, svg_canvas, write_figure};
+pub use svg::{FineDot, FinePath, PxMap, Svg};
 
 use crate::error::{Error, Result};
 use plotters::prelude::*;
@@ -177,5 +179,54 @@ mod tests {
         let pdf = pdf(&svg, Path::new("t.pdf")).unwrap();
         assert!(pdf.starts_with(b"%PDF"));
         assert!(pdf.windows(6).any(|w| w == b"DejaVu"));
+    }
+    /// A curve is drawn at sub-pixel positions: the polyline of a smooth curve holds
+    /// coordinates with a fraction (plotters' own series round each point to a whole
+    /// pixel, a staircase once rendered), and its points lie on the chart's map to within
+    /// a hundredth of a pixel (here: x from 0 to 1 across the plotting area).
+    #[test]
+    fn curves_keep_sub_pixel_coordinates() {
+        let mut p = Plot::new("", "x", "y");
+        let pts: Vec<(f64, f64)> = (0..=50)
+            .map(|k| {
+                let x = k as f64 / 50.0;
+                (x, (3.0 * x).sin())
+            })
+            .collect();
+        p.series.push(Series::new("", pts, BLUE, Kind::Solid));
+        p.x_range = Some((0.0, 1.0));
+        p.y_range = Some((0.0, 1.0));
+        p.size = (400, 300);
+        let svg = svg_canvas(Path::new("t.svg"), p.size, |r| p.draw(r)).unwrap();
+        let curve = svg
+            .lines()
+            .find(|l| l.starts_with("<polyline") && l.contains("stroke-linejoin=\"round\""))
+            .expect("the curve is one fine polyline");
+        let points = curve
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        let xy: Vec<(f64, f64)> = points
+            .split(' ')
+            .map(|p| {
+                let (x, y) = p.split_once(',').unwrap();
+                (x.parse().unwrap(), y.parse().unwrap())
+            })
+            .collect();
+        assert_eq!(xy.len(), 51);
+        let fractional = xy
+            .iter()
+            .filter(|(x, y)| x.fract() != 0.0 || y.fract() != 0.0)
+            .count();
+        assert!(
+            fractional > 40,
+            "{fractional} of 51 points off whole pixels: {points}"
+        );
+        // Equal steps in x are equal steps in pixels, to the written 1/100 px.
+        let dx: Vec<f64> = xy.windows(2).map(|w| w[1].0 - w[0].0).collect();
+        assert!(dx.iter().all(|d| (d - dx[0]).abs() <= 0.011), "{dx:?}");
     }
 }

@@ -1,22 +1,23 @@
 //! SVG canvases and their PNG (resvg) and PDF (svg2pdf) renderings.
 
+use super::svg::Svg;
 use super::*;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use std::path::PathBuf;
 
-/// Draw with `f` on an SVG canvas of `size` px and return the SVG text; `target` names
-/// the file in error messages.
+/// Draw with `f` on an SVG canvas ([`Svg`]: plotters' drawings plus sub-pixel curves) of
+/// `size` px and return the SVG text; `target` names the file in error messages.
 pub fn svg_canvas(
     target: &Path,
     size: (u32, u32),
-    f: impl FnOnce(DrawingArea<SVGBackend, Shift>) -> std::result::Result<(), String>,
+    f: impl FnOnce(DrawingArea<Svg<'_>, Shift>) -> std::result::Result<(), String>,
 ) -> Result<String> {
     init_fonts()?;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        let root = Svg::with_string(&mut svg, size).into_drawing_area();
         f(root).map_err(|m| plot_error(target, m))?;
     }
     Ok(svg)

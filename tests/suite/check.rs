@@ -308,7 +308,11 @@ fn energy_parts_sum_to_the_energy_and_name_the_columns() {
         .split(',')
         .map(|v| v.parse().unwrap_or(f64::NAN)) // the text column `event` is empty
         .collect();
-    assert_eq!(last[8], *coupling.last().unwrap());
+    // The file writes 12 significant digits.
+    let written: f64 = format!("{:.11e}", coupling.last().unwrap())
+        .parse()
+        .unwrap();
+    assert_eq!(last[8], written);
     assert_eq!(last.len(), header.len());
     // The sensitivity's part curvatures use the same parts and sum to the total.
     let sim = Simulation::with_density(&s, Coupled).unwrap();

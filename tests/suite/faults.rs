@@ -519,11 +519,11 @@ fn force_without_out_and_an_exact_unloaded_level() {
     );
     let path = read(&dir.join("path.csv"));
     let level0: Vec<&str> = path.lines().nth(1).unwrap().split(',').collect();
-    assert_eq!(level0[1], "0.0", "{path}");
-    assert_eq!(level0[2], "95.0", "{path}");
+    assert_eq!(level0[1], "0", "{path}");
+    assert_eq!(level0[2], "95", "{path}");
     let profiles = read(&dir.join("profiles.csv"));
     assert!(
-        profiles.lines().nth(1).unwrap().starts_with("0.0,"),
+        profiles.lines().nth(1).unwrap().starts_with("0,"),
         "{profiles}"
     );
     write(

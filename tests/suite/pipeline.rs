@@ -97,7 +97,49 @@ fn exact_extremes_match_dense_sampling() {
     }
 }
 
-/// `path.csv` and `profiles.csv` hold exactly the result's values (serde round trip).
+/// The fields of `rows` as csv writes them at full precision (ryu's shortest round trip).
+fn full_fields<T: serde::Serialize>(rows: &[T]) -> Vec<Vec<String>> {
+    let mut w = csv::WriterBuilder::new()
+        .has_headers(false)
+        .from_writer(vec![]);
+    for r in rows {
+        w.serialize(r).unwrap();
+    }
+    let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+    text.lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+/// Each field of a written table against the result's own: a float to 12 significant
+/// digits (what the files write), every other field (integers, words) exactly.
+fn assert_written(file: &str, name: &str, want: &[Vec<String>]) {
+    let got: Vec<Vec<&str>> = file
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(got.len(), want.len(), "{name}: rows");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(g.len(), w.len(), "{name} row {i}");
+        for (a, b) in g.iter().zip(w) {
+            if b.contains(['.', 'e']) && b.parse::<f64>().is_ok() {
+                let full: f64 = b.parse().unwrap();
+                let rounded: f64 = format!("{full:.11e}").parse().unwrap();
+                assert_eq!(
+                    a.parse::<f64>().ok(),
+                    Some(rounded),
+                    "{name} row {i}: {a} for {b}"
+                );
+            } else {
+                assert_eq!(a, b, "{name} row {i}");
+            }
+        }
+    }
+}
+
+/// `path.csv` and `profiles.csv` hold the result's values: floats to 12 significant
+/// digits, integers and words exactly; and they read back as the result's rows.
 #[test]
 fn written_files_equal_the_result() {
     let dir = std::env::temp_dir().join(format!("braidmesh-pipeline-{}", std::process::id()));
@@ -108,13 +150,14 @@ fn written_files_equal_the_result() {
     braidmesh::internals::output::prepare_dir(&dir, braidmesh::internals::output::Overwrite::Never)
         .unwrap();
     braidmesh::internals::output::write_run(&dir, &s.with_defaults().unwrap(), &r).unwrap();
+    let path = std::fs::read_to_string(dir.join("path.csv")).unwrap();
+    assert_written(&path, "path.csv", &full_fields(&r.rows));
     let mut rd = csv::Reader::from_path(dir.join("path.csv")).unwrap();
     let rows: Vec<LevelRow> = rd.deserialize().map(|x| x.unwrap()).collect();
-    assert_eq!(rows, r.rows);
-    let mut rd = csv::Reader::from_path(dir.join("profiles.csv")).unwrap();
-    let pts: Vec<braidmesh::ProfilePoint> = rd.deserialize().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), r.rows.len());
     let want: Vec<_> = r.profiles.iter().flat_map(|p| p.points.clone()).collect();
-    assert_eq!(pts, want);
+    let profiles = std::fs::read_to_string(dir.join("profiles.csv")).unwrap();
+    assert_written(&profiles, "profiles.csv", &full_fields(&want));
     let meta: toml::Table = std::fs::read_to_string(dir.join("run.toml"))
         .unwrap()
         .parse()

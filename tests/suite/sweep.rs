@@ -149,19 +149,22 @@ fn a_sweep_in_memory_equals_its_points_csv() {
     let col = |name: &str| header.iter().position(|c| *c == name).unwrap();
     let mut file: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     file.sort_by_key(|f| f[0].parse::<usize>().unwrap());
+    // The file writes each number to 12 significant digits, in its shortest form.
+    let written = |v: f64| -> f64 { format!("{v:.11e}").parse().unwrap() };
     for (k, (p, f)) in mem.iter().zip(&file).enumerate() {
         assert_eq!(p.index, k, "index order");
-        assert_eq!(f[col("mesh.braid_angle_deg")], p.values[0].to_string());
+        let angle: f64 = f[col("mesh.braid_angle_deg")].parse().unwrap();
+        assert_eq!(Some(angle), p.values[0].as_float(), "point {k}");
         assert_eq!(f[col("model.ends")], p.values[1].as_str().unwrap());
         assert_eq!(f[col("status")], p.status);
         assert_eq!(f[col("levels_solved")], p.levels_solved.to_string());
         let force: f64 = f[col("final_force_n")].parse().unwrap();
         assert_eq!(
             Some(force),
-            p.metrics.final_force_n,
-            "point {k}: bit for bit"
+            p.metrics.final_force_n.map(written),
+            "point {k}: to the digits written"
         );
         let start: Option<f64> = f[col("plateau_start_mm")].parse().ok();
-        assert_eq!(start, p.metrics.plateau_start_mm, "point {k}");
+        assert_eq!(start, p.metrics.plateau_start_mm.map(written), "point {k}");
     }
 }

@@ -21,17 +21,17 @@ impl Study {
     /// these layers are drawn in order on one chart and share its legend entries and the
     /// marker style of each formulation; the one pure step, the label placement, is a
     /// function of its own.
-    fn draw_plot<DB: plotters::prelude::DrawingBackend>(
+    fn draw_plot(
         &self,
-        root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+        root: plotters::prelude::DrawingArea<crate::plot::Svg<'_>, plotters::coord::Shift>,
     ) -> std::result::Result<(), String> {
         use crate::plot::{
-            draw_legend, tick_log, Corner, Entry, Marker, AXIS_PX, BLUE, FAMILY, GREY, INK,
-            NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
+            draw_legend, tick_log, Corner, Entry, FineDot, FinePath, Marker, PxMap, AXIS_PX, BLUE,
+            FAMILY, GREY, INK, NOTE_PX, ORANGE, SKY, TICK_PX, TITLE_PX, VERMILLION,
         };
         use plotters::prelude::*;
         use plotters::style::text_anchor::{HPos, Pos, VPos};
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let e = |e: DrawingAreaErrorKind<std::io::Error>| e.to_string();
         // Errors below round-off are drawn at a floor so that the log axis stays finite.
         const FLOOR: f64 = 1e-13;
         let pts: Vec<(f64, f64, usize)> = self
@@ -81,6 +81,13 @@ impl Study {
             .bold_line_style(RGBColor(215, 215, 215))
             .draw()
             .map_err(e)?;
+        // Curves and dots at sub-pixel positions (plotters' own map rounds to whole pixels).
+        let map = PxMap::new(
+            (t0, t1),
+            (e0, e1),
+            chart.plotting_area().get_pixel_range(),
+            (true, true),
+        );
         let palette = [BLUE, ORANGE, SKY, VERMILLION];
         let tmin_grid = self
             .design
@@ -119,14 +126,11 @@ impl Study {
                     })
                     .map(|p| (p.0, p.1))
                     .collect();
-                let style = if filled(lf) {
-                    c.filled()
-                } else {
-                    c.stroke_width(2)
-                };
-                chart
-                    .draw_series(series.iter().map(|p| Circle::new(*p, 5, style)))
-                    .map_err(e)?;
+                for p in &series {
+                    let dot = FineDot::on(&map, *p, 5, c);
+                    let dot = if filled(lf) { dot } else { dot.open(2) };
+                    chart.plotting_area().draw(&dot).map_err(e)?;
+                }
             }
             entries.push(Entry {
                 label: format!("q = {}, tol = {tol:.0e}, n = 11…341", self.design.grid_q),
@@ -173,23 +177,17 @@ impl Study {
                 .map(|p| (p.0, p.1))
                 .collect();
             let f: Vec<(f64, f64)> = pareto(&pp).into_iter().map(|i| pp[i]).collect();
-            let line = VERMILLION.stroke_width(crate::plot::THIN_PX);
-            if filled(lf) {
+            let mut line = FinePath::on(&map, &f, VERMILLION, crate::plot::THIN_PX);
+            if !filled(lf) {
+                line = line.dashed(crate::plot::dash(crate::plot::THIN_PX));
+            }
+            chart.plotting_area().draw(&line).map_err(e)?;
+            for p in &f {
                 chart
-                    .draw_series(LineSeries::new(f.clone(), line))
-                    .map_err(e)?;
-            } else {
-                let (on, off) = crate::plot::dash(crate::plot::THIN_PX);
-                chart
-                    .draw_series(DashedLineSeries::new(f.clone(), on, off, line))
+                    .plotting_area()
+                    .draw(&FineDot::on(&map, *p, 8, VERMILLION).open(2))
                     .map_err(e)?;
             }
-            chart
-                .draw_series(
-                    f.iter()
-                        .map(|p| Circle::new(*p, 8, VERMILLION.stroke_width(2))),
-                )
-                .map_err(e)?;
             entries.push(Entry {
                 label: if two {
                     format!(
@@ -234,11 +232,10 @@ impl Study {
             .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.max(e))))
         {
             if floor > e0 && floor < e1 {
+                let line = [(t0, floor), (t1, floor)];
                 chart
-                    .draw_series(LineSeries::new(
-                        vec![(t0, floor), (t1, floor)],
-                        GREY.stroke_width(crate::plot::THIN_PX),
-                    ))
+                    .plotting_area()
+                    .draw(&FinePath::on(&map, &line, GREY, crate::plot::THIN_PX))
                     .map_err(e)?;
                 entries.push(Entry {
                     label: "error of the reference itself".into(),
