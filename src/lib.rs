@@ -105,3 +105,9 @@ pub const PAPER_CASE: &str = include_str!("../paper_cases/paper-darboux-clamped.
 #[doc = include_str!("../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;
+
+/// The user guide's library examples (`docs/guide/densities.md`), compiled and run as
+/// doctests.
+#[doc = include_str!("../docs/guide/densities.md")]
+#[cfg(doctest)]
+pub struct DensityGuideDoctests;
