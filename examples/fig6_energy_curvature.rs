@@ -92,7 +92,11 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
     let first_neg = |f: &dyn Fn(&braidmesh::internals::path::sensitivity::Tangent) -> f64| {
         (0..end).find(|&i| f(&t[i]) < 0.0).map(|i| dmm[i])
     };
-    let fmt = |x: Option<f64>| x.map_or("never".to_string(), |v| format!("{v:.2} mm"));
+    // "bending 1 first < 0 at 12.50 mm", or "bending 1 ≥ 0 throughout" (before the lock).
+    let fmt = |name: &str, x: Option<f64>| match x {
+        Some(v) => format!("{name} first < 0 at {v:.2} mm"),
+        None => format!("{name} ≥ 0 throughout"),
+    };
     let min_twist = t
         .iter()
         .map(|t| t.twist_curvature() * s)
@@ -106,10 +110,10 @@ fn panel(dir: &std::path::Path, run: &Run, tag: &str, title: &str) -> Res<()> {
         .fold(0.0, f64::max);
     println!("{title}");
     println!(
-        "  bending 1 first < 0 at {}, bending 2 at {}, bending total at {}",
-        fmt(first_neg(&|t| t.part_curvatures[0])),
-        fmt(first_neg(&|t| t.part_curvatures[1])),
-        fmt(first_neg(&|t| t.bending_curvature()))
+        "  before the lock onset: {}, {}, {}",
+        fmt("bending 1", first_neg(&|t| t.part_curvatures[0])),
+        fmt("bending 2", first_neg(&|t| t.part_curvatures[1])),
+        fmt("bending total", first_neg(&|t| t.bending_curvature()))
     );
     println!(
         "  torsional curvature: minimum {min_twist:.4} N/mm over 0–50 mm (positive throughout: {})",

@@ -27,7 +27,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene: solve its load path and write path.csv, profiles.csv, scene.toml, run.toml.
+    /// Run a scene: solve its load path and write path.csv, profiles.csv, metrics.json,
+    /// scene.toml and run.toml.
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
@@ -46,7 +47,9 @@ enum Command {
         #[arg(long)]
         trace: bool,
     },
-    /// Search mesh parameters whose plateau meets a target force and width (Nelder–Mead).
+    /// Search mesh parameters whose plateau meets a target force and width: `[search] method`
+    /// "nelder_mead" (the default, derivative-free) or "gradient" (projected
+    /// Levenberg–Marquardt with the exact force sensitivities).
     Design {
         /// Design file (TOML: name, base scene, [target], [vary], [search]).
         design: PathBuf,
@@ -68,8 +71,8 @@ enum Command {
         /// Run only the K-th of N slices (1-based), e.g. --shard 3/10 for a job array.
         #[arg(long, value_name = "K/N")]
         shard: Option<Shard>,
-        /// Worker threads (default: all cores).
-        #[arg(long, default_value_t = 0)]
+        /// Worker threads; 0, the default, uses all cores.
+        #[arg(long, default_value_t = 0, hide_default_value = true)]
         jobs: usize,
         /// Merge the shard files of the folder into points.csv instead of running.
         #[arg(long)]

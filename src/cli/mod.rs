@@ -226,25 +226,62 @@ fn end_at_unwritable(result: &mut RunResult, resolved: &Resolved, written: usize
     }));
 }
 
-/// A note for each `output.profiles_at_mm` outside the solved path of `result` (its
-/// profile is the nearest level's).
+/// One note for the `output.profiles_at_mm` outside the solved path of `result` (their
+/// profiles are the nearest level's), or none; the default list is named as such.
 fn note_profiles_outside(resolved: &Resolved, result: &RunResult) {
-    for (i, &d) in resolved.profiles_at().iter().enumerate() {
-        let mm = d * 1e3;
-        let (lo, hi) = result
-            .rows
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
-                (lo.min(r.displacement_mm), hi.max(r.displacement_mm))
-            });
-        if lo.is_finite() && (mm < lo - 1e-9 || mm > hi + 1e-9) {
-            let near = if mm < lo { lo } else { hi };
-            say!(
-                "note: output.profiles_at_mm[{i}] = {mm} mm is outside the solved path ({:.4} to {:.4} mm): its profile is the nearest level's, at {:.4} mm",
-                tidy(lo),
-                tidy(hi),
-                tidy(near)
-            );
+    if let Some(note) = profiles_outside_note(resolved.profiles_at(), &result.rows) {
+        say!("{note}");
+    }
+}
+
+/// The note of [`note_profiles_outside`] for the profile displacements `at` (m) and the
+/// solved `rows`.
+fn profiles_outside_note(at: &[f64], rows: &[LevelRow]) -> Option<String> {
+    let (lo, hi) = rows
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(r.displacement_mm), hi.max(r.displacement_mm))
+        });
+    if !lo.is_finite() {
+        return None;
+    }
+    let outside: Vec<(usize, f64)> = at
+        .iter()
+        .map(|d| d * 1e3)
+        .enumerate()
+        .filter(|(_, mm)| *mm < lo - 1e-9 || *mm > hi + 1e-9)
+        .collect();
+    let mut near: Vec<f64> = outside
+        .iter()
+        .map(|(_, mm)| if *mm < lo { lo } else { hi })
+        .collect();
+    near.dedup();
+    let near: Vec<String> = near.iter().map(|v| format!("{:.4}", tidy(*v))).collect();
+    let range = format!("({:.4} to {:.4} mm)", tidy(lo), tidy(hi));
+    let is_default = at
+        .iter()
+        .map(|d| d * 1e3)
+        .eq(crate::scene::Output::default().profiles_at_mm);
+    match outside.as_slice() {
+        [] => None,
+        [(i, mm)] => Some(format!(
+            "note: output.profiles_at_mm[{i}] = {mm} mm is outside the solved path {range}: its profile is the nearest level's, at {} mm",
+            near[0]
+        )),
+        many => {
+            let idx: Vec<String> = many.iter().map(|(i, _)| format!("[{i}]")).collect();
+            let mm: Vec<String> = many.iter().map(|(_, mm)| format!("{mm}")).collect();
+            Some(format!(
+                "note: output.profiles_at_mm{} = {} mm{} are outside the solved path {range}: their profiles are the nearest level's, at {} mm",
+                idx.join(""),
+                mm.join(", "),
+                if is_default {
+                    " (the default list; set output.profiles_at_mm for a shorter path)"
+                } else {
+                    ""
+                },
+                near.join(" and ")
+            ))
         }
     }
 }
@@ -348,15 +385,7 @@ pub fn sweep_command(
     if report.dropped_partial_row {
         println!("dropped the incomplete last row of the interrupted run (that point was redone)");
     }
-    println!(
-        "{} points computed, {} already done (resumed), {} in this shard; {:.2} s ({:.1} ms per point); results in {}",
-        report.computed,
-        report.already_done,
-        report.total_in_shard,
-        t0.elapsed().as_secs_f64(),
-        t0.elapsed().as_secs_f64() * 1e3 / report.computed.max(1) as f64,
-        report.file.display()
-    );
+    println!("{}", sweep_done_line(&report, t0.elapsed().as_secs_f64()));
     println!(
         "{} ok, {} failed (path stopped early), {} invalid (scene rejected) of {} rows",
         report.ok,
@@ -365,6 +394,27 @@ pub fn sweep_command(
         report.ok + report.failed + report.invalid
     );
     Ok(())
+}
+
+/// The line a sweep ends with: the points computed and their time per point, or, when
+/// every point was already done, that nothing was computed (no time per point).
+fn sweep_done_line(report: &crate::apps::sweep::SweepReport, seconds: f64) -> String {
+    if report.computed == 0 {
+        return format!(
+            "nothing to compute: all {} points of this shard were already done (resumed); results in {}",
+            report.total_in_shard,
+            report.file.display()
+        );
+    }
+    format!(
+        "{} points computed, {} already done (resumed), {} in this shard; {:.2} s ({:.1} ms per point computed); results in {}",
+        report.computed,
+        report.already_done,
+        report.total_in_shard,
+        seconds,
+        seconds * 1e3 / report.computed as f64,
+        report.file.display()
+    )
 }
 
 /// `braidmesh design`: the plateau design search, then the best design's full run; its

@@ -1,7 +1,8 @@
 //! A run's result folder written as a unit, under a lock.
 //!
 //! [`RunFolder::open`] locks the target folder `DIR` (an advisory lock on the file
-//! `.DIR.lock` beside it, released by the system when the process ends, however it ends)
+//! `.DIR.lock` beside it, released by the system when the process ends, however it ends; a completed run
+//! removes the file)
 //! and creates the working folder `.DIR.partial` beside it. The run writes there:
 //! `scene.toml` first, then one `path.csv` row per solved level, flushed at once, with
 //! `run.toml` rewritten as rows arrive (`status = "running"`, `levels_solved`, at most 0.2 s behind). When the
@@ -93,27 +94,68 @@ fn beside(dir: &Path, name: &str, suffix: &str) -> PathBuf {
 
 /// Take the advisory lock `lock` (created if missing). Errors with [`Error::Busy`] naming
 /// `what` if another process holds it.
+///
+/// A finished run removes its lock file ([`release`]), so the lock taken must be on the
+/// file that `lock` names now, not on one removed after it was opened: the lock is taken
+/// again on the new file if the path no longer names the locked one.
 pub(crate) fn lock(lock: &Path, what: &Path) -> Result<File> {
-    let f = OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(lock)
-        .map_err(|e| Error::io(lock, e))?;
-    match f.try_lock() {
-        Ok(()) => {}
-        Err(std::fs::TryLockError::WouldBlock) => {
-            return Err(Error::Busy {
-                folder: what.to_path_buf(),
-                lock: lock.to_path_buf(),
-            })
+    for _ in 0..16 {
+        let f = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(lock)
+            .map_err(|e| Error::io(lock, e))?;
+        match f.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(Error::Busy {
+                    folder: what.to_path_buf(),
+                    lock: lock.to_path_buf(),
+                })
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lock, e)),
         }
-        Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lock, e)),
+        if !names_file(lock, &f) {
+            continue;
+        }
+        // The writer's process id, for people who look (the lock itself is the flock).
+        let _ = f.set_len(0);
+        let _ = writeln!(&f, "{}", std::process::id());
+        return Ok(f);
     }
-    // The writer's process id, for people who look (the lock itself is the flock).
-    let _ = f.set_len(0);
-    let _ = writeln!(&f, "{}", std::process::id());
-    Ok(f)
+    Err(Error::Busy {
+        folder: what.to_path_buf(),
+        lock: lock.to_path_buf(),
+    })
+}
+
+/// Whether the path `p` names the open file `f` (the same device and inode).
+#[cfg(unix)]
+fn names_file(p: &Path, f: &File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(p), f.metadata()) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Whether the path `p` names the open file `f`: assumed elsewhere, where [`release`]
+/// keeps the lock file.
+#[cfg(not(unix))]
+fn names_file(_: &Path, _: &File) -> bool {
+    true
+}
+
+/// Release the lock `f` taken on `lock` by [`lock`] and remove its file, so that a
+/// completed run leaves no `.DIR.lock` behind: the file is removed while still locked
+/// (a writer that opened it before then finds it gone and locks the new one). Not on
+/// systems without inode checks, where the file stays.
+pub(crate) fn release(lock: &Path, f: File) {
+    if cfg!(unix) && names_file(lock, &f) {
+        let _ = std::fs::remove_file(lock);
+    }
+    drop(f);
 }
 
 /// Whether every entry of `entries` is a file a run writes (or a leftover temporary of
@@ -160,7 +202,8 @@ pub(crate) struct RunFolder {
     rows: usize,
     error: Option<Error>,
     progress_at: std::time::Instant,
-    _lock: File,
+    /// The lock file and its lock (`None` once released).
+    lock: Option<(PathBuf, File)>,
 }
 
 impl RunFolder {
@@ -171,15 +214,22 @@ impl RunFolder {
         let (target, name) = normalized(dir)?;
         let parent = target.parent().unwrap_or(Path::new("/")).to_path_buf();
         std::fs::create_dir_all(&parent).map_err(|e| Error::io(dir, e))?;
-        let lock_file = lock(&beside(&target, &name, "lock"), dir)?;
+        let lock_path = beside(&target, &name, "lock");
+        let lock_file = lock(&lock_path, dir)?;
         let old = beside(&target, &name, "old");
         if !target.exists() && old.is_dir() {
             // A run was killed between its two renames: the earlier results are back.
             std::fs::rename(&old, &target).map_err(|e| Error::io(&old, e))?;
         }
         let entries = entries_of(&target)?;
-        let replacing = !entries.is_empty();
-        if replacing {
+        // Replacing means an earlier run's files are there (a design writes its own files
+        // into the folder before its best path's run).
+        let replacing = entries.iter().any(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| RUN_FILES.contains(&n))
+        });
+        if !entries.is_empty() {
             let allowed = match policy {
                 Overwrite::Force => true,
                 Overwrite::Never => false,
@@ -224,7 +274,7 @@ impl RunFolder {
             rows: 0,
             error: None,
             progress_at: std::time::Instant::now(),
-            _lock: lock_file,
+            lock: Some((lock_path, lock_file)),
         })
     }
 
@@ -352,6 +402,9 @@ impl RunFolder {
         meta.levels_solved = self.rows;
         write_file(&self.work, "run.toml", &toml_text(&meta)?)?;
         self.commit()?;
+        if let Some((path, f)) = self.lock.take() {
+            release(&path, f);
+        }
         Ok(self.target.clone())
     }
 

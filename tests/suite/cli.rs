@@ -147,3 +147,147 @@ fn no_arguments_run_the_paper_case_and_replace_their_own_output() {
     let path = std::fs::read_to_string(d.join("results/paper-darboux-clamped/path.csv")).unwrap();
     assert_eq!(path.lines().count(), 42);
 }
+
+fn run_bin(dir: &Path, args: &[&str]) -> (bool, String, String) {
+    let o = Command::new(BIN)
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Issue 29, item 6: a completed run removes the lock file it made beside its folder.
+#[test]
+fn a_completed_run_leaves_no_lock_file() {
+    let d = scratch::scratch("cli", "lock");
+    let scene = scene(&d);
+    let (ok, _, err) = run_bin(&d, &["run", scene.to_str().unwrap(), "--out", "out"]);
+    assert!(ok, "{err}");
+    let left: Vec<String> = std::fs::read_dir(&d)
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "left beside the folder: {left:?}");
+    // The next run takes the lock anew (and removes it again).
+    let (ok, _, err) = run_bin(&d, &["run", scene.to_str().unwrap(), "--out", "out"]);
+    assert!(!ok && err.contains("--force"), "{err}");
+    let (ok, _, err) = run_bin(
+        &d,
+        &["run", scene.to_str().unwrap(), "--out", "out", "--force"],
+    );
+    assert!(ok, "{err}");
+    assert!(!d.join(".out.lock").exists());
+}
+
+/// Issue 29, item 6: the default profile displacements beyond a short path are one note
+/// that names them as the default.
+#[test]
+fn a_short_path_gets_one_note_about_the_default_profiles() {
+    let d = scratch::scratch("cli", "short");
+    let text = include_str!("../../paper_cases/paper-darboux-clamped.toml")
+        .replace("levels = 41", "levels = 7")
+        .replace(
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 30.0",
+        )
+        .replace("profiles_at_mm = [0, 10, 20, 30, 40, 50]\n", "");
+    std::fs::write(d.join("s.toml"), text).unwrap();
+    let (ok, out, err) = run_bin(&d, &["run", "s.toml", "--out", "out"]);
+    assert!(ok, "{err}");
+    let notes: Vec<&str> = out.lines().filter(|l| l.starts_with("note:")).collect();
+    assert_eq!(notes.len(), 1, "{out}");
+    assert!(
+        notes[0].contains("output.profiles_at_mm[4][5] = 40, 50 mm (the default list")
+            && notes[0].contains("at 30.0000 mm"),
+        "{}",
+        notes[0]
+    );
+}
+
+/// Issue 29, item 6: a design into a fresh folder replaces nothing, and says so.
+#[test]
+fn a_design_into_a_fresh_folder_does_not_say_replacing() {
+    let d = scratch::scratch("cli", "design-fresh");
+    scene(&d);
+    std::fs::write(
+        d.join("design.toml"),
+        "name = \"fresh\"\nbase = \"scene.toml\"\nunset = [\"mesh.theta_min_deg\", \"mesh.theta_max_deg\"]\n\n\
+         [target]\nplateau_force_n = 1.0\nplateau_width_mm = 25.0\n\n\
+         [vary]\n\"fiber.diameter_mm\" = { min = 0.2, max = 0.35 }\n\n[search]\nmax_evaluations = 2\n",
+    )
+    .unwrap();
+    let (ok, out, err) = run_bin(&d, &["design", "design.toml", "--out", "new"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("the path of the best design"), "{out}");
+    assert!(!out.contains("replacing"), "{out}");
+    // Into its own earlier output (with --force), it replaces the earlier run and says so.
+    let (ok, out, err) = run_bin(&d, &["design", "design.toml", "--out", "new", "--force"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("replacing the earlier output"), "{out}");
+}
+
+/// Issue 29, item 6: a sweep with every point already done computes nothing and gives no
+/// time per point.
+#[test]
+fn a_fully_resumed_sweep_says_nothing_was_computed() {
+    let d = scratch::scratch("cli", "sweep-resumed");
+    scene(&d);
+    std::fs::write(
+        d.join("sweep.toml"),
+        "name = \"tiny\"\nbase = \"scene.toml\"\n\n[grid]\n\"fiber.diameter_mm\" = [0.25, 0.3]\n",
+    )
+    .unwrap();
+    let args = ["sweep", "sweep.toml", "--out", "sw", "--jobs", "1"];
+    let (ok, out, err) = run_bin(&d, &args);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("2 points computed") && out.contains("ms per point computed"),
+        "{out}"
+    );
+    let (ok, out, err) = run_bin(&d, &args);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("nothing to compute: all 2 points of this shard were already done"),
+        "{out}"
+    );
+    assert!(!out.contains("ms per point"), "{out}");
+}
+
+/// Issue 29, item 6: the help names every file of `run`, every design method, and one
+/// default for `--jobs`.
+#[test]
+fn the_help_names_the_files_the_methods_and_one_default() {
+    let d = scratch::scratch("cli", "help");
+    let (ok, run, _) = run_bin(&d, &["run", "--help"]);
+    assert!(ok);
+    for f in [
+        "path.csv",
+        "profiles.csv",
+        "metrics.json",
+        "scene.toml",
+        "run.toml",
+    ] {
+        assert!(run.contains(f), "run --help lacks {f}: {run}");
+    }
+    let (ok, design, _) = run_bin(&d, &["design", "--help"]);
+    assert!(
+        ok && design.contains("nelder_mead") && design.contains("gradient"),
+        "{design}"
+    );
+    let (ok, sweep, _) = run_bin(&d, &["sweep", "--help"]);
+    let jobs = sweep
+        .lines()
+        .skip_while(|l| !l.contains("--jobs"))
+        .take(2)
+        .collect::<String>();
+    assert!(
+        ok && jobs.contains("all cores") && !jobs.contains("[default"),
+        "{jobs}"
+    );
+}
