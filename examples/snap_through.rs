@@ -227,7 +227,7 @@ fn locate_folds(rows: &[braidmesh::LevelRow]) -> Res<Vec<Fold>> {
             at_mm: best.displacement_mm,
             force_n: best.force_n,
             stiffness: k,
-            kink: (k.abs() >= 1e-6).then(|| (lo.1, hi.1)),
+            kink: (k.abs() >= 1e-6).then_some((lo.1, hi.1)),
         });
     }
     Ok(folds)
