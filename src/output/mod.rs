@@ -220,8 +220,8 @@ pub(crate) fn clean_csv(text: &str) -> Result<String> {
 }
 
 /// CSV text of `rows` under the header `columns` (comma-separated names; written even
-/// when there are no rows), one serde-serialized row per line, numbers as
-/// [`clean_number`] writes them.
+/// when there are no rows), one serde-serialized row per line, floats to
+/// 12 significant digits in their shortest form (`1.25`, not `1.2499999999999858`).
 pub fn csv_text<T: Serialize>(columns: &str, rows: &[T]) -> Result<String> {
     let mut w = csv_writer(64 * (rows.len() + 1));
     w.write_record(columns.split(',')).map_err(csv_error)?;
