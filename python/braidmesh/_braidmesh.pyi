@@ -34,7 +34,8 @@ class Scene:
         ``mesh.theta_min_deg``); keys with a fixed default give that default."""
     def set(self, key: str, value: Union[bool, int, float, str, List[Any], None]) -> None:
         """Set a dotted key (``"fiber.diameter_mm"``) in the scene file's units; ``None``
-        removes it (its default applies). An unknown key or a wrong type raises
+        removes it (its default applies). An integer key also takes a whole float
+        (``144.0``) and numpy integers. An unknown key or a wrong type raises
         ``SceneError`` and leaves the scene unchanged; ranges are checked by ``run``."""
     def to_toml(self) -> str:
         """The scene as TOML text."""
@@ -87,7 +88,8 @@ class RunResult:
 
 def run(scene: Union[Scene, str, "os.PathLike[str]"], *, reach: bool = False) -> RunResult:
     """Run a scene: a ``Scene``, a path to a scene file (``os.PathLike``, or a ``str``
-    without a newline and without ``=``), or the TOML text of one. Raises ``SceneError``
+    that names an existing file), or the TOML text of one (a ``str`` with a newline or
+    ``=`` that names no file; any other ``str`` is a path). Raises ``SceneError``
     (a ``ValueError``) for an invalid scene; a path that fails part-way is a result with
     ``failure`` set. The GIL is released during the solve."""
 

@@ -70,6 +70,9 @@ fn py_to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
         Ok(toml::Value::Float(v.extract()?))
     } else if v.is_instance_of::<PyString>() {
         Ok(toml::Value::String(v.extract()?))
+    } else if let (false, Ok(i)) = (v.is_instance_of::<PyFloat>(), v.extract::<i64>()) {
+        // numpy integers (numpy.int64(144)) and other integers with __index__
+        Ok(toml::Value::Integer(i))
     } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let items = v
             .try_iter()?
@@ -193,7 +196,8 @@ impl Scene {
     }
 
     /// Set a dotted key (e.g. ``"fiber.diameter_mm"``) to a value in the scene file's
-    /// units; ``None`` removes the key (its default applies). The scene is re-read as a
+    /// units; ``None`` removes the key (its default applies). An integer key also takes a
+    /// whole float (``144.0``) and numpy integers. The scene is re-read as a
     /// scene file would be: an unknown key or a value of the wrong type raises
     /// ``SceneError`` and leaves the scene unchanged. Ranges are checked when it runs.
     fn set(&mut self, key: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -201,7 +205,16 @@ impl Scene {
         if value.is_none() {
             self.inner.unset(key).map_err(py_err)
         } else {
-            self.inner.set(key, py_to_toml(key, value)?).map_err(py_err)
+            let v = py_to_toml(key, value)?;
+            match (self.inner.set(key, v.clone()), v) {
+                (Ok(()), _) => Ok(()),
+                // A whole float for an integer key (fibers=144.0): the integer.
+                (Err(e), toml::Value::Float(x)) if x.fract() == 0.0 && x.abs() < 9.0e15 => self
+                    .inner
+                    .set(key, toml::Value::Integer(x as i64))
+                    .map_err(|_| py_err(e)),
+                (Err(e), _) => Err(py_err(e)),
+            }
         }
     }
 
@@ -261,7 +274,9 @@ struct RunResult {
     #[pyo3(get)]
     total_seconds: f64,
     /// The columns of ``path.csv``: a dict of numpy arrays, one per column, one entry per
-    /// solved level (``level`` and ``iterations`` as int64, the rest float64).
+    /// solved level: ``level`` and ``iterations`` as int64, ``event`` as an array of str
+    /// (``"fold"``, ``"bifurcation"`` or ``""``), the rest float64 (``negative_eigenvalues``
+    /// too: NaN where it is not computed).
     #[pyo3(get)]
     path: Py<PyDict>,
     /// One dict per profile level (those nearest ``output.profiles_at_mm``): ``level``,
@@ -294,7 +309,15 @@ impl RunResult {
     }
 
     fn __repr__(&self, py: Python<'_>) -> String {
-        let n = self.path.bind(py).len();
+        // The levels: the length of a column, not the number of columns.
+        let n = self
+            .path
+            .bind(py)
+            .get_item("level")
+            .ok()
+            .flatten()
+            .and_then(|c| c.len().ok())
+            .unwrap_or(0);
         let status = match &self.failure_message {
             None => "complete".to_string(),
             Some(m) => format!("failed: {m}"),
@@ -392,14 +415,16 @@ fn run_scene(py: Python<'_>, scene: &braidmesh::Scene, reach: bool) -> PyResult<
     convert(py, r)
 }
 
-/// A scene argument: a ``Scene``, a path (``os.PathLike``, or a ``str`` without a newline
-/// and without ``=``), or TOML text (any other ``str``).
+/// A scene argument: a ``Scene``, a path (``os.PathLike``, or a ``str`` naming an existing
+/// file), or TOML text (a ``str`` with a newline or ``=`` that names no file); any other
+/// ``str`` is a path, and a missing file an error naming it.
 fn scene_arg(arg: &Bound<'_, PyAny>) -> PyResult<braidmesh::Scene> {
     if let Ok(s) = arg.cast::<Scene>() {
         return Ok(s.borrow().inner.clone());
     }
     if let Ok(text) = arg.extract::<String>() {
-        if text.contains('\n') || text.contains('=') {
+        let is_file = !text.contains('\n') && std::path::Path::new(&text).is_file();
+        if !is_file && (text.contains('\n') || text.contains('=')) {
             return braidmesh::Scene::from_toml(&text, "<string>").map_err(py_err);
         }
     }

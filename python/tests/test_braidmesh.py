@@ -258,3 +258,25 @@ def test_solves_release_the_gil():
     th.join()
     assert ticks > 1000
     assert longest_pause < 0.5 * one_run, (longest_pause, one_run)
+
+
+def test_issue_29_python_items(tmp_path):
+    """repr counts levels, integer keys take whole floats and numpy integers, a str that
+    names a file is a path (even with `=` in its name), help names the text column."""
+    scene = small_scene(tmp_path, "items")
+    r = braidmesh.run(scene)
+    assert f"levels={len(r.path['level'])}/{r.levels_requested}" in repr(r)
+    assert len(r.path["level"]) == 11 and len(r.path) > 11
+    s = braidmesh.Scene.from_file(scene)
+    s.set("mesh.fibers", 144.0)
+    s.set("mesh.fibers", np.int64(144))
+    s.set("loading.levels", np.int32(5))
+    assert s.run().path["level"][-1] == 4
+    with pytest.raises(braidmesh.SceneError):
+        s.set("mesh.fibers", 144.5)
+    odd = tmp_path / "a=b.toml"
+    odd.write_text(scene.read_text())
+    assert braidmesh.run(str(odd)).complete
+    with pytest.raises(OSError):
+        braidmesh.run(str(tmp_path / "missing.toml"))
+    assert "event" in braidmesh.RunResult.path.__doc__ and "str" in braidmesh.RunResult.path.__doc__
