@@ -46,9 +46,13 @@ def checks_in(path):
     """The (line number, cheap, command, block lines) of the marked blocks of `path`."""
     lines = path.read_text(encoding="utf-8").splitlines()
     found = []
+    fenced = False
     for i, line in enumerate(lines):
-        m = MARK.search(line)
-        if not m:
+        if line.startswith("```"):
+            fenced = not fenced
+        # A mark starts a line; one inside a code block or indented (quoted) is text.
+        m = MARK.match(line)
+        if fenced or not m:
             continue
         j = i + 1
         while j < len(lines) and not lines[j].strip():
@@ -206,6 +210,10 @@ def self_test():
                 ok = False
         if verdict("<!-- check: true -->\nno block\n"):
             print("self-test: a mark without a block passes")
+            ok = False
+        doc.write_text("    <!-- check: false -->\n```text\nx 1\n```\n")
+        if checks_in(doc):
+            print("self-test: an indented (quoted) mark is taken as a mark")
             ok = False
         if any(c[1] for c in checks_in(doc)):
             ok = False
