@@ -31,6 +31,14 @@ fn num(v: f64) -> String {
     }
 }
 
+/// The `points` attribute of whole-pixel coordinates, as plotters writes it: `x,y ` each.
+fn whole_points(path: impl IntoIterator<Item = BackendCoord>) -> String {
+    path.into_iter().fold(String::new(), |mut t, (x, y)| {
+        let _ = write!(t, "{x},{y} ");
+        t
+    })
+}
+
 fn color(c: BackendColor) -> String {
     let (r, g, b) = c.rgb;
     format!("#{r:02X}{g:02X}{b:02X}")
@@ -265,10 +273,7 @@ impl DrawingBackend for Svg<'_> {
         if s.color().alpha == 0.0 {
             return Ok(());
         }
-        let points = path.into_iter().fold(String::new(), |mut t, (x, y)| {
-            let _ = write!(t, "{x},{y} ");
-            t
-        });
+        let points = whole_points(path);
         self.tag(
             "polyline",
             &[
@@ -291,10 +296,7 @@ impl DrawingBackend for Svg<'_> {
         if s.color().alpha == 0.0 {
             return Ok(());
         }
-        let points = path.into_iter().fold(String::new(), |mut t, (x, y)| {
-            let _ = write!(t, "{x},{y} ");
-            t
-        });
+        let points = whole_points(path);
         self.tag(
             "polygon",
             &[
