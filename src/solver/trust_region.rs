@@ -105,6 +105,13 @@ pub(crate) fn projected_gradient_norm(x: &[f64], g: &[f64], lo: &[f64], hi: &[f6
     m
 }
 
+/// Accepted round-off steps without progress after which the solve stops at the
+/// gradient's noise floor ([`ProjectedTrustRegion`]'s `at_roundoff_floor`).
+pub(crate) const ROUNDOFF_STALL: u32 = 3;
+
+/// How far above the tolerance a projected gradient at its noise floor may be.
+pub(crate) const ROUNDOFF_SLACK: f64 = 100.0;
+
 /// The argmin state used by [`ProjectedTrustRegion`].
 pub(crate) type TrState = IterState<Vec<f64>, Vec<f64>, (), (), (), f64>;
 
@@ -122,6 +129,9 @@ pub(crate) struct ProjectedTrustRegion {
     collapsed: bool,
     /// Whether this solve has put unknowns on their bounds (`settle`, once per solve).
     snapped: bool,
+    /// Consecutive accepted steps whose decreases were below round-off and that did not
+    /// halve the projected gradient (see [`ROUNDOFF_STALL`]).
+    stalled: u32,
     /// Whether `next_iter` returns its key-value pairs (see the module docs); the
     /// drivers of [`crate::solver::augmented_lagrangian`] turn it off when nothing observes.
     pub report: bool,
@@ -138,6 +148,7 @@ impl ProjectedTrustRegion {
             pg: f64::INFINITY,
             collapsed: false,
             snapped: false,
+            stalled: 0,
             report: true,
         }
     }
@@ -148,6 +159,20 @@ impl ProjectedTrustRegion {
     /// Projected-gradient norm at the last accepted point.
     pub(crate) fn projected_gradient(&self) -> f64 {
         self.pg
+    }
+
+    /// Whether the gradient has reached the noise of its own evaluation: the last
+    /// [`ROUNDOFF_STALL`] accepted Newton steps predicted and achieved decreases below the
+    /// round-off of the objective and none of them halved the projected gradient, which is
+    /// within [`ROUNDOFF_SLACK`] times the tolerance. The gradient of a finely discretized
+    /// or stiffly loaded problem is a sum of terms far larger than itself (at n = 200 on a
+    /// tube two radii tall the bending terms are ~1e6 in scaled units), so its round-off
+    /// can exceed a tolerance that is met everywhere else: the solve is then as converged
+    /// as the data allow. A wrong derivative does not stop this way (its Newton steps
+    /// predict decreases they do not achieve, or the gradient stays far above the
+    /// tolerance).
+    fn at_roundoff_floor(&self) -> bool {
+        self.stalled >= ROUNDOFF_STALL && self.pg <= ROUNDOFF_SLACK * self.tol
     }
 
     /// At a point that passes the convergence test, put on its bound every unknown that
@@ -238,6 +263,7 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
         self.pg = projected_gradient_norm(&x, &m.g, &lo, &hi);
         self.collapsed = false;
         self.snapped = false;
+        self.stalled = 0;
         let (x, m) = self.settle(problem, x, m, &lo, &hi)?;
         let f = m.f;
         self.current = Some(m);
@@ -267,12 +293,14 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
         let pred = -(dot(&m.g, &s) + 0.5 * dot(&s, &m.h.apply(&s)));
         let ft = problem.problem("value", |o| Ok(o.value(&trial)))?;
         let scale = m.f.abs().max(1.0);
+        let mut below_roundoff = false;
         let (accept, rho) = match ft {
             None => (false, f64::NEG_INFINITY),
             Some(ft) => {
                 let ared = m.f - ft;
                 let roundoff = 1e-13 * scale;
                 if pred.abs() <= roundoff && ared.abs() <= 10.0 * roundoff {
+                    below_roundoff = true;
                     (true, 1.0) // both decreases below round-off: a converging Newton step
                 } else if pred <= 0.0 {
                     (false, f64::NEG_INFINITY)
@@ -306,7 +334,13 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
             let mt = problem
                 .problem("model", |o| Ok(o.model(&trial)))?
                 .ok_or_else(|| Error::msg("accepted point outside the domain"))?;
+            let before = self.pg;
             self.pg = projected_gradient_norm(&trial, &mt.g, &lo, &hi);
+            if below_roundoff && self.pg > 0.5 * before {
+                self.stalled += 1;
+            } else {
+                self.stalled = 0;
+            }
             let (trial, mt) = self.settle(problem, trial, mt, &lo, &hi)?;
             let f = mt.f;
             self.current = Some(mt);
@@ -319,7 +353,7 @@ impl<O: BoundedObjective> Solver<O, TrState> for ProjectedTrustRegion {
     }
 
     fn terminate(&mut self, _state: &TrState) -> TerminationStatus {
-        if self.pg <= self.tol {
+        if self.pg <= self.tol || self.at_roundoff_floor() {
             TerminationStatus::Terminated(TerminationReason::SolverConverged)
         } else if self.collapsed {
             TerminationStatus::Terminated(TerminationReason::SolverExit(

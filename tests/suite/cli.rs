@@ -161,7 +161,6 @@ fn run_bin(dir: &Path, args: &[&str]) -> (bool, String, String) {
     )
 }
 
-
 /// Issue 29, item 6: the default profile displacements beyond a short path are one note
 /// that names them as the default.
 #[test]

@@ -203,3 +203,83 @@ fn an_impossible_volume_is_refused_with_the_reachable_range() {
     );
     assert!(volume(0.5).resolve().is_ok());
 }
+
+/// Periodic ends with fibers nearly without stiffness (B = 1e-12 N m², the ideal-McKibben
+/// limit) at 100 kPa failed at level 0 ("200 iterations without convergence, gradient
+/// 1.9e-9"): the pressure's terms set the gradient's round-off. The default settings now
+/// run it, and each level is the Tondu–Lopez force of its uniform helix.
+#[test]
+fn an_ideal_mckibben_muscle_runs_with_the_default_tolerances() {
+    let s = paper_scene(&[
+        ("ends = \"clamped\"", "ends = \"periodic\""),
+        ("levels = 41", "levels = 11\npressure_kpa = 100"),
+        (
+            "diameter_mm = 0.275\nyoung_modulus_gpa = 4.0\npoisson_ratio = 0.43",
+            "bending_stiffness_nm2 = 1e-12\ntorsional_stiffness_nm2 = 1e-12",
+        ),
+    ]);
+    let r = run(&s).unwrap();
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    assert_eq!(r.rows.len(), 11);
+    let (t0, h0) = (71f64.to_radians(), 95e-3);
+    for row in &r.rows {
+        let d = row.displacement_mm * 1e-3;
+        let theta = (t0.sin() * (1.0 - d / h0)).asin();
+        let radius = 4e-3 * theta.cos() / t0.cos();
+        let want = -tondu_lopez(1e5, radius, theta.to_degrees());
+        assert!(
+            (row.force_n - want).abs() <= 1e-6 + 1e-7 * want.abs(),
+            "δ = {} mm: F = {} N, Tondu–Lopez {want} N",
+            row.displacement_mm,
+            row.force_n
+        );
+    }
+}
+
+/// A tube two radii tall at n = 200 failed at its unloaded level ("200 iterations without
+/// convergence, gradient 2.1e-9"): its bending terms are ~1e6 in scaled units, and the
+/// gradient's round-off exceeds the default tolerance. It runs, symmetric and with zero
+/// force at zero load (to 1e-7 of the path's force: the solve stops at the gradient's
+/// round-off, 1e-7 of its terms).
+#[test]
+fn a_short_finely_discretized_tube_runs_from_its_unloaded_level() {
+    let s = paper_scene(&[
+        ("height_mm = 95.0", "height_mm = 8.0"),
+        ("coefficients = 43", "coefficients = 200"),
+        (
+            "final_displacement_mm = 50.0",
+            "final_displacement_mm = 2.0",
+        ),
+        ("levels = 41", "levels = 5"),
+        (
+            "profiles_at_mm = [0, 10, 20, 30, 40, 50]",
+            "profiles_at_mm = [0, 2]",
+        ),
+    ]);
+    let r = run(&s).unwrap();
+    assert!(r.failure.is_none(), "{:?}", r.failure);
+    assert_eq!(r.rows.len(), 5);
+    // Zero force at zero load, to the solver's accuracy relative to the load's force.
+    let fmax = r
+        .rows
+        .iter()
+        .fold(0.0f64, |m, row| m.max(row.force_n.abs()));
+    assert!(
+        r.rows[0].force_n.abs() <= 1e-7 * fmax,
+        "F0 = {} N against {fmax} N",
+        r.rows[0].force_n
+    );
+    assert!(r.rows.windows(2).all(|w| w[1].force_n > w[0].force_n));
+    // θ symmetric about mid-height at the last level.
+    let last = r.profiles.last().unwrap();
+    let n = last.points.len();
+    for i in 0..n / 2 {
+        let (a, b) = (&last.points[i], &last.points[n - 1 - i]);
+        assert!(
+            (a.theta_deg - b.theta_deg).abs() < 1e-6,
+            "{} {}",
+            a.theta_deg,
+            b.theta_deg
+        );
+    }
+}
