@@ -642,6 +642,7 @@ impl Scene {
 
     /// [`Scene::resolve_with`] without the density's contract (`braidmesh check`, which
     /// reports it with the rest).
+    #[cfg_attr(not(feature = "cli"), allow(dead_code))]
     pub(crate) fn resolve_for_check(&self, registry: &Registry) -> Result<Resolved> {
         self.resolve_checked(registry, false)
     }
