@@ -575,9 +575,11 @@ impl Resolved {
     }
 }
 
-/// The most B-spline coefficients per field (clamped, pinned and free ends): the paper
-/// case converges at n = 1000 with the default tolerances and fails from n ≈ 1400.
-pub const MAX_COEFFICIENTS: usize = 1000;
+/// The most B-spline coefficients per field (clamped, pinned and free ends). The paper case
+/// converges at n = 2000 and n = 4000 with the default tolerances (5 levels to 20 mm: 112
+/// and 221 Newton iterations a level, 3.6 s and 13.8 s of solving, 9 and 12 MB resident, test
+/// profile; `docs/hard-cases.md`); the time per level grows about as n² from there.
+pub const MAX_COEFFICIENTS: usize = 4096;
 
 /// The most B-spline coefficients per field with periodic ends (whose Hessian is dense in
 /// its corners: a level at n = 400 takes seconds, at n = 1000 minutes).

@@ -215,7 +215,7 @@ bad!(
 bad!(
     coefficients_clamped_4,
     [("discretization.coefficients", "4")],
-    ["discretization.coefficients", "5..=1000", "clamped"]
+    ["discretization.coefficients", "5..=4096", "clamped"]
 );
 bad!(
     coefficients_pinned_3,
@@ -223,7 +223,7 @@ bad!(
         ("discretization.coefficients", "3"),
         ("model.ends", "\"pinned\"")
     ],
-    ["discretization.coefficients", "4..=1000", "pinned"]
+    ["discretization.coefficients", "4..=4096", "pinned"]
 );
 bad!(
     coefficients_periodic_2,
@@ -236,7 +236,7 @@ bad!(
 bad!(
     coefficients_negative,
     [("discretization.coefficients", "-43")],
-    ["discretization.coefficients", "5..=1000"]
+    ["discretization.coefficients", "5..=4096"]
 );
 // quadrature points out of range
 bad!(

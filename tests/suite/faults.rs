@@ -662,8 +662,8 @@ fn random_scenes_never_panic_or_write_nan() {
 }
 
 /// Issue 14, item 14: every n that validation accepts converges at the default
-/// tolerances (the largest, n = 1000, with free ends here; periodic ends up to 400), and
-/// n beyond is refused with the reason.
+/// tolerances (n = 1000 with free ends here; the largest, 4096, in docs/hard-cases.md;
+/// periodic ends up to 400), and n beyond is refused with the reason.
 #[test]
 fn the_largest_accepted_n_converges_and_beyond_is_refused() {
     let d = scratch::scratch("faults", "n");
@@ -675,7 +675,7 @@ fn the_largest_accepted_n_converges_and_beyond_is_refused() {
     sane(&o);
     assert!(o.status.success(), "{:?}", text(&o));
     assert_eq!(path_rows(&d.join("n")).len(), 3);
-    for (ends, n, max) in [("clamped", 1001, "1000"), ("periodic", 401, "400")] {
+    for (ends, n, max) in [("clamped", 4097, "4096"), ("periodic", 401, "400")] {
         let s = small(3)
             .replace("coefficients = 11", &format!("coefficients = {n}"))
             .replace("ends = \"clamped\"", &format!("ends = \"{ends}\""));

@@ -685,24 +685,26 @@ fn custom_density_runs_through_with_density() {
     }
 }
 
-/// The largest coefficient count validation accepts, `discretization.coefficients =
-/// MAX_COEFFICIENTS` (1000), converges at the default tolerances (no scaling with n is
-/// needed up to there; n ≈ 1400 is where the default gradient tolerance 1e-9 meets the
-/// round-off floor of the projected gradient, which grows like n³): φ ≡ 0 here, at 0, 20
-/// and 40 mm (40 mm is in the locked regime). About 10 s in the test profile on the
-/// loaded machine; φ free and periodic ends at their limit are in the ignored test below.
+/// n = 1000 converges at the default tolerances: φ ≡ 0 here, at 0, 20 and 40 mm (40 mm is
+/// in the locked regime). About 10 s in the test profile on the loaded machine. The largest
+/// count validation accepts, `MAX_COEFFICIENTS` (4096; the round-off floor of the projected
+/// gradient, which grows like n³, passes the default 1e-9 from n ≈ 1400, and the solver
+/// stops there as converged, `src/solver/trust_region.rs`), φ free at 1000 and periodic ends
+/// at their limit are in the ignored test below.
 #[test]
 fn the_largest_accepted_coefficient_count_converges_phi_zero() {
-    largest_n_converges(PAPER, braidmesh::internals::scene::MAX_COEFFICIENTS, true);
+    largest_n_converges(PAPER, 1000, true);
 }
 
-/// φ free at n = 1000 and periodic ends at n = 400 (their limit), each at 0, 20 and 40 mm
-/// (measured 55 s and 70 s in the test profile on the loaded machine):
-/// `cargo test --test suite -- --ignored --nocapture hard_cases::largest_accepted`.
+/// φ ≡ 0 at n = `MAX_COEFFICIENTS` (4096), φ free at n = 1000 and periodic ends at n = 400
+/// (their limit), each at 0, 20 and 40 mm (φ free and periodic measured 55 s and 70 s in the
+/// test profile on the loaded machine; φ ≡ 0 at 4096 about 4 min, the difference of two timed filtered runs, 315 s with it and 70 s without):
+/// `cargo test --test suite -- --ignored --nocapture hard_cases::the_largest_accepted`.
 #[test]
 #[ignore]
 fn the_largest_accepted_coefficient_counts_converge_phi_free_and_periodic() {
-    largest_n_converges(PHIFREE, braidmesh::internals::scene::MAX_COEFFICIENTS, true);
+    largest_n_converges(PAPER, braidmesh::internals::scene::MAX_COEFFICIENTS, true);
+    largest_n_converges(PHIFREE, 1000, true);
     // periodic ends stay a uniform helix, unlocked until 62.29 mm
     largest_n_converges(
         &set(PAPER, "model.ends", "\"periodic\""),
