@@ -8,33 +8,11 @@ use rand::{Rng, SeedableRng};
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
 use crate::scratch;
 
-use scratch::{bin, read, text, write, BIN};
-
-const PAPER: &str = include_str!("../../paper_cases/paper-darboux-clamped.toml");
-
-/// A small, fast variant of the paper case.
-fn small(levels: usize) -> String {
-    PAPER
-        .replace("coefficients = 43", "coefficients = 11")
-        .replace("levels = 41", &format!("levels = {levels}"))
-}
-
-/// No panic, and a failure is one line on stderr.
-fn sane(o: &Output) {
-    let (out, err) = text(o);
-    assert!(
-        !err.contains("panicked") && !out.contains("panicked"),
-        "{out}\n{err}"
-    );
-    assert!(matches!(o.status.code(), Some(0) | Some(1)), "{err}");
-    if !o.status.success() {
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    }
-}
+use scratch::{bin, read, sane, small, sweep_rows, text, write, BIN};
 
 /// `path.csv` without its timing column, and no non-finite field.
 fn path_rows(dir: &Path) -> Vec<String> {
@@ -259,26 +237,6 @@ fn concurrent_writers_never_mix_a_folder() {
             "round {round}: {scene} with {last}"
         );
     }
-}
-
-/// Sweep rows by index, without the timing column.
-fn sweep_rows(path: &Path) -> BTreeMap<usize, String> {
-    let text = read(path);
-    let mut rdr = csv::Reader::from_reader(text.as_bytes());
-    let header = rdr.headers().unwrap().clone();
-    let ms = header.iter().position(|c| c == "solve_ms").unwrap();
-    rdr.records()
-        .map(|r| {
-            let r = r.unwrap();
-            let f: Vec<&str> = r
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != ms)
-                .map(|(_, x)| x)
-                .collect();
-            (f[0].parse().unwrap(), f.join(","))
-        })
-        .collect()
 }
 
 fn sweep_setup(d: &Path, steps: usize) {

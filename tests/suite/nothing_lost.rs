@@ -11,9 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::scratch::{self, read, text, write, BIN};
-
-const PAPER: &str = include_str!("../../paper_cases/paper-darboux-clamped.toml");
+use crate::scratch::{self, read, sane, small, sweep_rows, text, write, BIN};
 
 /// The binary under test.
 fn exe() -> String {
@@ -54,19 +52,6 @@ fn wait_at_most(mut child: Child, limit: Duration) -> Option<Output> {
     None
 }
 
-/// No panic, and a failure is one line on stderr.
-fn sane(o: &Output) {
-    let (out, err) = text(o);
-    assert!(
-        !err.contains("panicked") && !out.contains("panicked"),
-        "{out}\n{err}"
-    );
-    assert!(matches!(o.status.code(), Some(0) | Some(1)), "{err}");
-    if !o.status.success() {
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    }
-}
-
 /// A refusal: exit 1, one line on stderr containing every needle; the stderr.
 fn refused(o: &Output, needles: &[&str]) -> String {
     sane(o);
@@ -76,13 +61,6 @@ fn refused(o: &Output, needles: &[&str]) -> String {
         assert!(err.contains(n), "`{n}` not in: {err}");
     }
     err
-}
-
-/// A small, fast variant of the paper case with `levels` levels.
-fn small(levels: usize) -> String {
-    PAPER
-        .replace("coefficients = 43", "coefficients = 11")
-        .replace("levels = 41", &format!("levels = {levels}"))
 }
 
 /// The names in a folder, sorted.
@@ -719,26 +697,6 @@ fn a_run_asked_to_stop_ends_between_levels_with_its_levels() {
     assert!(f.message.contains("interrupted"), "{}", f.message);
 }
 
-/// Sweep rows by index, without the timing column.
-fn rows_by_index(path: &Path) -> std::collections::BTreeMap<usize, String> {
-    let text = read(path);
-    let mut rdr = csv::Reader::from_reader(text.as_bytes());
-    let header = rdr.headers().unwrap().clone();
-    let ms = header.iter().position(|c| c == "solve_ms").unwrap();
-    rdr.records()
-        .map(|r| {
-            let r = r.unwrap();
-            let f: Vec<&str> = r
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| *i != ms)
-                .map(|(_, x)| x)
-                .collect();
-            (f[0].parse().unwrap(), f.join(","))
-        })
-        .collect()
-}
-
 /// The stress test of the issue: the three shards of a sweep run together, are killed at
 /// random moments and requeued, some with `--force`; once each has run to its end, the
 /// merged table equals the unsharded run's.
@@ -762,7 +720,7 @@ unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
     let o = bin(&d, &["sweep", "sweep.toml", "--out", "ref", "--jobs", "1"]);
     sane(&o);
     assert!(o.status.success(), "{:?}", text(&o));
-    let reference = rows_by_index(&d.join("ref/points.csv"));
+    let reference = sweep_rows(&d.join("ref/points.csv"));
     assert_eq!(reference.len(), 12);
     let mut rng = rand::rngs::StdRng::seed_from_u64(25);
     let spawn = |k: usize, force: bool| {
@@ -798,5 +756,5 @@ unset = ["mesh.theta_min_deg", "mesh.theta_max_deg"]
     let o = bin(&d, &["sweep", "sweep.toml", "--out", "st", "--merge"]);
     sane(&o);
     assert!(o.status.success(), "{:?}", text(&o));
-    assert_eq!(rows_by_index(&d.join("st/points.csv")), reference);
+    assert_eq!(sweep_rows(&d.join("st/points.csv")), reference);
 }

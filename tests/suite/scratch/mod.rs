@@ -70,3 +70,45 @@ pub fn text(o: &Output) -> (String, String) {
         String::from_utf8_lossy(&o.stderr).into(),
     )
 }
+
+const PAPER: &str = include_str!("../../../paper_cases/paper-darboux-clamped.toml");
+
+/// A small, fast variant of the paper case with `levels` levels.
+pub fn small(levels: usize) -> String {
+    PAPER
+        .replace("coefficients = 43", "coefficients = 11")
+        .replace("levels = 41", &format!("levels = {levels}"))
+}
+
+/// No panic, and a failure is one line on stderr.
+pub fn sane(o: &Output) {
+    let (out, err) = text(o);
+    assert!(
+        !err.contains("panicked") && !out.contains("panicked"),
+        "{out}\n{err}"
+    );
+    assert!(matches!(o.status.code(), Some(0) | Some(1)), "{err}");
+    if !o.status.success() {
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
+}
+
+/// A sweep's points file by point index, each row without its timing column.
+pub fn sweep_rows(path: &Path) -> std::collections::BTreeMap<usize, String> {
+    let text = read(path);
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let header = rdr.headers().unwrap().clone();
+    let ms = header.iter().position(|c| c == "solve_ms").unwrap();
+    rdr.records()
+        .map(|r| {
+            let r = r.unwrap();
+            let f: Vec<&str> = r
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != ms)
+                .map(|(_, x)| x)
+                .collect();
+            (f[0].parse().unwrap(), f.join(","))
+        })
+        .collect()
+}
